@@ -1,0 +1,32 @@
+"""Built-in procedural assets: name → function(**params) → URDF text."""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable
+
+from .shapes import capsule, chain, cup, hook, plate, ring, sphere
+
+ASSETS: dict[str, Callable[..., str]] = {
+    "ring": ring,
+    "hook": hook,
+    "sphere": sphere,
+    "capsule": capsule,
+    "cup": cup,
+    "plate": plate,
+    "chain": chain,
+}
+
+
+def check_params(name: str, params: dict[str, object]) -> None:
+    """Raise ValueError naming any parameter the asset does not take."""
+    accepted = inspect.signature(ASSETS[name]).parameters
+    for key in params:
+        if key not in accepted:
+            raise ValueError(f"unknown parameter '{key}' for asset '{name}' (takes: {', '.join(accepted)})")
+
+
+def asset_urdf(name: str, params: dict[str, float]) -> str:
+    """The URDF text of built-in asset `name` with `params` (SI units)."""
+    check_params(name, params)
+    return ASSETS[name](**params)

@@ -1,0 +1,144 @@
+"""Built-in procedural bodies, each a function of SI parameters returning URDF text.
+
+Every asset is made of primitives (capsules, spheres, boxes) so that collision checks are exact
+and fast. Parameter names carry their units in the docstrings; defaults give the paper's scale.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .urdf import Joint, Link, Shape, capsule_between, robot_xml
+
+OBSTACLE_RGBA = (0.55, 0.6, 0.65, 1.0)
+
+
+def ring(major_radius: float = 0.3, tube_radius: float = 0.04, mass: float = 0.102, segments: float = 16) -> str:
+    """A rigid ring (torus) in its local x–y plane, centred on its centre of mass.
+
+    `major_radius` (m) is the centre-line radius, `tube_radius` (m) the tube's, `mass` in kg
+    (0.102 kg weighs 1 N at g = 9.81 m/s²). The tube is `segments` capsules along the chords of
+    the centre circle, so the hole stays open (one convex hull would fill it).
+    """
+    n = int(segments)
+    if n < 6:
+        raise ValueError("segments must be >= 6")
+    if not 0 < tube_radius < major_radius:
+        raise ValueError("need 0 < tube_radius < major_radius")
+    pts = [(major_radius * math.cos(2 * math.pi * i / n), major_radius * math.sin(2 * math.pi * i / n), 0.0) for i in range(n)]
+    shapes = tuple(capsule_between(pts[i], pts[(i + 1) % n], tube_radius) for i in range(n))
+    r2, a2 = major_radius**2, tube_radius**2
+    inertia = (mass * (r2 / 2 + 5 * a2 / 8), mass * (r2 / 2 + 5 * a2 / 8), mass * (r2 + 3 * a2 / 4))
+    return robot_xml("ring", [Link("ring", mass, inertia, shapes=shapes, rgba=(0.85, 0.65, 0.15, 1.0))])
+
+
+def hook(
+    bend_radius: float = 0.15,
+    tube_radius: float = 0.03,
+    shank_length: float = 1.2,
+    tip_length: float = 0.7,
+    barb_length: float = 0.06,
+    segments: float = 8,
+) -> str:
+    """A J-shaped fish hook in its local x–z plane, origin at the centre of the bend.
+
+    The shank rises `shank_length` (m) at x = −`bend_radius`; the bend is a half circle of
+    `bend_radius` (m) whose lowest point is z = −`bend_radius`; the tip rises `tip_length` (m)
+    at x = +`bend_radius` and ends in a barb of `barb_length` (m) pointing down towards the
+    shank (0: no barb). All of it is a tube of `tube_radius` (m) built from capsules, the bend
+    from `segments` of them.
+    """
+    n = int(segments)
+    if n < 2:
+        raise ValueError("segments must be >= 2")
+    r = bend_radius
+    bend = [(r * math.cos(math.pi + math.pi * i / n), 0.0, r * math.sin(math.pi + math.pi * i / n)) for i in range(n + 1)]
+    shapes = [capsule_between((-r, 0.0, shank_length), (-r, 0.0, 0.0), tube_radius)]
+    shapes += [capsule_between(bend[i], bend[i + 1], tube_radius) for i in range(n)]
+    top = (r, 0.0, tip_length)
+    shapes.append(capsule_between((r, 0.0, 0.0), top, tube_radius))
+    if barb_length > 0:
+        d = barb_length / math.sqrt(2)
+        shapes.append(capsule_between(top, (r - d, 0.0, tip_length - d), tube_radius))
+    return robot_xml("hook", [Link("hook", 1.0, (1.0, 1.0, 1.0), shapes=tuple(shapes), rgba=OBSTACLE_RGBA)])
+
+
+def sphere(radius: float = 0.05, mass: float = 0.2) -> str:
+    """A solid sphere of `radius` m and `mass` kg, centred on its centre of mass."""
+    i = 0.4 * mass * radius**2
+    return robot_xml("sphere", [Link("sphere", mass, (i, i, i), shapes=(Shape("sphere", radius=radius),))])
+
+
+def capsule(radius: float = 0.03, length: float = 0.2, mass: float = 0.2) -> str:
+    """A solid capsule along its local x axis: cylinder `length` m plus two hemispheres of `radius` m."""
+    ixx = 0.5 * mass * radius**2
+    iyy = mass * (3 * radius**2 + length**2) / 12
+    shape = Shape("capsule", radius=radius, length=length, rpy=(0.0, math.pi / 2, 0.0))
+    return robot_xml("capsule", [Link("capsule", mass, (ixx, iyy, iyy), shapes=(shape,))])
+
+
+def cup(
+    inner_width: float = 0.3,
+    wall_height: float = 0.15,
+    wall_thickness: float = 0.02,
+    floor_thickness: float = 0.02,
+    notch_width: float = 0.0,
+    notch_depth: float = 0.0,
+) -> str:
+    """An open square cup of boxes; origin at the centre of the floor's top face.
+
+    The inside is `inner_width` × `inner_width` m, the walls rise `wall_height` m above the floor.
+    With `notch_width` > 0, the +x wall has a gap that wide (m, along y) cut `notch_depth` m deep
+    from its top, so its lowest pass is at `wall_height` − `notch_depth`.
+    """
+    w, h, t, f = inner_width, wall_height, wall_thickness, floor_thickness
+    outer = w + 2 * t
+    shapes = [Shape("box", size=(outer, outer, f), xyz=(0.0, 0.0, -f / 2))]
+    for sx, sy in [(-1, 0), (0, 1), (0, -1)]:
+        size = (t, outer, h) if sx else (outer, t, h)
+        shapes.append(Shape("box", size=size, xyz=(sx * (w + t) / 2, sy * (w + t) / 2, h / 2)))
+    x = (w + t) / 2
+    if notch_width > 0 and notch_depth > 0:
+        low = h - notch_depth
+        side = (outer - notch_width) / 2
+        shapes.append(Shape("box", size=(t, outer, low), xyz=(x, 0.0, low / 2)))
+        for sy in (-1, 1):
+            shapes.append(Shape("box", size=(t, side, notch_depth), xyz=(x, sy * (outer - side) / 2, low + notch_depth / 2)))
+    else:
+        shapes.append(Shape("box", size=(t, outer, h), xyz=(x, 0.0, h / 2)))
+    return robot_xml("cup", [Link("cup", 1.0, (1.0, 1.0, 1.0), shapes=tuple(shapes), rgba=OBSTACLE_RGBA)])
+
+
+def plate(width: float = 1.0, thickness: float = 0.02) -> str:
+    """A flat square plate `width` m wide; origin at the centre of its top face."""
+    shape = Shape("box", size=(width, width, thickness), xyz=(0.0, 0.0, -thickness / 2))
+    return robot_xml("plate", [Link("plate", 1.0, (1.0, 1.0, 1.0), shapes=(shape,), rgba=OBSTACLE_RGBA)])
+
+
+def chain(
+    links: float = 4,
+    link_length: float = 0.1,
+    radius: float = 0.015,
+    mass: float = 0.2,
+    joint_limit: float = 0.5,
+) -> str:
+    """A planar chain of `links` capsules along x, joined by revolute joints about y.
+
+    Each link is `link_length` m between joints, a capsule of `radius` m, `mass`/`links` kg; the
+    base is the first link, centred on its centre of mass; joints are limited to ±`joint_limit` rad.
+    """
+    n = int(links)
+    if n < 1:
+        raise ValueError("links must be >= 1")
+    m = mass / n
+    ixx = 0.5 * m * radius**2
+    iyy = m * (3 * radius**2 + link_length**2) / 12
+    body = Shape("capsule", radius=radius, length=max(link_length - 2 * radius, 1e-4), rpy=(0.0, math.pi / 2, 0.0))
+    half = link_length / 2
+    out = [Link("link_0", m, (ixx, iyy, iyy), shapes=(body,))]
+    joints = []
+    for i in range(1, n):
+        shifted = Shape(body.kind, radius=body.radius, length=body.length, xyz=(half, 0.0, 0.0), rpy=body.rpy)
+        out.append(Link(f"link_{i}", m, (ixx, iyy, iyy), com=(half, 0.0, 0.0), shapes=(shifted,)))
+        joints.append(Joint(f"joint_{i - 1}", f"link_{i - 1}", f"link_{i}", xyz=(half if i == 1 else link_length, 0.0, 0.0), limit=joint_limit))
+    return robot_xml("chain", out, joints)

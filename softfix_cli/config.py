@@ -1,0 +1,354 @@
+"""Scene configs: the YAML format every stage is driven by, parsed into frozen dataclasses.
+
+`load_scene(path)` reads a YAML file; `scene_from_dict(data, base_dir)` does the same for a
+dict (e.g. the copy stored in a run directory). Both raise `ConfigError` with a one-line
+message naming the file, the key and the value at fault. Units are SI throughout.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import ConfigError
+
+PLANNERS: tuple[str, ...] = ("bitstar", "incremental")
+
+
+@dataclass(frozen=True)
+class BodySpec:
+    """Where a body's geometry comes from and where it starts.
+
+    Exactly one of `asset` (a built-in procedural asset, see `softfix_cli.assets`) and `urdf`
+    (an absolute path to a user URDF) is set. `position` is the base link's centre of mass in m,
+    `orientation` a unit quaternion (x, y, z, w).
+    """
+
+    asset: str | None = None
+    urdf: str | None = None
+    params: dict[str, float] = field(default_factory=dict)
+    position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class ObjectSpec(BodySpec):
+    """The manipulated object: a chain of rigid links with torsion springs at its revolute joints.
+
+    `joints` are the start joint angles in rad (empty: all zero), `stiffness` the spring
+    constants in N·m/rad (one scalar for all joints, or one per joint), `joint_limit` the bound
+    a in rad of every joint angle (None: the URDF's own limits).
+    """
+
+    joints: tuple[float, ...] = ()
+    stiffness: float | tuple[float, ...] = 0.0
+    joint_limit: float | None = None
+
+
+@dataclass(frozen=True)
+class ObstacleSpec(BodySpec):
+    """A fixed obstacle (mass 0 in simulation). `name` labels it in messages."""
+
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class SimulateSpec:
+    """The drop simulation: `duration` s of simulated time, `frames` recorded evenly in it."""
+
+    duration: float = 3.0
+    frames: int = 100
+    time_step: float = 1.0 / 240.0
+    joint_damping: float = 0.0
+
+
+@dataclass(frozen=True)
+class AnalyzeSpec:
+    """Defaults for `softfix analyze` (each can be overridden on the command line).
+
+    `time_limit` is the planning budget of one run in s, `collision_tolerance` the penetration
+    depth in m below which a contact does not count as collision, `max_start_correction` the
+    largest move in m allowed to bring a recorded start within that tolerance, `resolution` the
+    edge-checking resolution as a fraction of the search space's extent.
+    """
+
+    planners: tuple[str, ...] = PLANNERS
+    runs: int = 5
+    time_limit: float = 120.0
+    seed: int = 0
+    collision_tolerance: float = 0.001
+    max_start_correction: float = 0.02
+    resolution: float = 0.005
+    probe: bool = True
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A whole scene: the object, the obstacles and the settings of each stage."""
+
+    name: str
+    object: ObjectSpec
+    obstacles: tuple[ObstacleSpec, ...]
+    gravity: float = 9.81
+    simulate: SimulateSpec = SimulateSpec()
+    analyze: AnalyzeSpec = AnalyzeSpec()
+
+    def to_dict(self) -> dict[str, Any]:
+        """A plain dict that `scene_from_dict` turns back into an equal Scene."""
+        data = asdict(self)
+        for body in [data["object"], *data["obstacles"]]:
+            for key in [k for k, v in body.items() if v is None]:
+                del body[key]
+        return _plain(data)
+
+
+def _plain(value: Any) -> Any:
+    """Tuples → lists, recursively, so the dict dumps cleanly as YAML or JSON."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate a scene YAML file; relative URDF paths resolve against its folder."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: scene config not found")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        problem = getattr(exc, "problem", None) or "malformed YAML"
+        raise ConfigError(f"{path}: malformed YAML{where}: {problem}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not a text file") from None
+    return scene_from_dict(data, path.parent.resolve(), source=str(path))
+
+
+def scene_from_dict(data: Any, base_dir: str | Path = ".", source: str = "scene") -> Scene:
+    """Validate a scene given as a dict; errors name `source` and the offending key."""
+    r = _Reader(source, Path(base_dir))
+    top = r.mapping(data, "")
+    r.known(
+        top, "", {"name", "gravity", "object", "obstacles", "simulate", "analyze"}
+    )
+    name = r.string(r.required(top, "name", ""), "name")
+    if not name.replace("_", "").replace("-", "").isalnum():
+        r.fail("name", name, "use letters, digits, '_' and '-' only (it names the run directory)")
+    gravity = r.number(top.get("gravity", 9.81), "gravity", minimum=0.0)
+    obj = r.object(r.required(top, "object", ""))
+    obstacles_raw = top.get("obstacles", [])
+    if not isinstance(obstacles_raw, list):
+        r.fail("obstacles", obstacles_raw, "expected a list of obstacles")
+    obstacles = tuple(r.obstacle(o, i) for i, o in enumerate(obstacles_raw))
+    return Scene(
+        name=name,
+        gravity=gravity,
+        object=obj,
+        obstacles=obstacles,
+        simulate=r.simulate(top.get("simulate", {})),
+        analyze=r.analyze(top.get("analyze", {})),
+    )
+
+
+class _Reader:
+    """Typed access to a config dict with error messages that name source and key."""
+
+    def __init__(self, source: str, base_dir: Path) -> None:
+        self.source = source
+        self.base_dir = base_dir
+
+    def fail(self, key: str, value: Any, why: str) -> None:
+        shown = repr(value)
+        if len(shown) > 60:
+            shown = shown[:57] + "..."
+        raise ConfigError(f"{self.source}: {key} = {shown}: {why}")
+
+    def mapping(self, value: Any, key: str) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            if key:
+                self.fail(key, value, "expected a mapping of keys to values")
+            raise ConfigError(f"{self.source}: expected a mapping of keys at the top level")
+        return value
+
+    def known(self, data: dict[str, Any], prefix: str, allowed: set[str]) -> None:
+        for key in data:
+            if key not in allowed:
+                where = f"{prefix}{key}"
+                raise ConfigError(
+                    f"{self.source}: unknown key '{where}' (allowed here: {', '.join(sorted(allowed))})"
+                )
+
+    def required(self, data: dict[str, Any], key: str, prefix: str) -> Any:
+        if key not in data:
+            raise ConfigError(f"{self.source}: missing required key '{prefix}{key}'")
+        return data[key]
+
+    def string(self, value: Any, key: str) -> str:
+        if not isinstance(value, str) or not value:
+            self.fail(key, value, "expected a non-empty string")
+        return value
+
+    def number(
+        self,
+        value: Any,
+        key: str,
+        minimum: float | None = None,
+        positive: bool = False,
+    ) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            self.fail(key, value, "expected a finite number")
+        if positive and value <= 0:
+            self.fail(key, value, "must be > 0")
+        if minimum is not None and value < minimum:
+            self.fail(key, value, f"must be >= {minimum}")
+        return float(value)
+
+    def integer(self, value: Any, key: str, minimum: int) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(key, value, "expected an integer")
+        if value < minimum:
+            self.fail(key, value, f"must be >= {minimum}")
+        return int(value)
+
+    def vector(self, value: Any, key: str, length: int | None) -> tuple[float, ...]:
+        if not isinstance(value, (list, tuple)) or (length is not None and len(value) != length):
+            want = f"a list of {length} numbers" if length is not None else "a list of numbers"
+            self.fail(key, value, f"expected {want}")
+        return tuple(self.number(v, f"{key}[{i}]") for i, v in enumerate(value))
+
+    def quaternion(self, value: Any, key: str) -> tuple[float, float, float, float]:
+        q = self.vector(value, key, 4)
+        norm = math.sqrt(sum(c * c for c in q))
+        if abs(norm - 1.0) > 1e-3:
+            self.fail(key, value, f"expected a unit quaternion [x, y, z, w] (norm is {norm:.4g})")
+        return tuple(c / norm for c in q)  # type: ignore[return-value]
+
+    def body(self, data: dict[str, Any], prefix: str) -> dict[str, Any]:
+        from .assets import ASSETS, check_params
+
+        has_asset, has_urdf = "asset" in data, "urdf" in data
+        if has_asset == has_urdf:
+            raise ConfigError(f"{self.source}: {prefix} needs exactly one of 'asset' or 'urdf'")
+        out: dict[str, Any] = {}
+        params = self.mapping(data.get("params", {}), f"{prefix}.params")
+        if has_asset:
+            asset = self.string(data["asset"], f"{prefix}.asset")
+            if asset not in ASSETS:
+                self.fail(f"{prefix}.asset", asset, f"unknown asset (built-in: {', '.join(sorted(ASSETS))})")
+            try:
+                check_params(asset, params)
+            except ValueError as exc:
+                raise ConfigError(f"{self.source}: {prefix}.params: {exc}") from None
+            out["asset"] = asset
+        else:
+            urdf = Path(self.string(data["urdf"], f"{prefix}.urdf"))
+            resolved = urdf if urdf.is_absolute() else (self.base_dir / urdf).resolve()
+            if not resolved.is_file():
+                raise ConfigError(f"{self.source}: {prefix}.urdf: file not found: {resolved}")
+            if params:
+                raise ConfigError(f"{self.source}: {prefix}.params only applies to built-in assets")
+            out["urdf"] = str(resolved)
+        out["params"] = {k: self.number(v, f"{prefix}.params.{k}") for k, v in params.items()}
+        out["position"] = self.vector(data.get("position", [0, 0, 0]), f"{prefix}.position", 3)
+        out["orientation"] = self.quaternion(
+            data.get("orientation", [0, 0, 0, 1]), f"{prefix}.orientation"
+        )
+        return out
+
+    def object(self, value: Any) -> ObjectSpec:
+        data = self.mapping(value, "object")
+        self.known(
+            data,
+            "object.",
+            {"asset", "urdf", "params", "position", "orientation", "joints", "stiffness", "joint_limit"},
+        )
+        body = self.body(data, "object")
+        stiffness_raw = data.get("stiffness", 0.0)
+        if isinstance(stiffness_raw, list):
+            stiffness: float | tuple[float, ...] = self.vector(stiffness_raw, "object.stiffness", None)
+            if any(k < 0 for k in stiffness):  # type: ignore[union-attr]
+                self.fail("object.stiffness", stiffness_raw, "must be >= 0")
+        else:
+            stiffness = self.number(stiffness_raw, "object.stiffness", minimum=0.0)
+        limit = data.get("joint_limit")
+        if limit is not None:
+            limit = self.number(limit, "object.joint_limit", positive=True)
+            if limit >= math.pi:
+                self.fail("object.joint_limit", limit, "must be < pi rad")
+        return ObjectSpec(
+            **body,
+            joints=self.vector(data.get("joints", []), "object.joints", None),
+            stiffness=stiffness,
+            joint_limit=limit,
+        )
+
+    def obstacle(self, value: Any, index: int) -> ObstacleSpec:
+        prefix = f"obstacles[{index}]"
+        data = self.mapping(value, prefix)
+        self.known(data, f"{prefix}.", {"asset", "urdf", "params", "position", "orientation", "name"})
+        body = self.body(data, prefix)
+        default_name = body.get("asset") or Path(body["urdf"]).stem
+        name = self.string(data.get("name", default_name), f"{prefix}.name")
+        return ObstacleSpec(**body, name=name)
+
+    def simulate(self, value: Any) -> SimulateSpec:
+        data = self.mapping(value, "simulate")
+        self.known(data, "simulate.", {"duration", "frames", "time_step", "joint_damping"})
+        d = SimulateSpec()
+        return SimulateSpec(
+            duration=self.number(data.get("duration", d.duration), "simulate.duration", minimum=0.0),
+            frames=self.integer(data.get("frames", d.frames), "simulate.frames", 1),
+            time_step=self.number(data.get("time_step", d.time_step), "simulate.time_step", positive=True),
+            joint_damping=self.number(
+                data.get("joint_damping", d.joint_damping), "simulate.joint_damping", minimum=0.0
+            ),
+        )
+
+    def analyze(self, value: Any) -> AnalyzeSpec:
+        data = self.mapping(value, "analyze")
+        fields = {
+            "planners", "runs", "time_limit", "seed", "collision_tolerance",
+            "max_start_correction", "resolution", "probe",
+        }  # fmt: skip
+        self.known(data, "analyze.", fields)
+        d = AnalyzeSpec()
+        planners = data.get("planners", list(d.planners))
+        if isinstance(planners, str):
+            planners = [planners]
+        if not isinstance(planners, list) or not planners:
+            self.fail("analyze.planners", planners, f"expected a list from {list(PLANNERS)}")
+        for p in planners:
+            if p not in PLANNERS:
+                self.fail("analyze.planners", p, f"unknown planner (choose from {', '.join(PLANNERS)})")
+        probe = data.get("probe", d.probe)
+        if not isinstance(probe, bool):
+            self.fail("analyze.probe", probe, "expected true or false")
+        resolution = self.number(data.get("resolution", d.resolution), "analyze.resolution", positive=True)
+        if resolution > 0.1:
+            self.fail("analyze.resolution", resolution, "must be <= 0.1 (a fraction of the space's extent)")
+        return AnalyzeSpec(
+            planners=tuple(planners),
+            runs=self.integer(data.get("runs", d.runs), "analyze.runs", 1),
+            time_limit=self.number(data.get("time_limit", d.time_limit), "analyze.time_limit", positive=True),
+            seed=self.integer(data.get("seed", d.seed), "analyze.seed", 0),
+            collision_tolerance=self.number(
+                data.get("collision_tolerance", d.collision_tolerance),
+                "analyze.collision_tolerance",
+                minimum=0.0,
+            ),
+            max_start_correction=self.number(
+                data.get("max_start_correction", d.max_start_correction),
+                "analyze.max_start_correction",
+                minimum=0.0,
+            ),
+            resolution=resolution,
+            probe=probe,
+        )

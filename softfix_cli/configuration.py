@@ -1,0 +1,122 @@
+"""Configurations ξ = (r, q, α) of an object as flat NumPy arrays, and their interpolation.
+
+A configuration is a float array `[x, y, z, qx, qy, qz, qw, α_0, …, α_{nj-1}]`: the base link's
+centre of mass r in m, its orientation q as a unit quaternion (x, y, z, w — PyBullet's order)
+and the joint angles α in rad. Batches are arrays of shape (N, 7 + nj). Interpolation follows
+OMPL's SE(3) × Rⁿ geodesic (linear in r and α, spherical-linear in q along the shorter arc),
+so that energies evaluated here lie on the same edges OMPL checks for collision.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+POSITION = slice(0, 3)
+QUATERNION = slice(3, 7)
+JOINTS = slice(7, None)
+BASE_DIMENSION = 7
+
+
+def make_configuration(
+    position: np.ndarray | list[float],
+    quaternion: np.ndarray | list[float],
+    joints: np.ndarray | list[float] = (),
+) -> np.ndarray:
+    """One configuration array from its parts (the quaternion is normalised)."""
+    q = np.asarray(quaternion, dtype=float)
+    q = q / np.linalg.norm(q)
+    return np.concatenate([np.asarray(position, dtype=float), q, np.asarray(joints, dtype=float)])
+
+
+def joint_count(config: np.ndarray) -> int:
+    """Number of joint angles in a configuration (or a batch of them)."""
+    return int(np.shape(config)[-1]) - BASE_DIMENSION
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a ⊗ b of (…, 4) quaternions in (x, y, z, w) order."""
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    return np.stack(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ],
+        axis=-1,
+    )
+
+
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate (…, 3) vectors v by (…, 4) unit quaternions q."""
+    u = q[..., :3]
+    w = q[..., 3:4]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def quat_from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Unit quaternions (…, 4) for rotations by `angle` (rad) about unit `axis` (…, 3)."""
+    half = 0.5 * np.asarray(angle, dtype=float)[..., None]
+    return np.concatenate([np.asarray(axis, dtype=float) * np.sin(half), np.cos(half)], axis=-1)
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (…, 3, 3) of unit quaternions (…, 4)."""
+    x, y, z, w = np.moveaxis(q, -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        axis=-2,
+    )
+
+
+def rotation_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """OMPL's SO(3) distance between unit quaternions: acos(|a·b|), in [0, π/2] rad."""
+    dot = np.abs(np.sum(a * b, axis=-1))
+    return np.arccos(np.clip(dot, 0.0, 1.0))
+
+
+def distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """OMPL's distance in SE(3) × Rⁿ with unit weights: |Δr| (m) + SO(3) angle + |Δα| (rad)."""
+    d = np.linalg.norm(b[..., POSITION] - a[..., POSITION], axis=-1)
+    d = d + rotation_angle(a[..., QUATERNION], b[..., QUATERNION])
+    if joint_count(a):
+        d = d + np.linalg.norm(b[..., JOINTS] - a[..., JOINTS], axis=-1)
+    return d
+
+
+def interpolate(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Configurations at fractions t ∈ [0, 1] (shape (N,)) along the geodesic from a to b.
+
+    Returns an (N, 7 + nj) array: r and α linear in t, q by slerp along the shorter arc.
+    """
+    t = np.asarray(t, dtype=float)[:, None]
+    out = a[None, :] + t * (b - a)[None, :]
+    qa, qb = a[QUATERNION], b[QUATERNION]
+    dot = float(np.dot(qa, qb))
+    if dot < 0.0:
+        qb, dot = -qb, -dot
+    theta = np.arccos(min(dot, 1.0))
+    if theta < 1e-9:
+        out[:, QUATERNION] = qa
+    else:
+        s = np.sin(theta)
+        out[:, QUATERNION] = (np.sin((1.0 - t) * theta) * qa + np.sin(t * theta) * qb) / s
+    return out
+
+
+def interpolate_path(waypoints: np.ndarray, counts: list[int] | np.ndarray) -> np.ndarray:
+    """All configurations of a piecewise-geodesic path, edge i split into counts[i] segments.
+
+    The result starts at waypoints[0], ends at waypoints[-1] and holds each waypoint once.
+    """
+    pieces = [waypoints[:1]]
+    for i, n in enumerate(counts):
+        n = max(int(n), 1)
+        pieces.append(interpolate(waypoints[i], waypoints[i + 1], np.arange(1, n + 1) / n))
+    return np.concatenate(pieces, axis=0)

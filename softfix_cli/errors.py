@@ -1,0 +1,17 @@
+"""The errors softfix reports to users as one line (the CLI prints them without a traceback)."""
+
+
+class SoftfixError(Exception):
+    """Base class: a problem with the user's input or run directory, explained in the message."""
+
+
+class ConfigError(SoftfixError):
+    """A scene config that cannot be used: bad YAML, an unknown key, a wrong value, a missing file."""
+
+
+class RunDirError(SoftfixError):
+    """A run directory that lacks what a stage needs (e.g. no frames.parquet)."""
+
+
+class StartInCollisionError(SoftfixError):
+    """A start configuration that penetrates an obstacle deeper than a simulation explains."""

@@ -1,0 +1,72 @@
+"""The frames table: one row per recorded configuration ξᵢ of a simulated manipulation.
+
+Columns: `frame`, `time` (s), `x`, `y`, `z` (m, base centre of mass), `qx`, `qy`, `qz`, `qw`
+(base orientation), `joint_0` … `joint_{n-1}` (rad) and `energy_gravitational`,
+`energy_elastic`, `energy_total` (J).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .energy import EnergyModel
+from .errors import RunDirError
+
+BASE_COLUMNS = ["x", "y", "z", "qx", "qy", "qz", "qw"]
+ENERGY_COLUMNS = ["energy_gravitational", "energy_elastic", "energy_total"]
+
+
+def joint_columns(n: int) -> list[str]:
+    """Names of the joint-angle columns for n joints."""
+    return [f"joint_{i}" for i in range(n)]
+
+
+def frames_table(times: np.ndarray, configs: np.ndarray, energy: EnergyModel) -> pd.DataFrame:
+    """Build the frames table from frame times (s) and configurations (N, 7 + nj)."""
+    nj = configs.shape[1] - len(BASE_COLUMNS)
+    data = {"frame": np.arange(len(times), dtype=np.int64), "time": np.asarray(times, dtype=float)}
+    for i, name in enumerate(BASE_COLUMNS + joint_columns(nj)):
+        data[name] = configs[:, i]
+    data.update(energy.parts(configs))
+    return pd.DataFrame(data)
+
+
+def frame_configurations(frames: pd.DataFrame) -> np.ndarray:
+    """The configurations (N, 7 + nj) stored in a frames table, in row order."""
+    nj = sum(1 for c in frames.columns if c.startswith("joint_"))
+    cols = BASE_COLUMNS + joint_columns(nj)
+    missing = [c for c in cols if c not in frames.columns]
+    if missing:
+        raise RunDirError(f"frames table lacks columns {missing}")
+    return frames[cols].to_numpy(dtype=float)
+
+
+def select_frames(spec: str | None, available: list[int]) -> list[int]:
+    """Frame numbers chosen by a spec: None/'all', '7', '0,5,9', '10-20', 'last' (or mixes).
+
+    Raises ValueError naming the part of the spec that is malformed or out of range.
+    """
+    if spec is None or spec.strip() in ("", "all"):
+        return list(available)
+    have = set(available)
+    chosen: list[int] = []
+    for part in spec.split(","):
+        part = part.strip()
+        if part == "last":
+            picks = [max(available)]
+        elif "-" in part:
+            lo_s, _, hi_s = part.partition("-")
+            if not (lo_s.isdigit() and hi_s.isdigit()) or int(lo_s) > int(hi_s):
+                raise ValueError(f"'{part}' is not a range like 10-20")
+            picks = [f for f in range(int(lo_s), int(hi_s) + 1) if f in have]
+            if not picks:
+                raise ValueError(f"range '{part}' holds no recorded frame (frames are 0-{max(available)})")
+        elif part.isdigit():
+            picks = [int(part)]
+            if picks[0] not in have:
+                raise ValueError(f"frame {part} does not exist (frames are 0-{max(available)})")
+        else:
+            raise ValueError(f"'{part}' is not a frame number, a range like 10-20, or 'last'")
+        chosen += [f for f in picks if f not in chosen]
+    return sorted(chosen)

@@ -1,0 +1,62 @@
+"""The max-energy path cost: a path costs max over its states of E − E(ξ_s) (combine = max).
+
+Edge cost is the maximum over the edge's interpolated states, at the same segment count the
+motion validator uses — not only its endpoints, which could hide an energy bump. For a rigid
+object E = m g z is affine along every edge (z interpolates linearly), so the endpoint maximum
+is that maximum exactly and is used as such. The heuristic E(ξ₂) − E(ξ_s) is admissible: any
+path through ξ₂ costs at least that.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from ompl import base as ob
+
+from ..configuration import interpolate
+from ..energy import EnergyModel
+from .space import EscapeSpace
+
+
+class MaxEnergyObjective(ob.OptimizationObjective):
+    """OMPL objective whose cost is the peak energy rise above the start, in J."""
+
+    def __init__(self, space: EscapeSpace, energy: EnergyModel, start_energy: float) -> None:
+        super().__init__(space.si)
+        self.space = space
+        self.energy = energy
+        self.start_energy = start_energy
+        self.setCostThreshold(ob.Cost(-math.inf))  # never stop early as "good enough"
+        if energy.is_rigid:
+            weight = energy.gravity * energy.chain.total_mass
+            offset = start_energy
+            height = space.read_height
+            self.rise = lambda s: weight * height(s) - offset
+            self.edge_rise = lambda a, b: max(weight * height(a), weight * height(b)) - offset
+        else:
+            self.rise = self._rise
+            self.edge_rise = self._edge_rise
+
+    def _rise(self, state: ob.State) -> float:
+        return self.energy.total_one(self.space.read(state)) - self.start_energy
+
+    def _edge_rise(self, a: ob.State, b: ob.State) -> float:
+        n = max(1, self.space.space.validSegmentCount(a, b))
+        states = interpolate(self.space.read(a), self.space.read(b), np.arange(n + 1) / n)
+        return float(np.max(self.energy.total(states))) - self.start_energy
+
+    def stateCost(self, state: ob.State) -> ob.Cost:  # noqa: N802 (OMPL's names)
+        return ob.Cost(self.rise(state))
+
+    def motionCost(self, a: ob.State, b: ob.State) -> ob.Cost:  # noqa: N802
+        return ob.Cost(self.edge_rise(a, b))
+
+    def combineCosts(self, c1: ob.Cost, c2: ob.Cost) -> ob.Cost:  # noqa: N802
+        return c1 if c1.value() >= c2.value() else c2
+
+    def identityCost(self) -> ob.Cost:  # noqa: N802
+        return ob.Cost(0.0)
+
+    def motionCostHeuristic(self, a: ob.State, b: ob.State) -> ob.Cost:  # noqa: N802
+        return ob.Cost(self.rise(b))

@@ -1,0 +1,77 @@
+"""OMPL's SE(3) × Rⁿ state space for an escape problem, and state ⇄ array conversion.
+
+A rigid object plans in SE(3); an articulated one in the compound SE(3) × Rⁿ with the joint
+bounds. `EscapeSpace.read` / `write` convert between OMPL states and configuration arrays
+(see `softfix_cli.configuration`); `read_height` reads just the base height, the cheapest
+thing a callback can ask for.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from ompl import base as ob
+
+from .problem import EscapeProblem
+
+
+class EscapeSpace:
+    """The state space, its SpaceInformation, and fast accessors for states."""
+
+    def __init__(self, problem: EscapeProblem) -> None:
+        self.dof = problem.world.chain.dof_count
+        se3 = ob.SE3StateSpace()
+        bounds = ob.RealVectorBounds(3)
+        for i in range(3):
+            bounds.setLow(i, float(problem.lower[i]))
+            bounds.setHigh(i, float(problem.upper[i]))
+        se3.setBounds(bounds)
+        if self.dof:
+            joints = ob.RealVectorStateSpace(self.dof)
+            jb = ob.RealVectorBounds(self.dof)
+            for i in range(self.dof):
+                jb.setLow(i, float(problem.joint_lower[i]))
+                jb.setHigh(i, float(problem.joint_upper[i]))
+            joints.setBounds(jb)
+            self.space = ob.CompoundStateSpace()
+            self.space.addSubspace(se3, 1.0)
+            self.space.addSubspace(joints, 1.0)
+        else:
+            self.space = se3
+        self._se3 = (lambda s: s[0]) if self.dof else (lambda s: s)
+        self.si = ob.SpaceInformation(self.space)
+        self.si.setStateValidityCheckingResolution(problem.resolution)
+
+    def read(self, state: ob.State) -> np.ndarray:
+        """The configuration array of an OMPL state."""
+        base = self._se3(state)
+        r = base.rotation()
+        values = [base.getX(), base.getY(), base.getZ(), r.x, r.y, r.z, r.w]
+        if self.dof:
+            joints = state[1]
+            values += [joints[i] for i in range(self.dof)]
+        return np.array(values)
+
+    def read_height(self, state: ob.State) -> float:
+        """The base's z coordinate (m) of an OMPL state."""
+        return self._se3(state).getZ()
+
+    def write(self, state: ob.State, config: np.ndarray) -> None:
+        """Set an OMPL state to a configuration array."""
+        base = self._se3(state)
+        base.setXYZ(float(config[0]), float(config[1]), float(config[2]))
+        r = base.rotation()
+        r.x, r.y, r.z, r.w = (float(v) for v in config[3:7])
+        if self.dof:
+            joints = state[1]
+            for i in range(self.dof):
+                joints[i] = float(config[7 + i])
+
+    def state(self, config: np.ndarray) -> ob.State:
+        """A new OMPL state holding `config` (freed by the garbage collector)."""
+        s = self.si.allocState()
+        self.write(s, config)
+        return s
+
+    def segment_counts(self, states: list[ob.State]) -> list[int]:
+        """OMPL's number of checked segments on each edge of a path of states."""
+        return [max(1, self.space.validSegmentCount(a, b)) for a, b in zip(states, states[1:])]

@@ -1,0 +1,133 @@
+"""The run directory: the files one scene's stages write and read, written atomically.
+
+```
+runs/<scene name>/
+  scene.yaml            the scene config as simulated (a readable copy)
+  frames.parquet        simulate → one row per frame; the scene travels in its metadata
+  escape.parquet        analyze  → one row per (frame, planner, run)
+  convergence.parquet   analyze  → best upper bound over time per run
+  paths.parquet         analyze  → the waypoints of every escape path found
+  report/               report   → figures and index.html
+```
+Every table carries JSON metadata under the key `softfix` (scene, settings, versions).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import yaml
+
+from .config import Scene, scene_from_dict
+from .errors import ConfigError, RunDirError
+
+RUNS_ROOT = Path("runs")
+META_KEY = b"softfix"
+
+
+@dataclass(frozen=True)
+class RunDir:
+    """Paths inside one run directory."""
+
+    path: Path
+
+    @property
+    def scene_yaml(self) -> Path:
+        return self.path / "scene.yaml"
+
+    @property
+    def frames(self) -> Path:
+        return self.path / "frames.parquet"
+
+    @property
+    def escape(self) -> Path:
+        return self.path / "escape.parquet"
+
+    @property
+    def convergence(self) -> Path:
+        return self.path / "convergence.parquet"
+
+    @property
+    def paths(self) -> Path:
+        return self.path / "paths.parquet"
+
+    @property
+    def report(self) -> Path:
+        return self.path / "report"
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write `data` to `path` through a temporary file and a rename (never half a file)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_table(df: pd.DataFrame, path: Path, meta: dict[str, Any]) -> None:
+    """Write a DataFrame as Parquet with JSON metadata, atomically."""
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    schema_meta = dict(table.schema.metadata or {})
+    schema_meta[META_KEY] = json.dumps(meta).encode()
+    table = table.replace_schema_metadata(schema_meta)
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    atomic_write_bytes(path, sink.getvalue().to_pybytes())
+
+
+def read_table(path: Path, what: str) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """Read a Parquet table and its softfix metadata; RunDirError if it is missing or unreadable."""
+    if not path.is_file():
+        raise RunDirError(f"{path.parent}: no {path.name} ({what})")
+    try:
+        table = pq.read_table(path)
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise RunDirError(f"{path}: not a readable Parquet file ({exc})") from None
+    raw = (table.schema.metadata or {}).get(META_KEY)
+    meta = json.loads(raw) if raw else {}
+    return table.to_pandas(), meta
+
+
+def write_frames(run: RunDir, frames: pd.DataFrame, scene: Scene, extra: dict[str, Any]) -> None:
+    """Store the frames table with the scene inside it, plus a readable scene.yaml."""
+    meta = {"scene": scene.to_dict(), **extra}
+    atomic_write_bytes(run.scene_yaml, yaml.safe_dump(scene.to_dict(), sort_keys=False).encode())
+    write_table(frames, run.frames, meta)
+
+
+def read_frames(run: RunDir) -> tuple[pd.DataFrame, Scene, dict[str, Any]]:
+    """The frames table, the scene it was simulated from, and the table's metadata."""
+    frames, meta = read_table(run.frames, "run `softfix simulate SCENE.yaml` first")
+    if "scene" not in meta:
+        raise RunDirError(f"{run.frames}: no scene in its metadata (not written by softfix simulate?)")
+    try:
+        scene = scene_from_dict(meta["scene"], run.path, source=str(run.frames))
+    except ConfigError as exc:
+        raise RunDirError(str(exc)) from None
+    return frames, scene, meta
+
+
+def resolve_run(run: str | Path | None, root: Path = RUNS_ROOT) -> RunDir:
+    """The run directory given, or the most recently written one under `root`."""
+    if run is not None:
+        path = Path(run)
+        if not path.is_dir():
+            raise RunDirError(f"{path}: run directory not found")
+        return RunDir(path)
+    candidates = [p.parent for p in root.glob("*/frames.parquet")] if root.is_dir() else []
+    if not candidates:
+        raise RunDirError(f"no run directory under {root}/ (run `softfix simulate SCENE.yaml` first, or pass --run)")
+    return RunDir(max(candidates, key=lambda p: (p / "frames.parquet").stat().st_mtime))

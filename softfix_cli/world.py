@@ -1,0 +1,233 @@
+"""The PyBullet world of one process: the object and the obstacles, and "is ξ in collision?".
+
+This is the only module that talks to PyBullet for collision checking (the drop simulation in
+`simulate.py` steps the same world). A configuration is in collision when the object penetrates
+an obstacle — or itself, between links that are not parent and child — deeper than the
+collision tolerance (m). We use `getClosestPoints(…, distance=0)`, which needs no simulation
+step and reports signed distances; all built-in geometry is primitive shapes, which carry no
+hidden collision margin.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+
+from .assets import asset_urdf
+from .config import BodySpec, Scene
+from .configuration import JOINTS, POSITION, QUATERNION, make_configuration
+from .energy import EnergyModel
+from .errors import ConfigError
+from .kinematics import Chain
+
+REVOLUTE, FIXED = pb.JOINT_REVOLUTE, pb.JOINT_FIXED
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A penetration: `depth` > 0 in m, unit `normal` pointing from the obstacle into the object."""
+
+    depth: float
+    normal: np.ndarray
+    obstacle: str
+
+
+class World:
+    """A PyBullet DIRECT client holding one scene's object and obstacles.
+
+    `tolerance` (m) is the penetration depth that still counts as free. Create one World per
+    process and reuse it: loading costs milliseconds, a check microseconds.
+    """
+
+    def __init__(self, scene: Scene, tolerance: float = 0.001) -> None:
+        self.scene = scene
+        self.tolerance = float(tolerance)
+        self.client = pb.connect(pb.DIRECT)
+        self._tmp = tempfile.TemporaryDirectory(prefix="softfix-assets-")
+        pb.setGravity(0.0, 0.0, -scene.gravity, physicsClientId=self.client)
+        self.obstacle_names = [o.name for o in scene.obstacles]
+        self.obstacles = [
+            self._load(o, f"obstacles[{i}]", fixed=True) for i, o in enumerate(scene.obstacles)
+        ]
+        self.body = self._load(scene.object, "object", fixed=False)
+        self.chain = chain_from_body(self.body, self.client, scene.object.joint_limit)
+        self.dof_joints = [j for j in range(pb.getNumJoints(self.body, physicsClientId=self.client))
+                            if pb.getJointInfo(self.body, j, physicsClientId=self.client)[2] == REVOLUTE]
+        if scene.object.joint_limit is not None:
+            for j in self.dof_joints:
+                pb.changeDynamics(self.body, j, jointLowerLimit=-scene.object.joint_limit,
+                                  jointUpperLimit=scene.object.joint_limit, physicsClientId=self.client)
+        try:
+            self.energy = EnergyModel.build(self.chain, scene.gravity, scene.object.stiffness)
+        except ValueError as exc:
+            raise ConfigError(f"object.stiffness: {exc}") from None
+        self._self_pairs = self._non_adjacent_link_pairs()
+
+    # ---- loading -------------------------------------------------------------------------
+    def _load(self, spec: BodySpec, key: str, fixed: bool) -> int:
+        if spec.asset is not None:
+            path = Path(self._tmp.name) / f"{key.replace('[', '_').replace(']', '')}_{spec.asset}.urdf"
+            path.write_text(asset_urdf(spec.asset, dict(spec.params)))
+        else:
+            path = Path(spec.urdf)
+        flags = pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
+        try:
+            body = pb.loadURDF(str(path), basePosition=spec.position, baseOrientation=spec.orientation,
+                               useFixedBase=fixed, flags=flags, physicsClientId=self.client)
+        except pb.error:
+            raise ConfigError(f"{key}: PyBullet could not load URDF {path}") from None
+        return body
+
+    def _non_adjacent_link_pairs(self) -> list[tuple[int, int]]:
+        """Link index pairs (PyBullet numbering, base = −1) that are not parent and child."""
+        parent = {j: int(self.chain.parent[j]) - 1 for j in range(self.chain.link_count - 1)}
+        links = [-1, *parent]
+        return [(a, b) for i, a in enumerate(links) for b in links[i + 1:]
+                if parent.get(b) != a and parent.get(a) != b]
+
+    def close(self) -> None:
+        """Disconnect from PyBullet and delete generated asset files."""
+        if self.client >= 0:
+            pb.disconnect(physicsClientId=self.client)
+            self.client = -1
+        self._tmp.cleanup()
+
+    # ---- placing -------------------------------------------------------------------------
+    def start_configuration(self) -> np.ndarray:
+        """The configuration the scene config gives for the object."""
+        spec = self.scene.object
+        joints = np.zeros(self.chain.dof_count)
+        if spec.joints:
+            if len(spec.joints) != self.chain.dof_count:
+                raise ConfigError(
+                    f"object.joints: {len(spec.joints)} angles given, the object has {self.chain.dof_count} joints"
+                )
+            joints = np.asarray(spec.joints, dtype=float)
+            lo, hi = self.chain.lower, self.chain.upper
+            bad = np.flatnonzero((joints < lo - 1e-9) | (joints > hi + 1e-9))
+            if bad.size:
+                j = int(bad[0])
+                raise ConfigError(f"object.joints[{j}] = {joints[j]}: outside the joint limits [{lo[j]:.4g}, {hi[j]:.4g}] rad")
+        return make_configuration(spec.position, spec.orientation, joints)
+
+    def set_configuration(self, config: np.ndarray) -> None:
+        """Place the object at configuration ξ (base centre of mass, orientation, joint angles)."""
+        pb.resetBasePositionAndOrientation(self.body, config[POSITION], config[QUATERNION],
+                                           physicsClientId=self.client)
+        if self.dof_joints:
+            pb.resetJointStatesMultiDof(self.body, self.dof_joints, [[a] for a in config[JOINTS]],
+                                        physicsClientId=self.client)
+
+    def get_configuration(self) -> np.ndarray:
+        """The object's current configuration in the (simulated) world."""
+        pos, orn = pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+        joints = [s[0] for s in pb.getJointStates(self.body, self.dof_joints, physicsClientId=self.client)] \
+            if self.dof_joints else []
+        return make_configuration(pos, orn, joints)
+
+    # ---- checking ------------------------------------------------------------------------
+    def in_collision(self, config: np.ndarray) -> bool:
+        """True when ξ penetrates an obstacle (or the object itself) deeper than the tolerance."""
+        self.set_configuration(config)
+        return self._placed_in_collision()
+
+    def _placed_in_collision(self) -> bool:
+        limit = -self.tolerance
+        for obstacle in self.obstacles:
+            for c in pb.getClosestPoints(self.body, obstacle, 0.0, physicsClientId=self.client):
+                if c[8] < limit:
+                    return True
+        for a, b in self._self_pairs:
+            for c in pb.getClosestPoints(self.body, self.body, 0.0, a, b, physicsClientId=self.client):
+                if c[8] < limit:
+                    return True
+        return False
+
+    def penetrations(self, config: np.ndarray) -> list[Contact]:
+        """All contacts deeper than the tolerance between the object at ξ and the obstacles."""
+        self.set_configuration(config)
+        out = []
+        for name, obstacle in zip(self.obstacle_names, self.obstacles):
+            for c in pb.getClosestPoints(self.body, obstacle, 0.0, physicsClientId=self.client):
+                if c[8] < -self.tolerance:
+                    out.append(Contact(depth=-c[8], normal=np.asarray(c[7]), obstacle=name))
+        return out
+
+    # ---- extents -------------------------------------------------------------------------
+    def obstacle_aabb(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned bounds (lower, upper corner, m) of all obstacles together."""
+        lows, highs = [], []
+        for body in self.obstacles:
+            for link in range(-1, pb.getNumJoints(body, physicsClientId=self.client)):
+                lo, hi = pb.getAABB(body, link, physicsClientId=self.client)
+                lows.append(lo)
+                highs.append(hi)
+        if not lows:
+            return np.zeros(3), np.zeros(3)
+        return np.min(lows, axis=0), np.max(highs, axis=0)
+
+    def object_radius(self) -> float:
+        """Radius (m) of a ball about the base centre of mass that holds the object at α = 0."""
+        origin = make_configuration([0.0, 0.0, 0.0], [0, 0, 0, 1], np.zeros(self.chain.dof_count))
+        self.set_configuration(origin)
+        corners = []
+        for link in range(-1, pb.getNumJoints(self.body, physicsClientId=self.client)):
+            lo, hi = pb.getAABB(self.body, link, physicsClientId=self.client)
+            corners += [lo, hi]
+        corners = np.asarray(corners)
+        return float(np.max(np.linalg.norm(np.abs(corners), axis=1)))
+
+
+def chain_from_body(body: int, client: int, joint_limit: float | None = None) -> Chain:
+    """Read masses, joint tree and frames of a loaded PyBullet body into a `Chain`.
+
+    Revolute joints become degrees of freedom (in joint order), fixed joints rigid links;
+    any other joint type is a ConfigError. `joint_limit` (rad) overrides the URDF limits.
+    """
+    n = pb.getNumJoints(body, physicsClientId=client)
+    masses = [pb.getDynamicsInfo(body, -1, physicsClientId=client)[0]]
+    names = ["base"]
+    parent, opos, oorn, axis, dof, cpos, corn, lower, upper = ([] for _ in range(9))
+    for j in range(n):
+        info = pb.getJointInfo(body, j, physicsClientId=client)
+        dyn = pb.getDynamicsInfo(body, j, physicsClientId=client)
+        if info[2] not in (REVOLUTE, FIXED):
+            raise ConfigError(f"object: joint '{info[1].decode()}' is not revolute or fixed (unsupported)")
+        masses.append(dyn[0])
+        names.append(info[12].decode())
+        parent.append(info[16] + 1)
+        opos.append(info[14])
+        oorn.append(info[15])
+        axis.append(info[13])
+        cpos.append(dyn[3])
+        corn.append(dyn[4])
+        if info[2] == REVOLUTE:
+            dof.append(len(lower))
+            lo, hi = (info[8], info[9]) if joint_limit is None else (-joint_limit, joint_limit)
+            if not lo < hi:
+                raise ConfigError(f"object: joint '{info[1].decode()}' has no finite limits; set object.joint_limit")
+            lower.append(lo)
+            upper.append(hi)
+        else:
+            dof.append(-1)
+
+    def arr(values: list, width: int) -> np.ndarray:
+        return np.asarray(values, dtype=float).reshape(-1, width)
+
+    return Chain(
+        masses=np.asarray(masses, dtype=float),
+        parent=np.asarray(parent, dtype=int),
+        origin_position=arr(opos, 3),
+        origin_orientation=arr(oorn, 4),
+        axis=arr(axis, 3),
+        dof=np.asarray(dof, dtype=int),
+        com_position=arr(cpos, 3),
+        com_orientation=arr(corn, 4),
+        lower=np.asarray(lower, dtype=float),
+        upper=np.asarray(upper, dtype=float),
+        link_names=tuple(names),
+    )
