@@ -1,0 +1,244 @@
+"""Analysis: every selected frame × planner × run becomes a task, run in parallel with joblib.
+
+Each task rebuilds the frame's escape problem in its worker process (one PyBullet world per
+process, cached) and returns plain rows; the parent writes `escape.parquet`,
+`convergence.parquet` and `paths.parquet`. Rows of frames and planners not analysed this time
+are kept from earlier analyses, so analysing a few frames again loses nothing.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from joblib import Parallel, delayed
+
+from . import __version__
+from .config import PLANNERS, Scene
+from .errors import SoftfixError
+from .frames import BASE_COLUMNS, frame_configurations, joint_columns, select_frames
+from .rundir import RunDir, read_frames, read_table, write_table
+
+
+@dataclass(frozen=True)
+class AnalyzeSettings:
+    """How to analyse a run: planners, runs per frame and planner, budget per run (s), seed,
+    collision tolerance (m), largest start correction (m), edge resolution, probe on/off."""
+
+    planners: tuple[str, ...]
+    runs: int
+    time_limit: float
+    seed: int
+    collision_tolerance: float
+    max_start_correction: float
+    resolution: float
+    probe: bool
+
+    @staticmethod
+    def from_scene(scene: Scene, **overrides: Any) -> AnalyzeSettings:
+        """The scene's `analyze:` defaults with the given (non-None) overrides applied."""
+        a = scene.analyze
+        settings = AnalyzeSettings(
+            planners=a.planners, runs=a.runs, time_limit=a.time_limit, seed=a.seed,
+            collision_tolerance=a.collision_tolerance, max_start_correction=a.max_start_correction,
+            resolution=a.resolution, probe=a.probe,
+        )  # fmt: skip
+        settings = replace(settings, **{k: v for k, v in overrides.items() if v is not None})
+        for p in settings.planners:
+            if p not in PLANNERS:
+                raise SoftfixError(f"unknown planner '{p}' (choose from {', '.join(PLANNERS)} or all)")
+        if settings.runs < 1 or settings.time_limit <= 0:
+            raise SoftfixError("--runs must be >= 1 and --time-limit > 0 s")
+        return settings
+
+
+@dataclass(frozen=True)
+class Task:
+    """One planner run: frame number, planner name, run index and its OMPL seed."""
+
+    frame: int
+    planner: str
+    run: int
+    seed: int
+
+
+def task_seed(base_seed: int, frame: int, run: int) -> int:
+    """A seed in [1, 2³¹) for (frame, run), shared by both planners so they are paired."""
+    state = np.random.SeedSequence([base_seed, frame, run]).generate_state(1)[0]
+    return int(state % (2**31 - 2)) + 1
+
+
+def make_tasks(frames: list[int], settings: AnalyzeSettings) -> list[Task]:
+    """All tasks, frame-major, in a deterministic order."""
+    return [
+        Task(f, p, r, task_seed(settings.seed, f, r))
+        for f in frames
+        for p in settings.planners
+        for r in range(settings.runs)
+    ]
+
+
+_WORLDS: dict[str, Any] = {}
+
+
+def _world(scene: Scene, tolerance: float):  # noqa: ANN202 (World, imported lazily)
+    """This process's PyBullet world for the scene (created once per process)."""
+    from .world import World
+
+    key = json.dumps([scene.to_dict(), tolerance], sort_keys=True)
+    if key not in _WORLDS:
+        for old in _WORLDS.values():
+            old.close()
+        _WORLDS.clear()
+        _WORLDS[key] = World(scene, tolerance=tolerance)
+    return _WORLDS[key]
+
+
+def run_task(scene: Scene, start: np.ndarray, task: Task, settings: AnalyzeSettings) -> dict[str, Any]:
+    """Run one task in this process; returns its escape row, convergence rows and path rows."""
+    from .planning import build_problem, run_planner
+
+    world = _world(scene, settings.collision_tolerance)
+    problem = build_problem(world, start, settings.resolution, settings.max_start_correction)
+    result = run_planner(problem, task.planner, task.seed, settings.time_limit, probe=settings.probe)
+    key = {"frame": task.frame, "planner": task.planner, "run": task.run}
+    escape = {
+        **key,
+        "seed": task.seed,
+        "start_energy": result.start_energy,
+        "escape_energy": result.escape_energy,
+        "found": result.found,
+        "time_to_first_solution": result.time_to_first_solution,
+        "time_used": result.time_used,
+        "iterations": result.iterations,
+        "validity_checks": result.validity_checks,
+        "improvements": result.improvements,
+        "probe_energy": result.probe_energy,
+        "start_shift": problem.start_shift,
+        "time_limit": settings.time_limit,
+        "collision_tolerance": settings.collision_tolerance,
+    }
+    convergence = [{**key, "time": t, "escape_energy": e} for t, e in result.trace]
+    paths: list[dict[str, Any]] = []
+    if result.path is not None:
+        names = BASE_COLUMNS + joint_columns(result.path.shape[1] - len(BASE_COLUMNS))
+        energies = world.energy.total(result.path)
+        for i, (config, energy) in enumerate(zip(result.path, energies)):
+            paths.append({**key, "kind": "waypoint", "index": i, **dict(zip(names, config)), "energy": energy})
+        crit = result.critical
+        paths.append({**key, "kind": "critical", "index": -1, **dict(zip(names, crit)),
+                      "energy": float(world.energy.total(crit[None])[0])})
+    return {"escape": escape, "convergence": convergence, "paths": paths}
+
+
+def check_starts(scene: Scene, configs: dict[int, np.ndarray], settings: AnalyzeSettings) -> None:
+    """Fail early, naming the frame, if a start is deeper in collision than a simulation explains."""
+    from .planning.problem import resolve_start
+
+    world = _world(scene, settings.collision_tolerance)
+    for frame, config in configs.items():
+        try:
+            resolve_start(world, config, settings.max_start_correction)
+        except SoftfixError as exc:
+            raise type(exc)(f"frame {frame}: {exc}") from None
+
+
+def _merge(run: RunDir, path_attr: str, new: pd.DataFrame, done: set[tuple[int, str]]) -> pd.DataFrame:
+    """New rows plus the earlier rows of (frame, planner) pairs not redone now."""
+    path = getattr(run, path_attr)
+    if not path.is_file():
+        return new
+    old, _ = read_table(path, "")
+    if old.empty:
+        return new
+    keep = ~pd.Series([(f, p) in done for f, p in zip(old["frame"], old["planner"])], index=old.index)
+    return pd.concat([old[keep], new], ignore_index=True) if not new.empty else old[keep]
+
+
+def analyze_run(
+    run: RunDir,
+    settings: AnalyzeSettings | None = None,
+    frames: str | None = None,
+    jobs: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    **overrides: Any,
+) -> pd.DataFrame:
+    """Estimate escape energies for the selected frames of a run; returns the escape table.
+
+    `frames` is a spec like '7', '0,5,9', '10-20' or 'last' (None: all); `jobs` the number of
+    worker processes (None: all cores); `progress(done, total)` is called after each task.
+    """
+    table, scene, _ = read_frames(run)
+    if settings is None:
+        settings = AnalyzeSettings.from_scene(scene, **overrides)
+    try:
+        chosen = select_frames(frames, [int(f) for f in table["frame"]])
+    except ValueError as exc:
+        raise SoftfixError(f"--frames {frames}: {exc}") from None
+    configs_all = frame_configurations(table)
+    index = {int(f): i for i, f in enumerate(table["frame"])}
+    configs = {f: configs_all[index[f]] for f in chosen}
+    check_starts(scene, configs, settings)
+    tasks = make_tasks(chosen, settings)
+    n_jobs = jobs if jobs is not None else (os.cpu_count() or 1)
+    if n_jobs < 1:
+        raise SoftfixError(f"--jobs {jobs}: must be >= 1")
+    calls = (delayed(run_task)(scene, configs[t.frame], t, settings) for t in tasks)
+    outputs = []
+    if n_jobs == 1 or len(tasks) == 1:
+        results = (run_task(scene, configs[t.frame], t, settings) for t in tasks)
+    else:
+        results = Parallel(n_jobs=min(n_jobs, len(tasks)), return_as="generator_unordered")(calls)
+    for out in results:
+        outputs.append(out)
+        if progress:
+            progress(len(outputs), len(tasks))
+    order = ["frame", "planner", "run"]
+    escape = pd.DataFrame([o["escape"] for o in outputs]).sort_values(order, ignore_index=True)
+    convergence = pd.DataFrame(
+        [row for o in outputs for row in o["convergence"]], columns=[*order, "time", "escape_energy"]
+    )
+    path_rows = [row for o in outputs for row in o["paths"]]
+    paths = pd.DataFrame(path_rows) if path_rows else pd.DataFrame(columns=[*order, "kind", "index", "energy"])
+    done = {(t.frame, t.planner) for t in tasks}
+    meta = {
+        "settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(settings).items()},
+        "softfix_version": __version__,
+        "versions": _versions(),
+    }
+    escape = _merge(run, "escape", escape, done).sort_values(order, ignore_index=True)
+    write_table(escape, run.escape, meta)
+    write_table(_merge(run, "convergence", convergence, done), run.convergence, meta)
+    write_table(_merge(run, "paths", paths, done), run.paths, meta)
+    return escape
+
+
+def _versions() -> dict[str, str]:
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {}
+    for pkg in ("ompl", "pybullet", "numpy"):
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:
+            out[pkg] = "unknown"
+    return out
+
+
+def summarize(escape: pd.DataFrame) -> pd.DataFrame:
+    """Per frame and planner: mean and std of the finite escape energies (J) and runs found."""
+    rows = []
+    for (frame, planner), g in escape.groupby(["frame", "planner"], sort=True):
+        finite = g["escape_energy"][np.isfinite(g["escape_energy"])]
+        rows.append({
+            "frame": frame, "planner": planner, "runs": len(g), "found": int(len(finite)),
+            "escape_mean": float(finite.mean()) if len(finite) else math.inf,
+            "escape_std": float(finite.std(ddof=0)) if len(finite) else math.nan,
+        })  # fmt: skip
+    return pd.DataFrame(rows)

@@ -1,0 +1,172 @@
+"""The `softfix` command: a thin Typer layer over simulate_scene, analyze_run and write_report.
+
+Errors in the user's input end the command with a one-line message and exit code 1.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from . import __version__
+from .errors import SoftfixError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="Escape energies of soft fixtures: how much energy would it take for an object to escape "
+    "the grip it is in? Pipeline: simulate SCENE.yaml → analyze → report. All quantities in SI units "
+    "(m, kg, s, J, rad).",
+)
+
+
+def _fail(message: str) -> None:
+    typer.echo(f"softfix: error: {message}", err=True)
+    raise typer.Exit(1)
+
+
+def user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """Turn SoftfixError into a one-line message and exit code 1 (no traceback)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except SoftfixError as exc:
+            _fail(str(exc))
+        except KeyboardInterrupt:
+            typer.echo("softfix: interrupted", err=True)
+            raise typer.Exit(130) from None
+
+    return wrapper
+
+
+@app.command()
+@user_errors
+def simulate(
+    scene: Path = typer.Argument(..., help="Scene config (YAML)."),
+    out: Path = typer.Option(None, "--out", help="Run directory to write [default: runs/<scene name>]."),
+    frames: int = typer.Option(None, "--frames", min=1, help="Number of frames to record (overrides simulate.frames)."),
+    duration: float = typer.Option(
+        None, "--duration", min=0.0, help="Simulated time in s (overrides simulate.duration; 0: the start only)."
+    ),
+) -> None:
+    """Drop the object onto the obstacles in PyBullet and record frames to DIR/frames.parquet.
+
+    Example: softfix simulate configs/ring_hook.yaml --frames 20
+    """
+    from dataclasses import replace
+
+    from .config import load_scene
+    from .simulate import frame_steps, simulate_scene
+
+    spec = load_scene(scene)
+    changes = {k: v for k, v in {"frames": frames, "duration": duration}.items() if v is not None}
+    spec = replace(spec, simulate=replace(spec.simulate, **changes))
+    total = len(frame_steps(spec.simulate.duration, spec.simulate.frames, spec.simulate.time_step))
+    with typer.progressbar(length=total, label="simulating", file=sys.stderr) as bar:
+        run = simulate_scene(spec, out, progress=bar.update)
+    typer.echo(f"wrote {run.frames} ({total} frames)")
+
+
+@app.command()
+@user_errors
+def analyze(
+    run: Path = typer.Option(None, "--run", help="Run directory [default: the most recently simulated under runs/]."),
+    planner: str = typer.Option(None, "--planner", help="bitstar, incremental or all [default: the scene's analyze.planners]."),
+    runs: int = typer.Option(None, "--runs", help="Independent seeded runs per frame and planner [default: analyze.runs]."),
+    time_limit: float = typer.Option(None, "--time-limit", help="Planning budget per run in s [default: analyze.time_limit]."),
+    frames: str = typer.Option(None, "--frames", help="Frames to analyse: 7, 0,5,9, 10-20 or last [default: all]."),
+    jobs: int = typer.Option(None, "--jobs", help="Worker processes [default: all cores]."),
+    seed: int = typer.Option(None, "--seed", help="Base seed; each (frame, run) derives its own [default: analyze.seed]."),
+    probe: bool = typer.Option(
+        None, "--probe/--no-probe", help="Try the trivial sideways-then-down escapes first [default: analyze.probe]."
+    ),
+    tolerance: float = typer.Option(
+        None, "--tolerance", help="Collision tolerance: penetration depth in m that still counts as free."
+    ),
+) -> None:
+    """Estimate an escape-energy upper bound (J) for every frame with BIT* and/or the incremental RRT.
+
+    Writes DIR/escape.parquet, DIR/convergence.parquet and DIR/paths.parquet.
+    Example: softfix analyze --planner bitstar --runs 5 --time-limit 10
+    """
+    from .analyze import analyze_run, summarize
+    from .config import PLANNERS
+    from .rundir import resolve_run
+
+    planners = None
+    if planner is not None:
+        if planner == "all":
+            planners = PLANNERS
+        elif planner in PLANNERS:
+            planners = (planner,)
+        else:
+            _fail(f"--planner {planner}: unknown planner (choose from {', '.join(PLANNERS)} or all)")
+    for name, value, low in [("--runs", runs, 1), ("--jobs", jobs, 1)]:
+        if value is not None and value < low:
+            _fail(f"{name} {value}: must be >= {low}")
+    if time_limit is not None and not time_limit > 0:
+        _fail(f"--time-limit {time_limit}: must be > 0 s")
+    if tolerance is not None and tolerance < 0:
+        _fail(f"--tolerance {tolerance}: must be >= 0 m")
+    rundir = resolve_run(run)
+    typer.echo(f"analysing {rundir.path}", err=True)
+    state: dict[str, Any] = {}
+
+    def progress(done: int, total: int) -> None:
+        if "bar" not in state:
+            state["bar"] = typer.progressbar(length=total, label="planning", file=sys.stderr)
+            state["bar"].__enter__()
+        state["bar"].update(1)
+
+    try:
+        escape = analyze_run(
+            rundir, frames=frames, jobs=jobs, progress=progress, planners=planners, runs=runs,
+            time_limit=time_limit, seed=seed, probe=probe, collision_tolerance=tolerance,
+        )  # fmt: skip
+    finally:
+        if "bar" in state:
+            state["bar"].__exit__(None, None, None)
+    summary = summarize(escape)
+    typer.echo(f"wrote {rundir.escape}")
+    typer.echo("frame  planner      escape energy [J]      found")
+    for row in summary.itertuples():
+        value = "no escape found" if math.isinf(row.escape_mean) else f"{row.escape_mean:.4f} ± {row.escape_std:.4f}"
+        typer.echo(f"{row.frame:5d}  {row.planner:<11s}  {value:<21s}  {row.found}/{row.runs}")
+
+
+@app.command()
+@user_errors
+def report(
+    run: Path = typer.Option(None, "--run", help="Run directory [default: the most recently simulated under runs/]."),
+    frame: int = typer.Option(None, "--frame", help="Frame for the convergence plot [default: highest escape energy]."),
+) -> None:
+    """Write energy curves (J per frame), a convergence plot (J over s) and index.html to DIR/report/."""
+    from .report import write_report
+    from .rundir import resolve_run
+
+    index = write_report(resolve_run(run), frame=frame)
+    typer.echo(f"report: {index}")
+
+
+@app.command()
+def version() -> None:
+    """Print the softfix version."""
+    typer.echo(__version__)
+
+
+def main() -> None:
+    """Entry point of the `softfix` console script."""
+    app()
+
+
+if __name__ == "__main__":
+    main()
