@@ -130,10 +130,19 @@ def run_task(scene: Scene, start: np.ndarray, task: Task, settings: AnalyzeSetti
         names = BASE_COLUMNS + joint_columns(result.path.shape[1] - len(BASE_COLUMNS))
         energies = world.energy.total(result.path)
         for i, (config, energy) in enumerate(zip(result.path, energies)):
-            paths.append({**key, "kind": "waypoint", "index": i, **dict(zip(names, config)), "energy": energy})
+            paths.append(
+                {**key, "kind": "waypoint", "index": i, **dict(zip(names, config)), "energy": energy}
+            )
         crit = result.critical
-        paths.append({**key, "kind": "critical", "index": -1, **dict(zip(names, crit)),
-                      "energy": float(world.energy.total(crit[None])[0])})
+        paths.append(
+            {
+                **key,
+                "kind": "critical",
+                "index": -1,
+                **dict(zip(names, crit)),
+                "energy": float(world.energy.total(crit[None])[0]),
+            }
+        )
     return {"escape": escape, "convergence": convergence, "paths": paths}
 
 
@@ -205,7 +214,9 @@ def analyze_run(
         [row for o in outputs for row in o["convergence"]], columns=[*order, "time", "escape_energy"]
     )
     path_rows = [row for o in outputs for row in o["paths"]]
-    paths = pd.DataFrame(path_rows) if path_rows else pd.DataFrame(columns=[*order, "kind", "index", "energy"])
+    paths = (
+        pd.DataFrame(path_rows) if path_rows else pd.DataFrame(columns=[*order, "kind", "index", "energy"])
+    )
     done = {(t.frame, t.planner) for t in tasks}
     meta = {
         "settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(settings).items()},

@@ -53,9 +53,14 @@ def user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
 def simulate(
     scene: Path = typer.Argument(..., help="Scene config (YAML)."),
     out: Path = typer.Option(None, "--out", help="Run directory to write [default: runs/<scene name>]."),
-    frames: int = typer.Option(None, "--frames", min=1, help="Number of frames to record (overrides simulate.frames)."),
+    frames: int = typer.Option(
+        None, "--frames", min=1, help="Number of frames to record (overrides simulate.frames)."
+    ),
     duration: float = typer.Option(
-        None, "--duration", min=0.0, help="Simulated time in s (overrides simulate.duration; 0: the start only)."
+        None,
+        "--duration",
+        min=0.0,
+        help="Simulated time in s (overrides simulate.duration; 0: the start only).",
     ),
 ) -> None:
     """Drop the object onto the obstacles in PyBullet and record frames to DIR/frames.parquet.
@@ -79,15 +84,29 @@ def simulate(
 @app.command()
 @user_errors
 def analyze(
-    run: Path = typer.Option(None, "--run", help="Run directory [default: the most recently simulated under runs/]."),
-    planner: str = typer.Option(None, "--planner", help="bitstar, incremental or all [default: the scene's analyze.planners]."),
-    runs: int = typer.Option(None, "--runs", help="Independent seeded runs per frame and planner [default: analyze.runs]."),
-    time_limit: float = typer.Option(None, "--time-limit", help="Planning budget per run in s [default: analyze.time_limit]."),
-    frames: str = typer.Option(None, "--frames", help="Frames to analyse: 7, 0,5,9, 10-20 or last [default: all]."),
+    run: Path = typer.Option(
+        None, "--run", help="Run directory [default: the most recently simulated under runs/]."
+    ),
+    planner: str = typer.Option(
+        None, "--planner", help="bitstar, incremental or all [default: the scene's analyze.planners]."
+    ),
+    runs: int = typer.Option(
+        None, "--runs", help="Independent seeded runs per frame and planner [default: analyze.runs]."
+    ),
+    time_limit: float = typer.Option(
+        None, "--time-limit", help="Planning budget per run in s [default: analyze.time_limit]."
+    ),
+    frames: str = typer.Option(
+        None, "--frames", help="Frames to analyse: 7, 0,5,9, 10-20 or last [default: all]."
+    ),
     jobs: int = typer.Option(None, "--jobs", help="Worker processes [default: all cores]."),
-    seed: int = typer.Option(None, "--seed", help="Base seed; each (frame, run) derives its own [default: analyze.seed]."),
+    seed: int = typer.Option(
+        None, "--seed", help="Base seed; each (frame, run) derives its own [default: analyze.seed]."
+    ),
     probe: bool = typer.Option(
-        None, "--probe/--no-probe", help="Try the trivial sideways-then-down escapes first [default: analyze.probe]."
+        None,
+        "--probe/--no-probe",
+        help="Try the trivial sideways-then-down escapes first [default: analyze.probe].",
     ),
     tolerance: float = typer.Option(
         None, "--tolerance", help="Collision tolerance: penetration depth in m that still counts as free."
@@ -139,15 +158,23 @@ def analyze(
     typer.echo(f"wrote {rundir.escape}")
     typer.echo("frame  planner      escape energy [J]      found")
     for row in summary.itertuples():
-        value = "no escape found" if math.isinf(row.escape_mean) else f"{row.escape_mean:.4f} ± {row.escape_std:.4f}"
+        value = (
+            "no escape found"
+            if math.isinf(row.escape_mean)
+            else f"{row.escape_mean:.4f} ± {row.escape_std:.4f}"
+        )
         typer.echo(f"{row.frame:5d}  {row.planner:<11s}  {value:<21s}  {row.found}/{row.runs}")
 
 
 @app.command()
 @user_errors
 def report(
-    run: Path = typer.Option(None, "--run", help="Run directory [default: the most recently simulated under runs/]."),
-    frame: int = typer.Option(None, "--frame", help="Frame for the convergence plot [default: highest escape energy]."),
+    run: Path = typer.Option(
+        None, "--run", help="Run directory [default: the most recently simulated under runs/]."
+    ),
+    frame: int = typer.Option(
+        None, "--frame", help="Frame for the convergence plot [default: highest escape energy]."
+    ),
 ) -> None:
     """Write energy curves (J per frame), a convergence plot (J over s) and index.html to DIR/report/."""
     from .report import write_report

@@ -136,9 +136,7 @@ def scene_from_dict(data: Any, base_dir: str | Path = ".", source: str = "scene"
     """Validate a scene given as a dict; errors name `source` and the offending key."""
     r = _Reader(source, Path(base_dir))
     top = r.mapping(data, "")
-    r.known(
-        top, "", {"name", "gravity", "object", "obstacles", "simulate", "analyze"}
-    )
+    r.known(top, "", {"name", "gravity", "object", "obstacles", "simulate", "analyze"})
     name = r.string(r.required(top, "name", ""), "name")
     if not name.replace("_", "").replace("-", "").isalnum():
         r.fail("name", name, "use letters, digits, '_' and '-' only (it names the run directory)")
@@ -258,9 +256,7 @@ class _Reader:
             out["urdf"] = str(resolved)
         out["params"] = {k: self.number(v, f"{prefix}.params.{k}") for k, v in params.items()}
         out["position"] = self.vector(data.get("position", [0, 0, 0]), f"{prefix}.position", 3)
-        out["orientation"] = self.quaternion(
-            data.get("orientation", [0, 0, 0, 1]), f"{prefix}.orientation"
-        )
+        out["orientation"] = self.quaternion(data.get("orientation", [0, 0, 0, 1]), f"{prefix}.orientation")
         return out
 
     def object(self, value: Any) -> ObjectSpec:

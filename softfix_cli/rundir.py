@@ -129,5 +129,7 @@ def resolve_run(run: str | Path | None, root: Path = RUNS_ROOT) -> RunDir:
         return RunDir(path)
     candidates = [p.parent for p in root.glob("*/frames.parquet")] if root.is_dir() else []
     if not candidates:
-        raise RunDirError(f"no run directory under {root}/ (run `softfix simulate SCENE.yaml` first, or pass --run)")
+        raise RunDirError(
+            f"no run directory under {root}/ (run `softfix simulate SCENE.yaml` first, or pass --run)"
+        )
     return RunDir(max(candidates, key=lambda p: (p / "frames.parquet").stat().st_mtime))

@@ -61,8 +61,9 @@ def simulate_scene(
         joints = world.dof_joints
         stiffness = world.energy.stiffness
         if joints:
-            pb.setJointMotorControlArray(body, joints, pb.VELOCITY_CONTROL, forces=[0.0] * len(joints),
-                                         physicsClientId=client)
+            pb.setJointMotorControlArray(
+                body, joints, pb.VELOCITY_CONTROL, forces=[0.0] * len(joints), physicsClientId=client
+            )
         steps = frame_steps(spec.duration, spec.frames, spec.time_step)
         configs = []
         step = 0
@@ -71,8 +72,9 @@ def simulate_scene(
                 if joints:
                     states = pb.getJointStates(body, joints, physicsClientId=client)
                     torque = [-k * s[0] - spec.joint_damping * s[1] for k, s in zip(stiffness, states)]
-                    pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=torque,
-                                                 physicsClientId=client)
+                    pb.setJointMotorControlArray(
+                        body, joints, pb.TORQUE_CONTROL, forces=torque, physicsClientId=client
+                    )
                 pb.stepSimulation(physicsClientId=client)
                 step += 1
             configs.append(world.get_configuration())

@@ -50,17 +50,23 @@ class World:
         self._tmp = tempfile.TemporaryDirectory(prefix="softfix-assets-")
         pb.setGravity(0.0, 0.0, -scene.gravity, physicsClientId=self.client)
         self.obstacle_names = [o.name for o in scene.obstacles]
-        self.obstacles = [
-            self._load(o, f"obstacles[{i}]", fixed=True) for i, o in enumerate(scene.obstacles)
-        ]
+        self.obstacles = [self._load(o, f"obstacles[{i}]", fixed=True) for i, o in enumerate(scene.obstacles)]
         self.body = self._load(scene.object, "object", fixed=False)
         self.chain = chain_from_body(self.body, self.client, scene.object.joint_limit)
-        self.dof_joints = [j for j in range(pb.getNumJoints(self.body, physicsClientId=self.client))
-                            if pb.getJointInfo(self.body, j, physicsClientId=self.client)[2] == REVOLUTE]
+        self.dof_joints = [
+            j
+            for j in range(pb.getNumJoints(self.body, physicsClientId=self.client))
+            if pb.getJointInfo(self.body, j, physicsClientId=self.client)[2] == REVOLUTE
+        ]
         if scene.object.joint_limit is not None:
             for j in self.dof_joints:
-                pb.changeDynamics(self.body, j, jointLowerLimit=-scene.object.joint_limit,
-                                  jointUpperLimit=scene.object.joint_limit, physicsClientId=self.client)
+                pb.changeDynamics(
+                    self.body,
+                    j,
+                    jointLowerLimit=-scene.object.joint_limit,
+                    jointUpperLimit=scene.object.joint_limit,
+                    physicsClientId=self.client,
+                )
         try:
             self.energy = EnergyModel.build(self.chain, scene.gravity, scene.object.stiffness)
         except ValueError as exc:
@@ -76,8 +82,14 @@ class World:
             path = Path(spec.urdf)
         flags = pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
         try:
-            body = pb.loadURDF(str(path), basePosition=spec.position, baseOrientation=spec.orientation,
-                               useFixedBase=fixed, flags=flags, physicsClientId=self.client)
+            body = pb.loadURDF(
+                str(path),
+                basePosition=spec.position,
+                baseOrientation=spec.orientation,
+                useFixedBase=fixed,
+                flags=flags,
+                physicsClientId=self.client,
+            )
         except pb.error:
             raise ConfigError(f"{key}: PyBullet could not load URDF {path}") from None
         return body
@@ -86,8 +98,12 @@ class World:
         """Link index pairs (PyBullet numbering, base = −1) that are not parent and child."""
         parent = {j: int(self.chain.parent[j]) - 1 for j in range(self.chain.link_count - 1)}
         links = [-1, *parent]
-        return [(a, b) for i, a in enumerate(links) for b in links[i + 1:]
-                if parent.get(b) != a and parent.get(a) != b]
+        return [
+            (a, b)
+            for i, a in enumerate(links)
+            for b in links[i + 1 :]
+            if parent.get(b) != a and parent.get(a) != b
+        ]
 
     def close(self) -> None:
         """Disconnect from PyBullet and delete generated asset files."""
@@ -104,29 +120,38 @@ class World:
         if spec.joints:
             if len(spec.joints) != self.chain.dof_count:
                 raise ConfigError(
-                    f"object.joints: {len(spec.joints)} angles given, the object has {self.chain.dof_count} joints"
+                    f"object.joints: {len(spec.joints)} angles given, "
+                    f"the object has {self.chain.dof_count} joints"
                 )
             joints = np.asarray(spec.joints, dtype=float)
             lo, hi = self.chain.lower, self.chain.upper
             bad = np.flatnonzero((joints < lo - 1e-9) | (joints > hi + 1e-9))
             if bad.size:
                 j = int(bad[0])
-                raise ConfigError(f"object.joints[{j}] = {joints[j]}: outside the joint limits [{lo[j]:.4g}, {hi[j]:.4g}] rad")
+                raise ConfigError(
+                    f"object.joints[{j}] = {joints[j]}: outside the joint limits "
+                    f"[{lo[j]:.4g}, {hi[j]:.4g}] rad"
+                )
         return make_configuration(spec.position, spec.orientation, joints)
 
     def set_configuration(self, config: np.ndarray) -> None:
         """Place the object at configuration ξ (base centre of mass, orientation, joint angles)."""
-        pb.resetBasePositionAndOrientation(self.body, config[POSITION], config[QUATERNION],
-                                           physicsClientId=self.client)
+        pb.resetBasePositionAndOrientation(
+            self.body, config[POSITION], config[QUATERNION], physicsClientId=self.client
+        )
         if self.dof_joints:
-            pb.resetJointStatesMultiDof(self.body, self.dof_joints, [[a] for a in config[JOINTS]],
-                                        physicsClientId=self.client)
+            pb.resetJointStatesMultiDof(
+                self.body, self.dof_joints, [[a] for a in config[JOINTS]], physicsClientId=self.client
+            )
 
     def get_configuration(self) -> np.ndarray:
         """The object's current configuration in the (simulated) world."""
         pos, orn = pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
-        joints = [s[0] for s in pb.getJointStates(self.body, self.dof_joints, physicsClientId=self.client)] \
-            if self.dof_joints else []
+        joints = (
+            [s[0] for s in pb.getJointStates(self.body, self.dof_joints, physicsClientId=self.client)]
+            if self.dof_joints
+            else []
+        )
         return make_configuration(pos, orn, joints)
 
     # ---- checking ------------------------------------------------------------------------
@@ -209,7 +234,9 @@ def chain_from_body(body: int, client: int, joint_limit: float | None = None) ->
             dof.append(len(lower))
             lo, hi = (info[8], info[9]) if joint_limit is None else (-joint_limit, joint_limit)
             if not lo < hi:
-                raise ConfigError(f"object: joint '{info[1].decode()}' has no finite limits; set object.joint_limit")
+                raise ConfigError(
+                    f"object: joint '{info[1].decode()}' has no finite limits; set object.joint_limit"
+                )
             lower.append(lo)
             upper.append(hi)
         else:

@@ -13,7 +13,9 @@ from .urdf import Joint, Link, Shape, capsule_between, robot_xml
 OBSTACLE_RGBA = (0.55, 0.6, 0.65, 1.0)
 
 
-def ring(major_radius: float = 0.3, tube_radius: float = 0.04, mass: float = 0.102, segments: float = 16) -> str:
+def ring(
+    major_radius: float = 0.3, tube_radius: float = 0.04, mass: float = 0.102, segments: float = 16
+) -> str:
     """A rigid ring (torus) in its local x–y plane, centred on its centre of mass.
 
     `major_radius` (m) is the centre-line radius, `tube_radius` (m) the tube's, `mass` in kg
@@ -25,7 +27,10 @@ def ring(major_radius: float = 0.3, tube_radius: float = 0.04, mass: float = 0.1
         raise ValueError("segments must be >= 6")
     if not 0 < tube_radius < major_radius:
         raise ValueError("need 0 < tube_radius < major_radius")
-    pts = [(major_radius * math.cos(2 * math.pi * i / n), major_radius * math.sin(2 * math.pi * i / n), 0.0) for i in range(n)]
+    pts = [
+        (major_radius * math.cos(2 * math.pi * i / n), major_radius * math.sin(2 * math.pi * i / n), 0.0)
+        for i in range(n)
+    ]
     shapes = tuple(capsule_between(pts[i], pts[(i + 1) % n], tube_radius) for i in range(n))
     r2, a2 = major_radius**2, tube_radius**2
     inertia = (mass * (r2 / 2 + 5 * a2 / 8), mass * (r2 / 2 + 5 * a2 / 8), mass * (r2 + 3 * a2 / 4))
@@ -52,7 +57,10 @@ def hook(
     if n < 2:
         raise ValueError("segments must be >= 2")
     r = bend_radius
-    bend = [(r * math.cos(math.pi + math.pi * i / n), 0.0, r * math.sin(math.pi + math.pi * i / n)) for i in range(n + 1)]
+    bend = [
+        (r * math.cos(math.pi + math.pi * i / n), 0.0, r * math.sin(math.pi + math.pi * i / n))
+        for i in range(n + 1)
+    ]
     shapes = [capsule_between((-r, 0.0, shank_length), (-r, 0.0, 0.0), tube_radius)]
     shapes += [capsule_between(bend[i], bend[i + 1], tube_radius) for i in range(n)]
     top = (r, 0.0, tip_length)
@@ -103,7 +111,13 @@ def cup(
         side = (outer - notch_width) / 2
         shapes.append(Shape("box", size=(t, outer, low), xyz=(x, 0.0, low / 2)))
         for sy in (-1, 1):
-            shapes.append(Shape("box", size=(t, side, notch_depth), xyz=(x, sy * (outer - side) / 2, low + notch_depth / 2)))
+            shapes.append(
+                Shape(
+                    "box",
+                    size=(t, side, notch_depth),
+                    xyz=(x, sy * (outer - side) / 2, low + notch_depth / 2),
+                )
+            )
     else:
         shapes.append(Shape("box", size=(t, outer, h), xyz=(x, 0.0, h / 2)))
     return robot_xml("cup", [Link("cup", 1.0, (1.0, 1.0, 1.0), shapes=tuple(shapes), rgba=OBSTACLE_RGBA)])
@@ -133,12 +147,22 @@ def chain(
     m = mass / n
     ixx = 0.5 * m * radius**2
     iyy = m * (3 * radius**2 + link_length**2) / 12
-    body = Shape("capsule", radius=radius, length=max(link_length - 2 * radius, 1e-4), rpy=(0.0, math.pi / 2, 0.0))
+    body = Shape(
+        "capsule", radius=radius, length=max(link_length - 2 * radius, 1e-4), rpy=(0.0, math.pi / 2, 0.0)
+    )
     half = link_length / 2
     out = [Link("link_0", m, (ixx, iyy, iyy), shapes=(body,))]
     joints = []
     for i in range(1, n):
         shifted = Shape(body.kind, radius=body.radius, length=body.length, xyz=(half, 0.0, 0.0), rpy=body.rpy)
         out.append(Link(f"link_{i}", m, (ixx, iyy, iyy), com=(half, 0.0, 0.0), shapes=(shifted,)))
-        joints.append(Joint(f"joint_{i - 1}", f"link_{i - 1}", f"link_{i}", xyz=(half if i == 1 else link_length, 0.0, 0.0), limit=joint_limit))
+        joints.append(
+            Joint(
+                f"joint_{i - 1}",
+                f"link_{i - 1}",
+                f"link_{i}",
+                xyz=(half if i == 1 else link_length, 0.0, 0.0),
+                limit=joint_limit,
+            )
+        )
     return robot_xml("chain", out, joints)

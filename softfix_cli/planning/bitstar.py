@@ -10,6 +10,10 @@ from .result import RunResult
 
 SAMPLES_PER_BATCH = 1000
 REWIRE_FACTOR = 1.2
+# BIT*'s pruning removes samples one by one from its GNAT nearest-neighbour structure, which
+# rebuilds itself on removals: measured here, a single prune stalled a run for 5–120 s past
+# its budget. Without pruning BIT* keeps to the budget and converged lower on the ring-hook.
+PRUNING = False
 
 
 def run_bitstar(ctx: PlanningContext, result: RunResult, budget: Budget) -> None:
@@ -18,6 +22,7 @@ def run_bitstar(ctx: PlanningContext, result: RunResult, budget: Budget) -> None
     planner = og.BITstar(ctx.space.si)
     planner.setSamplesPerBatch(SAMPLES_PER_BATCH)
     planner.setRewireFactor(REWIRE_FACTOR)
+    planner.setPruning(PRUNING)
     planner.setConsiderApproximateSolutions(False)
     planner.setProblemDefinition(pdef)
     planner.setup()

@@ -26,7 +26,9 @@ class Budget:
     def remaining(self) -> float:
         return self.seconds - self.elapsed()
 
-    def condition(self, on_iteration: Callable[[float], None] | None = None) -> ob.PlannerTerminationCondition:
+    def condition(
+        self, on_iteration: Callable[[float], None] | None = None
+    ) -> ob.PlannerTerminationCondition:
         clock, deadline = time.perf_counter, self.t0 + self.seconds
 
         def done() -> bool:

@@ -54,7 +54,9 @@ class PlanningContext:
     def evaluate(self, states: list[ob.State]) -> tuple[float, np.ndarray, np.ndarray]:
         """Escape bound (J, ≥ 0), waypoints and critical configuration of a path of OMPL states."""
         waypoints = np.array([self.space.read(s) for s in states])
-        peak, critical = peak_along_path(self.problem.world.energy, waypoints, self.space.segment_counts(states))
+        peak, critical = peak_along_path(
+            self.problem.world.energy, waypoints, self.space.segment_counts(states)
+        )
         return max(peak - self.problem.start_energy, 0.0), waypoints, critical
 
     def solution_states(self, pdef: ob.ProblemDefinition) -> list[ob.State] | None:

@@ -23,8 +23,14 @@ def random_quaternion(rng: ou.RNG) -> np.ndarray:
     """A uniformly distributed unit quaternion (x, y, z, w) (Shoemake's method)."""
     u1, u2, u3 = rng.uniform01(), rng.uniform01(), rng.uniform01()
     a, b = math.sqrt(1.0 - u1), math.sqrt(u1)
-    return np.array([a * math.sin(2 * math.pi * u2), a * math.cos(2 * math.pi * u2),
-                     b * math.sin(2 * math.pi * u3), b * math.cos(2 * math.pi * u3)])
+    return np.array(
+        [
+            a * math.sin(2 * math.pi * u2),
+            a * math.cos(2 * math.pi * u2),
+            b * math.sin(2 * math.pi * u3),
+            b * math.cos(2 * math.pi * u3),
+        ]
+    )
 
 
 class EscapeGoal(ob.GoalSampleableRegion):

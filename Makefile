@@ -1,0 +1,32 @@
+# softfix: `make demo` and `make test` set everything up themselves (a virtual environment in .venv).
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+RUN    := runs/ring_hook
+
+.PHONY: install demo test lint clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	touch $(STAMP)
+
+install: $(STAMP)
+
+## The main job on the ring-hook scene with a small budget (about 2-3 minutes on 2 cores).
+demo: $(STAMP)
+	$(BIN)/softfix simulate configs/ring_hook.yaml --out $(RUN) --frames 12
+	$(BIN)/softfix analyze --run $(RUN) --planner all --runs 3 --time-limit 4
+	$(BIN)/softfix report --run $(RUN)
+	@echo "demo report: $(RUN)/report/index.html"
+
+test: $(STAMP)
+	$(BIN)/pytest -q
+
+lint: $(STAMP)
+	$(BIN)/ruff check softfix_cli tests
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache

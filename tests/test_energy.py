@@ -1,0 +1,91 @@
+"""Energy of known configurations, and our forward kinematics against PyBullet's link states."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pybullet as pb
+import pytest
+
+from softfix_cli.configuration import make_configuration, quat_from_axis_angle
+from softfix_cli.world import World
+from tests.conftest import make_scene
+
+G = 9.81
+
+
+@pytest.fixture(scope="module")
+def chain_world():
+    # 4 links of 0.1 m, 0.05 kg each, springs k = 0.3 N·m/rad; no obstacles.
+    scene = make_scene(
+        {"asset": "chain", "params": {"links": 4, "link_length": 0.1, "mass": 0.2}, "stiffness": 0.3}, []
+    )
+    world = World(scene)
+    yield world
+    world.close()
+
+
+def test_rigid_energy_is_m_g_z() -> None:
+    scene = make_scene({"asset": "sphere", "params": {"mass": 0.2}}, [])
+    world = World(scene)
+    config = make_configuration([0.3, -0.2, 1.5], [0, 0, 0, 1])
+    assert world.energy.total(config[None])[0] == pytest.approx(0.2 * G * 1.5, rel=1e-12)
+    world.close()
+
+
+def test_forward_kinematics_matches_pybullet(chain_world) -> None:
+    rng = np.random.default_rng(7)
+    w = chain_world
+    for _ in range(25):
+        q = rng.normal(size=4)
+        config = make_configuration(rng.uniform(-1, 1, 3), q, rng.uniform(-0.5, 0.5, 3))
+        w.set_configuration(config)
+        coms = [pb.getBasePositionAndOrientation(w.body, physicsClientId=w.client)[0]]
+        coms += [
+            pb.getLinkState(w.body, j, computeForwardKinematics=True, physicsClientId=w.client)[0]
+            for j in range(3)
+        ]
+        masses = [pb.getDynamicsInfo(w.body, j, physicsClientId=w.client)[0] for j in range(-1, 3)]
+        reference = G * sum(m * c[2] for m, c in zip(masses, coms)) + 0.5 * 0.3 * float(
+            config[7:] @ config[7:]
+        )
+        assert w.energy.total(config[None])[0] == pytest.approx(reference, abs=1e-9)
+
+
+def test_straight_chain_energy_is_total_mass_at_base_height(chain_world) -> None:
+    config = make_configuration([0, 0, 0.7], [0, 0, 0, 1], [0, 0, 0])
+    parts = chain_world.energy.parts(config[None])
+    assert parts["energy_gravitational"][0] == pytest.approx(0.2 * G * 0.7, rel=1e-12)
+    assert parts["energy_elastic"][0] == 0.0
+
+
+def test_bent_chain_by_hand(chain_world) -> None:
+    # Base link along x with its centre at the origin; joint 0 at x = 0.05 m. Bending joint 0 by
+    # α about +y tilts the remaining three links down by α (x → (cos α, 0, −sin α)). Their
+    # centres sit 0.05, 0.15, 0.25 m along the tilted line from the joint.
+    alpha = 0.4
+    config = make_configuration([0, 0, 0], [0, 0, 0, 1], [alpha, 0, 0])
+    m = 0.05
+    z = [-(d * math.sin(alpha)) for d in (0.05, 0.15, 0.25)]
+    expected_grav = G * m * sum(z)
+    parts = chain_world.energy.parts(config[None])
+    assert parts["energy_gravitational"][0] == pytest.approx(expected_grav, rel=1e-9)
+    assert parts["energy_elastic"][0] == pytest.approx(0.5 * 0.3 * alpha**2, rel=1e-12)
+
+
+def test_batched_energy_equals_one_by_one(chain_world) -> None:
+    rng = np.random.default_rng(1)
+    configs = np.array(
+        [
+            make_configuration(
+                rng.uniform(-1, 1, 3),
+                quat_from_axis_angle(np.array([1.0, 0, 0]), rng.uniform()),
+                rng.uniform(-0.5, 0.5, 3),
+            )
+            for _ in range(10)
+        ]
+    )
+    batch = chain_world.energy.total(configs)
+    single = [chain_world.energy.total_one(c) for c in configs]
+    assert np.allclose(batch, single, atol=1e-12)
