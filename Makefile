@@ -17,8 +17,8 @@ install: $(STAMP)
 
 ## The main job on the ring-hook scene with a small budget (about 2-3 minutes on 2 cores).
 demo: $(STAMP)
-	$(BIN)/softfix simulate configs/ring_hook.yaml --out $(RUN) --frames 12
-	$(BIN)/softfix analyze --run $(RUN) --planner all --runs 3 --time-limit 4
+	$(BIN)/softfix simulate configs/ring_hook.yaml --out $(RUN) --frames 10
+	$(BIN)/softfix analyze --run $(RUN) --planner all --runs 2 --time-limit 6
 	$(BIN)/softfix report --run $(RUN)
 	@echo "demo report: $(RUN)/report/index.html"
 
