@@ -27,6 +27,9 @@ app = typer.Typer(
 )
 
 
+RUN_HELP = "Run directory [default: the most recently simulated under runs/]."
+
+
 def _fail(message: str) -> None:
     typer.echo(f"softfix: error: {message}", err=True)
     raise typer.Exit(1)
@@ -84,9 +87,7 @@ def simulate(
 @app.command()
 @user_errors
 def analyze(
-    run: Path = typer.Option(
-        None, "--run", help="Run directory [default: the most recently simulated under runs/]."
-    ),
+    run: Path = typer.Option(None, "--run", help=RUN_HELP),
     planner: str = typer.Option(
         None, "--planner", help="bitstar, incremental or all [default: the scene's analyze.planners]."
     ),
@@ -110,6 +111,9 @@ def analyze(
     ),
     tolerance: float = typer.Option(
         None, "--tolerance", help="Collision tolerance: penetration depth in m that still counts as free."
+    ),
+    verify: bool = typer.Option(
+        False, "--verify", help="Verify every escape path found afterwards (see `softfix verify`)."
     ),
 ) -> None:
     """Estimate an escape-energy upper bound (J) for every frame with BIT* and/or the incremental RRT.
@@ -164,14 +168,42 @@ def analyze(
             else f"{row.escape_mean:.4f} ± {row.escape_std:.4f}"
         )
         typer.echo(f"{row.frame:5d}  {row.planner:<11s}  {value:<21s}  {row.found}/{row.runs}")
+    if verify:
+        _verify(rundir)
+
+
+def _verify(rundir: Any) -> None:
+    """Verify the stored paths of a run, print the outcome, fail on any bad certificate."""
+    from .verify import verify_run
+
+    verdicts = verify_run(rundir)
+    bad = verdicts[~verdicts["ok"]] if len(verdicts) else verdicts
+    typer.echo(f"verified {len(verdicts)} escape paths: {len(verdicts) - len(bad)} ok, {len(bad)} failed")
+    for v in bad.itertuples():
+        typer.echo(f"  frame {v.frame} {v.planner} run {v.run}: {v.reason}", err=True)
+    if len(bad):
+        _fail(f"{len(bad)} escape path(s) failed verification in {rundir.path}")
+
+
+@app.command("verify")
+@user_errors
+def verify_command(
+    run: Path = typer.Option(None, "--run", help=RUN_HELP),
+) -> None:
+    """Re-check every stored escape path at 10x the planning resolution.
+
+    Each path must start at its frame's start configuration, end in the goal region, stay
+    collision-free within the tolerance (m) and have the reported peak energy rise (J).
+    """
+    from .rundir import resolve_run
+
+    _verify(resolve_run(run))
 
 
 @app.command()
 @user_errors
 def report(
-    run: Path = typer.Option(
-        None, "--run", help="Run directory [default: the most recently simulated under runs/]."
-    ),
+    run: Path = typer.Option(None, "--run", help=RUN_HELP),
     frame: int = typer.Option(
         None, "--frame", help="Frame for the convergence plot [default: highest escape energy]."
     ),

@@ -172,14 +172,20 @@ class World:
                     return True
         return False
 
-    def penetrations(self, config: np.ndarray) -> list[Contact]:
-        """All contacts deeper than the tolerance between the object at ξ and the obstacles."""
+    def penetrations(self, config: np.ndarray, include_self: bool = False) -> list[Contact]:
+        """All contacts deeper than the tolerance between the object at ξ and the obstacles
+        (and, with `include_self`, between its non-adjacent links, named 'itself')."""
         self.set_configuration(config)
-        out = []
+        limit, out = -self.tolerance, []
         for name, obstacle in zip(self.obstacle_names, self.obstacles):
             for c in pb.getClosestPoints(self.body, obstacle, 0.0, physicsClientId=self.client):
-                if c[8] < -self.tolerance:
+                if c[8] < limit:
                     out.append(Contact(depth=-c[8], normal=np.asarray(c[7]), obstacle=name))
+        if include_self:
+            for a, b in self._self_pairs:
+                for c in pb.getClosestPoints(self.body, self.body, 0.0, a, b, physicsClientId=self.client):
+                    if c[8] < limit:
+                        out.append(Contact(depth=-c[8], normal=np.asarray(c[7]), obstacle="itself"))
         return out
 
     # ---- extents -------------------------------------------------------------------------
