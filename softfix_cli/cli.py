@@ -122,17 +122,9 @@ def analyze(
     Example: softfix analyze --planner bitstar --runs 5 --time-limit 10
     """
     from .analyze import analyze_run, summarize
-    from .config import PLANNERS
     from .rundir import resolve_run
 
-    planners = None
-    if planner is not None:
-        if planner == "all":
-            planners = PLANNERS
-        elif planner in PLANNERS:
-            planners = (planner,)
-        else:
-            _fail(f"--planner {planner}: unknown planner (choose from {', '.join(PLANNERS)} or all)")
+    planners = _planners(planner) if planner is not None else None
     for name, value, low in [("--runs", runs, 1), ("--jobs", jobs, 1)]:
         if value is not None and value < low:
             _fail(f"{name} {value}: must be >= {low}")
@@ -214,6 +206,44 @@ def report(
 
     index = write_report(resolve_run(run), frame=frame)
     typer.echo(f"report: {index}")
+
+
+@app.command()
+@user_errors
+def validate(
+    planner: str = typer.Option("all", "--planner", help="bitstar, incremental or all."),
+    time_limit: float = typer.Option(10.0, "--time-limit", help="Planning budget per run in s."),
+    runs: int = typer.Option(3, "--runs", min=1, help="Seeded runs per scene and planner."),
+    jobs: int = typer.Option(None, "--jobs", min=1, help="Worker processes [default: all cores]."),
+    out: Path = typer.Option(Path("runs/validation"), "--out", help="Where to write the runs and tables."),
+) -> None:
+    """Run the planners on scenes with closed-form escape energies (J) and score them.
+
+    Prints and writes OUT/validation.{csv,parquet,md}: truth, estimate, relative error, time to
+    first solution and to within 5 % and 1 % of the truth (s).
+    """
+    from .validation import validate as run_validation
+
+    planners = _planners(planner)
+    if not time_limit > 0:
+        _fail(f"--time-limit {time_limit}: must be > 0 s")
+    table = run_validation(planners, time_limit, runs, out, jobs=jobs)
+    typer.echo((out / "validation.md").read_text())
+    typer.echo(f"wrote {out / 'validation.csv'}")
+    if not table["ok"].all():
+        bad = table[~table["ok"]]
+        _fail("validation failed for " + ", ".join(f"{r.scene}/{r.planner}" for r in bad.itertuples()))
+
+
+def _planners(planner: str) -> tuple[str, ...]:
+    """The planners a --planner value names ('all' for every one)."""
+    from .config import PLANNERS
+
+    if planner == "all":
+        return PLANNERS
+    if planner not in PLANNERS:
+        _fail(f"--planner {planner}: unknown planner (choose from {', '.join(PLANNERS)} or all)")
+    return (planner,)
 
 
 @app.command()

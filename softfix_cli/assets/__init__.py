@@ -5,13 +5,14 @@ from __future__ import annotations
 import inspect
 from collections.abc import Callable
 
-from .shapes import capsule, chain, cup, hook, plate, ring, sphere
+from .shapes import box, capsule, chain, cup, hook, plate, ring, sphere
 
 ASSETS: dict[str, Callable[..., str]] = {
     "ring": ring,
     "hook": hook,
     "sphere": sphere,
     "capsule": capsule,
+    "box": box,
     "cup": cup,
     "plate": plate,
     "chain": chain,

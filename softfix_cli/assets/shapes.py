@@ -92,12 +92,17 @@ def cup(
     floor_thickness: float = 0.02,
     notch_width: float = 0.0,
     notch_depth: float = 0.0,
+    window_width: float = 0.0,
+    window_bottom: float = 0.0,
+    window_height: float = 0.0,
 ) -> str:
     """An open square cup of boxes; origin at the centre of the floor's top face.
 
-    The inside is `inner_width` × `inner_width` m, the walls rise `wall_height` m above the floor.
-    With `notch_width` > 0, the +x wall has a gap that wide (m, along y) cut `notch_depth` m deep
-    from its top, so its lowest pass is at `wall_height` − `notch_depth`.
+    The inside is `inner_width` × `inner_width` m, the walls rise `wall_height` m above the floor
+    and are `wall_thickness` m thick. The +x wall may have one opening, centred on y = 0:
+    a notch `notch_width` m wide cut `notch_depth` m deep from its top (lowest pass at
+    `wall_height` − `notch_depth`), or a window `window_width` m wide and `window_height` m high
+    whose sill is `window_bottom` m above the floor.
     """
     w, h, t, f = inner_width, wall_height, wall_thickness, floor_thickness
     outer = w + 2 * t
@@ -107,20 +112,36 @@ def cup(
         shapes.append(Shape("box", size=size, xyz=(sx * (w + t) / 2, sy * (w + t) / 2, h / 2)))
     x = (w + t) / 2
     if notch_width > 0 and notch_depth > 0:
-        low = h - notch_depth
-        side = (outer - notch_width) / 2
-        shapes.append(Shape("box", size=(t, outer, low), xyz=(x, 0.0, low / 2)))
-        for sy in (-1, 1):
-            shapes.append(
-                Shape(
-                    "box",
-                    size=(t, side, notch_depth),
-                    xyz=(x, sy * (outer - side) / 2, low + notch_depth / 2),
-                )
-            )
+        opening = (notch_width, h - notch_depth, h)
+    elif window_width > 0 and window_height > 0:
+        opening = (window_width, window_bottom, window_bottom + window_height)
     else:
+        opening = None
+    if opening is None:
         shapes.append(Shape("box", size=(t, outer, h), xyz=(x, 0.0, h / 2)))
+    else:
+        width, low, high = opening
+        if not (0 < width < outer and 0 <= low < high <= h):
+            raise ValueError("the wall opening must lie inside the +x wall")
+        side = (outer - width) / 2
+        for sy in (-1, 1):  # the wall on either side of the opening, full height
+            shapes.append(Shape("box", size=(t, side, h), xyz=(x, sy * (outer - side) / 2, h / 2)))
+        if low > 0:  # below the opening
+            shapes.append(Shape("box", size=(t, width, low), xyz=(x, 0.0, low / 2)))
+        if high < h:  # above the opening
+            shapes.append(Shape("box", size=(t, width, h - high), xyz=(x, 0.0, (high + h) / 2)))
     return robot_xml("cup", [Link("cup", 1.0, (1.0, 1.0, 1.0), shapes=tuple(shapes), rgba=OBSTACLE_RGBA)])
+
+
+def box(size_x: float = 0.2, size_y: float = 0.06, size_z: float = 0.04, mass: float = 0.2) -> str:
+    """A solid box (cuboid) of edge lengths `size_x`, `size_y`, `size_z` m and `mass` kg."""
+    inertia = (
+        mass * (size_y**2 + size_z**2) / 12,
+        mass * (size_x**2 + size_z**2) / 12,
+        mass * (size_x**2 + size_y**2) / 12,
+    )
+    shape = Shape("box", size=(size_x, size_y, size_z))
+    return robot_xml("box", [Link("box", mass, inertia, shapes=(shape,))])
 
 
 def plate(width: float = 1.0, thickness: float = 0.02) -> str:

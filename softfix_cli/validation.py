@@ -1,0 +1,199 @@
+"""The analytic validation suite: scenes whose escape energy is known in closed form.
+
+Each case pairs a static scene config under `scenes/validation/` with its truth, computed here
+from the scene's own parameters (the derivations are in the configs' comments and below), and
+with `floor`: the lowest bound a correct estimate may report (truth minus what the collision
+tolerance and the geometry's slack allow). `validate` runs the planners on every case through
+the ordinary simulate → analyze pipeline and scores the estimates against the truth.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .analyze import analyze_run
+from .config import Scene, load_scene
+from .rundir import atomic_write_bytes, read_table, write_table
+from .simulate import simulate_scene
+
+SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes" / "validation"
+#: How close each planner's mean estimate must come to a finite truth (relative).
+TARGETS = {"bitstar": 0.02, "incremental": 0.05}
+
+
+def _weight(scene: Scene) -> float:
+    """m g of the object in N (from its asset parameters)."""
+    return scene.object.params["mass"] * scene.gravity
+
+
+def _wall(scene: Scene) -> dict[str, float]:
+    return scene.obstacles[0].params
+
+
+def sphere_cup_truth(scene: Scene) -> float:
+    """m g H: the centre passes r above a wall's top edge, H above its rest height."""
+    return _weight(scene) * _wall(scene)["wall_height"]
+
+
+def notched_cup_truth(scene: Scene) -> float:
+    """m g (H − d): the notch's sill is the lowest pass."""
+    return _weight(scene) * (_wall(scene)["wall_height"] - _wall(scene)["notch_depth"])
+
+
+def caged_truth(scene: Scene) -> float:
+    """+inf: the object is enclosed; no escape path exists."""
+    return math.inf
+
+
+def window_truth(scene: Scene) -> float:
+    """m g s: the box's bottom face must rise to the window's sill s."""
+    return _weight(scene) * _wall(scene)["window_bottom"]
+
+
+def window_slack(scene: Scene) -> float:
+    """Height (m) the box's centre may sit below sill + half its height: half the clearance."""
+    return 0.5 * (_wall(scene)["window_height"] - scene.object.params["size_z"])
+
+
+def free_truth(scene: Scene) -> float:
+    """0 J: the object slides off sideways at constant height."""
+    return 0.0
+
+
+@dataclass(frozen=True)
+class ValidationCase:
+    """A validation scene, its truth (J) and its geometric slack (m) below the truth."""
+
+    name: str
+    truth: Callable[[Scene], float]
+    slack: Callable[[Scene], float] = lambda scene: 0.0
+
+    @property
+    def config(self) -> Path:
+        return SCENES_DIR / f"{self.name}.yaml"
+
+
+CASES: tuple[ValidationCase, ...] = (
+    ValidationCase("sphere_cup", sphere_cup_truth),
+    ValidationCase("sphere_notched_cup", notched_cup_truth),
+    ValidationCase("sphere_box", caged_truth),
+    ValidationCase("box_window", window_truth, window_slack),
+    ValidationCase("chain_plate", free_truth),
+)
+
+
+def time_within(trace: pd.DataFrame, target: float) -> float:
+    """First time (s) the best bound of one run's trace is ≤ target (J); +inf if never."""
+    hit = trace[trace["escape_energy"] <= target]
+    return float(hit["time"].min()) if len(hit) else math.inf
+
+
+def score(case: ValidationCase, scene: Scene, escape: pd.DataFrame, convergence: pd.DataFrame,
+          tolerance: float) -> pd.DataFrame:  # fmt: skip
+    """One row per planner: truth, estimate mean/std, relative error, times to 5 % and 1 %, and
+    `ok`: within the planner's target (`TARGETS`) and never below the floor."""
+    truth = case.truth(scene)
+    weight = _weight(scene)
+    floor = truth - weight * (case.slack(scene) + tolerance) if math.isfinite(truth) else math.inf
+    rows = []
+    for planner, g in escape.groupby("planner", sort=False):
+        values = g["escape_energy"].to_numpy(dtype=float)
+        finite = values[np.isfinite(values)]
+        mean = float(finite.mean()) if len(finite) == len(values) else math.inf
+        hits: dict[str, list[float]] = {"5%": [], "1%": []}
+        for run_no in g["run"]:
+            trace = convergence[(convergence["planner"] == planner) & (convergence["run"] == run_no)]
+            for label, frac in (("5%", 0.05), ("1%", 0.01)):
+                # A truth of 0 J has no relative band: count lifting the object by 1 mm as "within".
+                target = truth * (1 + frac) if truth > 0 else weight * 0.001
+                hits[label].append(time_within(trace, target) if math.isfinite(truth) else math.nan)
+        rows.append({
+            "scene": case.name,
+            "planner": planner,
+            "truth": truth,
+            "estimate_mean": mean,
+            "estimate_std": float(finite.std(ddof=0)) if len(finite) else math.nan,
+            "runs": len(values),
+            "found": int(len(finite)),
+            "relative_error": (mean - truth) / truth if math.isfinite(truth) and truth > 0 else math.nan,
+            "below_floor": bool(np.any(finite < floor - 1e-9)) if math.isfinite(truth) else False,
+            "time_to_first_solution": float(np.nanmedian(g["time_to_first_solution"]))
+            if g["found"].any() else math.inf,
+            "time_to_5pct": float(np.median(hits["5%"])),
+            "time_to_1pct": float(np.median(hits["1%"])),
+            "ok": _ok(truth, mean, floor, finite, len(values), TARGETS.get(str(planner), 0.05), weight),
+        })  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def _ok(truth: float, mean: float, floor: float, finite: np.ndarray, runs: int, target: float,
+        weight: float) -> bool:  # fmt: skip
+    """Caged: every run +inf. Otherwise every run found a path, none is below the floor, and the
+    mean is within `target` of the truth (for a truth of 0 J: within a lift of 1 mm)."""
+    if not math.isfinite(truth):
+        return len(finite) == 0
+    band = truth * target if truth > 0 else weight * 0.001
+    return len(finite) == runs and bool(np.all(finite >= floor - 1e-9)) and mean <= truth + band
+
+
+def validate(
+    planners: tuple[str, ...],
+    time_limit: float,
+    runs: int,
+    out: Path,
+    jobs: int | None = None,
+    cases: tuple[ValidationCase, ...] = CASES,
+    seed: int = 0,
+) -> pd.DataFrame:
+    """Run every validation case and write `validation.csv`, `.parquet` and `.md` to `out`."""
+    tables = []
+    for case in cases:
+        scene = load_scene(case.config)
+        run = simulate_scene(scene, out / case.name)
+        escape = analyze_run(run, jobs=jobs, planners=planners, runs=runs, time_limit=time_limit, seed=seed)
+        convergence, meta = read_table(run.convergence, "")
+        tolerance = meta["settings"]["collision_tolerance"]
+        tables.append(score(case, scene, escape, convergence, tolerance))
+    table = pd.concat(tables, ignore_index=True)
+    write_table(table, out / "validation.parquet", {"time_limit": time_limit, "runs": runs})
+    atomic_write_bytes(out / "validation.csv", table.to_csv(index=False).encode())
+    atomic_write_bytes(out / "validation.md", markdown(table, time_limit, runs).encode())
+    return table
+
+
+def _fmt(value: float, digits: int = 4) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "–"
+    if math.isinf(value):
+        return "∞" if value > 0 else "−∞"
+    return f"{value:.{digits}g}"
+
+
+def markdown(table: pd.DataFrame, time_limit: float, runs: int) -> str:
+    """The validation table as Markdown (energies in J, times in s, medians over runs)."""
+    head = (
+        "| scene | planner | truth [J] | estimate [J] (mean ± std) | rel. error | found | "
+        "first solution [s] | within 5 % [s] | within 1 % [s] | ok |\n"
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|:---:|\n"
+    )
+    lines = []
+    for r in table.itertuples():
+        estimate = (
+            "no escape found"
+            if math.isinf(r.estimate_mean)
+            else f"{r.estimate_mean:.4f} ± {r.estimate_std:.4f}"
+        )
+        rel = "–" if math.isnan(r.relative_error) else f"{100 * r.relative_error:+.2f} %"
+        lines.append(
+            f"| {r.scene} | {r.planner} | {_fmt(r.truth)} | {estimate} | {rel} | {r.found}/{r.runs} | "
+            f"{_fmt(r.time_to_first_solution, 3)} | {_fmt(r.time_to_5pct, 3)} | {_fmt(r.time_to_1pct, 3)} | "
+            f"{'yes' if r.ok else 'NO'} |"
+        )
+    note = f"\n{runs} runs of {time_limit:g} s per scene and planner; times are medians over runs.\n"
+    return head + "\n".join(lines) + "\n" + note

@@ -1,0 +1,36 @@
+"""The validation suite's machinery on its quickest scenes (short budgets)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from softfix_cli.config import load_scene
+from softfix_cli.validation import CASES, validate
+
+G = 9.81
+
+
+def test_truths_follow_from_the_scene_parameters() -> None:
+    truths = {c.name: c.truth(load_scene(c.config)) for c in CASES}
+    assert truths["sphere_cup"] == pytest.approx(0.2 * G * 0.15)
+    assert truths["sphere_notched_cup"] == pytest.approx(0.2 * G * (0.15 - 0.08))
+    assert truths["sphere_box"] == math.inf
+    assert truths["box_window"] == pytest.approx(0.2 * G * 0.08)
+    assert truths["chain_plate"] == 0.0
+
+
+def test_validate_scores_the_quick_cases(tmp_path) -> None:
+    quick = tuple(c for c in CASES if c.name in ("sphere_cup", "sphere_box", "chain_plate"))
+    table = validate(("bitstar", "incremental"), time_limit=2.0, runs=1, out=tmp_path, jobs=2, cases=quick)
+    assert len(table) == 6
+    by = {(r.scene, r.planner): r for r in table.itertuples()}
+    for planner in ("bitstar", "incremental"):
+        cup = by[("sphere_cup", planner)]
+        assert cup.found == 1 and abs(cup.relative_error) < 0.05 and not cup.below_floor
+        assert by[("sphere_box", planner)].estimate_mean == math.inf and by[("sphere_box", planner)].ok
+        assert by[("chain_plate", planner)].estimate_mean == 0.0 and by[("chain_plate", planner)].ok
+    text = (tmp_path / "validation.md").read_text()
+    assert "| sphere_cup | bitstar | 0.2943 |" in text
+    assert (tmp_path / "validation.csv").is_file() and (tmp_path / "validation.parquet").is_file()
