@@ -242,14 +242,27 @@ def _versions() -> dict[str, str]:
     return out
 
 
-def summarize(escape: pd.DataFrame) -> pd.DataFrame:
-    """Per frame and planner: mean and std of the finite escape energies (J) and runs found."""
+#: Standard deviations over runs are population ones (ddof = 0), over runs that found a path.
+STD_DDOF = 0
+
+
+def escape_stats(escape: pd.DataFrame) -> pd.DataFrame:
+    """Escape energy statistics per (frame, planner) over runs.
+
+    Columns: `frame`, `planner`, `runs`, `runs_found` (runs with a finite escape energy),
+    `escape_energy_mean`, `escape_energy_std` (J, over finite values only; NaN when none is finite).
+    """
     rows = []
-    for (frame, planner), g in escape.groupby(["frame", "planner"], sort=True):
-        finite = g["escape_energy"][np.isfinite(g["escape_energy"])]
+    for (frame, planner), group in escape.groupby(["frame", "planner"], sort=True):
+        values = group["escape_energy"].to_numpy(dtype=float)
+        finite = values[np.isfinite(values)]
         rows.append({
-            "frame": frame, "planner": planner, "runs": len(g), "found": int(len(finite)),
-            "escape_mean": float(finite.mean()) if len(finite) else math.inf,
-            "escape_std": float(finite.std(ddof=0)) if len(finite) else math.nan,
+            "frame": int(frame),
+            "planner": str(planner),
+            "runs": len(group),
+            "runs_found": len(finite),
+            "escape_energy_mean": float(finite.mean()) if len(finite) else math.nan,
+            "escape_energy_std": float(finite.std(ddof=STD_DDOF)) if len(finite) > STD_DDOF else math.nan,
         })  # fmt: skip
-    return pd.DataFrame(rows)
+    columns = ["frame", "planner", "runs", "runs_found", "escape_energy_mean", "escape_energy_std"]
+    return pd.DataFrame(rows, columns=columns)

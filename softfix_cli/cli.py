@@ -6,7 +6,6 @@ Errors in the user's input end the command with a one-line message and exit code
 from __future__ import annotations
 
 import functools
-import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -121,7 +120,7 @@ def analyze(
     Writes DIR/escape.parquet, DIR/convergence.parquet and DIR/paths.parquet.
     Example: softfix analyze --planner bitstar --runs 5 --time-limit 10
     """
-    from .analyze import analyze_run, summarize
+    from .analyze import analyze_run, escape_stats
     from .rundir import resolve_run
 
     planners = _planners(planner) if planner is not None else None
@@ -150,16 +149,15 @@ def analyze(
     finally:
         if "bar" in state:
             state["bar"].__exit__(None, None, None)
-    summary = summarize(escape)
+    summary = escape_stats(escape)
     typer.echo(f"wrote {rundir.escape}")
     typer.echo("frame  planner      escape energy [J]      found")
     for row in summary.itertuples():
-        value = (
-            "no escape found"
-            if math.isinf(row.escape_mean)
-            else f"{row.escape_mean:.4f} ± {row.escape_std:.4f}"
-        )
-        typer.echo(f"{row.frame:5d}  {row.planner:<11s}  {value:<21s}  {row.found}/{row.runs}")
+        if row.runs_found:
+            value = f"{row.escape_energy_mean:.4f} ± {row.escape_energy_std:.4f}"
+        else:
+            value = "no escape found"
+        typer.echo(f"{row.frame:5d}  {row.planner:<11s}  {value:<21s}  {row.runs_found}/{row.runs}")
     if verify:
         _verify(rundir)
 

@@ -35,6 +35,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from . import __version__  # noqa: E402
+from .analyze import STD_DDOF, escape_stats  # noqa: E402
 from .config import PLANNERS  # noqa: E402
 from .errors import RunDirError  # noqa: E402
 from .rundir import RunDir, atomic_write_bytes, read_frames, read_table  # noqa: E402
@@ -45,7 +46,6 @@ INDEX_HTML = "index.html"
 
 DPI = 120
 FIGSIZE = (9.0, 4.5)
-STD_DDOF = 0
 NO_ESCAPE = "no escape found"
 NO_ESCAPE_LEGEND = "no escape found within budget"
 
@@ -87,35 +87,6 @@ def planner_colour(planner: str, order: list[str]) -> str:
         return PLANNER_COLOURS[planner]
     others = [p for p in order if p not in PLANNER_COLOURS]
     return _SPARE_COLOURS[others.index(planner) % len(_SPARE_COLOURS)] if planner in others else "black"
-
-
-def _finite(values: pd.Series) -> np.ndarray:
-    """The finite values of a series as floats."""
-    arr = values.to_numpy(dtype=float)
-    return arr[np.isfinite(arr)]
-
-
-def escape_stats(escape: pd.DataFrame) -> pd.DataFrame:
-    """Escape energy statistics per (frame, planner) over runs.
-
-    Columns: `frame`, `planner`, `runs`, `runs_found` (runs with a finite escape energy),
-    `escape_energy_mean`, `escape_energy_std` (J, over finite values only; NaN when none is finite).
-    """
-    rows = []
-    for (frame, planner), group in escape.groupby(["frame", "planner"], sort=True):
-        finite = _finite(group["escape_energy"])
-        rows.append(
-            {
-                "frame": int(frame),
-                "planner": str(planner),
-                "runs": len(group),
-                "runs_found": len(finite),
-                "escape_energy_mean": float(finite.mean()) if len(finite) else math.nan,
-                "escape_energy_std": float(finite.std(ddof=STD_DDOF)) if len(finite) > STD_DDOF else math.nan,
-            }
-        )
-    columns = ["frame", "planner", "runs", "runs_found", "escape_energy_mean", "escape_energy_std"]
-    return pd.DataFrame(rows, columns=columns)
 
 
 def default_frame(frames: pd.DataFrame, escape: pd.DataFrame) -> int:

@@ -1,10 +1,15 @@
 """The analytic validation suite: scenes whose escape energy is known in closed form.
 
 Each case pairs a static scene config under `scenes/validation/` with its truth, computed here
-from the scene's own parameters (the derivations are in the configs' comments and below), and
-with `floor`: the lowest bound a correct estimate may report (truth minus what the collision
-tolerance and the geometry's slack allow). `validate` runs the planners on every case through
-the ordinary simulate → analyze pipeline and scores the estimates against the truth.
+from the scene's own parameters (the derivations are in the configs' comments and below). A
+correct upper bound is never below the truth by more than the collision tolerance allows: the
+object may sink that deep into an edge, so the floor is truth − m g · tolerance. `validate` runs
+the planners on every case through the ordinary simulate → analyze pipeline and scores them.
+
+The rigid cases rest on one fact: every chord of a sphere, capsule or box through its centre is at
+least its smallest width w. While the centre is above a wall's footprint, the vertical chord
+through it must clear the wall (or pass its opening), so the centre is at least w/2 above the
+wall's top (or the opening's sill); at rest it is w/2 above the floor.
 """
 
 from __future__ import annotations
@@ -36,8 +41,8 @@ def _wall(scene: Scene) -> dict[str, float]:
     return scene.obstacles[0].params
 
 
-def sphere_cup_truth(scene: Scene) -> float:
-    """m g H: the centre passes r above a wall's top edge, H above its rest height."""
+def cup_truth(scene: Scene) -> float:
+    """m g H: the centre passes w/2 above a wall's top, H above its rest height."""
     return _weight(scene) * _wall(scene)["wall_height"]
 
 
@@ -52,13 +57,8 @@ def caged_truth(scene: Scene) -> float:
 
 
 def window_truth(scene: Scene) -> float:
-    """m g s: the box's bottom face must rise to the window's sill s."""
+    """m g s: the box's centre passes b/2 above the window's sill s."""
     return _weight(scene) * _wall(scene)["window_bottom"]
-
-
-def window_slack(scene: Scene) -> float:
-    """Height (m) the box's centre may sit below sill + half its height: half the clearance."""
-    return 0.5 * (_wall(scene)["window_height"] - scene.object.params["size_z"])
 
 
 def free_truth(scene: Scene) -> float:
@@ -68,11 +68,10 @@ def free_truth(scene: Scene) -> float:
 
 @dataclass(frozen=True)
 class ValidationCase:
-    """A validation scene, its truth (J) and its geometric slack (m) below the truth."""
+    """A validation scene (`scenes/validation/<name>.yaml`) and its truth (J)."""
 
     name: str
     truth: Callable[[Scene], float]
-    slack: Callable[[Scene], float] = lambda scene: 0.0
 
     @property
     def config(self) -> Path:
@@ -80,10 +79,11 @@ class ValidationCase:
 
 
 CASES: tuple[ValidationCase, ...] = (
-    ValidationCase("sphere_cup", sphere_cup_truth),
+    ValidationCase("sphere_cup", cup_truth),
     ValidationCase("sphere_notched_cup", notched_cup_truth),
     ValidationCase("sphere_box", caged_truth),
-    ValidationCase("box_window", window_truth, window_slack),
+    ValidationCase("capsule_cup", cup_truth),
+    ValidationCase("box_window", window_truth),
     ValidationCase("chain_plate", free_truth),
 )
 
@@ -100,7 +100,7 @@ def score(case: ValidationCase, scene: Scene, escape: pd.DataFrame, convergence:
     `ok`: within the planner's target (`TARGETS`) and never below the floor."""
     truth = case.truth(scene)
     weight = _weight(scene)
-    floor = truth - weight * (case.slack(scene) + tolerance) if math.isfinite(truth) else math.inf
+    floor = truth - weight * tolerance if math.isfinite(truth) else math.inf
     rows = []
     for planner, g in escape.groupby("planner", sort=False):
         values = g["escape_energy"].to_numpy(dtype=float)

@@ -17,6 +17,7 @@ def test_truths_follow_from_the_scene_parameters() -> None:
     assert truths["sphere_cup"] == pytest.approx(0.2 * G * 0.15)
     assert truths["sphere_notched_cup"] == pytest.approx(0.2 * G * (0.15 - 0.08))
     assert truths["sphere_box"] == math.inf
+    assert truths["capsule_cup"] == pytest.approx(0.2 * G * 0.15)
     assert truths["box_window"] == pytest.approx(0.2 * G * 0.08)
     assert truths["chain_plate"] == 0.0
 
