@@ -61,6 +61,13 @@ def window_truth(scene: Scene) -> float:
     return _weight(scene) * _wall(scene)["window_bottom"]
 
 
+def ring_peg_truth(scene: Scene) -> float:
+    """m g (r_k − r_p) / cos(π/n): lifting the ring (an n-gon of capsules) over the knob."""
+    hook = _wall(scene)
+    n = scene.object.params.get("segments", 16)
+    return _weight(scene) * (hook["knob_radius"] - hook["peg_radius"]) / math.cos(math.pi / n)
+
+
 def free_truth(scene: Scene) -> float:
     """0 J: the object slides off sideways at constant height."""
     return 0.0
@@ -85,6 +92,7 @@ CASES: tuple[ValidationCase, ...] = (
     ValidationCase("capsule_cup", cup_truth),
     ValidationCase("box_window", window_truth),
     ValidationCase("chain_plate", free_truth),
+    ValidationCase("ring_peg", ring_peg_truth),
 )
 
 

@@ -5,11 +5,12 @@ from __future__ import annotations
 import inspect
 from collections.abc import Callable
 
-from .shapes import box, capsule, chain, cup, hook, plate, ring, sphere
+from .shapes import box, capsule, chain, cup, hook, peg_hook, plate, ring, sphere
 
 ASSETS: dict[str, Callable[..., str]] = {
     "ring": ring,
     "hook": hook,
+    "peg_hook": peg_hook,
     "sphere": sphere,
     "capsule": capsule,
     "box": box,

@@ -71,6 +71,24 @@ def hook(
     return robot_xml("hook", [Link("hook", 1.0, (1.0, 1.0, 1.0), shapes=tuple(shapes), rgba=OBSTACLE_RGBA)])
 
 
+def peg_hook(peg_length: float = 0.5, peg_radius: float = 0.02, knob_radius: float = 0.15,
+             post_height: float = 1.0) -> str:  # fmt: skip
+    """A coat hook: a horizontal peg ending in a spherical knob, on a vertical post.
+
+    The origin is the corner where the peg meets the post. The peg runs `peg_length` m along +x
+    to the knob's centre; the knob is a sphere of `knob_radius` m; the post rises `post_height` m
+    along +z. Peg and post are tubes of `peg_radius` m.
+    """
+    if knob_radius < peg_radius:
+        raise ValueError("knob_radius must be >= peg_radius")
+    shapes = (
+        capsule_between((0.0, 0.0, 0.0), (peg_length, 0.0, 0.0), peg_radius),
+        capsule_between((0.0, 0.0, 0.0), (0.0, 0.0, post_height), peg_radius),
+        Shape("sphere", radius=knob_radius, xyz=(peg_length, 0.0, 0.0)),
+    )
+    return robot_xml("peg_hook", [Link("peg_hook", 1.0, (1.0, 1.0, 1.0), shapes=shapes, rgba=OBSTACLE_RGBA)])
+
+
 def sphere(radius: float = 0.05, mass: float = 0.2) -> str:
     """A solid sphere of `radius` m and `mass` kg, centred on its centre of mass."""
     i = 0.4 * mass * radius**2
