@@ -6,10 +6,11 @@ correct upper bound is never below the truth by more than the collision toleranc
 object may sink that deep into an edge, so the floor is truth − m g · tolerance. `validate` runs
 the planners on every case through the ordinary simulate → analyze pipeline and scores them.
 
-The rigid cases rest on one fact: every chord of a sphere, capsule or box through its centre is at
+The cup cases rest on one fact: every chord of a sphere or capsule through its centre is at
 least its smallest width w. While the centre is above a wall's footprint, the vertical chord
 through it must clear the wall (or pass its opening), so the centre is at least w/2 above the
-wall's top (or the opening's sill); at rest it is w/2 above the floor.
+wall's top (or a notch's sill); at rest it is w/2 above the floor. The ring case is derived in its
+config (`ring_peg.yaml`).
 """
 
 from __future__ import annotations
@@ -56,11 +57,6 @@ def caged_truth(scene: Scene) -> float:
     return math.inf
 
 
-def window_truth(scene: Scene) -> float:
-    """m g s: the box's centre passes b/2 above the window's sill s."""
-    return _weight(scene) * _wall(scene)["window_bottom"]
-
-
 def ring_peg_truth(scene: Scene) -> float:
     """m g (r_k − r_p) / cos(π/n): lifting the ring (an n-gon of capsules) over the knob."""
     hook = _wall(scene)
@@ -90,7 +86,6 @@ CASES: tuple[ValidationCase, ...] = (
     ValidationCase("sphere_notched_cup", notched_cup_truth),
     ValidationCase("sphere_box", caged_truth),
     ValidationCase("capsule_cup", cup_truth),
-    ValidationCase("box_window", window_truth),
     ValidationCase("chain_plate", free_truth),
     ValidationCase("ring_peg", ring_peg_truth),
 )

@@ -18,7 +18,6 @@ def test_truths_follow_from_the_scene_parameters() -> None:
     assert truths["sphere_notched_cup"] == pytest.approx(0.2 * G * (0.15 - 0.08))
     assert truths["sphere_box"] == math.inf
     assert truths["capsule_cup"] == pytest.approx(0.2 * G * 0.15)
-    assert truths["box_window"] == pytest.approx(0.2 * G * 0.08)
     assert truths["chain_plate"] == 0.0
     assert truths["ring_peg"] == pytest.approx(0.102 * G * 0.13 / math.cos(math.pi / 16))
 
