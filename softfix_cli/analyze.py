@@ -8,8 +8,6 @@ are kept from earlier analyses, so analysing a few frames again loses nothing.
 
 from __future__ import annotations
 
-import json
-import math
 import os
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
@@ -24,6 +22,7 @@ from .config import PLANNERS, Scene
 from .errors import SoftfixError
 from .frames import BASE_COLUMNS, frame_configurations, joint_columns, select_frames
 from .rundir import RunDir, read_frames, read_table, write_table
+from .world import process_world
 
 
 @dataclass(frozen=True)
@@ -84,27 +83,11 @@ def make_tasks(frames: list[int], settings: AnalyzeSettings) -> list[Task]:
     ]
 
 
-_WORLDS: dict[str, Any] = {}
-
-
-def _world(scene: Scene, tolerance: float):  # noqa: ANN202 (World, imported lazily)
-    """This process's PyBullet world for the scene (created once per process)."""
-    from .world import World
-
-    key = json.dumps([scene.to_dict(), tolerance], sort_keys=True)
-    if key not in _WORLDS:
-        for old in _WORLDS.values():
-            old.close()
-        _WORLDS.clear()
-        _WORLDS[key] = World(scene, tolerance=tolerance)
-    return _WORLDS[key]
-
-
 def run_task(scene: Scene, start: np.ndarray, task: Task, settings: AnalyzeSettings) -> dict[str, Any]:
     """Run one task in this process; returns its escape row, convergence rows and path rows."""
     from .planning import build_problem, run_planner
 
-    world = _world(scene, settings.collision_tolerance)
+    world = process_world(scene, settings.collision_tolerance)
     problem = build_problem(world, start, settings.resolution, settings.max_start_correction)
     result = run_planner(problem, task.planner, task.seed, settings.time_limit, probe=settings.probe)
     key = {"frame": task.frame, "planner": task.planner, "run": task.run}
@@ -150,7 +133,7 @@ def check_starts(scene: Scene, configs: dict[int, np.ndarray], settings: Analyze
     """Fail early, naming the frame, if a start is deeper in collision than a simulation explains."""
     from .planning.problem import resolve_start
 
-    world = _world(scene, settings.collision_tolerance)
+    world = process_world(scene, settings.collision_tolerance)
     for frame, config in configs.items():
         try:
             resolve_start(world, config, settings.max_start_correction)
@@ -198,11 +181,11 @@ def analyze_run(
     n_jobs = jobs if jobs is not None else (os.cpu_count() or 1)
     if n_jobs < 1:
         raise SoftfixError(f"--jobs {jobs}: must be >= 1")
-    calls = (delayed(run_task)(scene, configs[t.frame], t, settings) for t in tasks)
     outputs = []
     if n_jobs == 1 or len(tasks) == 1:
         results = (run_task(scene, configs[t.frame], t, settings) for t in tasks)
     else:
+        calls = (delayed(run_task)(scene, configs[t.frame], t, settings) for t in tasks)
         results = Parallel(n_jobs=min(n_jobs, len(tasks)), return_as="generator_unordered")(calls)
     for out in results:
         outputs.append(out)
@@ -240,29 +223,3 @@ def _versions() -> dict[str, str]:
         except PackageNotFoundError:
             out[pkg] = "unknown"
     return out
-
-
-#: Standard deviations over runs are population ones (ddof = 0), over runs that found a path.
-STD_DDOF = 0
-
-
-def escape_stats(escape: pd.DataFrame) -> pd.DataFrame:
-    """Escape energy statistics per (frame, planner) over runs.
-
-    Columns: `frame`, `planner`, `runs`, `runs_found` (runs with a finite escape energy),
-    `escape_energy_mean`, `escape_energy_std` (J, over finite values only; NaN when none is finite).
-    """
-    rows = []
-    for (frame, planner), group in escape.groupby(["frame", "planner"], sort=True):
-        values = group["escape_energy"].to_numpy(dtype=float)
-        finite = values[np.isfinite(values)]
-        rows.append({
-            "frame": int(frame),
-            "planner": str(planner),
-            "runs": len(group),
-            "runs_found": len(finite),
-            "escape_energy_mean": float(finite.mean()) if len(finite) else math.nan,
-            "escape_energy_std": float(finite.std(ddof=STD_DDOF)) if len(finite) > STD_DDOF else math.nan,
-        })  # fmt: skip
-    columns = ["frame", "planner", "runs", "runs_found", "escape_energy_mean", "escape_energy_std"]
-    return pd.DataFrame(rows, columns=columns)

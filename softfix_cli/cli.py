@@ -120,7 +120,8 @@ def analyze(
     Writes DIR/escape.parquet, DIR/convergence.parquet and DIR/paths.parquet.
     Example: softfix analyze --planner bitstar --runs 5 --time-limit 10
     """
-    from .analyze import analyze_run, escape_stats
+    from .analyze import analyze_run
+    from .escape import escape_stats
     from .rundir import resolve_run
 
     planners = _planners(planner) if planner is not None else None

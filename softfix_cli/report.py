@@ -35,9 +35,9 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from . import __version__  # noqa: E402
-from .analyze import STD_DDOF, escape_stats  # noqa: E402
 from .config import PLANNERS  # noqa: E402
 from .errors import RunDirError  # noqa: E402
+from .escape import STD_DDOF, escape_stats  # noqa: E402
 from .rundir import RunDir, atomic_write_bytes, read_frames, read_table  # noqa: E402
 
 ENERGY_PNG = "energy_curves.png"

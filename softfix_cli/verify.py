@@ -14,10 +14,11 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .analyze import AnalyzeSettings, _world
+from .analyze import AnalyzeSettings
 from .configuration import JOINTS, POSITION, interpolate
 from .frames import BASE_COLUMNS, frame_configurations, joint_columns
 from .rundir import RunDir, read_frames, read_table
+from .world import World, process_world
 
 REFINE = 10
 #: Allowed difference (J) between the re-evaluated peak and the reported bound, beyond rounding:
@@ -48,7 +49,7 @@ def verify_run(run: RunDir, refine: int = REFINE) -> pd.DataFrame:
     settings = AnalyzeSettings.from_scene(scene, **_stored_settings(meta))
     configs = frame_configurations(frames)
     index = {int(f): i for i, f in enumerate(frames["frame"])}
-    world = _world(scene, settings.collision_tolerance)
+    world = process_world(scene, settings.collision_tolerance)
     verdicts: list[Verdict] = []
     if paths.empty:
         return pd.DataFrame(columns=list(Verdict.__dataclass_fields__))
@@ -74,7 +75,7 @@ def _stored_settings(meta: dict) -> dict:
 
 
 def check_path(
-    world,  # noqa: ANN001 (World)
+    world: World,
     frame_start: np.ndarray,
     waypoints: np.ndarray,
     reported: float,

@@ -10,6 +10,7 @@ hidden collision margin.
 
 from __future__ import annotations
 
+import json
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -211,6 +212,24 @@ class World:
             corners += [lo, hi]
         corners = np.asarray(corners)
         return float(np.max(np.linalg.norm(np.abs(corners), axis=1)))
+
+
+_PROCESS_WORLD: dict[str, World] = {}
+
+
+def process_world(scene: Scene, tolerance: float) -> World:
+    """This process's world for `scene` and `tolerance`, created on first use and then reused.
+
+    Worker processes analyse many frames of one scene; loading it once per process keeps a task's
+    set-up to microseconds. A different scene replaces (and closes) the previous world.
+    """
+    key = json.dumps([scene.to_dict(), tolerance], sort_keys=True)
+    if key not in _PROCESS_WORLD:
+        for old in _PROCESS_WORLD.values():
+            old.close()
+        _PROCESS_WORLD.clear()
+        _PROCESS_WORLD[key] = World(scene, tolerance=tolerance)
+    return _PROCESS_WORLD[key]
 
 
 def chain_from_body(body: int, client: int, joint_limit: float | None = None) -> Chain:

@@ -34,8 +34,10 @@ def test_simulate_analyze_report(tmp_path) -> None:
     assert list(frames["frame"]) == [0, 1, 2]
     assert set(frames.columns) >= {"time", "x", "y", "z", "qx", "qy", "qz", "qw", "energy_total"}
 
-    done = softfix("analyze", "--run", str(run), "--runs", "2", "--time-limit", "1", "--jobs", "2")
+    done = softfix("analyze", "--run", str(run), "--runs", "2", "--time-limit", "1", "--jobs", "2",
+                   "--verify")  # fmt: skip
     assert done.returncode == 0, done.stderr
+    assert "0 failed" in done.stdout  # every stored escape path re-checks at 10x resolution
     escape = pd.read_parquet(run / "escape.parquet")
     assert len(escape) == 3 * 2 * 2
     assert set(escape["planner"]) == {"bitstar", "incremental"}

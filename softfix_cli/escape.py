@@ -1,0 +1,33 @@
+"""The escape table (`escape.parquet`): one row per (frame, planner, run), and its statistics."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+#: Standard deviations over runs are population ones (ddof = 0), over runs that found a path.
+STD_DDOF = 0
+
+
+def escape_stats(escape: pd.DataFrame) -> pd.DataFrame:
+    """Escape energy statistics per (frame, planner) over runs.
+
+    Columns: `frame`, `planner`, `runs`, `runs_found` (runs with a finite escape energy),
+    `escape_energy_mean`, `escape_energy_std` (J, over finite values only; NaN when none is finite).
+    """
+    rows = []
+    for (frame, planner), group in escape.groupby(["frame", "planner"], sort=True):
+        values = group["escape_energy"].to_numpy(dtype=float)
+        finite = values[np.isfinite(values)]
+        rows.append({
+            "frame": int(frame),
+            "planner": str(planner),
+            "runs": len(group),
+            "runs_found": len(finite),
+            "escape_energy_mean": float(finite.mean()) if len(finite) else math.nan,
+            "escape_energy_std": float(finite.std(ddof=STD_DDOF)) if len(finite) > STD_DDOF else math.nan,
+        })  # fmt: skip
+    columns = ["frame", "planner", "runs", "runs_found", "escape_energy_mean", "escape_energy_std"]
+    return pd.DataFrame(rows, columns=columns)
