@@ -16,6 +16,11 @@ from .context import PlanningContext
 from .result import RunResult
 
 SHRINK = 1e-3
+# RRT's default step (0.2 × the space's extent, about 1 m + rad here) is too long for the narrow
+# passages of a threaded ring: on the ring-on-peg validation scene 20 s runs ended 9 % above the
+# truth with it and 0.2–1.8 % above with steps of 0.1–0.3 (2 seeds each). 5 % of the extent is
+# about 0.25 there.
+RANGE_FRACTION = 0.05
 
 
 def run_incremental(ctx: PlanningContext, result: RunResult, budget: Budget) -> None:
@@ -28,6 +33,7 @@ def run_incremental(ctx: PlanningContext, result: RunResult, budget: Budget) -> 
             ctx.checker.ceiling = e_start + u * (1.0 - SHRINK) if math.isfinite(u) else math.inf
             pdef = ctx.problem_definition(with_objective=False)
             planner = og.RRT(ctx.space.si)
+            planner.setRange(RANGE_FRACTION * ctx.space.si.getMaximumExtent())
             planner.setProblemDefinition(pdef)
             planner.setup()
             planner.solve(budget.condition())
