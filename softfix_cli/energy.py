@@ -6,12 +6,13 @@ give the finite part for any configuration, batched over N configurations, in J.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .configuration import JOINTS
-from .kinematics import Chain, link_com_positions
+from .kinematics import Chain, PlanarChain, link_com_positions, planar_form, planar_weighted_offset
 
 
 @dataclass(frozen=True)
@@ -21,6 +22,8 @@ class EnergyModel:
     chain: Chain
     gravity: float
     stiffness: np.ndarray
+    planar: PlanarChain | None = None
+    planar_terms: tuple = field(default=(), compare=False, repr=False)
 
     @staticmethod
     def build(chain: Chain, gravity: float, stiffness: float | tuple[float, ...]) -> EnergyModel:
@@ -30,7 +33,11 @@ class EnergyModel:
             k = np.full(chain.dof_count, float(k))
         if k.shape != (chain.dof_count,):
             raise ValueError(f"{len(k)} stiffness values for {chain.dof_count} joints")
-        return EnergyModel(chain=chain, gravity=float(gravity), stiffness=k)
+        planar = planar_form(chain)
+        terms = _planar_terms(planar, k) if planar is not None else ()
+        return EnergyModel(
+            chain=chain, gravity=float(gravity), stiffness=k, planar=planar, planar_terms=terms
+        )
 
     @property
     def is_rigid(self) -> bool:
@@ -41,10 +48,20 @@ class EnergyModel:
         """E(ξ) of one configuration (J), without batching overhead for rigid objects."""
         if self.is_rigid:
             return self.gravity * self.chain.masses[0] * float(config[2])
+        if self.planar is not None:
+            return _planar_total_one(self, config)
         return float(self.total(config[None])[0])
 
     def gravitational(self, configs: np.ndarray) -> np.ndarray:
         """Σ mᵢ g zᵢ over link centres of mass, shape (N,), J."""
+        configs = np.atleast_2d(configs)
+        if self.planar is not None:
+            # Σ mᵢ zᵢ = M z_base + (third row of the base rotation) · Σ mᵢ (cᵢ − c₀)
+            x, y, z, w = (configs[:, 3 + i] for i in range(4))
+            row = np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)
+            offset = planar_weighted_offset(self.planar, configs[:, JOINTS])
+            heights = self.chain.total_mass * configs[:, 2] + np.sum(row * offset, axis=1)
+            return self.gravity * heights
         z = link_com_positions(self.chain, configs)[..., 2]
         return self.gravity * (z @ self.chain.masses)
 
@@ -66,6 +83,48 @@ class EnergyModel:
             "energy_elastic": elastic,
             "energy_total": grav + elastic,
         }
+
+
+def _planar_terms(p: PlanarChain, stiffness: np.ndarray) -> tuple:
+    """Per-joint constants of a planar chain as plain floats, for `_planar_total_one`.
+
+    For a vector v turned by θ about the axis a and projected on a unit row r:
+    r·R(θ)v = (r·v − (r·a)(a·v)) cos θ + r·(a × v) sin θ + (r·a)(a·v). Each joint contributes this
+    for its origin (angle before it) and its child's centre (angle after it), weighted by the mass
+    beyond it; this returns, per joint, (k, tail mass, v, a × v, a·v) for both vectors.
+    """
+    terms = []
+    for j in range(len(p.tail_mass)):
+        pair = []
+        for v in (p.origin[j], p.com[j]):
+            pair.append((tuple(map(float, v)), tuple(map(float, np.cross(p.axis, v))), float(v @ p.axis)))
+        terms.append((float(stiffness[j]), float(p.tail_mass[j]), *pair))
+    return tuple(terms)
+
+
+def _planar_total_one(model: EnergyModel, config: np.ndarray) -> float:
+    """E(ξ) of one configuration of a planar chain in plain floats (no array overhead), J."""
+    ax, ay, az = (float(v) for v in model.planar.axis)
+    values = config.tolist()
+    x, y, z, w = values[3:7]
+    r0, r1, r2 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    ra = r0 * ax + r1 * ay + r2 * az
+    height = model.chain.total_mass * values[2]
+    elastic = 0.0
+    theta = 0.0
+    for (k, tail, (o, ao, oa), (c, ac, ca)), alpha in zip(model.planar_terms, values[7:]):
+        elastic += 0.5 * k * alpha * alpha
+        co, so = math.cos(theta), math.sin(theta)
+        theta += alpha
+        cc, sc = math.cos(theta), math.sin(theta)
+        step = (r0 * o[0] + r1 * o[1] + r2 * o[2] - ra * oa) * co + (
+            r0 * ao[0] + r1 * ao[1] + r2 * ao[2]
+        ) * so
+        step += (r0 * c[0] + r1 * c[1] + r2 * c[2] - ra * ca) * cc + (
+            r0 * ac[0] + r1 * ac[1] + r2 * ac[2]
+        ) * sc
+        height += tail * (step + ra * (oa + ca))
+    return model.gravity * height + elastic
 
 
 def peak_along_path(

@@ -105,3 +105,57 @@ def link_com_positions(chain: Chain, configs: np.ndarray) -> np.ndarray:
     if chain.link_count == 1:
         return np.atleast_2d(configs)[:, None, POSITION]
     return link_com_frames(chain, configs)[0]
+
+
+@dataclass(frozen=True)
+class PlanarChain:
+    """A serial chain whose joints all turn about one fixed axis: each link hangs from the
+    previous one, with no rotation in the joint origins or centre-of-mass frames (chains, fish).
+
+    For such a chain the mass-weighted sum of link centres relative to the base centre is a sum
+    of terms in cos/sin of the cumulative joint angles, evaluated without walking the tree.
+    `axis` is the common joint axis, `origin[j]` / `com[j]` the joint origin in the parent's
+    centre-of-mass frame and the child's centre in the joint frame (m), `tail_mass[j]` the mass
+    (kg) of all links beyond joint j.
+    """
+
+    axis: np.ndarray
+    origin: np.ndarray
+    com: np.ndarray
+    tail_mass: np.ndarray
+
+
+def planar_form(chain: Chain) -> PlanarChain | None:
+    """The chain as a PlanarChain, or None when it is not one."""
+    nj = chain.link_count - 1
+    if nj == 0 or chain.dof_count != nj:
+        return None
+    identity = np.array([0.0, 0.0, 0.0, 1.0])
+    serial = np.array_equal(chain.parent, np.arange(nj)) and np.array_equal(chain.dof, np.arange(nj))
+    aligned = np.allclose(chain.origin_orientation, identity) and np.allclose(chain.com_orientation, identity)
+    if not (serial and aligned and np.allclose(chain.axis, chain.axis[0])):
+        return None
+    tail = np.cumsum(chain.masses[::-1])[::-1][1:]
+    return PlanarChain(axis=chain.axis[0].copy(), origin=chain.origin_position.copy(),
+                       com=chain.com_position.copy(), tail_mass=tail)  # fmt: skip
+
+
+def _rotate_about(axis: np.ndarray, v: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
+    """Rodrigues: v (nj, 3) turned about unit `axis` by angles given as cos, sin (N, nj)."""
+    cross = np.cross(axis, v)
+    along = np.outer(v @ axis, axis)
+    return v * cos[..., None] + cross * sin[..., None] + along * (1.0 - cos)[..., None]
+
+
+def planar_weighted_offset(planar: PlanarChain, angles: np.ndarray) -> np.ndarray:
+    """Σ_i m_i (c_i − c_0) over the non-base links, in the base link's frame, (N, 3) in kg·m.
+
+    With θ_j the cumulative angle after joint j, link j+1's centre sits
+    R(θ_{j−1}) o_j + R(θ_j) c_j beyond link j's, so each joint's step counts with the mass of
+    every link beyond it.
+    """
+    theta = np.cumsum(np.atleast_2d(angles), axis=1)
+    before = np.concatenate([np.zeros((theta.shape[0], 1)), theta[:, :-1]], axis=1)
+    steps = _rotate_about(planar.axis, planar.origin, np.cos(before), np.sin(before))
+    steps += _rotate_about(planar.axis, planar.com, np.cos(theta), np.sin(theta))
+    return np.einsum("nj,njk->nk", np.broadcast_to(planar.tail_mass, theta.shape), steps)

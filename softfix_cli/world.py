@@ -26,6 +26,9 @@ from .errors import ConfigError
 from .kinematics import Chain
 
 REVOLUTE, FIXED = pb.JOINT_REVOLUTE, pb.JOINT_FIXED
+#: Self-collision pairs closer than this (m) in some sampled joint configuration are checked.
+SELF_MARGIN = 0.005
+SELF_SAMPLES = 300
 
 
 @dataclass(frozen=True)
@@ -96,15 +99,34 @@ class World:
         return body
 
     def _non_adjacent_link_pairs(self) -> list[tuple[int, int]]:
-        """Link index pairs (PyBullet numbering, base = −1) that are not parent and child."""
+        """Link pairs (PyBullet numbering, base = −1) that are not parent and child and that the
+        joint limits let come within `SELF_MARGIN` of each other.
+
+        Whether a pair can touch is decided by sampling the joint space: all joints at one limit
+        together (the tightest curls of a planar chain), alternating limits, and `SELF_SAMPLES`
+        random configurations. A pair that never comes near is not checked: a 12-link fish with
+        ±0.5 rad joints has no such pair, and skipping its 55 pairs makes a check much cheaper.
+        """
         parent = {j: int(self.chain.parent[j]) - 1 for j in range(self.chain.link_count - 1)}
         links = [-1, *parent]
-        return [
-            (a, b)
-            for i, a in enumerate(links)
-            for b in links[i + 1 :]
-            if parent.get(b) != a and parent.get(a) != b
-        ]
+        pairs = [(a, b) for i, a in enumerate(links) for b in links[i + 1:]
+                 if parent.get(b) != a and parent.get(a) != b]  # fmt: skip
+        if not pairs:
+            return []
+        lo, hi = self.chain.lower, self.chain.upper
+        odd = np.arange(len(lo)) % 2 == 1
+        samples = [lo, hi, np.where(odd, lo, hi), np.where(odd, hi, lo)]
+        samples += list(np.random.default_rng(0).uniform(lo, hi, size=(SELF_SAMPLES, len(lo))))
+        reach = SELF_MARGIN + self.tolerance
+        near: set[tuple[int, int]] = set()
+        for joints in samples:
+            self.set_configuration(make_configuration([0.0, 0.0, 0.0], [0, 0, 0, 1], joints))
+            for a, b in pairs:
+                if (a, b) not in near and pb.getClosestPoints(
+                    self.body, self.body, reach, a, b, physicsClientId=self.client
+                ):
+                    near.add((a, b))
+        return [p for p in pairs if p in near]
 
     def close(self) -> None:
         """Disconnect from PyBullet and delete generated asset files."""

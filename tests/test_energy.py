@@ -9,6 +9,7 @@ import pybullet as pb
 import pytest
 
 from softfix_cli.configuration import make_configuration, quat_from_axis_angle
+from softfix_cli.kinematics import link_com_positions
 from softfix_cli.world import World
 from tests.conftest import make_scene
 
@@ -23,6 +24,35 @@ def chain_world():
     )
     world = World(scene)
     yield world
+    world.close()
+
+
+@pytest.mark.parametrize("asset", ["fish", "chain"])
+def test_energy_matches_pybullet_link_states(asset) -> None:
+    # The energy model (a planar-chain shortcut for these) against PyBullet's own link centres,
+    # and the generic tree walk of kinematics.py against both.
+    world = World(make_scene({"asset": asset, "stiffness": 0.02}, []))
+    rng = np.random.default_rng(11)
+    masses = [
+        pb.getDynamicsInfo(world.body, j, physicsClientId=world.client)[0]
+        for j in range(-1, len(world.dof_joints))
+    ]
+    lo, hi = world.chain.lower, world.chain.upper
+    for _ in range(20):
+        config = make_configuration(rng.uniform(-1, 1, 3), rng.normal(size=4), rng.uniform(lo, hi))
+        world.set_configuration(config)
+        coms = [pb.getBasePositionAndOrientation(world.body, physicsClientId=world.client)[0]]
+        coms += [
+            pb.getLinkState(world.body, j, computeForwardKinematics=True, physicsClientId=world.client)[0]
+            for j in world.dof_joints
+        ]
+        reference = G * sum(m * c[2] for m, c in zip(masses, coms)) + 0.5 * 0.02 * float(
+            config[7:] @ config[7:]
+        )
+        assert world.energy.total(config[None])[0] == pytest.approx(reference, abs=1e-9)
+        assert world.energy.total_one(config) == pytest.approx(reference, abs=1e-9)
+        assert np.allclose(link_com_positions(world.chain, config)[0], coms, atol=1e-12)
+    assert world.energy.planar is not None
     world.close()
 
 

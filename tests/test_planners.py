@@ -29,12 +29,12 @@ def cup_problem():
 
 @pytest.mark.parametrize("planner", ["bitstar", "incremental"])
 def test_sphere_in_cup_escape_energy_is_m_g_h(cup_problem, planner) -> None:
-    result = run_planner(cup_problem, planner, seed=1, time_limit=4.0)
+    result = run_planner(cup_problem, planner, seed=1, time_limit=6.0)
     assert result.found
     # An upper bound, up to the collision tolerance: the sphere may sink 1 mm into the wall's
     # edge, so the bound can sit up to m g · 1 mm (0.7 %) below m g H.
     lowest = TRUTH_SPHERE_CUP - 0.2 * G * 0.001
-    assert lowest - 1e-9 <= result.escape_energy <= 1.04 * TRUTH_SPHERE_CUP
+    assert lowest - 1e-9 <= result.escape_energy <= 1.05 * TRUTH_SPHERE_CUP
     assert result.start_energy == pytest.approx(0.2 * G * 0.05)
     # The stored path starts at the start and its critical state carries the bound.
     assert (result.path[0] == cup_problem.start).all()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import inspect
 from collections.abc import Callable
 
-from .shapes import box, capsule, chain, cup, hook, peg_hook, plate, ring, sphere
+from .shapes import bowl, box, capsule, chain, cup, fish, hook, peg_hook, plate, ring, sphere
 
 ASSETS: dict[str, Callable[..., str]] = {
     "ring": ring,
@@ -17,6 +17,8 @@ ASSETS: dict[str, Callable[..., str]] = {
     "cup": cup,
     "plate": plate,
     "chain": chain,
+    "fish": fish,
+    "bowl": bowl,
 }
 
 

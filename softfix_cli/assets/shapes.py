@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from .urdf import Joint, Link, Shape, capsule_between, robot_xml
+from .urdf import Joint, Link, Shape, capsule_between, robot_xml, rpy_from_axes
 
 OBSTACLE_RGBA = (0.55, 0.6, 0.65, 1.0)
 
@@ -162,10 +162,79 @@ def box(size_x: float = 0.2, size_y: float = 0.06, size_z: float = 0.04, mass: f
     return robot_xml("box", [Link("box", mass, inertia, shapes=(shape,))])
 
 
+def bowl(
+    radius: float = 0.25,
+    depth: float = 0.12,
+    thickness: float = 0.01,
+    rings: float = 6,
+    rim_radius: float = 0.01,
+) -> str:
+    """A bowl: a spherical cap of `radius` m and `depth` m tiled with flat boxes, and a rim.
+
+    The origin is the lowest point of the inner surface. Ring k of tiles (k = 1 … `rings`) sits
+    at polar angle θ_k on the sphere, each tile a box `thickness` m thick tangent to it from
+    outside, with enough tiles per ring to close the surface; a disc of one tile covers the
+    bottom. The rim is a ring of capsules of `rim_radius` m along the top edge. All pieces are
+    convex primitives: no hidden collision margin, fast checks.
+    """
+    n = int(rings)
+    if not 0 < depth < radius:
+        raise ValueError("need 0 < depth < radius")
+    top = math.acos(1.0 - depth / radius)
+    step = top / (n + 0.5)
+    overlap = 1.15
+    shapes = [Shape("box", size=(2 * radius * math.sin(step / 2) * overlap,) * 2 + (thickness,),
+                    xyz=(0.0, 0.0, -thickness / 2))]  # fmt: skip
+    for k in range(1, n + 1):
+        theta = (k + 0.5) * step if k == n else k * step
+        theta = min(theta, top)
+        ring_r = radius * math.sin(theta)
+        count = max(6, math.ceil(2 * math.pi * ring_r / (radius * step)))
+        width = 2 * math.pi * ring_r / count * overlap
+        for j in range(count):
+            phi = 2 * math.pi * (j + 0.5 * (k % 2)) / count
+            out = (math.sin(theta) * math.cos(phi), math.sin(theta) * math.sin(phi), -math.cos(theta))
+            e_theta = (math.cos(theta) * math.cos(phi), math.cos(theta) * math.sin(phi), math.sin(theta))
+            e_phi = (-math.sin(phi), math.cos(phi), 0.0)
+            inward = (-out[0], -out[1], -out[2])
+            surface = (radius * out[0], radius * out[1], radius + radius * out[2])
+            center = tuple(surface[i] + out[i] * thickness / 2 for i in range(3))
+            shapes.append(Shape("box", size=(radius * step * overlap, width, thickness), xyz=center,
+                                rpy=rpy_from_axes(e_theta, e_phi, inward)))  # fmt: skip
+    rim_r, rim_z = radius * math.sin(top), depth
+    segments = 24
+    angles = [2 * math.pi * i / segments for i in range(segments)]
+    points = [(rim_r * math.cos(a), rim_r * math.sin(a), rim_z) for a in angles]
+    shapes += [capsule_between(points[i], points[(i + 1) % segments], rim_radius) for i in range(segments)]
+    return robot_xml("bowl", [Link("bowl", 1.0, (1.0, 1.0, 1.0), shapes=tuple(shapes), rgba=OBSTACLE_RGBA)])
+
+
 def plate(width: float = 1.0, thickness: float = 0.02) -> str:
     """A flat square plate `width` m wide; origin at the centre of its top face."""
     shape = Shape("box", size=(width, width, thickness), xyz=(0.0, 0.0, -thickness / 2))
     return robot_xml("plate", [Link("plate", 1.0, (1.0, 1.0, 1.0), shapes=(shape,), rgba=OBSTACLE_RGBA)])
+
+
+def _serial_chain(
+    name: str, link_length: float, radii: list[float], masses: list[float], joint_limit: float
+) -> str:
+    """Capsule links along x, each `link_length` m between joints, joined by revolute joints
+    about y limited to ±`joint_limit` rad. Link i has radius radii[i] (m) and mass masses[i] (kg);
+    the base (link 0) is centred on its centre of mass."""
+    half = link_length / 2
+    links, joints = [], []
+    for i, (r, m) in enumerate(zip(radii, masses)):
+        ixx = 0.5 * m * r**2
+        iyy = m * (3 * r**2 + link_length**2) / 12
+        center = (0.0 if i == 0 else half, 0.0, 0.0)
+        shape = Shape("capsule", radius=r, length=max(link_length - 2 * r, 1e-4), xyz=center,
+                      rpy=(0.0, math.pi / 2, 0.0))  # fmt: skip
+        links.append(Link(f"link_{i}", m, (ixx, iyy, iyy), com=center, shapes=(shape,)))
+        if i:
+            joint_x = half if i == 1 else link_length
+            joints.append(Joint(f"joint_{i - 1}", f"link_{i - 1}", f"link_{i}", xyz=(joint_x, 0.0, 0.0),
+                                limit=joint_limit))  # fmt: skip
+    return robot_xml(name, links, joints)
 
 
 def chain(
@@ -175,7 +244,7 @@ def chain(
     mass: float = 0.2,
     joint_limit: float = 0.5,
 ) -> str:
-    """A planar chain of `links` capsules along x, joined by revolute joints about y.
+    """A planar chain of `links` equal capsules along x, joined by revolute joints about y.
 
     Each link is `link_length` m between joints, a capsule of `radius` m, `mass`/`links` kg; the
     base is the first link, centred on its centre of mass; joints are limited to ±`joint_limit` rad.
@@ -183,25 +252,28 @@ def chain(
     n = int(links)
     if n < 1:
         raise ValueError("links must be >= 1")
-    m = mass / n
-    ixx = 0.5 * m * radius**2
-    iyy = m * (3 * radius**2 + link_length**2) / 12
-    body = Shape(
-        "capsule", radius=radius, length=max(link_length - 2 * radius, 1e-4), rpy=(0.0, math.pi / 2, 0.0)
-    )
-    half = link_length / 2
-    out = [Link("link_0", m, (ixx, iyy, iyy), shapes=(body,))]
-    joints = []
-    for i in range(1, n):
-        shifted = Shape(body.kind, radius=body.radius, length=body.length, xyz=(half, 0.0, 0.0), rpy=body.rpy)
-        out.append(Link(f"link_{i}", m, (ixx, iyy, iyy), com=(half, 0.0, 0.0), shapes=(shifted,)))
-        joints.append(
-            Joint(
-                f"joint_{i - 1}",
-                f"link_{i - 1}",
-                f"link_{i}",
-                xyz=(half if i == 1 else link_length, 0.0, 0.0),
-                limit=joint_limit,
-            )
-        )
-    return robot_xml("chain", out, joints)
+    return _serial_chain("chain", link_length, [radius] * n, [mass / n] * n, joint_limit)
+
+
+def fish(
+    links: float = 12,
+    length: float = 0.3,
+    mass: float = 0.1,
+    head_radius: float = 0.012,
+    tail_radius: float = 0.004,
+    joint_limit: float = 0.5,
+) -> str:
+    """A deformable fish: `links` capsules over `length` m, tapering from the head (the base link,
+    `head_radius` m) to the tail (`tail_radius` m), `mass` kg in all, split in proportion to each
+    link's cross-section; joints bend about y (up and down) within ±`joint_limit` rad.
+    """
+    n = int(links)
+    if n < 2:
+        raise ValueError("links must be >= 2")
+    link_length = length / n
+    if 2 * head_radius > link_length:
+        raise ValueError("head_radius must be at most half a link's length (length / links / 2)")
+    radii = [head_radius + (tail_radius - head_radius) * i / (n - 1) for i in range(n)]
+    weights = [r * r for r in radii]
+    masses = [mass * w / sum(weights) for w in weights]
+    return _serial_chain("fish", link_length, radii, masses, joint_limit)

@@ -100,6 +100,18 @@ def robot_xml(name: str, links: list[Link], joints: list[Joint] = ()) -> str:
     return f'<?xml version="1.0"?>\n<robot name="{name}">\n{body}\n</robot>\n'
 
 
+def rpy_from_axes(x_axis: tuple[float, float, float], y_axis: tuple[float, float, float],
+                  z_axis: tuple[float, float, float]) -> tuple[float, float, float]:  # fmt: skip
+    """URDF roll, pitch, yaw (rad) of the rotation whose columns are the given unit axes."""
+    import math
+
+    r20, r21, r22 = x_axis[2], y_axis[2], z_axis[2]
+    pitch = math.asin(max(-1.0, min(1.0, -r20)))
+    roll = math.atan2(r21, r22)
+    yaw = math.atan2(x_axis[1], x_axis[0])
+    return (roll, pitch, yaw)
+
+
 def capsule_between(a: tuple[float, float, float], b: tuple[float, float, float], radius: float) -> Shape:
     """A capsule of `radius` whose axis runs from point a to point b (m)."""
     import math

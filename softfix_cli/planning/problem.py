@@ -12,9 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..configuration import POSITION
+from ..configuration import JOINTS, POSITION
 from ..errors import StartInCollisionError
 from ..world import World
+
+#: How far (rad) a recorded joint angle may overshoot its limit (PyBullet's limits are soft).
+JOINT_OVERSHOOT = 0.01
 
 #: Energy below which a bound counts as zero: lifting the object by 0.1 mm (J per kg·m/s²·m).
 ZERO_LIFT = 1e-4
@@ -58,10 +61,20 @@ def resolve_start(world: World, config: np.ndarray, max_correction: float) -> tu
 
     Recorded frames rest in contact with small solver penetrations. While some contact is deeper
     than the collision tolerance, the base is pushed along the deepest contact's normal until
-    that contact is half the tolerance deep. Returns the freed configuration and the length (m)
-    of the total move; raises StartInCollisionError when more than `max_correction` m is needed.
+    that contact is half the tolerance deep. Joint angles that PyBullet's soft joint limits let
+    overshoot by up to `JOINT_OVERSHOOT` rad are clamped to the limits first. Returns the freed
+    configuration and the length (m) of the total move; raises StartInCollisionError when more
+    than `max_correction` m is needed.
     """
     config = np.array(config, dtype=float)
+    lo, hi = world.chain.lower, world.chain.upper
+    joints = config[JOINTS]
+    if np.any(joints < lo - JOINT_OVERSHOOT) or np.any(joints > hi + JOINT_OVERSHOOT):
+        j = int(np.argmax(np.maximum(lo - joints, joints - hi)))
+        raise StartInCollisionError(
+            f"start joint {j} = {joints[j]:.4g} rad is outside its limits [{lo[j]:.4g}, {hi[j]:.4g}] rad"
+        )
+    config[JOINTS] = np.clip(joints, lo, hi)
     origin = config[POSITION].copy()
     target = 0.5 * world.tolerance
     for _ in range(200):
