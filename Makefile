@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 RUN    := runs/ring_hook
 
-.PHONY: install demo test lint clean
+.PHONY: install demo test bench lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,8 +25,12 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/pytest -q
 
+## Raw rates per scene (validity checks, energies, planner throughput) → benchmarks/RESULTS.md (~1 min).
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench.py
+
 lint: $(STAMP)
-	$(BIN)/ruff check softfix_cli tests
+	$(BIN)/ruff check softfix_cli tests benchmarks
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache

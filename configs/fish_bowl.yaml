@@ -13,5 +13,5 @@ obstacles:
   - asset: bowl
     params: {radius: 0.25, depth: 0.12, thickness: 0.01, rings: 6, rim_radius: 0.01}
     position: [0.0, 0.0, 0.0]     # lowest point of the inner surface, m
-simulate: {duration: 3.0, frames: 60, time_step: 0.0005, joint_damping: 0.0002}   # s; N·m·s/rad
+simulate: {duration: 1.5, frames: 60, time_step: 0.0005, joint_damping: 0.0002}   # s, -, s (2 kHz: the light links need it), N·m·s/rad
 analyze: {planners: [bitstar, incremental], runs: 5, time_limit: 120}
