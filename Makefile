@@ -25,7 +25,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/pytest -q
 
-## Raw rates per scene (validity checks, energies, planner throughput) → benchmarks/RESULTS.md (~1 min).
+## Raw rates per scene (validity checks, energies, planner throughput) → benchmarks/RESULTS.md (~2 min).
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py
 
