@@ -20,7 +20,7 @@ from joblib import Parallel, delayed
 from . import __version__
 from .config import PLANNERS, Scene
 from .errors import SoftfixError
-from .frames import BASE_COLUMNS, frame_configurations, joint_columns, select_frames
+from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns, select_frames
 from .rundir import RunDir, read_frames, read_table, write_table
 from .world import process_world
 
@@ -83,12 +83,41 @@ def make_tasks(frames: list[int], settings: AnalyzeSettings) -> list[Task]:
     ]
 
 
-def run_task(scene: Scene, start: np.ndarray, task: Task, settings: AnalyzeSettings) -> dict[str, Any]:
-    """Run one task in this process; returns its escape row, convergence rows and path rows."""
-    from .planning import build_problem, run_planner
+@dataclass(frozen=True)
+class FrameInput:
+    """What a frame's analysis starts from: the object's configuration and, for scenes whose
+    obstacles were recorded, every obstacle's configuration at that frame."""
+
+    start: np.ndarray
+    obstacles: list[np.ndarray] | None
+
+
+def frame_inputs(table: pd.DataFrame, scene: Scene) -> dict[int, FrameInput]:
+    """FrameInput per frame number of a frames table."""
+    configs = frame_configurations(table)
+    obstacles = frame_obstacles(table, len(scene.obstacles))
+    return {
+        int(f): FrameInput(configs[i], obstacles[i] if obstacles is not None else None)
+        for i, f in enumerate(table["frame"])
+    }
+
+
+def frame_problem(scene: Scene, frame: FrameInput, settings: AnalyzeSettings):  # noqa: ANN201
+    """This process's world with the obstacles placed as in the frame, and the frame's escape
+    problem (an EscapeProblem)."""
+    from .planning import build_problem
 
     world = process_world(scene, settings.collision_tolerance)
-    problem = build_problem(world, start, settings.resolution, settings.max_start_correction)
+    if frame.obstacles is not None:
+        world.set_obstacles(frame.obstacles)
+    return world, build_problem(world, frame.start, settings.resolution, settings.max_start_correction)
+
+
+def run_task(scene: Scene, frame: FrameInput, task: Task, settings: AnalyzeSettings) -> dict[str, Any]:
+    """Run one task in this process; returns its escape row, convergence rows and path rows."""
+    from .planning import run_planner
+
+    world, problem = frame_problem(scene, frame, settings)
     result = run_planner(problem, task.planner, task.seed, settings.time_limit, probe=settings.probe)
     key = {"frame": task.frame, "planner": task.planner, "run": task.run}
     escape = {
@@ -129,16 +158,13 @@ def run_task(scene: Scene, start: np.ndarray, task: Task, settings: AnalyzeSetti
     return {"escape": escape, "convergence": convergence, "paths": paths}
 
 
-def check_starts(scene: Scene, configs: dict[int, np.ndarray], settings: AnalyzeSettings) -> None:
+def check_starts(scene: Scene, frames: dict[int, FrameInput], settings: AnalyzeSettings) -> None:
     """Fail early, naming the frame, if a start is deeper in collision than a simulation explains."""
-    from .planning.problem import resolve_start
-
-    world = process_world(scene, settings.collision_tolerance)
-    for frame, config in configs.items():
+    for number, frame in frames.items():
         try:
-            resolve_start(world, config, settings.max_start_correction)
+            frame_problem(scene, frame, settings)
         except SoftfixError as exc:
-            raise type(exc)(f"frame {frame}: {exc}") from None
+            raise type(exc)(f"frame {number}: {exc}") from None
 
 
 def _merge(run: RunDir, path_attr: str, new: pd.DataFrame, done: set[tuple[int, str]]) -> pd.DataFrame:
@@ -173,19 +199,18 @@ def analyze_run(
         chosen = select_frames(frames, [int(f) for f in table["frame"]])
     except ValueError as exc:
         raise SoftfixError(f"--frames {frames}: {exc}") from None
-    configs_all = frame_configurations(table)
-    index = {int(f): i for i, f in enumerate(table["frame"])}
-    configs = {f: configs_all[index[f]] for f in chosen}
-    check_starts(scene, configs, settings)
+    inputs = frame_inputs(table, scene)
+    frames_in = {f: inputs[f] for f in chosen}
+    check_starts(scene, frames_in, settings)
     tasks = make_tasks(chosen, settings)
     n_jobs = jobs if jobs is not None else (os.cpu_count() or 1)
     if n_jobs < 1:
         raise SoftfixError(f"--jobs {jobs}: must be >= 1")
     outputs = []
     if n_jobs == 1 or len(tasks) == 1:
-        results = (run_task(scene, configs[t.frame], t, settings) for t in tasks)
+        results = (run_task(scene, frames_in[t.frame], t, settings) for t in tasks)
     else:
-        calls = (delayed(run_task)(scene, configs[t.frame], t, settings) for t in tasks)
+        calls = (delayed(run_task)(scene, frames_in[t.frame], t, settings) for t in tasks)
         results = Parallel(n_jobs=min(n_jobs, len(tasks)), return_as="generator_unordered")(calls)
     for out in results:
         outputs.append(out)

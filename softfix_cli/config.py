@@ -50,10 +50,24 @@ class ObjectSpec(BodySpec):
 
 
 @dataclass(frozen=True)
+class Keyframe:
+    """A scripted obstacle joint target: angles in rad (one for all joints, or one per joint)
+    reached at `time` s."""
+
+    time: float
+    joints: tuple[float, ...]
+
+
+@dataclass(frozen=True)
 class ObstacleSpec(BodySpec):
-    """A fixed obstacle (mass 0 in simulation). `name` labels it in messages."""
+    """An obstacle with a fixed base. `name` labels it in messages. An articulated obstacle starts
+    at `joints` (rad; one value for all joints, or one per joint) and follows `motion`: joint
+    targets interpolated linearly between keyframes, held after the last; it moves under position
+    control, stiff enough that the object cannot push it."""
 
     name: str = ""
+    joints: tuple[float, ...] = ()
+    motion: tuple[Keyframe, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -101,7 +115,7 @@ class Scene:
         """A plain dict that `scene_from_dict` turns back into an equal Scene."""
         data = asdict(self)
         for body in [data["object"], *data["obstacles"]]:
-            for key in [k for k, v in body.items() if v is None]:
+            for key in [k for k, v in body.items() if v is None or (k == "motion" and not v)]:
                 del body[key]
         return _plain(data)
 
@@ -289,11 +303,35 @@ class _Reader:
     def obstacle(self, value: Any, index: int) -> ObstacleSpec:
         prefix = f"obstacles[{index}]"
         data = self.mapping(value, prefix)
-        self.known(data, f"{prefix}.", {"asset", "urdf", "params", "position", "orientation", "name"})
+        self.known(
+            data,
+            f"{prefix}.",
+            {"asset", "urdf", "params", "position", "orientation", "name", "joints", "motion"},
+        )
         body = self.body(data, prefix)
         default_name = body.get("asset") or Path(body["urdf"]).stem
         name = self.string(data.get("name", default_name), f"{prefix}.name")
-        return ObstacleSpec(**body, name=name)
+        joints = self.angles(data.get("joints", []), f"{prefix}.joints")
+        motion_raw = data.get("motion", [])
+        if not isinstance(motion_raw, list):
+            self.fail(f"{prefix}.motion", motion_raw, "expected a list of {time, joints} keyframes")
+        motion = []
+        for k, frame in enumerate(motion_raw):
+            key = f"{prefix}.motion[{k}]"
+            frame = self.mapping(frame, key)
+            self.known(frame, f"{key}.", {"time", "joints"})
+            time = self.number(self.required(frame, "time", f"{key}."), f"{key}.time", minimum=0.0)
+            if motion and time <= motion[-1].time:
+                self.fail(f"{key}.time", time, "keyframe times must increase")
+            motion.append(Keyframe(time=time, joints=self.angles(self.required(frame, "joints", f"{key}."),
+                                                                 f"{key}.joints")))  # fmt: skip
+        return ObstacleSpec(**body, name=name, joints=joints, motion=tuple(motion))
+
+    def angles(self, value: Any, key: str) -> tuple[float, ...]:
+        """Joint angles: a number (for every joint) or a list of numbers, rad."""
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return (self.number(value, key),)
+        return self.vector(value, key, None)
 
     def simulate(self, value: Any) -> SimulateSpec:
         data = self.mapping(value, "simulate")

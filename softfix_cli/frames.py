@@ -22,19 +22,49 @@ def joint_columns(n: int) -> list[str]:
     return [f"joint_{i}" for i in range(n)]
 
 
-def frames_table(times: np.ndarray, configs: np.ndarray, energy: EnergyModel) -> pd.DataFrame:
-    """Build the frames table from frame times (s) and configurations (N, 7 + nj)."""
+def obstacle_columns(index: int, n_joints: int) -> list[str]:
+    """Columns of obstacle `index`'s base pose and joint angles: obstacle_0_x … obstacle_0_joint_2."""
+    return [f"obstacle_{index}_{c}" for c in BASE_COLUMNS + joint_columns(n_joints)]
+
+
+def frames_table(
+    times: np.ndarray,
+    configs: np.ndarray,
+    energy: EnergyModel,
+    obstacles: list[list[np.ndarray]] | None = None,
+) -> pd.DataFrame:
+    """Build the frames table from frame times (s), object configurations (N, 7 + nj) and, per
+    frame, every obstacle's configuration (base pose and joint angles)."""
     nj = configs.shape[1] - len(BASE_COLUMNS)
     data = {"frame": np.arange(len(times), dtype=np.int64), "time": np.asarray(times, dtype=float)}
     for i, name in enumerate(BASE_COLUMNS + joint_columns(nj)):
         data[name] = configs[:, i]
     data.update(energy.parts(configs))
+    for k in range(len(obstacles[0]) if obstacles else 0):
+        values = np.array([frame[k] for frame in obstacles])
+        for i, name in enumerate(obstacle_columns(k, values.shape[1] - len(BASE_COLUMNS))):
+            data[name] = values[:, i]
     return pd.DataFrame(data)
+
+
+def frame_obstacles(frames: pd.DataFrame, count: int) -> list[list[np.ndarray]] | None:
+    """Per row, the recorded configuration of each of `count` obstacles (None: not recorded)."""
+    if count == 0 or "obstacle_0_x" not in frames.columns:
+        return None
+    per_obstacle = []
+    for k in range(count):
+        nj = sum(1 for c in frames.columns if c.startswith(f"obstacle_{k}_joint_"))
+        cols = obstacle_columns(k, nj)
+        missing = [c for c in cols if c not in frames.columns]
+        if missing:
+            raise RunDirError(f"frames table lacks columns {missing}")
+        per_obstacle.append(frames[cols].to_numpy(dtype=float))
+    return [[values[r] for values in per_obstacle] for r in range(len(frames))]
 
 
 def frame_configurations(frames: pd.DataFrame) -> np.ndarray:
     """The configurations (N, 7 + nj) stored in a frames table, in row order."""
-    nj = sum(1 for c in frames.columns if c.startswith("joint_"))
+    nj = sum(1 for c in frames.columns if c.startswith("joint_"))  # the object's own joints
     cols = BASE_COLUMNS + joint_columns(nj)
     missing = [c for c in cols if c not in frames.columns]
     if missing:

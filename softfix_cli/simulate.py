@@ -28,6 +28,25 @@ def frame_steps(duration: float, frames: int, time_step: float) -> np.ndarray:
     return np.unique(np.round(np.linspace(0, n_steps, frames)).astype(int))
 
 
+#: Torque limit (N·m) of an obstacle's position-controlled joints: far above anything the object
+#: can push with, so scripted obstacles follow their script.
+OBSTACLE_FORCE = 1e4
+
+
+def scripted_angles(start: np.ndarray, keyframes: list[tuple[float, np.ndarray]], t: float) -> np.ndarray:
+    """Joint targets (rad) at time t (s): linear from `start` at t = 0 through the keyframes
+    (time s, angles rad), held after the last."""
+    times = [0.0] + [k[0] for k in keyframes]
+    values = [start] + [k[1] for k in keyframes]
+    if keyframes and keyframes[0][0] == 0.0:
+        times, values = times[1:], values[1:]
+    if t >= times[-1]:
+        return values[-1]
+    k = int(np.searchsorted(times, t, side="right"))
+    f = (t - times[k - 1]) / (times[k] - times[k - 1])
+    return values[k - 1] + f * (values[k] - values[k - 1])
+
+
 def check_start(world: World, config: np.ndarray, what: str) -> None:
     """Raise StartInCollisionError when `config` penetrates an obstacle beyond the tolerance."""
     contacts = world.penetrations(config)
@@ -64,11 +83,24 @@ def simulate_scene(
             pb.setJointMotorControlArray(
                 body, joints, pb.VELOCITY_CONTROL, forces=[0.0] * len(joints), physicsClientId=client
             )
+        scripts = []
+        for i, obstacle in enumerate(scene.obstacles):
+            if obstacle.motion:
+                start_angles = world.obstacle_targets(i, obstacle.joints, f"obstacles[{i}].joints")
+                keys = [(k.time, world.obstacle_targets(i, k.joints, f"obstacles[{i}].motion[{n}].joints"))
+                        for n, k in enumerate(obstacle.motion)]  # fmt: skip
+                scripts.append((world.obstacles[i], world.obstacle_joints[i], start_angles, keys))
         steps = frame_steps(spec.duration, spec.frames, spec.time_step)
-        configs = []
+        configs, obstacle_configs = [], []
         step = 0
         for target in steps:
             while step < target:
+                for obstacle_body, obstacle_joints, start_angles, keys in scripts:
+                    angles = scripted_angles(start_angles, keys, step * spec.time_step)
+                    pb.setJointMotorControlArray(obstacle_body, obstacle_joints, pb.POSITION_CONTROL,
+                                                 targetPositions=list(angles),
+                                                 forces=[OBSTACLE_FORCE] * len(obstacle_joints),
+                                                 physicsClientId=client)  # fmt: skip
                 if joints:
                     states = pb.getJointStates(body, joints, physicsClientId=client)
                     torque = [-k * s[0] - spec.joint_damping * s[1] for k, s in zip(stiffness, states)]
@@ -78,10 +110,11 @@ def simulate_scene(
                 pb.stepSimulation(physicsClientId=client)
                 step += 1
             configs.append(world.get_configuration())
+            obstacle_configs.append(world.obstacle_configurations())
             if progress:
                 progress(1)
         configs = np.asarray(configs)
-        table = frames_table(steps * spec.time_step, configs, world.energy)
+        table = frames_table(steps * spec.time_step, configs, world.energy, obstacle_configs)
     finally:
         world.close()
     write_frames(run, table, scene, {"softfix_version": __version__, "pybullet_time_step": spec.time_step})

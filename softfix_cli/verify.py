@@ -14,11 +14,12 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .analyze import AnalyzeSettings
+from .analyze import AnalyzeSettings, FrameInput, frame_inputs, frame_problem
+from .config import Scene
 from .configuration import JOINTS, POSITION, interpolate
-from .frames import BASE_COLUMNS, frame_configurations, joint_columns
+from .frames import BASE_COLUMNS, joint_columns
 from .rundir import RunDir, read_frames, read_table
-from .world import World, process_world
+from .world import process_world
 
 REFINE = 10
 #: Allowed difference (J) between the re-evaluated peak and the reported bound, beyond rounding:
@@ -47,8 +48,7 @@ def verify_run(run: RunDir, refine: int = REFINE) -> pd.DataFrame:
     escape, meta = read_table(run.escape, "run `softfix analyze` first")
     paths, _ = read_table(run.paths, "run `softfix analyze` first")
     settings = AnalyzeSettings.from_scene(scene, **_stored_settings(meta))
-    configs = frame_configurations(frames)
-    index = {int(f): i for i, f in enumerate(frames["frame"])}
+    inputs = frame_inputs(frames, scene)
     world = process_world(scene, settings.collision_tolerance)
     verdicts: list[Verdict] = []
     if paths.empty:
@@ -60,7 +60,7 @@ def verify_run(run: RunDir, refine: int = REFINE) -> pd.DataFrame:
         names = BASE_COLUMNS + joint_columns(world.chain.dof_count)
         states = waypoints[names].to_numpy(dtype=float)
         verdicts.append(
-            check_path(world, configs[index[int(frame)]], states, reported, settings, refine,
+            check_path(scene, inputs[int(frame)], states, reported, settings, refine,
                        (int(frame), str(planner), int(run_no)))
         )  # fmt: skip
     return pd.DataFrame([v.__dict__ for v in verdicts])
@@ -75,8 +75,8 @@ def _stored_settings(meta: dict) -> dict:
 
 
 def check_path(
-    world: World,
-    frame_start: np.ndarray,
+    scene: Scene,
+    frame_input: FrameInput,
     waypoints: np.ndarray,
     reported: float,
     settings: AnalyzeSettings,
@@ -84,11 +84,10 @@ def check_path(
     key: tuple[int, str, int],
 ) -> Verdict:
     """Check one path (waypoints (K, 7 + nj)) against the four certificate conditions."""
-    from .planning import build_problem
     from .planning.context import PlanningContext
 
     frame, planner, run_no = key
-    problem = build_problem(world, frame_start, settings.resolution, settings.max_start_correction)
+    world, problem = frame_problem(scene, frame_input, settings)
     space = PlanningContext.build(problem).space
 
     def verdict(ok: bool, reason: str, checked: int = 0, peak: float = float("nan")) -> Verdict:

@@ -55,13 +55,13 @@ class World:
         pb.setGravity(0.0, 0.0, -scene.gravity, physicsClientId=self.client)
         self.obstacle_names = [o.name for o in scene.obstacles]
         self.obstacles = [self._load(o, f"obstacles[{i}]", fixed=True) for i, o in enumerate(scene.obstacles)]
+        self.obstacle_joints = [self._revolute_joints(b) for b in self.obstacles]
+        for i, spec in enumerate(scene.obstacles):
+            self._set_joints(self.obstacles[i], self.obstacle_joints[i],
+                             self.obstacle_targets(i, spec.joints, f"obstacles[{i}].joints"))  # fmt: skip
         self.body = self._load(scene.object, "object", fixed=False)
         self.chain = chain_from_body(self.body, self.client, scene.object.joint_limit)
-        self.dof_joints = [
-            j
-            for j in range(pb.getNumJoints(self.body, physicsClientId=self.client))
-            if pb.getJointInfo(self.body, j, physicsClientId=self.client)[2] == REVOLUTE
-        ]
+        self.dof_joints = self._revolute_joints(self.body)
         if scene.object.joint_limit is not None:
             for j in self.dof_joints:
                 pb.changeDynamics(
@@ -127,6 +127,47 @@ class World:
                 ):
                     near.add((a, b))
         return [p for p in pairs if p in near]
+
+    def _revolute_joints(self, body: int) -> list[int]:
+        """Indices of a body's revolute joints."""
+        n = pb.getNumJoints(body, physicsClientId=self.client)
+        return [j for j in range(n) if pb.getJointInfo(body, j, physicsClientId=self.client)[2] == REVOLUTE]
+
+    def _set_joints(self, body: int, joints: list[int], angles: np.ndarray) -> None:
+        if joints:
+            pb.resetJointStatesMultiDof(
+                body, joints, [[float(a)] for a in angles], physicsClientId=self.client
+            )
+
+    def obstacle_targets(self, index: int, angles: tuple[float, ...], key: str) -> np.ndarray:
+        """Joint angles (rad) for obstacle `index` from a config value: one for all, or one each."""
+        n = len(self.obstacle_joints[index])
+        if len(angles) == 0:
+            return np.zeros(n)
+        if len(angles) == 1:
+            return np.full(n, angles[0])
+        if len(angles) != n:
+            raise ConfigError(f"{key}: {len(angles)} angles given, obstacle {index} has {n} joints")
+        return np.asarray(angles, dtype=float)
+
+    def obstacle_configurations(self) -> list[np.ndarray]:
+        """Every obstacle's base pose and joint angles, as configuration arrays."""
+        out = []
+        for body, joints in zip(self.obstacles, self.obstacle_joints):
+            pos, orn = pb.getBasePositionAndOrientation(body, physicsClientId=self.client)
+            angles = (
+                [s[0] for s in pb.getJointStates(body, joints, physicsClientId=self.client)] if joints else []
+            )
+            out.append(make_configuration(pos, orn, angles))
+        return out
+
+    def set_obstacles(self, configs: list[np.ndarray]) -> None:
+        """Place every obstacle at a recorded configuration (base pose and joint angles)."""
+        for body, joints, config in zip(self.obstacles, self.obstacle_joints, configs):
+            pb.resetBasePositionAndOrientation(
+                body, config[POSITION], config[QUATERNION], physicsClientId=self.client
+            )
+            self._set_joints(body, joints, config[JOINTS])
 
     def close(self) -> None:
         """Disconnect from PyBullet and delete generated asset files."""

@@ -5,7 +5,21 @@ from __future__ import annotations
 import inspect
 from collections.abc import Callable
 
-from .shapes import bowl, box, capsule, chain, cup, fish, hook, peg_hook, plate, ring, sphere
+from .shapes import (
+    bowl,
+    box,
+    capsule,
+    chain,
+    cup,
+    fish,
+    gripper,
+    hook,
+    peg_hook,
+    plate,
+    ring,
+    sphere,
+    starfish,
+)
 
 ASSETS: dict[str, Callable[..., str]] = {
     "ring": ring,
@@ -19,6 +33,8 @@ ASSETS: dict[str, Callable[..., str]] = {
     "chain": chain,
     "fish": fish,
     "bowl": bowl,
+    "starfish": starfish,
+    "gripper": gripper,
 }
 
 

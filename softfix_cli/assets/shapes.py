@@ -89,6 +89,65 @@ def peg_hook(peg_length: float = 0.5, peg_radius: float = 0.02, knob_radius: flo
     return robot_xml("peg_hook", [Link("peg_hook", 1.0, (1.0, 1.0, 1.0), shapes=shapes, rgba=OBSTACLE_RGBA)])
 
 
+def starfish(arm_length: float = 0.08, arm_radius: float = 0.012, body_radius: float = 0.025,
+             mass: float = 0.1) -> str:  # fmt: skip
+    """A rigid starfish: a central sphere of `body_radius` m and five capsule arms in the x–y plane,
+    `arm_length` m from the centre to each arm's tip centre, `arm_radius` m thick; the first arm
+    points along +x. `mass` in kg; the centre of mass is the centre (the body is symmetric)."""
+    shapes = [Shape("sphere", radius=body_radius)]
+    for k in range(5):
+        a = 2 * math.pi * k / 5
+        tip = (arm_length * math.cos(a), arm_length * math.sin(a), 0.0)
+        shapes.append(capsule_between((0.0, 0.0, 0.0), tip, arm_radius))
+    i_plane = mass * (arm_length**2) / 4
+    return robot_xml(
+        "starfish", [Link("starfish", mass, (i_plane, i_plane, 2 * i_plane), shapes=tuple(shapes))]
+    )
+
+
+def gripper(
+    palm_width: float = 0.2,
+    palm_thickness: float = 0.03,
+    finger_spread: float = 0.045,
+    finger_width: float = 0.05,
+    phalanx_length: float = 0.06,
+    phalanx_thickness: float = 0.02,
+) -> str:
+    """A three-finger gripper after the Robotiq 3-finger hand, palm up, fingers rising from it.
+
+    The palm is a `palm_width` m square box `palm_thickness` m thick whose top face is at z = 0
+    (the origin is the centre of that face). Fingers A and B stand side by side at
+    x = +`palm_width`/2 − `phalanx_thickness`, y = ±`finger_spread`; finger C faces them at
+    x = −(…), y = 0. Each finger has three phalanges `phalanx_length` m long — boxes
+    `finger_width` m wide and `phalanx_thickness` m thick — and three revolute joints
+    about y, each in [0, 1.6] rad; positive angles curl the finger inward over the palm. Joint order:
+    A1 A2 A3 B1 B2 B3 C1 C2 C3.
+    """
+    lengths = [phalanx_length] * 3
+    t = phalanx_thickness
+    edge = palm_width / 2 - t
+    links = [Link("palm", 1.0, (0.01, 0.01, 0.01), shapes=(
+        Shape("box", size=(palm_width, palm_width, palm_thickness), xyz=(0.0, 0.0, -palm_thickness / 2)),),
+        rgba=OBSTACLE_RGBA)]  # fmt: skip
+    joints = []
+    for name, x, y, sign in (
+        ("a", edge, finger_spread, 1.0),
+        ("b", edge, -finger_spread, 1.0),
+        ("c", -edge, 0.0, -1.0),
+    ):
+        parent, origin = "palm", (x, y, 0.0)
+        for k, length in enumerate(lengths):
+            child = f"finger_{name}{k + 1}"
+            box = Shape("box", size=(t, finger_width, length), xyz=(0.0, 0.0, length / 2))
+            links.append(Link(child, 0.05, (1e-4, 1e-4, 1e-4), com=(0.0, 0.0, length / 2), shapes=(box,),
+                              rgba=OBSTACLE_RGBA))  # fmt: skip
+            # Rotating about +y moves +z toward +x; fingers at +x curl toward −x: axis −y there.
+            joints.append(Joint(f"joint_{name}{k + 1}", parent, child, xyz=origin, axis=(0.0, -sign, 0.0),
+                                limit=1.6, lower=0.0))  # fmt: skip
+            parent, origin = child, (0.0, 0.0, length)
+    return robot_xml("gripper", links, joints)
+
+
 def sphere(radius: float = 0.05, mass: float = 0.2) -> str:
     """A solid sphere of `radius` m and `mass` kg, centred on its centre of mass."""
     i = 0.4 * mass * radius**2

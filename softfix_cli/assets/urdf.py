@@ -72,7 +72,8 @@ class Link:
 
 @dataclass(frozen=True)
 class Joint:
-    """A revolute joint about `axis` at `xyz` (m) in the parent link frame, limited to ±`limit` rad."""
+    """A revolute joint about `axis` at `xyz` (m) in the parent link frame, limited to
+    [`lower`, `limit`] rad (`lower` defaults to −`limit`)."""
 
     name: str
     parent: str
@@ -80,6 +81,7 @@ class Joint:
     xyz: tuple[float, float, float]
     axis: tuple[float, float, float] = (0.0, 1.0, 0.0)
     limit: float = 0.5
+    lower: float | None = None
 
     def xml(self) -> str:
         return "\n".join(
@@ -88,7 +90,8 @@ class Joint:
                 f'<parent link="{self.parent}"/><child link="{self.child}"/>',
                 '<origin xyz="{:.9g} {:.9g} {:.9g}" rpy="0 0 0"/>'.format(*self.xyz),
                 '<axis xyz="{:.9g} {:.9g} {:.9g}"/>'.format(*self.axis),
-                f'<limit lower="{-self.limit:.9g}" upper="{self.limit:.9g}" effort="1000" velocity="100"/>',
+                f'<limit lower="{-self.limit if self.lower is None else self.lower:.9g}" '
+                f'upper="{self.limit:.9g}" effort="1000" velocity="100"/>',
                 "</joint>",
             ]
         )
