@@ -31,6 +31,8 @@ def frame_steps(duration: float, frames: int, time_step: float) -> np.ndarray:
 #: Torque limit (N·m) of an obstacle's position-controlled joints: far above anything the object
 #: can push with, so scripted obstacles follow their script.
 OBSTACLE_FORCE = 1e4
+#: Position gain of those joints (PyBullet's default 0.1 lags a script by tenths of a radian).
+OBSTACLE_GAIN = 0.5
 
 
 def scripted_angles(start: np.ndarray, keyframes: list[tuple[float, np.ndarray]], t: float) -> np.ndarray:
@@ -100,6 +102,7 @@ def simulate_scene(
                     pb.setJointMotorControlArray(obstacle_body, obstacle_joints, pb.POSITION_CONTROL,
                                                  targetPositions=list(angles),
                                                  forces=[OBSTACLE_FORCE] * len(obstacle_joints),
+                                                 positionGains=[OBSTACLE_GAIN] * len(obstacle_joints),
                                                  physicsClientId=client)  # fmt: skip
                 if joints:
                     states = pb.getJointStates(body, joints, physicsClientId=client)

@@ -84,7 +84,8 @@ class World:
             path.write_text(asset_urdf(spec.asset, dict(spec.params)))
         else:
             path = Path(spec.urdf)
-        flags = pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
+        # Only the object collides with itself; an articulated obstacle follows its script.
+        flags = 0 if fixed else pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
         try:
             body = pb.loadURDF(
                 str(path),

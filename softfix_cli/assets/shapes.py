@@ -120,7 +120,8 @@ def gripper(
     x = +`palm_width`/2 − `phalanx_thickness`, y = ±`finger_spread`; finger C faces them at
     x = −(…), y = 0. Each finger has three phalanges `phalanx_length` m long — boxes
     `finger_width` m wide and `phalanx_thickness` m thick — and three revolute joints
-    about y, each in [0, 1.6] rad; positive angles curl the finger inward over the palm. Joint order:
+    about y, each in [−0.6, 1.6] rad; positive angles curl the finger inward over the palm,
+    negative ones spread it outward. Joint order:
     A1 A2 A3 B1 B2 B3 C1 C2 C3.
     """
     lengths = [phalanx_length] * 3
@@ -143,7 +144,7 @@ def gripper(
                               rgba=OBSTACLE_RGBA))  # fmt: skip
             # Rotating about +y moves +z toward +x; fingers at +x curl toward −x: axis −y there.
             joints.append(Joint(f"joint_{name}{k + 1}", parent, child, xyz=origin, axis=(0.0, -sign, 0.0),
-                                limit=1.6, lower=0.0))  # fmt: skip
+                                limit=1.6, lower=-0.6))  # fmt: skip
             parent, origin = child, (0.0, 0.0, length)
     return robot_xml("gripper", links, joints)
 

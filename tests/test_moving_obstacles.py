@@ -1,0 +1,66 @@
+"""Scripted obstacles: the gripper's motion is recorded per frame and restored in analysis."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from softfix_cli.analyze import AnalyzeSettings, analyze_run, frame_inputs, frame_problem
+from softfix_cli.config import SimulateSpec, load_scene
+from softfix_cli.errors import ConfigError
+from softfix_cli.rundir import read_frames
+from softfix_cli.simulate import scripted_angles, simulate_scene
+from softfix_cli.world import World
+from tests.conftest import ROOT
+
+
+@pytest.fixture(scope="module")
+def gripper_run(tmp_path_factory):
+    scene = load_scene(ROOT / "configs" / "starfish_gripper.yaml")
+    scene = replace(scene, simulate=SimulateSpec(duration=2.0, frames=5))
+    return simulate_scene(scene, tmp_path_factory.mktemp("g") / "run")
+
+
+def test_scripted_angles_interpolate_and_hold() -> None:
+    start = np.zeros(2)
+    keys = [(1.0, np.array([1.0, 2.0])), (3.0, np.array([3.0, 2.0]))]
+    assert np.allclose(scripted_angles(start, keys, 0.5), [0.5, 1.0])
+    assert np.allclose(scripted_angles(start, keys, 2.0), [2.0, 2.0])
+    assert np.allclose(scripted_angles(start, keys, 9.0), [3.0, 2.0])
+
+
+def test_obstacle_configurations_round_trip(gripper_run) -> None:
+    frames, scene, _ = read_frames(gripper_run)
+    assert {"obstacle_0_x", "obstacle_0_qw", "obstacle_0_joint_8"} <= set(frames.columns)
+    # The fingers closed as scripted: joint A2 goes from 0 to 1.195 rad (position control lags a hair).
+    assert frames["obstacle_0_joint_1"].iloc[0] == 0.0
+    assert frames["obstacle_0_joint_1"].iloc[-1] == pytest.approx(1.195, abs=0.01)
+    inputs = frame_inputs(frames, scene)
+    settings = AnalyzeSettings.from_scene(scene)
+    for frame in inputs.values():
+        world, _ = frame_problem(scene, frame, settings)
+        for placed, recorded in zip(world.obstacle_configurations(), frame.obstacles):
+            assert np.allclose(placed, recorded, atol=1e-12)
+
+
+def test_open_gripper_frame_escapes_for_free_and_closed_one_does_not(gripper_run) -> None:
+    escape = analyze_run(gripper_run, frames="0,last", jobs=2, runs=1, time_limit=2.0)
+    assert (escape.loc[escape["frame"] == 0, "escape_energy"] == 0.0).all()
+    closed = escape[escape["frame"] == escape["frame"].max()]
+    # Enclosed: no finite number is reported; the searched budget is.
+    assert (~closed["found"]).all() and np.isinf(closed["escape_energy"]).all()
+    assert (closed["time_used"] >= 2.0).all()
+
+
+def test_motion_keyframes_are_validated(tmp_path) -> None:
+    base = "name: a\nobject: {asset: sphere, position: [0, 0, 0.5]}\nobstacles:\n  - asset: gripper\n"
+    bad_time = base + "    motion: [{time: 1.0, joints: 0}, {time: 0.5, joints: 0}]\n"
+    path = tmp_path / "s.yaml"
+    path.write_text(bad_time)
+    with pytest.raises(ConfigError, match="keyframe times must increase"):
+        load_scene(path)
+    path.write_text(base + "    joints: [0.1, 0.2]\n")
+    with pytest.raises(ConfigError, match="2 angles given, obstacle 0 has 9 joints"):
+        World(load_scene(path))
