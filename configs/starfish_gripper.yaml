@@ -15,6 +15,10 @@ obstacles:
     joints: [-0.5, 0, 0, -0.5, 0, 0, -0.5, 0, 0]   # open: fingers spread outward, rad
     motion:                            # joint targets (rad) over time (s), order A1 A2 A3 B1 B2 B3 C1 C2 C3
       - {time: 0.3, joints: [-0.5, 0, 0, -0.5, 0, 0, -0.5, 0, 0]}
-      - {time: 1.8, joints: [0.376, 1.195, 1.571, 0.376, 1.195, 1.571, 0.376, 1.195, 0.0]}   # closed
+      # bend the outer joints high above the starfish, fingers still spread ...
+      - {time: 0.8, joints: [-0.5, 1.195, 1.571, -0.5, 1.195, 1.571, -0.5, 1.195, 0.0]}
+      # ... then swing each finger in about its base: A's and B's tips come down between the
+      # starfish's arms, C's phalanges form a roof over it
+      - {time: 1.8, joints: [0.376, 1.195, 1.571, 0.376, 1.195, 1.571, 0.376, 1.195, 0.0]}
 simulate: {duration: 2.0, frames: 41}
 analyze: {planners: [bitstar, incremental], runs: 5, time_limit: 60}
