@@ -73,4 +73,4 @@ def test_escape_energy_is_zero_in_the_air_and_positive_in_the_bowl(fish_run) -> 
     assert (first["escape_energy"] == 0.0).all()  # above the bowl: slide sideways, fall
     last = escape[(escape["frame"] == escape["frame"].max()) & (escape["planner"] == "incremental")]
     assert (last["escape_energy"] > 0.02).all()  # in the bowl it must be lifted over the rim
-    assert np.isinf(last["probe_energy"]).all()
+    assert (last["probe_energy"] > 0).all()  # no free sideways slide

@@ -47,7 +47,7 @@ def test_simulate_analyze_report(tmp_path) -> None:
     # Frame 2 (t = 2 s): the ring hangs in the bend; any escape needs lifting it over the tip.
     caught = escape[escape["frame"] == 2]
     assert (caught["escape_energy"] > 0.3).all()
-    assert np.all(caught["probe_energy"] == np.inf)
+    assert np.all(caught["probe_energy"] >= caught["escape_energy"])  # planners start from the probe
     convergence = pd.read_parquet(run / "convergence.parquet")
     assert set(convergence.columns) >= {"frame", "planner", "run", "time", "escape_energy"}
     paths = pd.read_parquet(run / "paths.parquet")

@@ -41,7 +41,8 @@ def test_sphere_in_cup_escape_energy_is_m_g_h(cup_problem, planner) -> None:
     assert cup_problem.world.energy.total_one(result.critical) - result.start_energy == pytest.approx(
         result.escape_energy, abs=1e-9
     )
-    assert result.probe_energy == math.inf  # every sideways move hits a wall
+    # No sideways move is free; lifting over the wall first is, at a bound no lower than m g H.
+    assert lowest - 1e-9 <= result.escape_energy <= result.probe_energy
     times = [t for t, _ in result.trace]
     bounds = [b for _, b in result.trace]
     assert times == sorted(times) and bounds == sorted(bounds, reverse=True)
