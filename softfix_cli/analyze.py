@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -22,7 +22,10 @@ from .config import PLANNERS, Scene
 from .errors import SoftfixError
 from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns, select_frames
 from .rundir import RunDir, read_frames, read_table, write_table
-from .world import process_world
+from .world import World, process_world
+
+if TYPE_CHECKING:
+    from .planning import EscapeProblem
 
 
 @dataclass(frozen=True)
@@ -102,9 +105,9 @@ def frame_inputs(table: pd.DataFrame, scene: Scene) -> dict[int, FrameInput]:
     }
 
 
-def frame_problem(scene: Scene, frame: FrameInput, settings: AnalyzeSettings):  # noqa: ANN201
+def frame_problem(scene: Scene, frame: FrameInput, settings: AnalyzeSettings) -> tuple[World, EscapeProblem]:
     """This process's world with the obstacles placed as in the frame, and the frame's escape
-    problem (an EscapeProblem)."""
+    problem."""
     from .planning import build_problem
 
     world = process_world(scene, settings.collision_tolerance)

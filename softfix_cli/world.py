@@ -75,7 +75,7 @@ class World:
             self.energy = EnergyModel.build(self.chain, scene.gravity, scene.object.stiffness)
         except ValueError as exc:
             raise ConfigError(f"object.stiffness: {exc}") from None
-        self._self_pairs = self._non_adjacent_link_pairs()
+        self.self_pairs = self._non_adjacent_link_pairs()
 
     # ---- loading -------------------------------------------------------------------------
     def _load(self, spec: BodySpec, key: str, fixed: bool) -> int:
@@ -231,7 +231,7 @@ class World:
             for c in pb.getClosestPoints(self.body, obstacle, 0.0, physicsClientId=self.client):
                 if c[8] < limit:
                     return True
-        for a, b in self._self_pairs:
+        for a, b in self.self_pairs:
             for c in pb.getClosestPoints(self.body, self.body, 0.0, a, b, physicsClientId=self.client):
                 if c[8] < limit:
                     return True
@@ -247,7 +247,7 @@ class World:
                 if c[8] < limit:
                     out.append(Contact(depth=-c[8], normal=np.asarray(c[7]), obstacle=name))
         if include_self:
-            for a, b in self._self_pairs:
+            for a, b in self.self_pairs:
                 for c in pb.getClosestPoints(self.body, self.body, 0.0, a, b, physicsClientId=self.client):
                     if c[8] < limit:
                         out.append(Contact(depth=-c[8], normal=np.asarray(c[7]), obstacle="itself"))

@@ -49,7 +49,7 @@ def test_fish_lands_in_the_bowl_without_penetrating_it(fish_run) -> None:
 
 def test_fish_joint_limits_rule_out_self_contact() -> None:
     world = World(load_scene(ROOT / "configs" / "fish_bowl.yaml"))
-    assert world._self_pairs == []
+    assert world.self_pairs == []
     world.close()
 
 
@@ -58,7 +58,7 @@ def test_self_collision_counts_once_the_joint_limits_allow_it() -> None:
     scene = make_scene({"asset": "chain", "params": {"links": 6, "link_length": 0.05, "radius": 0.01,
                                                       "joint_limit": 2.0}}, [])  # fmt: skip
     world = World(scene)
-    assert world._self_pairs
+    assert world.self_pairs
     straight = make_configuration([0, 0, 0], [0, 0, 0, 1], np.zeros(5))
     curled = make_configuration([0, 0, 0], [0, 0, 0, 1], np.full(5, 1.3))
     assert not world.in_collision(straight)

@@ -36,10 +36,9 @@ def test_path_cost_is_the_peak_rise_above_the_start() -> None:
 
 def test_edge_cost_sees_an_energy_peak_between_its_endpoints() -> None:
     # Two links of 0.1 m, 0.05 kg each, no springs. The base points straight up (rotated −90° about
-    # y), so the second link's centre is 0.05 m + 0.05 m·cos α above the joint... precisely: the
-    # joint is 0.05 m above the base centre and the child centre 0.05 m further along a direction
-    # tilted by α from vertical. Sweeping α from −0.5 to +0.5 rad raises that centre to its highest
-    # at α = 0, in the middle of the edge: the endpoints alone would miss the peak.
+    # y): the joint is 0.05 m above the base centre and the child's centre 0.05 m further along a
+    # direction tilted by α from vertical. Sweeping α from −0.5 to +0.5 rad raises that centre to
+    # its highest at α = 0, in the middle of the edge: the endpoints alone would miss the peak.
     world = World(make_scene({"asset": "chain", "params": {"links": 2, "mass": 0.1}}, []))
     up = quat_from_axis_angle(np.array([0.0, 1.0, 0.0]), -math.pi / 2)
     a = make_configuration([0, 0, 0], up, [-0.5])
