@@ -27,6 +27,7 @@ class MaxEnergyObjective(ob.OptimizationObjective):
         self.space = space
         self.energy = energy
         self.start_energy = start_energy
+        self._memo: dict[bytes, float] = {}
         self.setCostThreshold(ob.Cost(-math.inf))  # never stop early as "good enough"
         if energy.is_rigid:
             weight = energy.gravity * energy.chain.total_mass
@@ -39,7 +40,16 @@ class MaxEnergyObjective(ob.OptimizationObjective):
             self.edge_rise = self._edge_rise
 
     def _rise(self, state: ob.State) -> float:
-        return self.energy.total_one(self.space.read(state)) - self.start_energy
+        # BIT* asks about the same few thousand states many times (27× each on the fish), so an
+        # articulated object's energy is memoised on the state's values. (Not on the Python
+        # wrapper: OMPL's samplers refill one state buffer for every draw.)
+        config = self.space.read(state)
+        key = config.tobytes()
+        rise = self._memo.get(key)
+        if rise is None:
+            rise = self.energy.total_one(config) - self.start_energy
+            self._memo[key] = rise
+        return rise
 
     def _edge_rise(self, a: ob.State, b: ob.State) -> float:
         n = max(1, self.space.space.validSegmentCount(a, b))
