@@ -226,7 +226,13 @@ def validate(
     planners = _planners(planner)
     if not time_limit > 0:
         _fail(f"--time-limit {time_limit}: must be > 0 s")
-    table = run_validation(planners, time_limit, runs, out, jobs=jobs)
+
+    def announce(k: int, n: int, name: str) -> None:
+        typer.echo(
+            f"[{k + 1}/{n}] {name}: {len(planners)} planner(s) × {runs} run(s) × {time_limit:g} s", err=True
+        )
+
+    table = run_validation(planners, time_limit, runs, out, jobs=jobs, on_case=announce)
     typer.echo((out / "validation.md").read_text())
     typer.echo(f"wrote {out / 'validation.csv'}")
     if not table["ok"].all():

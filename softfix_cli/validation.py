@@ -153,10 +153,16 @@ def validate(
     jobs: int | None = None,
     cases: tuple[ValidationCase, ...] = CASES,
     seed: int = 0,
+    on_case: Callable[[int, int, str], None] | None = None,
 ) -> pd.DataFrame:
-    """Run every validation case and write `validation.csv`, `.parquet` and `.md` to `out`."""
+    """Run every validation case and write `validation.csv`, `.parquet` and `.md` to `out`.
+
+    `on_case(k, n, name)` is called before case k of n starts (for progress messages).
+    """
     tables = []
-    for case in cases:
+    for k, case in enumerate(cases):
+        if on_case:
+            on_case(k, len(cases), case.name)
         scene = load_scene(case.config)
         run = simulate_scene(scene, out / case.name)
         escape = analyze_run(run, jobs=jobs, planners=planners, runs=runs, time_limit=time_limit, seed=seed)
