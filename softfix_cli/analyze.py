@@ -18,7 +18,7 @@ import pandas as pd
 from joblib import Parallel, delayed
 
 from . import __version__
-from .config import PLANNERS, Scene
+from .config import PLANNERS, AnalyzeSpec, Scene
 from .errors import SoftfixError
 from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns, select_frames
 from .rundir import RunDir, read_frames, read_table, write_table
@@ -29,28 +29,14 @@ if TYPE_CHECKING:
 
 
 @dataclass(frozen=True)
-class AnalyzeSettings:
-    """How to analyse a run: planners, runs per frame and planner, budget per run (s), seed,
-    collision tolerance (m), largest start correction (m), edge resolution, probe on/off."""
-
-    planners: tuple[str, ...]
-    runs: int
-    time_limit: float
-    seed: int
-    collision_tolerance: float
-    max_start_correction: float
-    resolution: float
-    probe: bool
+class AnalyzeSettings(AnalyzeSpec):
+    """The settings one analysis runs with: the scene's `analyze:` section (see `AnalyzeSpec`)
+    with the command line's overrides applied and checked."""
 
     @staticmethod
     def from_scene(scene: Scene, **overrides: Any) -> AnalyzeSettings:
         """The scene's `analyze:` defaults with the given (non-None) overrides applied."""
-        a = scene.analyze
-        settings = AnalyzeSettings(
-            planners=a.planners, runs=a.runs, time_limit=a.time_limit, seed=a.seed,
-            collision_tolerance=a.collision_tolerance, max_start_correction=a.max_start_correction,
-            resolution=a.resolution, probe=a.probe,
-        )  # fmt: skip
+        settings = AnalyzeSettings(**asdict(scene.analyze))
         settings = replace(settings, **{k: v for k, v in overrides.items() if v is not None})
         for p in settings.planners:
             if p not in PLANNERS:

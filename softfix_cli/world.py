@@ -136,9 +136,7 @@ class World:
 
     def _set_joints(self, body: int, joints: list[int], angles: np.ndarray) -> None:
         if joints:
-            pb.resetJointStatesMultiDof(
-                body, joints, [[float(a)] for a in angles], physicsClientId=self.client
-            )
+            pb.resetJointStatesMultiDof(body, joints, [[a] for a in angles], physicsClientId=self.client)
 
     def obstacle_targets(self, index: int, angles: tuple[float, ...], key: str) -> np.ndarray:
         """Joint angles (rad) for obstacle `index` from a config value: one for all, or one each."""
@@ -204,10 +202,7 @@ class World:
         pb.resetBasePositionAndOrientation(
             self.body, config[POSITION], config[QUATERNION], physicsClientId=self.client
         )
-        if self.dof_joints:
-            pb.resetJointStatesMultiDof(
-                self.body, self.dof_joints, [[a] for a in config[JOINTS]], physicsClientId=self.client
-            )
+        self._set_joints(self.body, self.dof_joints, config[JOINTS])
 
     def get_configuration(self) -> np.ndarray:
         """The object's current configuration in the (simulated) world."""
@@ -223,9 +218,6 @@ class World:
     def in_collision(self, config: np.ndarray) -> bool:
         """True when ξ penetrates an obstacle (or the object itself) deeper than the tolerance."""
         self.set_configuration(config)
-        return self._placed_in_collision()
-
-    def _placed_in_collision(self) -> bool:
         limit = -self.tolerance
         for obstacle in self.obstacles:
             for c in pb.getClosestPoints(self.body, obstacle, 0.0, physicsClientId=self.client):

@@ -77,16 +77,14 @@ def resolve_start(world: World, config: np.ndarray, max_correction: float) -> tu
     config[JOINTS] = np.clip(joints, lo, hi)
     origin = config[POSITION].copy()
     target = 0.5 * world.tolerance
+    contacts = world.penetrations(config)
     for _ in range(200):
-        contacts = world.penetrations(config)
-        if not contacts:
+        if not contacts or np.linalg.norm(config[POSITION] - origin) > max_correction:
             break
         deepest = max(contacts, key=lambda c: c.depth)
         config[POSITION] += deepest.normal * (deepest.depth - target)
-        if np.linalg.norm(config[POSITION] - origin) > max_correction:
-            break
+        contacts = world.penetrations(config)
     shift = float(np.linalg.norm(config[POSITION] - origin))
-    contacts = world.penetrations(config)
     if contacts or shift > max_correction:
         unmoved = config.copy()
         unmoved[POSITION] = origin
