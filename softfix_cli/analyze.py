@@ -107,7 +107,9 @@ def run_task(scene: Scene, frame: FrameInput, task: Task, settings: AnalyzeSetti
     from .planning import run_planner
 
     world, problem = frame_problem(scene, frame, settings)
-    result = run_planner(problem, task.planner, task.seed, settings.time_limit, probe=settings.probe)
+    result = run_planner(
+        problem, task.planner, task.seed, settings.time_limit, probe=settings.probe, descent=settings.descent
+    )
     key = {"frame": task.frame, "planner": task.planner, "run": task.run}
     escape = {
         **key,
@@ -121,6 +123,7 @@ def run_task(scene: Scene, frame: FrameInput, task: Task, settings: AnalyzeSetti
         "validity_checks": result.validity_checks,
         "improvements": result.improvements,
         "probe_energy": result.probe_energy,
+        "planner_energy": result.planner_energy,
         "start_shift": problem.start_shift,
         "time_limit": settings.time_limit,
         "collision_tolerance": settings.collision_tolerance,

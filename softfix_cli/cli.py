@@ -108,6 +108,11 @@ def analyze(
         "--probe/--no-probe",
         help="Try the trivial sideways-then-down escapes first [default: analyze.probe].",
     ),
+    descent: bool = typer.Option(
+        None,
+        "--descent/--no-descent",
+        help="Polish every new best escape path by peak descent [default: analyze.descent].",
+    ),
     tolerance: float = typer.Option(
         None, "--tolerance", help="Collision tolerance: penetration depth in m that still counts as free."
     ),
@@ -145,7 +150,8 @@ def analyze(
     try:
         escape = analyze_run(
             rundir, frames=frames, jobs=jobs, progress=progress, planners=planners, runs=runs,
-            time_limit=time_limit, seed=seed, probe=probe, collision_tolerance=tolerance,
+            time_limit=time_limit, seed=seed, probe=probe, descent=descent,
+            collision_tolerance=tolerance,
         )  # fmt: skip
     finally:
         if "bar" in state:

@@ -87,7 +87,8 @@ class AnalyzeSpec:
     `time_limit` is the planning budget of one run in s, `collision_tolerance` the penetration
     depth in m below which a contact does not count as collision, `max_start_correction` the
     largest move in m allowed to bring a recorded start within that tolerance, `resolution` the
-    edge-checking resolution as a fraction of the search space's extent.
+    edge-checking resolution as a fraction of the search space's extent; `probe` tries the
+    trivial escapes first and `descent` polishes every new best path by peak descent.
     """
 
     planners: tuple[str, ...] = PLANNERS
@@ -98,6 +99,7 @@ class AnalyzeSpec:
     max_start_correction: float = 0.02
     resolution: float = 0.005
     probe: bool = True
+    descent: bool = True
 
 
 @dataclass(frozen=True)
@@ -350,7 +352,7 @@ class _Reader:
         data = self.mapping(value, "analyze")
         fields = {
             "planners", "runs", "time_limit", "seed", "collision_tolerance",
-            "max_start_correction", "resolution", "probe",
+            "max_start_correction", "resolution", "probe", "descent",
         }  # fmt: skip
         self.known(data, "analyze.", fields)
         d = AnalyzeSpec()
@@ -362,9 +364,11 @@ class _Reader:
         for p in planners:
             if p not in PLANNERS:
                 self.fail("analyze.planners", p, f"unknown planner (choose from {', '.join(PLANNERS)})")
-        probe = data.get("probe", d.probe)
-        if not isinstance(probe, bool):
-            self.fail("analyze.probe", probe, "expected true or false")
+        switches = {}
+        for key in ("probe", "descent"):
+            switches[key] = data.get(key, getattr(d, key))
+            if not isinstance(switches[key], bool):
+                self.fail(f"analyze.{key}", switches[key], "expected true or false")
         resolution = self.number(data.get("resolution", d.resolution), "analyze.resolution", positive=True)
         if resolution > 0.1:
             self.fail("analyze.resolution", resolution, "must be <= 0.1 (a fraction of the space's extent)")
@@ -384,5 +388,5 @@ class _Reader:
                 minimum=0.0,
             ),
             resolution=resolution,
-            probe=probe,
+            **switches,
         )

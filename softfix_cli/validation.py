@@ -3,7 +3,8 @@
 Each case pairs a static scene config under `scenes/validation/` with its truth, computed here
 from the scene's own parameters (the derivations are in the configs' comments and below). A
 correct upper bound is never below the truth by more than the collision tolerance allows: the
-object may sink that deep into an edge, so the floor is truth − m g · tolerance. `validate` runs
+object may sink that deep into an edge, so the floor is truth − m g · tolerance (times a case's
+geometric factor where a slanted contact lets it sink further). `validate` runs
 the planners on every case through the ordinary simulate → analyze pipeline and scores them.
 
 The cup cases rest on one fact: every chord of a sphere or capsule through its centre is at
@@ -64,6 +65,12 @@ def ring_peg_truth(scene: Scene) -> float:
     return _weight(scene) * (hook["knob_radius"] - hook["peg_radius"]) / math.cos(math.pi / n)
 
 
+def ring_peg_sink(scene: Scene) -> float:
+    """1/cos(π/n): the chords at the ring's top vertex lean π/n from horizontal, so a contact
+    allowed to be t deep lets the ring hang t/cos(π/n) lower over the knob."""
+    return 1.0 / math.cos(math.pi / scene.object.params.get("segments", 16))
+
+
 def free_truth(scene: Scene) -> float:
     """0 J: the object slides off sideways at constant height."""
     return 0.0
@@ -75,6 +82,8 @@ class ValidationCase:
 
     name: str
     truth: Callable[[Scene], float]
+    #: How far (m) the object can sink at the critical contact per m of collision tolerance.
+    sink: Callable[[Scene], float] = lambda scene: 1.0
 
     @property
     def config(self) -> Path:
@@ -87,7 +96,7 @@ CASES: tuple[ValidationCase, ...] = (
     ValidationCase("sphere_box", caged_truth),
     ValidationCase("capsule_cup", cup_truth),
     ValidationCase("chain_plate", free_truth),
-    ValidationCase("ring_peg", ring_peg_truth),
+    ValidationCase("ring_peg", ring_peg_truth, ring_peg_sink),
 )
 
 
@@ -103,11 +112,12 @@ def score(case: ValidationCase, scene: Scene, escape: pd.DataFrame, convergence:
     `ok`: within the planner's target (`TARGETS`) and never below the floor."""
     truth = case.truth(scene)
     weight = _weight(scene)
-    floor = truth - weight * tolerance if math.isfinite(truth) else math.inf
+    floor = truth - weight * tolerance * case.sink(scene) if math.isfinite(truth) else math.inf
     rows = []
     for planner, g in escape.groupby("planner", sort=False):
         values = g["escape_energy"].to_numpy(dtype=float)
         finite = values[np.isfinite(values)]
+        own = g["planner_energy"].to_numpy(dtype=float)
         mean = float(finite.mean()) if len(finite) == len(values) else math.inf
         hits: dict[str, list[float]] = {"5%": [], "1%": []}
         for run_no in g["run"]:
@@ -125,6 +135,8 @@ def score(case: ValidationCase, scene: Scene, escape: pd.DataFrame, convergence:
             "runs": len(values),
             "found": int(len(finite)),
             "relative_error": (mean - truth) / truth if math.isfinite(truth) and truth > 0 else math.nan,
+            # The planner's own paths only, before peak descent (and without the probe's).
+            "planner_only_median": float(np.median(own)),
             "below_floor": bool(np.any(finite < floor - 1e-9)) if math.isfinite(truth) else False,
             "time_to_first_solution": float(np.nanmedian(g["time_to_first_solution"]))
             if g["found"].any() else math.inf,
@@ -188,8 +200,8 @@ def markdown(table: pd.DataFrame, time_limit: float, runs: int) -> str:
     """The validation table as Markdown (energies in J, times in s, medians over runs)."""
     head = (
         "| scene | planner | truth [J] | estimate [J] (mean ± std) | rel. error | found | "
-        "first solution [s] | within 5 % [s] | within 1 % [s] | ok |\n"
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|:---:|\n"
+        "first solution [s] | within 5 % [s] | within 1 % [s] | ok | planner alone [J] |\n"
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|:---:|---:|\n"
     )
     lines = []
     for r in table.itertuples():
@@ -202,7 +214,11 @@ def markdown(table: pd.DataFrame, time_limit: float, runs: int) -> str:
         lines.append(
             f"| {r.scene} | {r.planner} | {_fmt(r.truth)} | {estimate} | {rel} | {r.found}/{r.runs} | "
             f"{_fmt(r.time_to_first_solution, 3)} | {_fmt(r.time_to_5pct, 3)} | {_fmt(r.time_to_1pct, 3)} | "
-            f"{'yes' if r.ok else 'NO'} |"
+            f"{'yes' if r.ok else 'NO'} | {_fmt(r.planner_only_median)} |"
         )
-    note = f"\n{runs} runs of {time_limit:g} s per scene and planner; times are medians over runs.\n"
+    note = (
+        f"\n{runs} runs of {time_limit:g} s per scene and planner; times are medians over runs. "
+        "'planner alone' is the median best bound of the planner's own paths before peak descent "
+        "(∞: the planner never beat the probe's polished path).\n"
+    )
     return head + "\n".join(lines) + "\n" + note

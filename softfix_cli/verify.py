@@ -18,10 +18,10 @@ from .analyze import AnalyzeSettings, FrameInput, frame_inputs, frame_problem
 from .config import Scene
 from .configuration import JOINTS, POSITION, interpolate
 from .frames import BASE_COLUMNS, joint_columns
+from .planning.refine import CERTIFICATE_REFINE as REFINE
 from .rundir import RunDir, read_frames, read_table
 from .world import process_world
 
-REFINE = 10
 #: Allowed difference (J) between the re-evaluated peak and the reported bound, beyond rounding:
 #: finer sampling may find a slightly higher peak on an articulated object's edge.
 ENERGY_SLACK = 1e-6
@@ -103,8 +103,7 @@ def check_path(
     if miss > problem.goal_radius:
         radius = problem.goal_radius
         return verdict(False, f"the path ends {miss:.4g} from the goal point (goal radius {radius:.4g})")
-    ompl_states = [space.state(w) for w in waypoints]
-    counts = [refine * n for n in space.segment_counts(ompl_states)]
+    counts = [refine * n for n in space.segment_counts(waypoints)]
     energy = world.energy
     peak = -np.inf
     checked = 0

@@ -215,10 +215,11 @@ class World:
         return make_configuration(pos, orn, joints)
 
     # ---- checking ------------------------------------------------------------------------
-    def in_collision(self, config: np.ndarray) -> bool:
-        """True when ξ penetrates an obstacle (or the object itself) deeper than the tolerance."""
+    def in_collision(self, config: np.ndarray, tolerance: float | None = None) -> bool:
+        """True when ξ penetrates an obstacle (or the object itself) deeper than the collision
+        tolerance (m; the world's own unless `tolerance` is given)."""
         self.set_configuration(config)
-        limit = -self.tolerance
+        limit = -(self.tolerance if tolerance is None else tolerance)
         for obstacle in self.obstacles:
             for c in pb.getClosestPoints(self.body, obstacle, 0.0, physicsClientId=self.client):
                 if c[8] < limit:

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
+
+import numpy as np
 from ompl import geometric as og
 
 from .clock import Budget
@@ -16,8 +20,11 @@ REWIRE_FACTOR = 1.2
 PRUNING = False
 
 
-def run_bitstar(ctx: PlanningContext, result: RunResult, budget: Budget) -> None:
-    """Improve `result` with BIT* until the budget ends; the best solution's cost is the bound."""
+def run_bitstar(
+    ctx: PlanningContext, result: RunResult, budget: Budget, found: Callable[[np.ndarray], None]
+) -> None:
+    """Improve `result` with BIT* until the budget ends; every solution BIT* improves to goes to
+    `found` as soon as BIT* has it."""
     pdef = ctx.problem_definition(with_objective=True)
     planner = og.BITstar(ctx.space.si)
     planner.setSamplesPerBatch(SAMPLES_PER_BATCH)
@@ -26,13 +33,14 @@ def run_bitstar(ctx: PlanningContext, result: RunResult, budget: Budget) -> None
     planner.setConsiderApproximateSolutions(False)
     planner.setProblemDefinition(pdef)
     planner.setup()
+    # BIT* publishes its solution to the problem definition only when `solve` returns, so each
+    # solve stops as soon as the best cost improves; the next solve resumes the same search.
     best_cost = planner.bestCost
-
-    def watch(elapsed: float) -> None:
-        result.improve(elapsed, best_cost().value())
-
-    planner.solve(budget.condition(watch))
-    states = ctx.solution_states(pdef)
-    if states is not None:
-        bound, path, critical = ctx.evaluate(states)
-        result.accept_path(budget.elapsed(), bound, path, critical)
+    seen = math.inf
+    while budget.remaining() > 0:
+        planner.solve(budget.condition(stop_when=lambda seen=seen: best_cost().value() < seen))
+        path = ctx.solution_path(pdef)
+        if path is None or best_cost().value() >= seen:
+            break
+        seen = best_cost().value()
+        found(path)

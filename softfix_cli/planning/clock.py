@@ -11,8 +11,7 @@ from ompl import base as ob
 class Budget:
     """Wall-clock budget of one run, started at construction (s).
 
-    `condition(on_iteration)` makes an OMPL termination condition; OMPL's planners evaluate it
-    once per iteration, so `iterations` counts them. `on_iteration(elapsed)` runs each time.
+    OMPL's planners evaluate a `condition()` once per iteration, so `iterations` counts them.
     """
 
     def __init__(self, seconds: float) -> None:
@@ -26,16 +25,12 @@ class Budget:
     def remaining(self) -> float:
         return self.seconds - self.elapsed()
 
-    def condition(
-        self, on_iteration: Callable[[float], None] | None = None
-    ) -> ob.PlannerTerminationCondition:
+    def condition(self, stop_when: Callable[[], bool] | None = None) -> ob.PlannerTerminationCondition:
+        """An OMPL termination condition: true at the deadline, or as soon as `stop_when()` is."""
         clock, deadline = time.perf_counter, self.t0 + self.seconds
 
         def done() -> bool:
             self.iterations += 1
-            now = clock()
-            if on_iteration is not None:
-                on_iteration(now - self.t0)
-            return now >= deadline
+            return clock() >= deadline or (stop_when is not None and stop_when())
 
         return ob.PlannerTerminationCondition(done)

@@ -51,17 +51,17 @@ class PlanningContext:
             pdef.setOptimizationObjective(self.objective)
         return pdef
 
-    def evaluate(self, states: list[ob.State]) -> tuple[float, np.ndarray, np.ndarray]:
-        """Escape bound (J, ≥ 0), waypoints and critical configuration of a path of OMPL states."""
-        waypoints = np.array([self.space.read(s) for s in states])
+    def evaluate(self, waypoints: np.ndarray) -> tuple[float, np.ndarray]:
+        """Escape bound (J, ≥ 0) and critical configuration of a path of configurations, its
+        edges checked as OMPL checks them."""
         peak, critical = peak_along_path(
-            self.problem.world.energy, waypoints, self.space.segment_counts(states)
+            self.problem.world.energy, waypoints, self.space.segment_counts(waypoints)
         )
-        return max(peak - self.problem.start_energy, 0.0), waypoints, critical
+        return max(peak - self.problem.start_energy, 0.0), critical
 
-    def solution_states(self, pdef: ob.ProblemDefinition) -> list[ob.State] | None:
-        """The states of the exact solution path in `pdef`, or None."""
+    def solution_path(self, pdef: ob.ProblemDefinition) -> np.ndarray | None:
+        """The waypoints (K, 7 + nj) of the exact solution path in `pdef`, or None."""
         if not pdef.hasExactSolution():
             return None
         path = pdef.getSolutionPath()
-        return [path.getState(i) for i in range(path.getStateCount())]
+        return np.array([self.space.read(path.getState(i)) for i in range(path.getStateCount())])

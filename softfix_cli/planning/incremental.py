@@ -8,7 +8,9 @@ strictly better. The loop ends when u ≈ 0 or when a round finds nothing before
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
+import numpy as np
 from ompl import geometric as og
 
 from .clock import Budget
@@ -23,8 +25,11 @@ SHRINK = 1e-3
 RANGE_FRACTION = 0.05
 
 
-def run_incremental(ctx: PlanningContext, result: RunResult, budget: Budget) -> None:
-    """Improve `result` by successive RRT searches in ever smaller sublevel sets."""
+def run_incremental(
+    ctx: PlanningContext, result: RunResult, budget: Budget, found: Callable[[np.ndarray], None]
+) -> None:
+    """Improve `result` by successive RRT searches in ever smaller sublevel sets; each path
+    found goes to `found`, which sets the next round's level through `result`."""
     e_start = ctx.problem.start_energy
     epsilon = ctx.problem.energy_epsilon
     try:
@@ -37,10 +42,9 @@ def run_incremental(ctx: PlanningContext, result: RunResult, budget: Budget) -> 
             planner.setProblemDefinition(pdef)
             planner.setup()
             planner.solve(budget.condition())
-            states = ctx.solution_states(pdef)
-            if states is None:
+            path = ctx.solution_path(pdef)
+            if path is None:
                 break
-            bound, path, critical = ctx.evaluate(states)
-            result.accept_path(budget.elapsed(), bound, path, critical)
+            found(path)
     finally:
         ctx.checker.ceiling = math.inf

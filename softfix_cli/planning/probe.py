@@ -61,18 +61,18 @@ def lift_heights(ctx: PlanningContext) -> np.ndarray:
     return np.concatenate([[0.0], room * (np.arange(1, LIFT_LEVELS + 1) / LIFT_LEVELS) ** 2])
 
 
-def trivial_escape(ctx: PlanningContext) -> tuple[float, np.ndarray | None, np.ndarray | None]:
+def trivial_escape(ctx: PlanningContext) -> tuple[float, np.ndarray | None]:
     """The lowest escape bound (J) among collision-free trivial paths at the lowest lift that has
-    one, with its path and critical configuration; (+inf, None, None) when every one collides."""
+    one, with its waypoints; (+inf, None) when every one collides."""
     si = ctx.space.si
     for lift in lift_heights(ctx):
-        best: tuple[float, np.ndarray | None, np.ndarray | None] = (math.inf, None, None)
+        best: tuple[float, np.ndarray | None] = (math.inf, None)
         for waypoints in probe_paths(ctx, lift):
             states = [ctx.space.state(w) for w in waypoints]
             if all(si.checkMotion(a, b) for a, b in zip(states, states[1:])):
-                bound, path, critical = ctx.evaluate(states)
+                bound, _ = ctx.evaluate(waypoints)
                 if bound < best[0]:
-                    best = (bound, path, critical)
+                    best = (bound, waypoints)
         if best[1] is not None:
             return best
-    return math.inf, None, None
+    return math.inf, None

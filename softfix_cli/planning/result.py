@@ -15,7 +15,9 @@ class RunResult:
     `escape_energy` is the best upper bound in J (+inf when no escape path was found within the
     budget); `path` holds the waypoints (K, 7 + nj) of the escape path achieving it and
     `critical` its maximum-energy configuration; `trace` is the convergence trace as
-    (elapsed s, best bound J) pairs; times are in s.
+    (elapsed s, best bound J) pairs; times are in s. `probe_energy` is the trivial escapes'
+    bound and `planner_energy` the best bound of the planner's own paths, both before peak
+    descent (J, +inf if none).
     """
 
     planner: str
@@ -31,6 +33,7 @@ class RunResult:
     validity_checks: int = 0
     improvements: int = 0
     probe_energy: float = math.inf
+    planner_energy: float = math.inf
 
     @property
     def found(self) -> bool:
@@ -48,10 +51,13 @@ class RunResult:
         self.improvements += 1
         return True
 
-    def accept_path(self, elapsed: float, bound: float, path: np.ndarray, critical: np.ndarray) -> None:
-        """Keep an escape path whose re-evaluated bound (J) is the best so far (up to rounding)."""
+    def accept_path(self, elapsed: float, bound: float, path: np.ndarray, critical: np.ndarray) -> bool:
+        """Keep an escape path whose re-evaluated bound (J) is the best so far (up to rounding);
+        True if it was kept."""
         self.improve(elapsed, bound)
-        if bound <= self.escape_energy + 1e-9 * max(1.0, abs(self.start_energy)):
-            self.escape_energy = max(min(self.escape_energy, bound), 0.0)
-            self.path = path
-            self.critical = critical
+        if bound > self.escape_energy + 1e-9 * max(1.0, abs(self.start_energy)):
+            return False
+        self.escape_energy = max(min(self.escape_energy, bound), 0.0)
+        self.path = path
+        self.critical = critical
+        return True

@@ -1,9 +1,14 @@
-"""One planner run on one frame: seed, trivial escape probe, then the planner, within a budget."""
+"""One planner run on one frame: seed, trivial escape probe, then the planner, within a budget.
+
+Every escape path found — by the probe or the planner — goes through `PathFound`, which scores
+it, keeps it if it is the best so far and then polishes it by peak descent (`refine`).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
+import numpy as np
 from ompl import util as ou
 
 from .bitstar import run_bitstar
@@ -12,14 +17,42 @@ from .context import PlanningContext
 from .incremental import run_incremental
 from .probe import trivial_escape
 from .problem import EscapeProblem
+from .refine import PeakDescent
 from .result import RunResult
 
 ou.setLogLevel(ou.LOG_NONE)
 
-PLANNER_RUNNERS: dict[str, Callable[[PlanningContext, RunResult, Budget], None]] = {
+#: Largest share of a run's budget one peak descent may take.
+DESCENT_SHARE = 0.1
+
+PlannerRunner = Callable[[PlanningContext, RunResult, Budget, Callable[[np.ndarray], None]], None]
+PLANNER_RUNNERS: dict[str, PlannerRunner] = {
     "bitstar": run_bitstar,
     "incremental": run_incremental,
 }
+
+
+class PathFound:
+    """Callback for every escape path a run finds (waypoints (K, 7 + nj))."""
+
+    def __init__(
+        self, ctx: PlanningContext, result: RunResult, budget: Budget, descent: PeakDescent | None
+    ) -> None:
+        self.ctx, self.result, self.budget, self.descent = ctx, result, budget, descent
+
+    def __call__(self, waypoints: np.ndarray, from_planner: bool = True) -> None:
+        ctx, result, budget = self.ctx, self.result, self.budget
+        bound, critical = ctx.evaluate(waypoints)
+        if from_planner:
+            result.planner_energy = min(result.planner_energy, bound)
+        if not result.accept_path(budget.elapsed(), bound, waypoints, critical) or self.descent is None:
+            return
+        if bound <= ctx.problem.energy_epsilon:
+            return
+        deadline = budget.t0 + min(budget.seconds, budget.elapsed() + DESCENT_SHARE * budget.seconds)
+        polished = self.descent.descend(waypoints, deadline)
+        bound, critical = ctx.evaluate(polished)
+        result.accept_path(budget.elapsed(), bound, polished, critical)
 
 
 def run_planner(
@@ -28,13 +61,15 @@ def run_planner(
     seed: int,
     time_limit: float,
     probe: bool = True,
+    descent: bool = True,
 ) -> RunResult:
     """Estimate an escape-energy upper bound for `problem` with `planner` ('bitstar' or
     'incremental') in at most `time_limit` s.
 
     OMPL's generator is reseeded with `seed` (≥ 1) first, so a run is reproducible when it is
     stopped by the same number of iterations. With `probe`, the trivial escapes are tried first
-    and their bound starts the trace; a bound of ≈ 0 is exact and ends the run there.
+    and their bound starts the trace; a bound of ≈ 0 is exact and ends the run there. With
+    `descent`, every new best path is polished by peak descent (seeded with `seed` too).
     """
     if planner not in PLANNER_RUNNERS:
         raise ValueError(f"unknown planner '{planner}' (choose from {', '.join(PLANNER_RUNNERS)})")
@@ -42,14 +77,15 @@ def run_planner(
     budget = Budget(time_limit)
     ctx = PlanningContext.build(problem)
     result = RunResult(planner=planner, seed=seed, start_energy=problem.start_energy)
+    found = PathFound(ctx, result, budget, PeakDescent(ctx, seed) if descent else None)
     if probe:
-        bound, path, critical = trivial_escape(ctx)
+        bound, path = trivial_escape(ctx)
         result.probe_energy = bound
         if path is not None:
-            result.accept_path(budget.elapsed(), bound, path, critical)
+            found(path, from_planner=False)
     if result.escape_energy > problem.energy_epsilon:
-        PLANNER_RUNNERS[planner](ctx, result, budget)
+        PLANNER_RUNNERS[planner](ctx, result, budget, found)
     result.time_used = budget.elapsed()
     result.iterations = budget.iterations
-    result.validity_checks = ctx.checker.calls
+    result.validity_checks = ctx.checker.calls + (found.descent.checks if found.descent else 0)
     return result

@@ -72,6 +72,10 @@ class EscapeSpace:
         self.write(s, config)
         return s
 
-    def segment_counts(self, states: list[ob.State]) -> list[int]:
-        """OMPL's number of checked segments on each edge of a path of states."""
-        return [max(1, self.space.validSegmentCount(a, b)) for a, b in zip(states, states[1:])]
+    def segment_count(self, a: np.ndarray, b: np.ndarray) -> int:
+        """OMPL's number of checked segments (≥ 1) on the edge between configurations a and b."""
+        return max(1, self.space.validSegmentCount(self.state(a), self.state(b)))
+
+    def segment_counts(self, waypoints: np.ndarray) -> list[int]:
+        """OMPL's number of checked segments on each edge of a path of configurations."""
+        return [self.segment_count(a, b) for a, b in zip(waypoints, waypoints[1:])]

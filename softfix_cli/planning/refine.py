@@ -1,0 +1,143 @@
+"""Peak descent: lower an escape path's maximum energy by local changes around its peak.
+
+A sampling planner's escape path crosses the critical region (the hook's tip, the bowl's rim, a
+cup's wall) higher than it must: it goes over where a sample happened to be, not at the saddle.
+Peak descent polishes a found path. The path is first split into states one OMPL checking
+segment apart; then, repeatedly, the piece of path around its maximum-energy state is replaced
+by a detour through a random nearby configuration (or by a straight shortcut) when every state
+of the detour is collision-free and strictly below the current peak. Each accepted change lowers
+the peak or removes one state at the peak level, so the bound never rises, and the result is an
+escape path checked at the planner's resolution like any other (and `softfix verify` re-checks
+it). The step size adapts: it grows after a success and shrinks after a failure, and the descent
+stops at its deadline or after `STALL` failures in a row at the smallest step.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..configuration import JOINTS, POSITION, QUATERNION, interpolate, quat_from_axis_angle, quat_multiply
+from .context import PlanningContext
+
+#: Largest number of path states on each side of the peak that one change replaces.
+WINDOW = 12
+#: Fraction of proposals that try a straight shortcut instead of a detour.
+SHORTCUT_SHARE = 0.2
+#: The smallest step is the checking segment divided by this (saddles are found finer than edges
+#: are checked).
+MIN_STEP_DIVISOR = 50
+#: Descent presses paths against the obstacles at the saddle, where the states between two
+#: checked ones may sink deeper than the checked ones. So the states it adds keep this fraction of
+#: the collision tolerance clear, and the `CERTIFICATE_REFINE` - 1 states between each two (those
+#: `softfix verify` re-checks) are checked against the full tolerance.
+MARGIN = 0.5
+CERTIFICATE_REFINE = 10
+#: Consecutive failures at the smallest step after which the path counts as converged.
+STALL = 400
+
+
+class PeakDescent:
+    """Peak descent on the escape paths of one planning context.
+
+    Step sizes are in the space's distance units (m + rad), from `initial_step` × the space's
+    extent down to the checking resolution.
+    """
+
+    def __init__(self, ctx: PlanningContext, seed: int, initial_step: float = 0.02) -> None:
+        self.ctx = ctx
+        self.rng = np.random.default_rng(seed)
+        si = ctx.space.si
+        self.segment = float(si.getStateValidityCheckingResolution() * si.getMaximumExtent())
+        self.max_step = initial_step * si.getMaximumExtent()
+        self.min_step = self.segment / MIN_STEP_DIVISOR
+        self.tolerance = MARGIN * ctx.problem.world.tolerance
+        self._segments = ctx.space.segment_count
+        self.checks = 0
+
+    def densify(self, waypoints: np.ndarray) -> np.ndarray:
+        """The path's states with each edge split into its checking segments."""
+        pieces = [waypoints[:1]]
+        for a, b in zip(waypoints, waypoints[1:]):
+            n = self._segments(a, b)
+            pieces.append(interpolate(a, b, np.arange(1, n + 1) / n))
+        return np.concatenate(pieces)
+
+    def _edge(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """States strictly after a up to and including b along the edge a → b."""
+        n = self._segments(a, b)
+        return interpolate(a, b, np.arange(1, n + 1) / n)
+
+    def _perturb(self, config: np.ndarray, step: float) -> np.ndarray:
+        """A random configuration about `step` away from `config`, inside the bounds."""
+        p = self.ctx.problem
+        out = config.copy()
+        out[POSITION] = np.clip(
+            config[POSITION] + self.rng.normal(0.0, step / math.sqrt(3), 3), p.lower, p.upper
+        )
+        axis = self.rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        turn = quat_from_axis_angle(axis, self.rng.normal(0.0, step))
+        q = quat_multiply(turn, config[QUATERNION])
+        out[QUATERNION] = q / np.linalg.norm(q)
+        joints = out[JOINTS]
+        if joints.size:
+            out[JOINTS] = np.clip(
+                joints + self.rng.normal(0.0, step / math.sqrt(joints.size), joints.size),
+                p.joint_lower,
+                p.joint_upper,
+            )
+        return out
+
+    def _acceptable(self, start: np.ndarray, piece: np.ndarray, ceiling: float) -> np.ndarray | None:
+        """Energies of piece[:-1] if the chain start → piece[0] → … → piece[-1] is acceptable:
+        its new states below `ceiling` (J) and `MARGIN` clear, and the `CERTIFICATE_REFINE`
+        states between each two collision-free (the states `softfix verify` will check)."""
+        world = self.ctx.problem.world
+        new = piece[:-1]
+        energies = world.energy.total(new)
+        if np.any(energies >= ceiling):
+            return None
+        for config in new:
+            self.checks += 1
+            if world.in_collision(config, self.tolerance):
+                return None
+        chain = np.concatenate([start[None], piece])
+        between = np.arange(1, CERTIFICATE_REFINE) / CERTIFICATE_REFINE
+        for a, b in zip(chain, chain[1:]):
+            for config in interpolate(a, b, between):
+                self.checks += 1
+                if world.in_collision(config):
+                    return None
+        return energies
+
+    def descend(self, waypoints: np.ndarray, deadline: float) -> np.ndarray:
+        """A path (array of states) from `waypoints` whose peak energy is no higher, improved
+        until `deadline` (a `time.perf_counter()` value) or convergence."""
+        states = self.densify(np.asarray(waypoints, dtype=float))
+        energies = self.ctx.problem.world.energy.total(states)
+        step, failures = self.max_step, 0
+        rng = self.rng
+        while failures < STALL and time.perf_counter() < deadline:
+            c = int(np.argmax(energies))
+            if c == 0 or c == len(states) - 1:
+                break  # the peak is an endpoint: nothing left to lower
+            i = max(c - int(rng.integers(1, WINDOW + 1)), 0)
+            j = min(c + int(rng.integers(1, WINDOW + 1)), len(states) - 1)
+            if rng.random() < SHORTCUT_SHARE:
+                piece = self._edge(states[i], states[j])
+            else:
+                via = self._perturb(states[c], step)
+                piece = np.concatenate([self._edge(states[i], via), self._edge(via, states[j])])
+            piece_energies = self._acceptable(states[i], piece, float(energies[c]))
+            if piece_energies is None:
+                failures = failures + 1 if step <= self.min_step else 0
+                step = max(step * 0.8, self.min_step)
+                continue
+            states = np.concatenate([states[: i + 1], piece[:-1], states[j:]])
+            energies = np.concatenate([energies[: i + 1], piece_energies, energies[j:]])
+            step = min(step * 1.5, self.max_step)
+            failures = 0
+        return states
