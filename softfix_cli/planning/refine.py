@@ -23,7 +23,7 @@ from ..configuration import JOINTS, POSITION, QUATERNION, interpolate, quat_from
 from .context import PlanningContext
 
 #: Largest number of path states on each side of the peak that one change replaces.
-WINDOW = 12
+WINDOW = 4
 #: Fraction of proposals that try a straight shortcut instead of a detour.
 SHORTCUT_SHARE = 0.2
 #: The smallest step is the checking segment divided by this (saddles are found finer than edges
@@ -36,7 +36,7 @@ MIN_STEP_DIVISOR = 50
 MARGIN = 0.5
 CERTIFICATE_REFINE = 10
 #: Consecutive failures at the smallest step after which the path counts as converged.
-STALL = 400
+STALL = 1000
 
 
 class PeakDescent:
