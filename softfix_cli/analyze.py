@@ -9,6 +9,7 @@ are kept from earlier analyses, so analysing a few frames again loses nothing.
 from __future__ import annotations
 
 import os
+import resource
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from typing import TYPE_CHECKING, Any
@@ -125,6 +126,8 @@ def run_task(scene: Scene, frame: FrameInput, task: Task, settings: AnalyzeSetti
         "probe_energy": result.probe_energy,
         "planner_energy": result.planner_energy,
         "start_shift": problem.start_shift,
+        # The worker's peak resident memory so far (ru_maxrss is in KiB on Linux).
+        "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "time_limit": settings.time_limit,
         "collision_tolerance": settings.collision_tolerance,
     }
