@@ -118,7 +118,7 @@ def converge_run(scene, start: np.ndarray, planner: str, seed: int, seconds: flo
         "trace": result.trace,
         "escape_energy": result.escape_energy,
         "planner_energy": result.planner_energy,
-        "first": result.time_to_first_solution,
+        "first": result.time_to_first_solution if result.found else math.inf,
     }
 
 

@@ -1,9 +1,11 @@
 """Analysis: every selected frame × planner × run becomes a task, run in parallel with joblib.
 
 Each task rebuilds the frame's escape problem in its worker process (one PyBullet world per
-process, cached) and returns plain rows; the parent writes `escape.parquet`,
-`convergence.parquet` and `paths.parquet`. Rows of frames and planners not analysed this time
-are kept from earlier analyses, so analysing a few frames again loses nothing.
+process, cached) and returns plain rows. The parent stores each task's rows as soon as it
+finishes (`taskstore`), skips tasks already stored with the same settings (resume), and then
+rebuilds `escape.parquet`, `convergence.parquet` and `paths.parquet` from them. Rows of frames
+and planners not analysed this time are kept from earlier analyses, so analysing a few frames
+again loses nothing. Parallelism, crashed workers and the watchdog: see `execution`.
 """
 
 from __future__ import annotations
@@ -11,18 +13,19 @@ from __future__ import annotations
 import os
 import resource
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, astuple, dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
-from joblib import Parallel, delayed
 
 from . import __version__
 from .config import PLANNERS, AnalyzeSpec, Scene
 from .errors import SoftfixError
+from .execution import TaskFailure, run_tasks
 from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns, select_frames
 from .rundir import RunDir, read_frames, read_table, write_table
+from .taskstore import TaskStore, task_key
 from .world import World, process_world
 
 if TYPE_CHECKING:
@@ -174,18 +177,35 @@ def _merge(run: RunDir, path_attr: str, new: pd.DataFrame, done: set[tuple[int, 
     return pd.concat([old[keep], new], ignore_index=True) if not new.empty else old[keep]
 
 
+class AnalysisInterrupted(SoftfixError):
+    """Ctrl-C during an analysis: the finished tasks are stored; rerunning resumes."""
+
+    exit_code = 130
+
+
+class TasksFailed(SoftfixError):
+    """Some tasks failed (their errors are stored); the others' results are written."""
+
+
 def analyze_run(
     run: RunDir,
     settings: AnalyzeSettings | None = None,
     frames: str | None = None,
     jobs: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    force: bool = False,
+    backend: str = "loky",
+    scheduler: str | None = None,
+    task_runner: Callable[..., dict[str, Any]] | None = None,
     **overrides: Any,
 ) -> pd.DataFrame:
     """Estimate escape energies for the selected frames of a run; returns the escape table.
 
     `frames` is a spec like '7', '0,5,9', '10-20' or 'last' (None: all); `jobs` the number of
     worker processes (None: all cores); `progress(done, total)` is called after each task.
+    Tasks already stored in the run's `tasks/` folder with the same settings are not run again
+    unless `force`; `backend` is 'loky' (local processes) or 'dask' (a cluster at `scheduler`).
+    `task_runner` replaces `run_task` (same signature; for tests and instrumentation).
     """
     table, scene, _ = read_frames(run)
     if settings is None:
@@ -201,35 +221,78 @@ def analyze_run(
     n_jobs = jobs if jobs is not None else (os.cpu_count() or 1)
     if n_jobs < 1:
         raise SoftfixError(f"--jobs {jobs}: must be >= 1")
-    outputs = []
-    if n_jobs == 1 or len(tasks) == 1:
-        results = (run_task(scene, frames_in[t.frame], t, settings) for t in tasks)
-    else:
-        calls = (delayed(run_task)(scene, frames_in[t.frame], t, settings) for t in tasks)
-        results = Parallel(n_jobs=min(n_jobs, len(tasks)), return_as="generator_unordered")(calls)
-    for out in results:
-        outputs.append(out)
-        if progress:
-            progress(len(outputs), len(tasks))
+    runner = task_runner or run_task
+    store = TaskStore(run)
+    keys = {t: task_key(t, settings, frames_in[t.frame]) for t in tasks}
+    with store.lock():
+        outputs: dict[Task, dict[str, Any]] = {}
+        if not force:
+            for t in tasks:
+                stored = store.load(t, keys[t])
+                if stored is not None:
+                    outputs[t] = stored
+        failures: dict[Task, str] = {}
+        todo = [t for t in tasks if t not in outputs]
+        try:
+            for task, out in run_tasks(
+                todo, lambda t: (runner, (scene, frames_in[t.frame], t, settings)),
+                settings.time_limit, min(n_jobs, max(len(todo), 1)), backend, scheduler,
+            ):  # fmt: skip
+                if isinstance(out, TaskFailure):
+                    failures[task] = out.error
+                    store.save_failure(task, keys[task], out.error)
+                else:
+                    outputs[task] = out
+                    store.save(task, keys[task], out)
+                if progress:
+                    progress(len(outputs) + len(failures), len(tasks))
+        except KeyboardInterrupt:
+            if outputs:
+                _consolidate(run, tasks, outputs, settings)
+            raise AnalysisInterrupted(
+                f"interrupted: {len(outputs)} of {len(tasks)} tasks are done and stored in {store.folder}; "
+                "run the same command again to resume"
+            ) from None
+        escape = _consolidate(run, tasks, outputs, settings)
+    if failures:
+        names = ", ".join(f"frame {t.frame} {t.planner} run {t.run}" for t in sorted(failures, key=astuple))
+        first = next(iter(failures.values()))
+        raise TasksFailed(
+            f"{len(failures)} of {len(tasks)} tasks failed ({names}); the others are written. "
+            f"First error: {first}"
+        )
+    return escape
+
+
+def _consolidate(
+    run: RunDir, tasks: list[Task], outputs: dict[Task, dict[str, Any]], settings: AnalyzeSettings
+) -> pd.DataFrame:
+    """Rebuild escape/convergence/paths.parquet: this analysis's task outputs plus earlier rows
+    of the (frame, planner) pairs it does not cover."""
     order = ["frame", "planner", "run"]
-    escape = pd.DataFrame([o["escape"] for o in outputs]).sort_values(order, ignore_index=True)
+    done = [outputs[t] for t in tasks if t in outputs]
+    escape = pd.DataFrame([o["escape"] for o in done])
+    if not escape.empty:
+        escape = escape.sort_values(order, ignore_index=True)
     convergence = pd.DataFrame(
-        [row for o in outputs for row in o["convergence"]], columns=[*order, "time", "escape_energy"]
+        [row for o in done for row in o["convergence"]], columns=[*order, "time", "escape_energy"]
     )
-    path_rows = [row for o in outputs for row in o["paths"]]
+    path_rows = [row for o in done for row in o["paths"]]
     paths = (
         pd.DataFrame(path_rows) if path_rows else pd.DataFrame(columns=[*order, "kind", "index", "energy"])
     )
-    done = {(t.frame, t.planner) for t in tasks}
+    pairs = {(t.frame, t.planner) for t in tasks}
     meta = {
         "settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(settings).items()},
         "softfix_version": __version__,
         "versions": _versions(),
     }
-    escape = _merge(run, "escape", escape, done).sort_values(order, ignore_index=True)
+    escape = _merge(run, "escape", escape, pairs)
+    if not escape.empty:
+        escape = escape.sort_values(order, ignore_index=True)
     write_table(escape, run.escape, meta)
-    write_table(_merge(run, "convergence", convergence, done), run.convergence, meta)
-    write_table(_merge(run, "paths", paths, done), run.paths, meta)
+    write_table(_merge(run, "convergence", convergence, pairs), run.convergence, meta)
+    write_table(_merge(run, "paths", paths, pairs), run.paths, meta)
     return escape
 
 

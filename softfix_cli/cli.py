@@ -29,20 +29,21 @@ app = typer.Typer(
 RUN_HELP = "Run directory [default: the most recently simulated under runs/]."
 
 
-def _fail(message: str) -> None:
+def _fail(message: str, code: int = 1) -> None:
     typer.echo(f"softfix: error: {message}", err=True)
-    raise typer.Exit(1)
+    raise typer.Exit(code)
 
 
 def user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """Turn SoftfixError into a one-line message and exit code 1 (no traceback)."""
+    """Turn SoftfixError into a one-line message and exit code 1 (130 for an interruption), no
+    traceback."""
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return fn(*args, **kwargs)
         except SoftfixError as exc:
-            _fail(str(exc))
+            _fail(str(exc), getattr(exc, "exit_code", 1))
         except KeyboardInterrupt:
             typer.echo("softfix: interrupted", err=True)
             raise typer.Exit(130) from None
@@ -119,10 +120,20 @@ def analyze(
     verify: bool = typer.Option(
         False, "--verify", help="Verify every escape path found afterwards (see `softfix verify`)."
     ),
+    force: bool = typer.Option(
+        False, "--force", help="Run every task again, even those already stored with the same settings."
+    ),
+    backend: str = typer.Option(
+        "loky", "--backend", help="loky (local worker processes) or dask (a Dask cluster, see --scheduler)."
+    ),
+    scheduler: str = typer.Option(
+        None, "--scheduler", help="Dask scheduler address for --backend dask, e.g. tcp://10.0.0.5:8786."
+    ),
 ) -> None:
     """Estimate an escape-energy upper bound (J) for every frame with BIT* and/or the incremental RRT.
 
-    Writes DIR/escape.parquet, DIR/convergence.parquet and DIR/paths.parquet.
+    Writes DIR/escape.parquet, DIR/convergence.parquet and DIR/paths.parquet, and each finished
+    task to DIR/tasks/ at once: an interrupted analysis resumes where it stopped when run again.
     Example: softfix analyze --planner bitstar --runs 5 --time-limit 10
     """
     from .analyze import analyze_run
@@ -151,7 +162,7 @@ def analyze(
         escape = analyze_run(
             rundir, frames=frames, jobs=jobs, progress=progress, planners=planners, runs=runs,
             time_limit=time_limit, seed=seed, probe=probe, descent=descent,
-            collision_tolerance=tolerance,
+            collision_tolerance=tolerance, force=force, backend=backend, scheduler=scheduler,
         )  # fmt: skip
     finally:
         if "bar" in state:

@@ -91,7 +91,9 @@ class AnalyzeSpec:
     trivial escapes first and `descent` polishes every new best path by peak descent.
     """
 
-    planners: tuple[str, ...] = PLANNERS
+    # The planner that converged faster in `make bench` (benchmarks/RESULTS.md) when a scene
+    # names none; the shipped configs ask for both.
+    planners: tuple[str, ...] = ("incremental",)
     runs: int = 5
     time_limit: float = 120.0
     seed: int = 0
@@ -195,9 +197,9 @@ class _Reader:
     def known(self, data: dict[str, Any], prefix: str, allowed: set[str]) -> None:
         for key in data:
             if key not in allowed:
-                where = f"{prefix}{key}"
+                where = f"{prefix}{key}"  # repr: a key may hold any character, even a newline
                 raise ConfigError(
-                    f"{self.source}: unknown key '{where}' (allowed here: {', '.join(sorted(allowed))})"
+                    f"{self.source}: unknown key {where!r} (allowed here: {', '.join(sorted(allowed))})"
                 )
 
     def required(self, data: dict[str, Any], key: str, prefix: str) -> Any:

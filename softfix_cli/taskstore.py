@@ -1,0 +1,114 @@
+"""Per-task results in a run directory: written as each task finishes, found again on resume.
+
+```
+runs/<scene>/tasks/
+  f00007-bitstar-r002-<key>.json      one finished (frame, planner, run): rows of all three tables
+  f00007-bitstar-r002-<key>.failed    a task that failed (its error), retried on the next analyze
+  .lock                               held by the analyze process writing here
+```
+A task's key hashes everything its result depends on: frame, planner, run, seed, the settings
+that change planning, and the frame's start and obstacle configurations. An analysis with other
+settings (another time limit, say) has other keys, so it never picks up results it did not
+compute. Files are written atomically; the directory is consistent at every instant.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import json
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import asdict
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .errors import RunDirError
+from .rundir import RunDir, atomic_write_bytes
+
+if TYPE_CHECKING:
+    from .analyze import AnalyzeSettings, FrameInput, Task
+
+#: Settings that do not change a task's result (which tasks exist is decided by the task list).
+NOT_IN_KEY = {"planners", "runs"}
+
+
+def task_key(task: Task, settings: AnalyzeSettings, frame: FrameInput) -> str:
+    """A hex digest identifying `task` run with `settings` on `frame`'s inputs."""
+    relevant = {k: v for k, v in asdict(settings).items() if k not in NOT_IN_KEY}
+    inputs = [np.asarray(frame.start, dtype=float).tolist()]
+    if frame.obstacles is not None:
+        inputs += [np.asarray(o, dtype=float).tolist() for o in frame.obstacles]
+    blob = json.dumps([asdict(task), relevant, inputs], sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+class TaskStore:
+    """The `tasks/` folder of a run directory."""
+
+    def __init__(self, run: RunDir) -> None:
+        self.folder = run.path / "tasks"
+
+    def _stem(self, task: Task, key: str) -> str:
+        return f"f{task.frame:05d}-{task.planner}-r{task.run:03d}-{key}"
+
+    def load(self, task: Task, key: str) -> dict[str, Any] | None:
+        """The stored output of a finished task, or None (also for an unreadable file)."""
+        path = self.folder / f"{self._stem(task, key)}.json"
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError):
+            return None
+
+    def save(self, task: Task, key: str, output: dict[str, Any]) -> None:
+        """Store a finished task's output (and clear an earlier failure of it)."""
+        data = json.dumps(output, default=_plain).encode()
+        atomic_write_bytes(self.folder / f"{self._stem(task, key)}.json", data)
+        (self.folder / f"{self._stem(task, key)}.failed").unlink(missing_ok=True)
+
+    def save_failure(self, task: Task, key: str, error: str) -> None:
+        atomic_write_bytes(self.folder / f"{self._stem(task, key)}.failed", error.encode())
+
+    def finished(self) -> list[Path]:
+        return sorted(self.folder.glob("*.json"))
+
+    @contextmanager
+    def lock(self) -> Iterator[None]:
+        """Hold the folder's lock for one analysis; RunDirError if another process holds it."""
+        self.folder.mkdir(parents=True, exist_ok=True)
+        path = self.folder / ".lock"
+        with open(path, "a+") as fh:
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                fh.seek(0)
+                holder = fh.read().strip() or "?"
+                raise RunDirError(
+                    f"{self.folder.parent}: another softfix analyze (pid {holder}) is writing this run; "
+                    "wait for it to finish"
+                ) from None
+            fh.truncate(0)
+            fh.write(str(os.getpid()))
+            fh.flush()
+            try:
+                yield
+            finally:
+                fh.truncate(0)
+                fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _plain(value: Any) -> Any:
+    """NumPy scalars and arrays as JSON values."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"cannot store {type(value).__name__} in a task file")
+
+
+def file_count(folder: Path) -> int:
+    """Finished task files in a tasks folder (for progress and tests)."""
+    return len(list(Path(folder).glob("*.json")))

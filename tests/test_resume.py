@@ -1,0 +1,163 @@
+"""Analyses that survive: per-task results, resume after SIGINT/SIGKILL, crashed workers, the
+watchdog, the run lock and the Dask backend give the same rows as one uninterrupted analysis."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from softfix_cli.analyze import TasksFailed, analyze_run, run_task
+from softfix_cli.errors import RunDirError
+from softfix_cli.execution import _guarded
+from softfix_cli.rundir import RunDir
+from softfix_cli.simulate import simulate_scene
+from softfix_cli.taskstore import TaskStore, file_count
+from tests.conftest import ROOT, make_scene
+
+KEYS = ["frame", "planner", "run", "seed"]
+SETTINGS = {"planners": ("bitstar", "incremental"), "runs": 2, "time_limit": 0.5}
+TASKS = 3 * 2 * 2  # frames × planners × runs
+
+
+@pytest.fixture(scope="module")
+def dropped(tmp_path_factory) -> RunDir:
+    """A sphere dropped into a cup, 3 frames: in the air (escape 0 J) and resting (m g H)."""
+    scene = make_scene(
+        {"asset": "sphere", "params": {"radius": 0.05, "mass": 0.2}, "position": [0.0, 0.0, 0.25]},
+        [{"asset": "cup", "params": {"inner_width": 0.3, "wall_height": 0.15}}],
+        simulate={"duration": 0.6, "frames": 3},
+    )
+    return simulate_scene(scene, tmp_path_factory.mktemp("drop") / "run")
+
+
+@pytest.fixture(scope="module")
+def reference(dropped, tmp_path_factory) -> pd.DataFrame:
+    """The uninterrupted analysis of a copy of the run."""
+    copy = RunDir(tmp_path_factory.mktemp("ref") / "run")
+    shutil.copytree(dropped.path, copy.path)
+    return analyze_run(copy, jobs=2, **SETTINGS)
+
+
+def fresh_copy(run: RunDir, tmp_path) -> RunDir:
+    copy = RunDir(tmp_path / "run")
+    shutil.copytree(run.path, copy.path)
+    return copy
+
+
+def assert_same_rows(table: pd.DataFrame, reference: pd.DataFrame) -> None:
+    """Same tasks and seeds, no duplicates, and the same escape energies up to planner noise."""
+    a = table.sort_values(KEYS, ignore_index=True)
+    b = reference.sort_values(KEYS, ignore_index=True)
+    assert not a.duplicated(["frame", "planner", "run"]).any()
+    assert len(a) == TASKS
+    pd.testing.assert_frame_equal(a[KEYS], b[KEYS])
+    assert (a["found"] == b["found"]).all()
+    # Runs are stopped by the clock, so bounds differ by planner noise only (descent: < 1 %).
+    assert np.allclose(a["escape_energy"], b["escape_energy"], rtol=0.03, atol=0.2 * 9.81 * 0.002)
+
+
+def interrupt_midway(run: RunDir, sig: int, log) -> subprocess.CompletedProcess:
+    """Start `softfix analyze` in its own process group and, once two tasks are stored, send `sig`
+    to the whole group — as Ctrl-C in a terminal does, or as losing the machine does."""
+    args = [sys.executable, "-m", "softfix_cli.cli", "analyze", "--run", str(run.path), "--jobs", "2",
+            "--planner", "all", "--runs", str(SETTINGS["runs"]),
+            "--time-limit", str(SETTINGS["time_limit"])]  # fmt: skip
+    with open(log, "w") as err:
+        proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=err, cwd=ROOT, start_new_session=True)
+        deadline = time.monotonic() + 120
+        while file_count(run.path / "tasks") < 2 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert proc.poll() is None, "the analysis finished before it could be interrupted"
+        os.killpg(proc.pid, sig)
+        proc.wait(timeout=60)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, "", open(log).read())
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
+def test_interrupted_analysis_resumes_to_the_same_rows(dropped, reference, tmp_path, sig) -> None:
+    run = fresh_copy(dropped, tmp_path)
+    killed = interrupt_midway(run, sig, tmp_path / "stderr.txt")
+    if sig == signal.SIGINT:
+        assert killed.returncode == 130, killed.stderr
+        assert "run the same command again to resume" in killed.stderr
+        assert "Traceback" not in killed.stderr
+    else:
+        assert killed.returncode == -signal.SIGKILL
+    stored = {p.name: p.stat().st_mtime_ns for p in TaskStore(run).finished()}
+    assert 2 <= len(stored) < TASKS
+    resumed = analyze_run(run, jobs=2, **SETTINGS)
+    assert_same_rows(resumed, reference)
+    # The tasks finished before the interruption were not run again.
+    after = {p.name: p.stat().st_mtime_ns for p in TaskStore(run).finished()}
+    assert all(after[name] == mtime for name, mtime in stored.items())
+    assert len(after) == TASKS
+
+
+def test_changed_settings_are_new_tasks_and_force_reruns(dropped, reference, tmp_path) -> None:
+    run = fresh_copy(dropped, tmp_path)
+    analyze_run(run, jobs=2, frames="0", **SETTINGS)
+    assert file_count(run.path / "tasks") == 4
+    analyze_run(run, jobs=2, frames="0", **{**SETTINGS, "time_limit": 0.4})  # another budget: new tasks
+    assert file_count(run.path / "tasks") == 8
+    first = {p.name: p.stat().st_mtime_ns for p in TaskStore(run).finished()}
+    analyze_run(run, jobs=2, frames="0", force=True, **SETTINGS)
+    again = {p.name: p.stat().st_mtime_ns for p in TaskStore(run).finished()}
+    assert sum(again[n] != first[n] for n in first) == 4  # exactly the forced tasks were rerun
+
+
+def crashing_runner(scene, frame, task, settings):
+    """run_task, except that one task kills its worker process (as a segfault would)."""
+    if task.frame == 2 and task.planner == "incremental" and task.run == 1:
+        os._exit(3)
+    return run_task(scene, frame, task, settings)
+
+
+def test_a_crashing_task_fails_alone_and_is_reported(dropped, reference, tmp_path) -> None:
+    run = fresh_copy(dropped, tmp_path)
+    with pytest.raises(TasksFailed, match=r"1 of 12 tasks failed \(frame 2 incremental run 1\)"):
+        analyze_run(run, jobs=2, task_runner=crashing_runner, **SETTINGS)
+    assert file_count(run.path / "tasks") == TASKS - 1
+    assert len(list((run.path / "tasks").glob("*.failed"))) == 1
+    # Rerunning runs just the failed task.
+    assert_same_rows(analyze_run(run, jobs=2, **SETTINGS), reference)
+    assert not list((run.path / "tasks").glob("*.failed"))
+
+
+def _sleep_guarded() -> None:
+    _guarded(0, time.sleep, (30.0,), 0.2)
+
+
+def test_watchdog_ends_a_task_that_overruns() -> None:
+    proc = multiprocessing.get_context("spawn").Process(target=_sleep_guarded)
+    start = time.monotonic()
+    proc.start()
+    proc.join(20)
+    assert proc.exitcode == -signal.SIGALRM
+    assert time.monotonic() - start < 10
+
+
+def test_a_second_analysis_of_the_same_run_is_refused(dropped, tmp_path) -> None:
+    run = fresh_copy(dropped, tmp_path)
+    with TaskStore(run).lock():
+        with pytest.raises(RunDirError, match="another softfix analyze"):
+            analyze_run(run, jobs=1, frames="0", **SETTINGS)
+    analyze_run(run, jobs=1, frames="0", runs=1, time_limit=0.2)  # the lock was released
+
+
+def test_dask_cluster_gives_the_same_rows(dropped, reference, tmp_path) -> None:
+    distributed = pytest.importorskip("distributed")
+    run = fresh_copy(dropped, tmp_path)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        table = analyze_run(run, backend="dask", scheduler=cluster.scheduler_address, **SETTINGS)
+    assert_same_rows(table, reference)
