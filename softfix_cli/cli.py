@@ -65,9 +65,13 @@ def simulate(
         min=0.0,
         help="Simulated time in s (overrides simulate.duration; 0: the start only).",
     ),
+    preview: bool = typer.Option(
+        True, "--preview/--no-preview", help="Render DIR/preview/frames.png and drop.gif (headless)."
+    ),
 ) -> None:
     """Drop the object onto the obstacles in PyBullet and record frames to DIR/frames.parquet.
 
+    Also renders a contact sheet and an animated GIF of the drop to DIR/preview/.
     Example: softfix simulate configs/ring_hook.yaml --frames 20
     """
     from dataclasses import replace
@@ -82,6 +86,11 @@ def simulate(
     with typer.progressbar(length=total, label="simulating", file=sys.stderr) as bar:
         run = simulate_scene(spec, out, progress=bar.update)
     typer.echo(f"wrote {run.frames} ({total} frames)")
+    if preview:
+        from .pictures import write_preview
+
+        seconds = write_preview(run)
+        typer.echo(f"wrote {run.path / 'preview'}/frames.png and drop.gif (rendered in {seconds:.1f} s)")
 
 
 @app.command()
@@ -215,12 +224,19 @@ def report(
     frame: int = typer.Option(
         None, "--frame", help="Frame for the convergence plot [default: highest escape energy]."
     ),
+    animate: int = typer.Option(
+        None, "--animate", help="Also write an animated GIF of this frame's best escape path."
+    ),
+    pictures: bool = typer.Option(
+        True, "--pictures/--no-pictures", help="Render start and critical configurations of a few frames."
+    ),
 ) -> None:
-    """Write energy curves (J per frame), a convergence plot (J over s) and index.html to DIR/report/."""
+    """Write energy curves (J per frame), a convergence plot (J over s), renders of the critical
+    configurations and a self-contained index.html to DIR/report/."""
     from .report import write_report
     from .rundir import resolve_run
 
-    index = write_report(resolve_run(run), frame=frame)
+    index = write_report(resolve_run(run), frame=frame, animate=animate, pictures=pictures)
     typer.echo(f"report: {index}")
 
 

@@ -81,6 +81,21 @@ class SimulateSpec:
 
 
 @dataclass(frozen=True)
+class CameraSpec:
+    """Overrides of the automatic render camera (None: automatic): the point looked at `target`
+    (m), `distance` (m), `yaw` and `pitch` (degrees), `fov` (vertical, degrees), image `width`
+    and `height` (pixels)."""
+
+    target: tuple[float, float, float] | None = None
+    distance: float | None = None
+    yaw: float | None = None
+    pitch: float | None = None
+    fov: float | None = None
+    width: int | None = None
+    height: int | None = None
+
+
+@dataclass(frozen=True)
 class AnalyzeSpec:
     """Defaults for `softfix analyze` (each can be overridden on the command line).
 
@@ -114,6 +129,7 @@ class Scene:
     gravity: float = 9.81
     simulate: SimulateSpec = SimulateSpec()
     analyze: AnalyzeSpec = AnalyzeSpec()
+    camera: CameraSpec = CameraSpec()
 
     def to_dict(self) -> dict[str, Any]:
         """A plain dict that `scene_from_dict` turns back into an equal Scene."""
@@ -154,7 +170,7 @@ def scene_from_dict(data: Any, base_dir: str | Path = ".", source: str = "scene"
     """Validate a scene given as a dict; errors name `source` and the offending key."""
     r = _Reader(source, Path(base_dir))
     top = r.mapping(data, "")
-    r.known(top, "", {"name", "gravity", "object", "obstacles", "simulate", "analyze"})
+    r.known(top, "", {"name", "gravity", "object", "obstacles", "simulate", "analyze", "camera"})
     name = r.string(r.required(top, "name", ""), "name")
     if not name.replace("_", "").replace("-", "").isalnum():
         r.fail("name", name, "use letters, digits, '_' and '-' only (it names the run directory)")
@@ -171,6 +187,7 @@ def scene_from_dict(data: Any, base_dir: str | Path = ".", source: str = "scene"
         obstacles=obstacles,
         simulate=r.simulate(top.get("simulate", {})),
         analyze=r.analyze(top.get("analyze", {})),
+        camera=r.camera(top.get("camera", {})),
     )
 
 
@@ -349,6 +366,28 @@ class _Reader:
                 data.get("joint_damping", d.joint_damping), "simulate.joint_damping", minimum=0.0
             ),
         )
+
+    def camera(self, value: Any) -> CameraSpec:
+        data = self.mapping(value if value is not None else {}, "camera")
+        self.known(data, "camera.", set(CameraSpec.__dataclass_fields__))
+        out: dict[str, Any] = {k: v for k, v in data.items() if v is not None}
+        if "target" in out:
+            out["target"] = self.vector(out["target"], "camera.target", 3)
+        if "distance" in out:
+            out["distance"] = self.number(out["distance"], "camera.distance", positive=True)
+        for key in ("yaw", "pitch"):
+            if key in out:
+                out[key] = self.number(out[key], f"camera.{key}")
+        if "fov" in out:
+            out["fov"] = self.number(out["fov"], "camera.fov", positive=True)
+            if out["fov"] >= 180:
+                self.fail("camera.fov", out["fov"], "must be < 180 degrees")
+        for key in ("width", "height"):
+            if key in out:
+                out[key] = self.integer(out[key], f"camera.{key}", 16)
+                if out[key] > 4096:
+                    self.fail(f"camera.{key}", out[key], "must be <= 4096 pixels")
+        return CameraSpec(**out)
 
     def analyze(self, value: Any) -> AnalyzeSpec:
         data = self.mapping(value, "analyze")

@@ -15,10 +15,12 @@ population standard deviations (ddof = 0) over the runs that found an escape pat
 
 from __future__ import annotations
 
+import base64
 import html
 import io
 import json
 import math
+import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -38,6 +40,7 @@ from . import __version__  # noqa: E402
 from .config import PLANNERS  # noqa: E402
 from .errors import RunDirError  # noqa: E402
 from .escape import STD_DDOF, escape_stats  # noqa: E402
+from .render import png_bytes  # noqa: E402
 from .rundir import RunDir, atomic_write_bytes, read_frames, read_table  # noqa: E402
 
 ENERGY_PNG = "energy_curves.png"
@@ -322,6 +325,12 @@ def _setting(value: Any) -> str:
         return str(value)
 
 
+def data_uri(data: bytes) -> str:
+    """Image bytes (PNG or GIF) as a data: URI, so the page needs no other file."""
+    kind = "gif" if data[:3] == b"GIF" else "png"
+    return f"data:image/{kind};base64,{base64.b64encode(data).decode()}"
+
+
 def render_html(
     scene_name: str,
     summary: pd.DataFrame,
@@ -329,7 +338,8 @@ def render_html(
     images: list[tuple[str, str]],
     version: str = __version__,
 ) -> str:
-    """A self-contained HTML page: title, images (relative file name, caption), summary, settings.
+    """A self-contained HTML page: title, images (src — a data: URI or a file name — and caption),
+    summary, settings.
 
     `summary` is a `summary_table` frame (J, s; start shift in mm).
     """
@@ -402,11 +412,16 @@ time to first solution is averaged over those runs as well.</p>
 # ----------------------------------------------------------------------------- entry point
 
 
-def write_report(run: RunDir, frame: int | None = None) -> Path:
+def write_report(
+    run: RunDir, frame: int | None = None, animate: int | None = None, pictures: bool = True
+) -> Path:
     """Write the figures and index.html of a run into `run.report`; returns the index.html path.
 
     `frame` selects the convergence plot's frame (default: the highest mean finite escape
-    energy). Raises RunDirError for a missing table or column, or a frame not in the frames table.
+    energy). With `pictures`, renders start-beside-critical pictures of a few informative frames
+    (`critical_<frame>.png`); `animate` also writes `escape_<frame>.gif`, the best escape path of
+    that frame. index.html embeds every image, so it is one self-contained file. Raises
+    RunDirError for a missing table or column, or a frame not in the frames table.
     """
     frames, scene, _ = read_frames(run)
     escape, meta = read_table(run.escape, "run `softfix analyze` first")
@@ -421,16 +436,35 @@ def write_report(run: RunDir, frame: int | None = None) -> Path:
     plot_energy_curves(frames, escape, out / ENERGY_PNG, title=scene.name)
     conv_title = f"{scene.name}: convergence, frame {chosen}"
     plot_convergence(conv, escape, chosen, out / CONVERGENCE_PNG, title=conv_title)
+    if animate is not None:
+        check_frame(frames, animate)
     settings = meta.get("settings", {})
-    page = render_html(
-        scene.name,
-        summary_table(frames, escape),
-        settings if isinstance(settings, Mapping) else {"settings": settings},
-        [
-            (ENERGY_PNG, "Potential energies and escape energy (mean ± std over runs) per frame."),
-            (CONVERGENCE_PNG, f"Best escape-energy upper bound over time, frame {chosen}."),
-        ],
-    )
+    settings = dict(settings) if isinstance(settings, Mapping) else {"settings": settings}
+    for key in ("softfix_version", "versions"):
+        if key in meta:
+            settings[key] = meta[key]
+    images = [
+        (data_uri((out / ENERGY_PNG).read_bytes()),
+         "Potential energies and escape energy (mean ± std over runs) per frame."),
+        (data_uri((out / CONVERGENCE_PNG).read_bytes()),
+         f"Best escape-energy upper bound over time, frame {chosen}."),
+    ]  # fmt: skip
+    if (pictures or animate is not None) and run.paths.is_file():
+        from .pictures import best_paths, critical_pictures, escape_animation, informative_frames
+
+        t0 = time.perf_counter()
+        for number, image, caption in critical_pictures(run, informative_frames(best_paths(run)[0])):
+            data = png_bytes(image)
+            atomic_write_bytes(out / f"critical_{number}.png", data)
+            images.append((data_uri(data), caption))
+        if animate is not None:
+            gif = escape_animation(run, animate)
+            if gif is None:
+                raise RunDirError(f"--animate {animate}: no escape path was found for frame {animate}")
+            atomic_write_bytes(out / f"escape_{animate}.gif", gif)
+            images.append((data_uri(gif), f"The best escape path of frame {animate}."))
+        settings["rendering_time_s"] = round(time.perf_counter() - t0, 2)
+    page = render_html(scene.name, summary_table(frames, escape), settings, images)
     index = out / INDEX_HTML
     atomic_write_bytes(index, page.encode())
     return index

@@ -53,10 +53,17 @@ def test_simulate_analyze_report(tmp_path) -> None:
     paths = pd.read_parquet(run / "paths.parquet")
     assert (paths["kind"] == "critical").sum() == escape["found"].sum()
 
-    done = softfix("report", "--run", str(run))
+    for name in ("frames.png", "drop.gif"):  # the drop preview written by simulate
+        assert (run / "preview" / name).stat().st_size > 1000
+
+    done = softfix("report", "--run", str(run), "--animate", "2")
     assert done.returncode == 0, done.stderr
-    for name in ("energy_curves.png", "convergence.png", "index.html"):
+    for name in ("energy_curves.png", "convergence.png", "index.html", "critical_2.png", "escape_2.gif"):
         assert (run / "report" / name).stat().st_size > 1000
+    page = (run / "report" / "index.html").read_text()
+    assert 'src="data:image/gif;base64,' in page and "maximum-energy state of the best escape path" in page
+    assert 'src="critical' not in page and 'src="energy' not in page  # images embedded, not linked
+    assert "rendering_time_s" in page and "pybullet" in page  # settings and software versions
 
     # Analysing one frame again keeps the other frames' rows.
     done = softfix(

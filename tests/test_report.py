@@ -109,7 +109,9 @@ def test_write_report_creates_files(tmp_path):
 
     page = index.read_text()
     assert "<title>softfix report: t</title>" in page
-    assert 'src="energy_curves.png"' in page and 'src="convergence.png"' in page
+    # One self-contained file: every image is embedded.
+    sources = re.findall(r'<img src="([^"]*)"', page)
+    assert len(sources) == 2 and all(src.startswith("data:image/png;base64,") for src in sources)
     assert "frame 1." in page  # the default convergence frame is named in the caption
     assert f"softfix {__version__}" in page
     assert "<b>time_limit</b>: 1.0" in page

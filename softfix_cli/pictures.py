@@ -1,0 +1,168 @@
+"""The pictures of a run: the drop preview, start beside critical configuration, escape animations.
+
+- `write_preview(run)` (by `softfix simulate`): `preview/frames.png`, a contact sheet of six
+  recorded frames, and `preview/drop.gif`, every recorded frame (at most `MAX_GIF_FRAMES`).
+- `critical_pictures(run, frames)` (by `softfix report`): per frame, the start configuration
+  beside the critical configuration — the maximum-energy state of the frame's best escape path —
+  labelled with its energy rise.
+- `escape_animation(run, frame)` (`softfix report --animate FRAME`): a GIF of the best escape path.
+
+Each frame is drawn with the obstacles where they were in that frame. Rendering: `render`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from .configuration import interpolate_path
+from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns
+from .render import (
+    Camera,
+    auto_camera,
+    contact_sheet,
+    evenly,
+    gif_bytes,
+    labelled,
+    png_bytes,
+    render,
+    side_by_side,
+)  # fmt: skip
+from .rundir import RunDir, atomic_write_bytes, read_frames, read_table
+from .world import World, process_world
+
+PREVIEW_FRAMES = 6
+MAX_GIF_FRAMES = 80
+ANIMATION_FRAMES = 60
+
+
+@dataclass
+class Scenery:
+    """A run's world and camera, able to show any recorded frame."""
+
+    world: World
+    camera: Camera
+    frames: pd.DataFrame
+    obstacles: list[list[np.ndarray]] | None
+
+    @staticmethod
+    def of(run: RunDir) -> Scenery:
+        frames, scene, _ = read_frames(run)
+        world = process_world(scene, scene.analyze.collision_tolerance)
+        return Scenery(
+            world, auto_camera(world, scene.camera), frames, frame_obstacles(frames, len(scene.obstacles))
+        )
+
+    def row(self, frame: int) -> int:
+        return int(np.flatnonzero(self.frames["frame"].to_numpy() == frame)[0])
+
+    def show(self, frame: int, config: np.ndarray) -> np.ndarray:
+        """The object at `config` among the obstacles as they were in `frame`."""
+        if self.obstacles is not None:
+            self.world.set_obstacles(self.obstacles[self.row(frame)])
+        return render(self.world, config, self.camera)
+
+
+def write_preview(run: RunDir) -> float:
+    """Write the drop's contact sheet and GIF into `run/preview/`; returns the seconds it took."""
+    t0 = time.perf_counter()
+    scenery = Scenery.of(run)
+    configs = frame_configurations(scenery.frames)
+    numbers = scenery.frames["frame"].to_numpy()
+    times = scenery.frames["time"].to_numpy()
+
+    def picture(k: int) -> np.ndarray:
+        return labelled(
+            scenery.show(int(numbers[k]), configs[k]), f"frame {numbers[k]}, t = {times[k]:.3f} s"
+        )
+
+    out = run.path / "preview"
+    atomic_write_bytes(
+        out / "frames.png",
+        png_bytes(contact_sheet([picture(k) for k in evenly(len(configs), PREVIEW_FRAMES)])),
+    )
+    picks = evenly(len(configs), MAX_GIF_FRAMES)
+    spacing = float(np.median(np.diff(times[picks]))) if len(picks) > 1 else 0.1
+    atomic_write_bytes(out / "drop.gif", gif_bytes([picture(k) for k in picks], spacing))
+    return time.perf_counter() - t0
+
+
+def best_paths(run: RunDir) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The escape rows of each frame's lowest finite bound, and the paths table."""
+    escape, _ = read_table(run.escape, "run `softfix analyze` first")
+    paths, _ = read_table(run.paths, "run `softfix analyze` first")
+    found = escape[np.isfinite(escape["escape_energy"].to_numpy(dtype=float))]
+    best = found.sort_values(["frame", "escape_energy", "planner", "run"]).groupby("frame").head(1)
+    return best.reset_index(drop=True), paths
+
+
+def _states(paths: pd.DataFrame, row: pd.Series, kind: str, dof: int) -> np.ndarray:
+    mine = paths[
+        (paths["frame"] == row.frame) & (paths["planner"] == row.planner) & (paths["run"] == row.run)
+    ]
+    mine = mine[mine["kind"] == kind].sort_values("index")
+    return mine[BASE_COLUMNS + joint_columns(dof)].to_numpy(dtype=float)
+
+
+def informative_frames(best: pd.DataFrame, count: int = 4) -> list[int]:
+    """The frame of highest escape energy and a few evenly spaced frames that found a path."""
+    if best.empty:
+        return []
+    numbers = best["frame"].tolist()
+    top = int(best.loc[best["escape_energy"].idxmax(), "frame"])
+    spread = [numbers[k] for k in evenly(len(numbers), count)]
+    return sorted({top, *spread[: count - 1]})
+
+
+def critical_pictures(run: RunDir, frames: list[int]) -> list[tuple[int, np.ndarray, str]]:
+    """(frame, picture, caption) for each frame: start beside the critical configuration."""
+    scenery = Scenery.of(run)
+    best, paths = best_paths(run)
+    dof = scenery.world.chain.dof_count
+    out = []
+    for frame in frames:
+        rows = best[best["frame"] == frame]
+        if rows.empty:
+            continue
+        row = rows.iloc[0]
+        waypoints = _states(paths, row, "waypoint", dof)
+        critical = _states(paths, row, "critical", dof)
+        if len(waypoints) == 0 or len(critical) == 0:
+            continue
+        rise = float(row.escape_energy)
+        start = labelled(
+            scenery.show(frame, waypoints[0]), f"frame {frame}: start\nE = {row.start_energy:.4f} J"
+        )
+        peak = labelled(
+            scenery.show(frame, critical[0]),
+            f"critical configuration ({row.planner}, run {row.run})\nE - E(start) = {rise:.4f} J",
+        )
+        caption = (f"Frame {frame}: the start configuration and the maximum-energy state of the best escape "
+                   f"path found ({row.planner}, run {row.run}); escape energy {rise:.4f} J.")  # fmt: skip
+        out.append((frame, side_by_side([start, peak]), caption))
+    return out
+
+
+def escape_animation(run: RunDir, frame: int) -> bytes | None:
+    """A GIF of the frame's best escape path (None if no path was found for it)."""
+    scenery = Scenery.of(run)
+    best, paths = best_paths(run)
+    rows = best[best["frame"] == frame]
+    if rows.empty:
+        return None
+    row = rows.iloc[0]
+    waypoints = _states(paths, row, "waypoint", scenery.world.chain.dof_count)
+    # Spread the pictures along the path by length (m + rad), not by waypoint.
+    lengths = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
+    counts = np.maximum(1, np.ceil(ANIMATION_FRAMES * 4 * lengths / max(lengths.sum(), 1e-12))).astype(int)
+    dense = interpolate_path(waypoints, counts)
+    energy = scenery.world.energy.total(dense) - row.start_energy
+    pictures = [
+        labelled(scenery.show(frame, dense[k]), f"frame {frame}, {row.planner} run {row.run}: "
+                 f"E - E(start) = {energy[k]:+.4f} J (peak {row.escape_energy:.4f} J)")
+        for k in evenly(len(dense), ANIMATION_FRAMES)
+    ]  # fmt: skip
+    return gif_bytes(pictures, 0.08)
