@@ -108,13 +108,16 @@ def _states(paths: pd.DataFrame, row: pd.Series, kind: str, dof: int) -> np.ndar
 
 
 def informative_frames(best: pd.DataFrame, count: int = 4) -> list[int]:
-    """The frame of highest escape energy and a few evenly spaced frames that found a path."""
+    """The frame of highest escape energy and evenly spaced others (first and last included),
+    among the frames with a positive escape energy when there are any."""
     if best.empty:
         return []
-    numbers = best["frame"].tolist()
-    top = int(best.loc[best["escape_energy"].idxmax(), "frame"])
-    spread = [numbers[k] for k in evenly(len(numbers), count)]
-    return sorted({top, *spread[: count - 1]})
+    positive = best[best["escape_energy"] > 0]
+    pool = positive if len(positive) else best
+    numbers = pool["frame"].tolist()
+    top = int(pool.loc[pool["escape_energy"].idxmax(), "frame"])
+    spread = [numbers[k] for k in evenly(len(numbers), count - 1)]
+    return sorted({top, *spread})
 
 
 def critical_pictures(run: RunDir, frames: list[int]) -> list[tuple[int, np.ndarray, str]]:

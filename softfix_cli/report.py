@@ -449,6 +449,8 @@ def write_report(
         (data_uri((out / CONVERGENCE_PNG).read_bytes()),
          f"Best escape-energy upper bound over time, frame {chosen}."),
     ]  # fmt: skip
+    for stale in [*out.glob("critical_*.png"), *out.glob("escape_*.gif")]:
+        stale.unlink()  # pictures of an earlier report whose frames may no longer be chosen
     if (pictures or animate is not None) and run.paths.is_file():
         from .pictures import best_paths, critical_pictures, escape_animation, informative_frames
 

@@ -76,14 +76,7 @@ def resolve_start(world: World, config: np.ndarray, max_correction: float) -> tu
         )
     config[JOINTS] = np.clip(joints, lo, hi)
     origin = config[POSITION].copy()
-    target = 0.5 * world.tolerance
-    contacts = world.penetrations(config)
-    for _ in range(200):
-        if not contacts or np.linalg.norm(config[POSITION] - origin) > max_correction:
-            break
-        deepest = max(contacts, key=lambda c: c.depth)
-        config[POSITION] += deepest.normal * (deepest.depth - target)
-        contacts = world.penetrations(config)
+    config, contacts = push_out(world, config, max_correction)
     shift = float(np.linalg.norm(config[POSITION] - origin))
     if contacts or shift > max_correction:
         unmoved = config.copy()
@@ -94,6 +87,24 @@ def resolve_start(world: World, config: np.ndarray, max_correction: float) -> tu
             f"max_start_correction = {max_correction:g} m (more than a simulation's contact explains)"
         )
     return config, shift
+
+
+def push_out(world: World, config: np.ndarray, max_move: float) -> tuple[np.ndarray, list]:
+    """Translate a configuration's base out of the obstacles: while some contact is deeper than
+    the collision tolerance, push along the deepest contact's normal until it is half the
+    tolerance deep, moving at most about `max_move` m in all. Returns the moved configuration and
+    the contacts still deeper than the tolerance (empty: freed)."""
+    config = np.array(config, dtype=float)
+    origin = config[POSITION].copy()
+    target = 0.5 * world.tolerance
+    contacts = world.penetrations(config)
+    for _ in range(200):
+        if not contacts or np.linalg.norm(config[POSITION] - origin) > max_move:
+            break
+        deepest = max(contacts, key=lambda c: c.depth)
+        config[POSITION] += deepest.normal * (deepest.depth - target)
+        contacts = world.penetrations(config)
+    return config, contacts
 
 
 def build_problem(

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..configuration import JOINTS, POSITION, QUATERNION, interpolate, quat_from_axis_angle, quat_multiply
 from .context import PlanningContext
+from .problem import push_out
 
 #: Largest number of path states on each side of the peak that one change replaces.
 WINDOW = 4
@@ -141,3 +142,44 @@ class PeakDescent:
             step = min(step * 1.5, self.max_step)
             failures = 0
         return states
+
+
+#: How deep certification may recurse into one edge, and how far (m) it may push a state.
+REPAIR_DEPTH = 4
+REPAIR_MOVE = 0.005
+
+
+def certify(ctx: PlanningContext, states: np.ndarray) -> np.ndarray | None:
+    """The path with every state `softfix verify` will check collision-free, or None.
+
+    Planners check an edge only at its segment states; between them an object sliding along a
+    surface can sink a little deeper than the tolerance. Each edge is checked at the certificate
+    resolution (`CERTIFICATE_REFINE` states per segment); a state found too deep is pushed out
+    along the contact normal (`push_out`, at most `REPAIR_MOVE` m) and becomes a waypoint, and
+    the two new edges are checked the same way.
+    """
+    world = ctx.problem.world
+    out = [states[0]]
+    for a, b in zip(states, states[1:]):
+        edge = _certified_edge(ctx, world, a, b, REPAIR_DEPTH)
+        if edge is None:
+            return None
+        out.extend(edge)
+    return np.array(out)
+
+
+def _certified_edge(ctx: PlanningContext, world, a: np.ndarray, b: np.ndarray, depth: int) -> list | None:
+    """States after a up to b, with repaired states inserted; None if a repair fails."""
+    n = CERTIFICATE_REFINE * ctx.space.segment_count(a, b)
+    for config in interpolate(a, b, np.arange(1, n) / n):
+        if not world.in_collision(config):
+            continue
+        if depth == 0:
+            return None
+        fixed, contacts = push_out(world, config, REPAIR_MOVE)
+        if contacts or world.in_collision(fixed, MARGIN * world.tolerance):
+            return None
+        left = _certified_edge(ctx, world, a, fixed, depth - 1)
+        right = _certified_edge(ctx, world, fixed, b, depth - 1)
+        return None if left is None or right is None else left + right
+    return [b]

@@ -1,7 +1,8 @@
 """One planner run on one frame: seed, trivial escape probe, then the planner, within a budget.
 
-Every escape path found — by the probe or the planner — goes through `PathFound`, which scores
-it, keeps it if it is the best so far and then polishes it by peak descent (`refine`).
+Every escape path found — by the probe or the planner — goes through `PathFound`: if it beats the
+best so far it is polished by peak descent and certified at the resolution `softfix verify`
+uses (`refine`), then kept.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from .context import PlanningContext
 from .incremental import run_incremental
 from .probe import trivial_escape
 from .problem import EscapeProblem
-from .refine import PeakDescent
+from .refine import PeakDescent, certify
 from .result import RunResult
 
 ou.setLogLevel(ou.LOG_NONE)
@@ -42,17 +43,20 @@ class PathFound:
 
     def __call__(self, waypoints: np.ndarray, from_planner: bool = True) -> None:
         ctx, result, budget = self.ctx, self.result, self.budget
-        bound, critical = ctx.evaluate(waypoints)
+        bound, _ = ctx.evaluate(waypoints)
         if from_planner:
             result.planner_energy = min(result.planner_energy, bound)
-        if not result.accept_path(budget.elapsed(), bound, waypoints, critical) or self.descent is None:
+        if bound >= result.escape_energy:
             return
-        if bound <= ctx.problem.energy_epsilon:
-            return
-        deadline = budget.t0 + min(budget.seconds, budget.elapsed() + DESCENT_SHARE * budget.seconds)
-        polished = self.descent.descend(waypoints, deadline)
-        bound, critical = ctx.evaluate(polished)
-        result.accept_path(budget.elapsed(), bound, polished, critical)
+        path = waypoints
+        if self.descent is not None and bound > ctx.problem.energy_epsilon:
+            deadline = budget.t0 + min(budget.seconds, budget.elapsed() + DESCENT_SHARE * budget.seconds)
+            path = self.descent.descend(path, deadline)
+        certified = certify(ctx, path)
+        if certified is not None:
+            path = certified
+        bound, critical = ctx.evaluate(path)
+        result.accept_path(budget.elapsed(), bound, path, critical)
 
 
 def run_planner(
