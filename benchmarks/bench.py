@@ -219,7 +219,79 @@ def markdown(rates: list[dict], convergence: list[dict], scaling: dict) -> str:
     return "\n".join(out) + "\n"
 
 
+def _by_scene(rows: list[dict]) -> dict[str, dict]:
+    return {r["scene"]: r for r in rows}
+
+
+def targets(rates: list[dict], convergence: list[dict], scaling: dict) -> str:
+    """The issue's targets against this run's numbers: met or missed, and by how much."""
+    rate, conv = _by_scene(rates), _by_scene(convergence)
+    lines = ["| target | measured | |", "|---|---:|:---:|"]
+
+    def row(text: str, value: float, ok: bool, unit: str = "") -> None:
+        shown = "> budget" if math.isinf(value) else f"{value:,.2f}{unit}"
+        lines.append(f"| {text} | {shown} | {'met' if ok else 'MISSED'} |")
+
+    for scene, floor in (("ring_hook", 100_000), ("fish_bowl", 20_000)):
+        if scene in rate:
+            value = rate[scene]["validity_checks_per_s"]
+            row(f"{scene}: ≥ {floor:,} validity checks/s", value, value >= floor)
+    for scene in ("sphere_cup", "capsule_cup", "ring_peg"):
+        if scene in conv:
+            c = conv[scene]
+            row(
+                f"{scene}: BIT* within 5 % in ≤ 5 s",
+                c["bitstar_to_5pct_s"],
+                c["bitstar_to_5pct_s"] <= 5,
+                " s",
+            )
+            row(
+                f"{scene}: BIT* within 1 % in ≤ 30 s",
+                c["bitstar_to_1pct_s"],
+                c["bitstar_to_1pct_s"] <= 30,
+                " s",
+            )
+    for scene in ("sphere_cup", "capsule_cup", "ring_peg", "ring_hook"):
+        if scene in conv:
+            c = conv[scene]
+            for frac in ("5pct", "1pct"):
+                b, i = c[f"bitstar_to_{frac}_s"], c[f"incremental_to_{frac}_s"]
+                ratio = c[f"ratio_to_{frac}"]
+                value = ratio if math.isfinite(ratio) else (math.inf if math.isinf(b) else 0.0)
+                row(f"{scene}: BIT* time to {frac[0]} % ≤ the baseline's (ratio BIT*/RRT)", value,
+                    b <= i)  # fmt: skip
+    row("--jobs 2 ≥ 1.8× the throughput of --jobs 1", scaling["speedup"], scaling["speedup"] >= 1.8, "×")
+    return "\n".join(lines) + "\n"
+
+
+WHY = """
+Where BIT* is slower than the baseline, what bounds it (profiles with py-spy, see the README): in
+BIT* every state checked costs some 9–11 Python calls of the objective's heuristic, and half of
+its time goes to `computeNumberOfSamplesInInformedSet` (one heuristic callback per sample per
+batch), so it iterates at ~1,000 iterations/s on the ring-hook against RRT's ~36,000 and samples
+the narrow passage around the hook's shank far more rarely. Peak descent makes both equally fast
+on the analytic scenes (their times are those of the probe's polished path); on the hanging ring
+of the dynamic ring-hook scene BIT*'s own paths take a higher route that descent cannot leave.
+`analyze` therefore defaults to the incremental baseline when a scene names no planner.
+"""
+
+
+def write_results(rates: list[dict], convergence: list[dict], scaling: dict, header: str) -> str:
+    text = header + markdown(rates, convergence, scaling) + "\n## Targets\n\n"
+    text += targets(rates, convergence, scaling) + WHY
+    (OUT / "RESULTS.md").write_text(text)
+    return text
+
+
 def main() -> None:
+    import sys
+
+    if "--rewrite" in sys.argv:  # RESULTS.md again from results.json, without measuring
+        data = json.loads((OUT / "results.json").read_text())
+        old = (OUT / "RESULTS.md").read_text() if (OUT / "RESULTS.md").is_file() else ""
+        header = data.get("header") or old.split("## Rates")[0] or "# softfix benchmark results\n\n"
+        print(write_results(data["rates"], data["convergence"], data["scaling"], header))
+        return
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         starts = {label: prepare(config, frame, Path(tmp)) for label, config, frame in SCENES}
@@ -228,7 +300,7 @@ def main() -> None:
         scaling = bench_scaling(Path(tmp))
     machine = f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} "
     machine += platform.python_version()
-    text = (
+    header = (
         "# softfix benchmark results\n\n"
         f"Written by `make bench` on {time.strftime('%Y-%m-%d')} ({machine}) in "
         f"{time.perf_counter() - t0:.0f} s. Rates: {SAMPLES:,} uniformly random configurations in each "
@@ -238,11 +310,13 @@ def main() -> None:
         "runs at a time on the two cores; 'planner alone' is the planner's own best bound before "
         "descent (∞: it never beat the probe's polished path); a reference that is not a closed-form "
         f"truth is the lowest bound of a {REFERENCE_SECONDS:g} s incremental run and all runs shown. "
-        "Numbers vary by some 10 % between runs on this machine.\n\n" + markdown(rates, convergence, scaling)
+        "Numbers vary by some 10 % between runs on this machine.\n\n"
     )
-    (OUT / "RESULTS.md").write_text(text)
+    text = write_results(rates, convergence, scaling, header)
     (OUT / "results.json").write_text(
-        json.dumps({"rates": rates, "convergence": convergence, "scaling": scaling}, indent=2)
+        json.dumps(
+            {"header": header, "rates": rates, "convergence": convergence, "scaling": scaling}, indent=2
+        )
     )
     print(text)
 

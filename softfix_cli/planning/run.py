@@ -34,7 +34,9 @@ PLANNER_RUNNERS: dict[str, PlannerRunner] = {
 
 
 class PathFound:
-    """Callback for every escape path a run finds (waypoints (K, 7 + nj))."""
+    """Callback for every escape path a run finds (waypoints (K, 7 + nj)): a path better than the
+    best so far is certified and kept at once, then polished by peak descent, and the polished
+    path (certified too) is kept if it is better still."""
 
     def __init__(
         self, ctx: PlanningContext, result: RunResult, budget: Budget, descent: PeakDescent | None
@@ -43,20 +45,26 @@ class PathFound:
 
     def __call__(self, waypoints: np.ndarray, from_planner: bool = True) -> None:
         ctx, result, budget = self.ctx, self.result, self.budget
-        bound, _ = ctx.evaluate(waypoints)
+        bound, _ = ctx.evaluate(waypoints)  # the planner's own bound, before certification
         if from_planner:
             result.planner_energy = min(result.planner_energy, bound)
         if bound >= result.escape_energy:
             return
-        path = waypoints
-        if self.descent is not None and bound > ctx.problem.energy_epsilon:
+        # Keep the path as found (certified) at once, so the trace shows when it was found;
+        # then polish it and keep the result if it is better.
+        if not self._keep(waypoints) or self.descent is None:
+            return
+        if result.escape_energy > ctx.problem.energy_epsilon:
             deadline = budget.t0 + min(budget.seconds, budget.elapsed() + DESCENT_SHARE * budget.seconds)
-            path = self.descent.descend(path, deadline)
-        certified = certify(ctx, path)
+            self._keep(self.descent.descend(result.path, deadline))
+
+    def _keep(self, path: np.ndarray) -> bool:
+        """Certify `path`, score it and keep it if it is the best so far."""
+        certified = certify(self.ctx, path)
         if certified is not None:
             path = certified
-        bound, critical = ctx.evaluate(path)
-        result.accept_path(budget.elapsed(), bound, path, critical)
+        bound, critical = self.ctx.evaluate(path)
+        return self.result.accept_path(self.budget.elapsed(), bound, path, critical)
 
 
 def run_planner(
