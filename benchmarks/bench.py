@@ -252,14 +252,20 @@ def targets(rates: list[dict], convergence: list[dict], scaling: dict) -> str:
                 " s",
             )
     for scene in ("sphere_cup", "capsule_cup", "ring_peg", "ring_hook"):
-        if scene in conv:
-            c = conv[scene]
-            for frac in ("5pct", "1pct"):
-                b, i = c[f"bitstar_to_{frac}_s"], c[f"incremental_to_{frac}_s"]
-                ratio = c[f"ratio_to_{frac}"]
-                value = ratio if math.isfinite(ratio) else (math.inf if math.isinf(b) else 0.0)
-                row(f"{scene}: BIT* time to {frac[0]} % ≤ the baseline's (ratio BIT*/RRT)", value,
-                    b <= i)  # fmt: skip
+        if scene not in conv:
+            continue
+        c = conv[scene]
+        for frac in ("5pct", "1pct"):
+            b, i = c[f"bitstar_to_{frac}_s"], c[f"incremental_to_{frac}_s"]
+            text = f"{scene}: BIT* time to {frac[0]} % ≤ the baseline's (BIT*/RRT)"
+            if math.isinf(b) and math.isinf(i):
+                lines.append(f"| {text} | neither within the budget | MISSED |")
+            elif math.isinf(b):
+                lines.append(f"| {text} | BIT* not within the budget, RRT {i:.2f} s | MISSED |")
+            else:
+                ratio = b / i if i > 0 else math.inf
+                verdict = "met" if ratio <= 1 else ("≈ (within 5 %)" if ratio <= 1.05 else "MISSED")
+                lines.append(f"| {text} | {ratio:.2f} | {verdict} |")
     row("--jobs 2 ≥ 1.8× the throughput of --jobs 1", scaling["speedup"], scaling["speedup"] >= 1.8, "×")
     return "\n".join(lines) + "\n"
 
@@ -268,8 +274,8 @@ WHY = """
 Where BIT* is slower than the baseline, what bounds it (profiles with py-spy, see the README): in
 BIT* every state checked costs some 9–11 Python calls of the objective's heuristic, and half of
 its time goes to `computeNumberOfSamplesInInformedSet` (one heuristic callback per sample per
-batch), so it iterates at ~1,000 iterations/s on the ring-hook against RRT's ~36,000 and samples
-the narrow passage around the hook's shank far more rarely. Peak descent makes both equally fast
+batch), so it iterates some 30× slower than RRT on the ring-hook (rates table) and samples the
+narrow passage around the hook's shank far more rarely. Peak descent makes both equally fast
 on the analytic scenes (their times are those of the probe's polished path); on the hanging ring
 of the dynamic ring-hook scene BIT*'s own paths take a higher route that descent cannot leave.
 `analyze` therefore defaults to the incremental baseline when a scene names no planner.

@@ -233,6 +233,8 @@ def analyze_run(
                     outputs[t] = stored
         failures: dict[Task, str] = {}
         todo = [t for t in tasks if t not in outputs]
+        if progress and outputs:
+            progress(len(outputs), len(tasks))  # stored by an earlier, interrupted analysis
         try:
             for task, out in run_tasks(
                 todo, lambda t: (runner, (scene, frames_in[t.frame], t, settings)),

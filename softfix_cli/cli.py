@@ -165,7 +165,9 @@ def analyze(
         if "bar" not in state:
             state["bar"] = typer.progressbar(length=total, label="planning", file=sys.stderr)
             state["bar"].__enter__()
-        state["bar"].update(1)
+            state["done"] = 0
+        state["bar"].update(done - state["done"])  # resumed tasks count as done at once
+        state["done"] = done
 
     try:
         escape = analyze_run(

@@ -6,10 +6,11 @@ runs/<scene>/tasks/
   f00007-bitstar-r002-<key>.failed    a task that failed (its error), retried on the next analyze
   .lock                               held by the analyze process writing here
 ```
-A task's key hashes everything its result depends on: frame, planner, run, seed, the settings
-that change planning, and the frame's start and obstacle configurations. An analysis with other
-settings (another time limit, say) has other keys, so it never picks up results it did not
-compute. Files are written atomically; the directory is consistent at every instant.
+A task's key hashes everything its result depends on: the softfix version, frame, planner, run,
+seed, the settings that change planning, and the frame's start and obstacle configurations. An
+analysis with other settings (another time limit, say) or another softfix version has other
+keys, so it never picks up results it did not compute. Files are written atomically; the
+directory is consistent at every instant.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from . import __version__
 from .errors import RunDirError
 from .rundir import RunDir, atomic_write_bytes
 
@@ -42,7 +44,7 @@ def task_key(task: Task, settings: AnalyzeSettings, frame: FrameInput) -> str:
     inputs = [np.asarray(frame.start, dtype=float).tolist()]
     if frame.obstacles is not None:
         inputs += [np.asarray(o, dtype=float).tolist() for o in frame.obstacles]
-    blob = json.dumps([asdict(task), relevant, inputs], sort_keys=True, default=str)
+    blob = json.dumps([__version__, asdict(task), relevant, inputs], sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 

@@ -177,7 +177,7 @@ def _certified_edge(ctx: PlanningContext, world, a: np.ndarray, b: np.ndarray, d
         if depth == 0:
             return None
         fixed, contacts = push_out(world, config, REPAIR_MOVE)
-        if contacts or world.in_collision(fixed, MARGIN * world.tolerance):
+        if contacts or world.in_collision(fixed):  # (in_collision also checks self-contact)
             return None
         left = _certified_edge(ctx, world, a, fixed, depth - 1)
         right = _certified_edge(ctx, world, fixed, b, depth - 1)
