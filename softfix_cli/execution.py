@@ -44,10 +44,17 @@ def grace(time_limit: float) -> float:
     return 10.0 + 0.2 * time_limit
 
 
+def _ignore_ctrl_c() -> None:
+    """Worker start-up: Ctrl-C is the parent's to handle (it stops the workers); a worker that
+    took it too would print a KeyboardInterrupt traceback into the user's terminal."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _guarded(index: int, fn: Callable[..., Any], args: tuple, watchdog: float | None) -> tuple[int, Any]:
     """Worker side: run fn(*args) under the watchdog; exceptions become a TaskFailure."""
     armed = watchdog is not None and threading.current_thread() is threading.main_thread()
     if armed:
+        _ignore_ctrl_c()
         signal.signal(signal.SIGALRM, signal.SIG_DFL)
         signal.setitimer(signal.ITIMER_REAL, watchdog)
     try:
@@ -97,7 +104,10 @@ def _run_parallel(
         done: set[int] = set()
         calls = (delayed(_guarded)(i, *call(tasks[i]), watchdog) for i in pending)
         try:
-            for i, out in Parallel(n_jobs=min(jobs, len(pending)), return_as="generator_unordered")(calls):
+            parallel = Parallel(
+                n_jobs=min(jobs, len(pending)), return_as="generator_unordered", initializer=_ignore_ctrl_c
+            )
+            for i, out in parallel(calls):
                 done.add(i)
                 yield tasks[i], out
             return
@@ -114,7 +124,8 @@ def _run_parallel(
 def _isolated(index: int, task: Any, call: Callable, watchdog: float) -> Any:
     """Run one task alone in a worker process; a TaskFailure if the worker dies again."""
     try:
-        (_, out), *_ = Parallel(n_jobs=2)([delayed(_guarded)(index, *call(task), watchdog)])
+        parallel = Parallel(n_jobs=2, initializer=_ignore_ctrl_c)
+        (_, out), *_ = parallel([delayed(_guarded)(index, *call(task), watchdog)])
         return out
     except Exception as exc:
         if not _worker_died(exc):
