@@ -25,7 +25,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/pytest -q
 
-## Raw rates per scene (validity checks, energies, planner throughput) → benchmarks/RESULTS.md (~2 min).
+## Rates, convergence to truths (5 seeds), jobs 1 vs 2 scaling → benchmarks/RESULTS.md (~8 min).
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py
 
