@@ -44,7 +44,7 @@ class PeakDescent:
     """Peak descent on the escape paths of one planning context.
 
     Step sizes are in the space's distance units (m + rad), from `initial_step` × the space's
-    extent down to the checking resolution.
+    extent down to a checking segment / `MIN_STEP_DIVISOR`.
     """
 
     def __init__(self, ctx: PlanningContext, seed: int, initial_step: float = 0.02) -> None:
@@ -60,11 +60,7 @@ class PeakDescent:
 
     def densify(self, waypoints: np.ndarray) -> np.ndarray:
         """The path's states with each edge split into its checking segments."""
-        pieces = [waypoints[:1]]
-        for a, b in zip(waypoints, waypoints[1:]):
-            n = self._segments(a, b)
-            pieces.append(interpolate(a, b, np.arange(1, n + 1) / n))
-        return np.concatenate(pieces)
+        return np.concatenate([waypoints[:1], *(self._edge(a, b) for a, b in zip(waypoints, waypoints[1:]))])
 
     def _edge(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """States strictly after a up to and including b along the edge a → b."""

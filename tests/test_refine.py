@@ -1,0 +1,61 @@
+"""Peak descent and certification on the sphere in a cup, whose escape energy is m g H."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from softfix_cli.configuration import interpolate
+from softfix_cli.planning import build_problem
+from softfix_cli.planning.context import PlanningContext
+from softfix_cli.planning.probe import trivial_escape
+from softfix_cli.planning.refine import CERTIFICATE_REFINE, PeakDescent, certify
+from softfix_cli.world import World
+
+TRUTH = 0.2 * 9.81 * 0.15  # m g H
+FLOOR = TRUTH - 0.2 * 9.81 * 0.001  # the sphere may sink 1 mm (the tolerance) into the rim
+
+
+def test_descent_lowers_the_lifted_probe_path_to_the_rim(sphere_in_cup) -> None:
+    world = World(sphere_in_cup, tolerance=0.001)
+    ctx = PlanningContext.build(build_problem(world, world.start_configuration()))
+    bound, path = trivial_escape(ctx)
+    assert bound > 1.03 * TRUTH  # the lifted probe clears the wall with room to spare
+    descended = PeakDescent(ctx, seed=3).descend(path, time.perf_counter() + 5.0)
+    lowered, critical = ctx.evaluate(descended)
+    assert FLOOR <= lowered <= 1.01 * TRUTH < bound
+    # The critical configuration is the sphere on top of a wall: its centre r = 0.05 m above the
+    # rim (wall top at z = 0.15 m), and over the wall (inner faces at |x|, |y| = 0.15 m).
+    assert abs(critical[2] - 0.20) < 0.003
+    assert np.max(np.abs(critical[:2])) > 0.15 - 0.05
+    assert (descended[0] == path[0]).all() and (descended[-1] == path[-1]).all()
+    # Certified: every state `softfix verify` checks is within the tolerance.
+    certified = certify(ctx, descended)
+    assert certified is not None
+    for a, b in zip(certified, certified[1:]):
+        n = CERTIFICATE_REFINE * ctx.space.segment_count(a, b)
+        for state in interpolate(a, b, np.arange(n + 1) / n):
+            assert not world.penetrations(state, include_self=True)
+    world.close()
+
+
+def test_certification_pushes_sunken_states_out(sphere_in_cup) -> None:
+    world = World(sphere_in_cup, tolerance=0.001)
+    ctx = PlanningContext.build(build_problem(world, world.start_configuration()))
+    # A straight edge over the +x wall (top at z = 0.15 m, 0.15 m <= x <= 0.17 m) with the sphere
+    # (r = 0.05 m) 1.5 mm too low: both ends are free, the states above the wall are not.
+    z = 0.15 + 0.05 - 0.0015
+    a, b = np.array([0.10, 0, z, 0, 0, 0, 1.0]), np.array([0.22, 0, z, 0, 0, 0, 1.0])
+    assert not world.in_collision(a) and not world.in_collision(b)
+    assert world.in_collision(np.array([0.16, 0, z, 0, 0, 0, 1.0]))
+    certified = certify(ctx, np.array([a, b]))
+    assert certified is not None and len(certified) > 2  # waypoints inserted above the wall
+    assert (certified[0] == a).all() and (certified[-1] == b).all()
+    for s, t in zip(certified, certified[1:]):
+        n = CERTIFICATE_REFINE * ctx.space.segment_count(s, t)
+        for state in interpolate(s, t, np.arange(n + 1) / n):
+            assert not world.penetrations(state, include_self=True)
+    # Pushed up to half the tolerance deep: 1 mm higher than the sunken pass.
+    assert abs(certified[:, 2].max() - (0.20 - 0.0005)) < 2e-4
+    world.close()
