@@ -1,24 +1,34 @@
-# A rigid starfish is dropped onto the palm of a three-finger gripper whose fingers then close
-# over it: from soft fixture to cage (the paper's third scene).
+# A rigid starfish is dropped into a three-finger gripper whose fingers then close around it:
+# from free, through a soft fixture whose escape energy rises as the fingers close, to a cage
+# (the paper's third scene).
+#
+# Geometry. Fingers A and B stand side by side at +x, 0.1 m wide with a 0.028 m slot between
+# them; finger C (the thumb, as wide as the palm) faces them at -x. The starfish (arm tips
+# 0.12 m from its centre) falls with one arm into the A-B slot, so it cannot slide sideways
+# (y) until that arm is pulled back out of the slot, 0.018 m towards -x. Its other arms are then
+# 0.005 m from C's base: pulling back needs room above C.
+#  - 0.0-0.5 s: C lies open almost flat (-1.55 rad): pulling back only means lifting the -x arm
+#    tips over C's 6 mm thick phalanx: escape energy a few mJ.
+#  - 0.5-1.4 s: C stands up. Leaning out by an angle φ, C leaves the 0.013 m of room missing at a
+#    height of about 0.013 m / tan φ, which the starfish must be lifted to: the escape energy
+#    m g · 0.013 m / tan φ rises as C closes, until lifting over the 0.27 m fingers is cheaper.
+#  - 1.4-2.2 s: all three fingers lean in until their tips meet over the starfish: a cage.
 name: starfish_gripper
 gravity: 9.81
 object:
   asset: starfish
-  params: {arm_length: 0.08, arm_radius: 0.012, body_radius: 0.012, mass: 0.1}   # m, m, m, kg
-  position: [0.0, 0.0, 0.1]            # centre of mass, m: above the palm
-  orientation: [0.0, 0.0, 0.0, 1.0]    # first arm along +x, between fingers A and B
+  params: {arm_length: 0.108, arm_radius: 0.012, body_radius: 0.012, mass: 0.1}   # m, m, m, kg
+  position: [0.0, 0.0, 0.03]           # centre of mass, m: just above the palm
+  orientation: [0.0, 0.0, 0.0, 1.0]    # first arm along +x, into the slot between A and B
 obstacles:
   - asset: gripper
-    params: {palm_width: 0.24, finger_spread: 0.05, finger_width: 0.045, phalanx_length: 0.09,
-             phalanx_thickness: 0.012}
+    params: {palm_width: 0.24, finger_spread: 0.064, finger_width: 0.1, thumb_width: 0.24,
+             phalanx_length: 0.09, phalanx_thickness: 0.012, spread_limit: 1.6}   # m (rad)
     position: [0.0, 0.0, 0.0]          # centre of the palm's top face, m
-    joints: [-0.5, 0, 0, -0.5, 0, 0, -0.5, 0, 0]   # open: fingers spread outward, rad
+    joints: [0, 0, 0, 0, 0, 0, -1.55, 0, 0]   # A and B upright, C open almost flat, rad
     motion:                            # joint targets (rad) over time (s), order A1 A2 A3 B1 B2 B3 C1 C2 C3
-      - {time: 0.3, joints: [-0.5, 0, 0, -0.5, 0, 0, -0.5, 0, 0]}
-      # bend the outer joints high above the starfish, fingers still spread ...
-      - {time: 0.8, joints: [-0.5, 1.195, 1.571, -0.5, 1.195, 1.571, -0.5, 1.195, 0.0]}
-      # ... then swing each finger in about its base: A's and B's tips come down between the
-      # starfish's arms, C's phalanges form a roof over it
-      - {time: 1.8, joints: [0.376, 1.195, 1.571, 0.376, 1.195, 1.571, 0.376, 1.195, 0.0]}
-simulate: {duration: 2.0, frames: 41}
+      - {time: 0.5, joints: [0, 0, 0, 0, 0, 0, -1.55, 0, 0]}
+      - {time: 1.4, joints: [0, 0, 0, 0, 0, 0, 0.0, 0, 0]}       # C upright
+      - {time: 2.2, joints: [0.4, 0, 0, 0.4, 0, 0, 0.38, 0, 0]}  # the tips meet: closed
+simulate: {duration: 2.4, frames: 25}
 analyze: {planners: [bitstar, incremental], runs: 5, time_limit: 60}

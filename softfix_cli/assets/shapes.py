@@ -112,6 +112,8 @@ def gripper(
     finger_width: float = 0.05,
     phalanx_length: float = 0.06,
     phalanx_thickness: float = 0.02,
+    thumb_width: float | None = None,
+    spread_limit: float = 0.6,
 ) -> str:
     """A three-finger gripper after the Robotiq 3-finger hand, palm up, fingers rising from it.
 
@@ -119,9 +121,9 @@ def gripper(
     (the origin is the centre of that face). Fingers A and B stand side by side at
     x = +`palm_width`/2 − `phalanx_thickness`, y = ±`finger_spread`; finger C faces them at
     x = −(…), y = 0. Each finger has three phalanges `phalanx_length` m long — boxes
-    `finger_width` m wide and `phalanx_thickness` m thick — and three revolute joints
-    about y, each in [−0.6, 1.6] rad; positive angles curl the finger inward over the palm,
-    negative ones spread it outward. Joint order:
+    `finger_width` m wide (finger C: `thumb_width`, default the same) and `phalanx_thickness` m
+    thick — and three revolute joints about y, each in [−`spread_limit`, 1.6] rad; positive angles
+    curl the finger inward over the palm, negative ones spread it outward. Joint order:
     A1 A2 A3 B1 B2 B3 C1 C2 C3.
     """
     lengths = [phalanx_length] * 3
@@ -131,20 +133,20 @@ def gripper(
         Shape("box", size=(palm_width, palm_width, palm_thickness), xyz=(0.0, 0.0, -palm_thickness / 2)),),
         rgba=OBSTACLE_RGBA)]  # fmt: skip
     joints = []
-    for name, x, y, sign in (
-        ("a", edge, finger_spread, 1.0),
-        ("b", edge, -finger_spread, 1.0),
-        ("c", -edge, 0.0, -1.0),
+    for name, x, y, sign, width in (
+        ("a", edge, finger_spread, 1.0, finger_width),
+        ("b", edge, -finger_spread, 1.0, finger_width),
+        ("c", -edge, 0.0, -1.0, finger_width if thumb_width is None else thumb_width),
     ):
         parent, origin = "palm", (x, y, 0.0)
         for k, length in enumerate(lengths):
             child = f"finger_{name}{k + 1}"
-            box = Shape("box", size=(t, finger_width, length), xyz=(0.0, 0.0, length / 2))
+            box = Shape("box", size=(t, width, length), xyz=(0.0, 0.0, length / 2))
             links.append(Link(child, 0.05, (1e-4, 1e-4, 1e-4), com=(0.0, 0.0, length / 2), shapes=(box,),
                               rgba=OBSTACLE_RGBA))  # fmt: skip
             # Rotating about +y moves +z toward +x; fingers at +x curl toward −x: axis −y there.
             joints.append(Joint(f"joint_{name}{k + 1}", parent, child, xyz=origin, axis=(0.0, -sign, 0.0),
-                                limit=1.6, lower=-0.6))  # fmt: skip
+                                limit=1.6, lower=-spread_limit))  # fmt: skip
             parent, origin = child, (0.0, 0.0, length)
     return robot_xml("gripper", links, joints)
 
