@@ -12,7 +12,9 @@
 #  - 0.5-1.4 s: C stands up. Leaning out by an angle φ, C leaves the 0.013 m of room missing at a
 #    height of about 0.013 m / tan φ, which the starfish must be lifted to: the escape energy
 #    m g · 0.013 m / tan φ rises as C closes, until lifting over the 0.27 m fingers is cheaper.
-#  - 1.4-2.2 s: all three fingers lean in until their tips meet over the starfish: a cage.
+#  - 1.4-2.0 s: the middle joints of all three fingers bend to 90°: a roof 0.09 m above the palm
+#    closes over the starfish. Too low for it to stand on edge or lift its arm out of the slot,
+#    and C's upright phalanx blocks pulling back: a cage.
 name: starfish_gripper
 gravity: 9.81
 object:
@@ -29,6 +31,6 @@ obstacles:
     motion:                            # joint targets (rad) over time (s), order A1 A2 A3 B1 B2 B3 C1 C2 C3
       - {time: 0.5, joints: [0, 0, 0, 0, 0, 0, -1.55, 0, 0]}
       - {time: 1.4, joints: [0, 0, 0, 0, 0, 0, 0.0, 0, 0]}       # C upright
-      - {time: 2.2, joints: [0.4, 0, 0, 0.4, 0, 0, 0.38, 0, 0]}  # the tips meet: closed
-simulate: {duration: 2.4, frames: 25}
+      - {time: 2.0, joints: [0, 1.571, 0, 0, 1.571, 0, 0.0, 1.571, 0]}   # the roof: closed
+simulate: {duration: 2.2, frames: 23}
 analyze: {planners: [bitstar, incremental], runs: 5, time_limit: 60}

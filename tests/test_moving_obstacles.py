@@ -19,7 +19,7 @@ from tests.conftest import ROOT
 @pytest.fixture(scope="module")
 def gripper_run(tmp_path_factory):
     scene = load_scene(ROOT / "configs" / "starfish_gripper.yaml")
-    scene = replace(scene, simulate=SimulateSpec(duration=2.4, frames=5))
+    scene = replace(scene, simulate=SimulateSpec(duration=2.2, frames=5))
     return simulate_scene(scene, tmp_path_factory.mktemp("g") / "run")
 
 
@@ -34,11 +34,11 @@ def test_scripted_angles_interpolate_and_hold() -> None:
 def test_obstacle_configurations_round_trip(gripper_run) -> None:
     frames, scene, _ = read_frames(gripper_run)
     assert {"obstacle_0_x", "obstacle_0_qw", "obstacle_0_joint_8"} <= set(frames.columns)
-    # The fingers closed as scripted: C1 goes from -1.55 to 0.38 rad and A1 from 0 to 0.4 rad
+    # The fingers closed as scripted: C1 goes from -1.55 to 0 rad and A2 from 0 to 1.571 rad
     # (position control lags a hair).
     assert frames["obstacle_0_joint_6"].iloc[0] == -1.55
-    assert frames["obstacle_0_joint_6"].iloc[-1] == pytest.approx(0.38, abs=0.01)
-    assert frames["obstacle_0_joint_0"].iloc[-1] == pytest.approx(0.4, abs=0.01)
+    assert frames["obstacle_0_joint_6"].iloc[-1] == pytest.approx(0.0, abs=0.01)
+    assert frames["obstacle_0_joint_1"].iloc[-1] == pytest.approx(1.571, abs=0.01)
     inputs = frame_inputs(frames, scene)
     settings = AnalyzeSettings.from_scene(scene)
     for frame in inputs.values():
