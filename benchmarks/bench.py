@@ -156,14 +156,18 @@ def bench_convergence(label: str, scene, start: np.ndarray) -> dict:
 
 
 def bench_scaling(tmp: Path) -> dict:
-    """The same ring-hook analysis (4 frames × 2 runs × BIT*, 3 s each) with 1 and 2 jobs."""
+    """The same ring-hook analysis (8 frames × 2 runs × BIT*, 3 s each) with 1 and 2 jobs.
+
+    Throughput includes each job's start-up (worker processes import PyBullet and OMPL and load
+    the world; one job runs in-process), as a user's analysis does; 16 tasks amortise it about as
+    a short analysis would."""
     scene = load_scene(ROOT / "configs" / "ring_hook.yaml")
     scene = replace(scene, simulate=replace(scene.simulate, frames=10))
-    row: dict = {"tasks": 8, "seconds_per_task": 3.0}
+    row: dict = {"tasks": 16, "seconds_per_task": 3.0}
     for jobs in (1, 2):
         run = simulate_scene(scene, tmp / f"scaling{jobs}")
         t = time.perf_counter()
-        escape = analyze_run(run, frames="2,4,6,8", jobs=jobs, planners=("bitstar",), runs=2, time_limit=3.0)
+        escape = analyze_run(run, frames="2-9", jobs=jobs, planners=("bitstar",), runs=2, time_limit=3.0)
         wall = time.perf_counter() - t
         row[f"jobs{jobs}_wall_s"] = wall
         row[f"jobs{jobs}_tasks_per_min"] = 60 * len(escape) / wall
@@ -208,7 +212,7 @@ def markdown(rates: list[dict], convergence: list[dict], scaling: dict) -> str:
     s = scaling
     out += [
         "",
-        "## Parallel scaling (ring-hook, the same 8 BIT* tasks of 3 s)\n",
+        "## Parallel scaling (ring-hook, the same 16 BIT* tasks of 3 s)\n",
         "| jobs | wall [s] | tasks/min | peak memory per worker [MB] |",
         "|---:|---:|---:|---:|",
         f"| 1 | {s['jobs1_wall_s']:.1f} | {s['jobs1_tasks_per_min']:.1f} | {s['jobs1_peak_memory_mb']:.0f} |",
