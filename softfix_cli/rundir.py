@@ -4,10 +4,12 @@
 runs/<scene name>/
   scene.yaml            the scene config as simulated (a readable copy)
   frames.parquet        simulate → one row per frame; the scene travels in its metadata
-  escape.parquet        analyze  → one row per (frame, planner, run)
+  preview/              simulate → frames.png (contact sheet) and drop.gif
+  tasks/                analyze  → one file per finished task (see `taskstore`)
+  escape.parquet        analyze  → one row per (frame, planner, run), rebuilt from tasks/
   convergence.parquet   analyze  → best upper bound over time per run
   paths.parquet         analyze  → the waypoints of every escape path found
-  report/               report   → figures and index.html
+  report/               report   → figures, critical-configuration renders, index.html
 ```
 Every table carries JSON metadata under the key `softfix` (scene, settings, versions).
 """
