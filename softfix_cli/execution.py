@@ -143,7 +143,9 @@ def _run_dask(
     try:
         from dask.distributed import Client
     except ImportError:
-        raise SoftfixError("--backend dask needs Dask distributed: pip install 'softfix[dask]'") from None
+        raise SoftfixError(
+            "--backend dask needs Dask distributed: pip install -e '.[dask]' in the softfix checkout"
+        ) from None
     if not scheduler:
         raise SoftfixError("--backend dask needs --scheduler tcp://HOST:PORT")
     try:
