@@ -274,8 +274,6 @@ def _consolidate(
     order = ["frame", "planner", "run"]
     done = [outputs[t] for t in tasks if t in outputs]
     escape = pd.DataFrame([o["escape"] for o in done])
-    if not escape.empty:
-        escape = escape.sort_values(order, ignore_index=True)
     convergence = pd.DataFrame(
         [row for o in done for row in o["convergence"]], columns=[*order, "time", "escape_energy"]
     )

@@ -54,7 +54,6 @@ def _guarded(index: int, fn: Callable[..., Any], args: tuple, watchdog: float | 
     """Worker side: run fn(*args) under the watchdog; exceptions become a TaskFailure."""
     armed = watchdog is not None and threading.current_thread() is threading.main_thread()
     if armed:
-        _ignore_ctrl_c()
         signal.signal(signal.SIGALRM, signal.SIG_DFL)
         signal.setitimer(signal.ITIMER_REAL, watchdog)
     try:

@@ -2,10 +2,11 @@
 
 - `write_preview(run)` (by `softfix simulate`): `preview/frames.png`, a contact sheet of six
   recorded frames, and `preview/drop.gif`, every recorded frame (at most `MAX_GIF_FRAMES`).
-- `critical_pictures(run, frames)` (by `softfix report`): per frame, the start configuration
-  beside the critical configuration — the maximum-energy state of the frame's best escape path —
-  labelled with its energy rise.
-- `escape_animation(run, frame)` (`softfix report --animate FRAME`): a GIF of the best escape path.
+- `EscapePictures.of(run).critical(frames)` (by `softfix report`): per frame, the start
+  configuration beside the critical configuration — the maximum-energy state of the frame's best
+  escape path — labelled with its energy rise.
+- `EscapePictures.of(run).animation(frame)` (`softfix report --animate FRAME`): a GIF of the best
+  escape path.
 
 Each frame is drawn with the obstacles where they were in that frame. Rendering: `render`.
 """
@@ -99,73 +100,79 @@ def best_paths(run: RunDir) -> tuple[pd.DataFrame, pd.DataFrame]:
     return best.reset_index(drop=True), paths
 
 
-def _states(paths: pd.DataFrame, row: pd.Series, kind: str, dof: int) -> np.ndarray:
-    mine = paths[
-        (paths["frame"] == row.frame) & (paths["planner"] == row.planner) & (paths["run"] == row.run)
-    ]
-    mine = mine[mine["kind"] == kind].sort_values("index")
-    return mine[BASE_COLUMNS + joint_columns(dof)].to_numpy(dtype=float)
+@dataclass
+class EscapePictures:
+    """Pictures of a run's best escape paths: its scenery, each frame's best escape row and the
+    paths table, read once."""
 
+    scenery: Scenery
+    best: pd.DataFrame
+    paths: pd.DataFrame
 
-def informative_frames(best: pd.DataFrame, count: int = 4) -> list[int]:
-    """The frame of highest escape energy and evenly spaced others (first and last included),
-    among the frames with a positive escape energy when there are any."""
-    if best.empty:
-        return []
-    positive = best[best["escape_energy"] > 0]
-    pool = positive if len(positive) else best
-    numbers = pool["frame"].tolist()
-    top = int(pool.loc[pool["escape_energy"].idxmax(), "frame"])
-    spread = [numbers[k] for k in evenly(len(numbers), count - 1)]
-    return sorted({top, *spread})
+    @staticmethod
+    def of(run: RunDir) -> EscapePictures:
+        return EscapePictures(Scenery.of(run), *best_paths(run))
 
+    def informative_frames(self, count: int = 4) -> list[int]:
+        """The frame of highest escape energy and evenly spaced others (first and last
+        included), among the frames with a positive escape energy when there are any."""
+        if self.best.empty:
+            return []
+        positive = self.best[self.best["escape_energy"] > 0]
+        pool = positive if len(positive) else self.best
+        numbers = pool["frame"].tolist()
+        top = int(pool.loc[pool["escape_energy"].idxmax(), "frame"])
+        spread = [numbers[k] for k in evenly(len(numbers), count - 1)]
+        return sorted({top, *spread})
 
-def critical_pictures(run: RunDir, frames: list[int]) -> list[tuple[int, np.ndarray, str]]:
-    """(frame, picture, caption) for each frame: start beside the critical configuration."""
-    scenery = Scenery.of(run)
-    best, paths = best_paths(run)
-    dof = scenery.world.chain.dof_count
-    out = []
-    for frame in frames:
-        rows = best[best["frame"] == frame]
+    def _path(self, frame: int, kind: str) -> tuple[pd.Series | None, np.ndarray]:
+        """The frame's best escape row and the states of kind 'waypoint' or 'critical' of its path."""
+        rows = self.best[self.best["frame"] == frame]
         if rows.empty:
-            continue
+            return None, np.empty((0, 0))
         row = rows.iloc[0]
-        waypoints = _states(paths, row, "waypoint", dof)
-        critical = _states(paths, row, "critical", dof)
-        if len(waypoints) == 0 or len(critical) == 0:
-            continue
-        rise = float(row.escape_energy)
-        start = labelled(
-            scenery.show(frame, waypoints[0]), f"frame {frame}: start\nE = {row.start_energy:.4f} J"
-        )
-        peak = labelled(
-            scenery.show(frame, critical[0]),
-            f"critical configuration ({row.planner}, run {row.run})\nE - E(start) = {rise:.4f} J",
-        )
-        caption = (f"Frame {frame}: the start configuration and the maximum-energy state of the best escape "
-                   f"path found ({row.planner}, run {row.run}); escape energy {rise:.4f} J.")  # fmt: skip
-        out.append((frame, side_by_side([start, peak]), caption))
-    return out
+        p = self.paths
+        mine = p[(p["frame"] == row.frame) & (p["planner"] == row.planner) & (p["run"] == row.run)]
+        mine = mine[mine["kind"] == kind].sort_values("index")
+        columns = BASE_COLUMNS + joint_columns(self.scenery.world.chain.dof_count)
+        return row, mine[columns].to_numpy(dtype=float)
 
+    def critical(self, frames: list[int]) -> list[tuple[int, np.ndarray, str]]:
+        """(frame, picture, caption) for each frame: start beside the critical configuration."""
+        out = []
+        for frame in frames:
+            row, waypoints = self._path(frame, "waypoint")
+            _, critical = self._path(frame, "critical")
+            if row is None or len(waypoints) == 0 or len(critical) == 0:
+                continue
+            rise = float(row.escape_energy)
+            start = labelled(
+                self.scenery.show(frame, waypoints[0]), f"frame {frame}: start\nE = {row.start_energy:.4f} J"
+            )
+            peak = labelled(
+                self.scenery.show(frame, critical[0]),
+                f"critical configuration ({row.planner}, run {row.run})\nE - E(start) = {rise:.4f} J",
+            )
+            caption = (
+                f"Frame {frame}: the start configuration and the maximum-energy state of the best "
+                f"escape path found ({row.planner}, run {row.run}); escape energy {rise:.4f} J."
+            )
+            out.append((frame, side_by_side([start, peak]), caption))
+        return out
 
-def escape_animation(run: RunDir, frame: int) -> bytes | None:
-    """A GIF of the frame's best escape path (None if no path was found for it)."""
-    scenery = Scenery.of(run)
-    best, paths = best_paths(run)
-    rows = best[best["frame"] == frame]
-    if rows.empty:
-        return None
-    row = rows.iloc[0]
-    waypoints = _states(paths, row, "waypoint", scenery.world.chain.dof_count)
-    # Spread the pictures along the path by length (m + rad), not by waypoint.
-    lengths = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
-    counts = np.maximum(1, np.ceil(ANIMATION_FRAMES * 4 * lengths / max(lengths.sum(), 1e-12))).astype(int)
-    dense = interpolate_path(waypoints, counts)
-    energy = scenery.world.energy.total(dense) - row.start_energy
-    pictures = [
-        labelled(scenery.show(frame, dense[k]), f"frame {frame}, {row.planner} run {row.run}: "
-                 f"E - E(start) = {energy[k]:+.4f} J (peak {row.escape_energy:.4f} J)")
-        for k in evenly(len(dense), ANIMATION_FRAMES)
-    ]  # fmt: skip
-    return gif_bytes(pictures, 0.08)
+    def animation(self, frame: int) -> bytes | None:
+        """A GIF of the frame's best escape path (None if no path was found for it)."""
+        row, waypoints = self._path(frame, "waypoint")
+        if row is None or len(waypoints) == 0:
+            return None
+        # Spread the pictures along the path by length (m + rad), not by waypoint.
+        lengths = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
+        counts = np.maximum(1, np.ceil(ANIMATION_FRAMES * 4 * lengths / max(lengths.sum(), 1e-12)))
+        dense = interpolate_path(waypoints, counts.astype(int))
+        energy = self.scenery.world.energy.total(dense) - row.start_energy
+        pictures = [
+            labelled(self.scenery.show(frame, dense[k]), f"frame {frame}, {row.planner} run {row.run}: "
+                     f"E - E(start) = {energy[k]:+.4f} J (peak {row.escape_energy:.4f} J)")
+            for k in evenly(len(dense), ANIMATION_FRAMES)
+        ]  # fmt: skip
+        return gif_bytes(pictures, 0.08)

@@ -452,15 +452,16 @@ def write_report(
     for stale in [*out.glob("critical_*.png"), *out.glob("escape_*.gif")]:
         stale.unlink()  # pictures of an earlier report whose frames may no longer be chosen
     if (pictures or animate is not None) and run.paths.is_file():
-        from .pictures import best_paths, critical_pictures, escape_animation, informative_frames
+        from .pictures import EscapePictures
 
         t0 = time.perf_counter()
-        for number, image, caption in critical_pictures(run, informative_frames(best_paths(run)[0])):
+        escapes = EscapePictures.of(run)
+        for number, image, caption in escapes.critical(escapes.informative_frames()) if pictures else []:
             data = png_bytes(image)
             atomic_write_bytes(out / f"critical_{number}.png", data)
             images.append((data_uri(data), caption))
         if animate is not None:
-            gif = escape_animation(run, animate)
+            gif = escapes.animation(animate)
             if gif is None:
                 raise RunDirError(f"--animate {animate}: no escape path was found for frame {animate}")
             atomic_write_bytes(out / f"escape_{animate}.gif", gif)

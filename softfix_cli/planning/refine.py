@@ -51,9 +51,9 @@ class PeakDescent:
         self.ctx = ctx
         self.rng = np.random.default_rng(seed)
         si = ctx.space.si
-        self.segment = float(si.getStateValidityCheckingResolution() * si.getMaximumExtent())
-        self.max_step = initial_step * si.getMaximumExtent()
-        self.min_step = self.segment / MIN_STEP_DIVISOR
+        extent = si.getMaximumExtent()
+        self.max_step = initial_step * extent
+        self.min_step = si.getStateValidityCheckingResolution() * extent / MIN_STEP_DIVISOR
         self.tolerance = MARGIN * ctx.problem.world.tolerance
         self._segments = ctx.space.segment_count
         self.checks = 0
