@@ -19,20 +19,49 @@ from .errors import ConfigError
 PLANNERS: tuple[str, ...] = ("bitstar", "incremental")
 
 
+#: How a non-convex collision mesh becomes shapes PyBullet can check (see `CollisionSpec`).
+COLLISION_MODES: tuple[str, ...] = ("decompose", "hull", "concave")
+
+
+@dataclass(frozen=True)
+class CollisionSpec:
+    """How a body's collision meshes become collision shapes.
+
+    `mode` "decompose" (default) splits every non-convex mesh into convex pieces with PyBullet's
+    V-HACD (cached); "hull" takes each mesh's single convex hull (fast; fills holes and hollows);
+    "concave" keeps the exact triangle surface (fixed obstacles only). A convex mesh is used as
+    it is in every mode. V-HACD's settings: `resolution` (voxels of the voxelisation),
+    `concavity` (the largest concavity a piece may keep, a fraction of the mesh's size) and
+    `max_vertices_per_hull`.
+    """
+
+    mode: str = "decompose"
+    resolution: int = 1_000_000
+    concavity: float = 0.001
+    max_vertices_per_hull: int = 64
+
+
 @dataclass(frozen=True)
 class BodySpec:
     """Where a body's geometry comes from and where it starts.
 
-    Exactly one of `asset` (a built-in procedural asset, see `softfix_cli.assets`) and `urdf`
-    (an absolute path to a user URDF) is set. `position` is the base link's centre of mass in m,
-    `orientation` a unit quaternion (x, y, z, w).
+    Exactly one of `asset` (a built-in procedural asset, see `softfix_cli.assets`), `urdf` (an
+    absolute path to a user URDF) and `mesh` (an absolute path to one OBJ or STL mesh, scaled by
+    `scale`; an object's mesh weighs `mass` kg, spread uniformly over its volume) is set.
+    `position` is the base link's centre of mass in m for the object and the URDF base frame
+    (the mesh's own origin) for an obstacle, `orientation` a unit quaternion (x, y, z, w).
+    `collision` says how collision meshes are turned into shapes.
     """
 
     asset: str | None = None
     urdf: str | None = None
+    mesh: str | None = None
     params: dict[str, float] = field(default_factory=dict)
     position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+    mass: float | None = None
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    collision: CollisionSpec = CollisionSpec()
 
 
 @dataclass(frozen=True)
@@ -137,6 +166,10 @@ class Scene:
         for body in [data["object"], *data["obstacles"]]:
             for key in [k for k, v in body.items() if v is None or (k == "motion" and not v)]:
                 del body[key]
+            if "mesh" not in body:
+                del body["scale"]
+            if "asset" in body:
+                del body["collision"]
         return _plain(data)
 
 
@@ -267,12 +300,24 @@ class _Reader:
     def body(self, data: dict[str, Any], prefix: str) -> dict[str, Any]:
         from .assets import ASSETS, check_params
 
-        has_asset, has_urdf = "asset" in data, "urdf" in data
-        if has_asset == has_urdf:
-            raise ConfigError(f"{self.source}: {prefix} needs exactly one of 'asset' or 'urdf'")
+        sources = [k for k in ("asset", "urdf", "mesh") if k in data]
+        if len(sources) != 1:
+            raise ConfigError(f"{self.source}: {prefix} needs exactly one of 'asset', 'urdf' or 'mesh'")
         out: dict[str, Any] = {}
         params = self.mapping(data.get("params", {}), f"{prefix}.params")
-        if has_asset:
+        if sources == ["mesh"]:
+            out.update(self.mesh_body(data, prefix))
+        elif "mass" in data or "scale" in data:
+            key = "mass" if "mass" in data else "scale"
+            raise ConfigError(f"{self.source}: {prefix}.{key} only applies to a body given as 'mesh'")
+        if "collision" in data:
+            if "asset" in data:
+                raise ConfigError(
+                    f"{self.source}: {prefix}.collision only applies to meshes ('urdf' or 'mesh'); "
+                    "built-in assets are primitive shapes"
+                )
+            out["collision"] = self.collision(data["collision"], f"{prefix}.collision")
+        if sources == ["asset"]:
             asset = self.string(data["asset"], f"{prefix}.asset")
             if asset not in ASSETS:
                 self.fail(f"{prefix}.asset", asset, f"unknown asset (built-in: {', '.join(sorted(ASSETS))})")
@@ -282,26 +327,72 @@ class _Reader:
                 raise ConfigError(f"{self.source}: {prefix}.params: {exc}") from None
             out["asset"] = asset
         else:
-            urdf = Path(self.string(data["urdf"], f"{prefix}.urdf"))
-            resolved = urdf if urdf.is_absolute() else (self.base_dir / urdf).resolve()
-            if not resolved.is_file():
-                raise ConfigError(f"{self.source}: {prefix}.urdf: file not found: {resolved}")
+            if sources == ["urdf"]:
+                out["urdf"] = str(self.file(data["urdf"], f"{prefix}.urdf"))
             if params:
                 raise ConfigError(f"{self.source}: {prefix}.params only applies to built-in assets")
-            out["urdf"] = str(resolved)
         out["params"] = {k: self.number(v, f"{prefix}.params.{k}") for k, v in params.items()}
         out["position"] = self.vector(data.get("position", [0, 0, 0]), f"{prefix}.position", 3)
         out["orientation"] = self.quaternion(data.get("orientation", [0, 0, 0, 1]), f"{prefix}.orientation")
         return out
+
+    def file(self, value: Any, key: str) -> Path:
+        """An existing file named by a config value, relative to the config's folder."""
+        path = Path(self.string(value, key))
+        resolved = path if path.is_absolute() else (self.base_dir / path).resolve()
+        if not resolved.is_file():
+            raise ConfigError(f"{self.source}: {key}: file not found: {resolved}")
+        return resolved
+
+    def mesh_body(self, data: dict[str, Any], prefix: str) -> dict[str, Any]:
+        """The `mesh:` short form: one OBJ or STL file, its scale and (objects) its mass."""
+        mesh = self.file(data["mesh"], f"{prefix}.mesh")
+        if mesh.suffix.lower() not in (".obj", ".stl"):
+            self.fail(f"{prefix}.mesh", str(mesh), "expected an OBJ or STL file (what PyBullet reads)")
+        out: dict[str, Any] = {"mesh": str(mesh)}
+        scale = data.get("scale", 1.0)
+        if isinstance(scale, (int, float)) and not isinstance(scale, bool):
+            scale = [scale] * 3
+        out["scale"] = self.vector(scale, f"{prefix}.scale", 3)
+        if any(v <= 0 for v in out["scale"]):
+            self.fail(f"{prefix}.scale", scale, "must be > 0 (one factor, or one per axis)")
+        if prefix == "object":  # (obstacles are fixed: they have no `mass` key)
+            out["mass"] = self.number(self.required(data, "mass", "object."), "object.mass", positive=True)
+        return out
+
+    def collision(self, value: Any, key: str) -> CollisionSpec:
+        data = self.mapping(value, key)
+        self.known(data, f"{key}.", set(CollisionSpec.__dataclass_fields__))
+        d = CollisionSpec()
+        mode = data.get("mode", d.mode)
+        if mode not in COLLISION_MODES:
+            self.fail(f"{key}.mode", mode, f"choose from {', '.join(COLLISION_MODES)}")
+        resolution = self.integer(data.get("resolution", d.resolution), f"{key}.resolution", 10_000)
+        if resolution > 64_000_000:
+            self.fail(f"{key}.resolution", resolution, "must be <= 64000000 voxels")
+        concavity = self.number(data.get("concavity", d.concavity), f"{key}.concavity", positive=True)
+        if concavity > 1.0:
+            self.fail(f"{key}.concavity", concavity, "must be <= 1 (a fraction of the mesh's size)")
+        vertices = self.integer(
+            data.get("max_vertices_per_hull", d.max_vertices_per_hull), f"{key}.max_vertices_per_hull", 4
+        )
+        if vertices > 1024:
+            self.fail(f"{key}.max_vertices_per_hull", vertices, "must be <= 1024")
+        return CollisionSpec(mode=mode, resolution=resolution, concavity=concavity,
+                             max_vertices_per_hull=vertices)  # fmt: skip
 
     def object(self, value: Any) -> ObjectSpec:
         data = self.mapping(value, "object")
         self.known(
             data,
             "object.",
-            {"asset", "urdf", "params", "position", "orientation", "joints", "stiffness", "joint_limit"},
-        )
+            {"asset", "urdf", "mesh", "mass", "scale", "collision", "params", "position", "orientation",
+             "joints", "stiffness", "joint_limit"},
+        )  # fmt: skip
         body = self.body(data, "object")
+        if body.get("collision", CollisionSpec()).mode == "concave":
+            self.fail("object.collision.mode", "concave",
+                      "a triangle mesh only collides as a fixed obstacle; use decompose or hull")  # fmt: skip
         stiffness_raw = data.get("stiffness", 0.0)
         if isinstance(stiffness_raw, list):
             stiffness: float | tuple[float, ...] = self.vector(stiffness_raw, "object.stiffness", None)
@@ -327,10 +418,11 @@ class _Reader:
         self.known(
             data,
             f"{prefix}.",
-            {"asset", "urdf", "params", "position", "orientation", "name", "joints", "motion"},
-        )
+            {"asset", "urdf", "mesh", "scale", "collision", "params", "position", "orientation", "name",
+             "joints", "motion"},
+        )  # fmt: skip
         body = self.body(data, prefix)
-        default_name = body.get("asset") or Path(body["urdf"]).stem
+        default_name = body.get("asset") or Path(body.get("urdf") or body["mesh"]).stem
         name = self.string(data.get("name", default_name), f"{prefix}.name")
         joints = self.angles(data.get("joints", []), f"{prefix}.joints")
         motion_raw = data.get("motion", [])

@@ -107,6 +107,9 @@ def interpolate(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
     else:
         s = np.sin(theta)
         out[:, QUATERNION] = (np.sin((1.0 - t) * theta) * qa + np.sin(t * theta) * qb) / s
+    # The ends exactly (a + 1·(b − a) can differ from b in the last bit): paths keep their endpoints.
+    out[t[:, 0] == 0.0] = a
+    out[t[:, 0] == 1.0] = b
     return out
 
 

@@ -15,3 +15,7 @@ class RunDirError(SoftfixError):
 
 class StartInCollisionError(SoftfixError):
     """A start configuration that penetrates an obstacle deeper than a simulation explains."""
+
+
+class GeometryWarning(UserWarning):
+    """Geometry that loads but is probably not what the user meant (e.g. a hull far from its mesh)."""

@@ -17,6 +17,7 @@ from .config import Scene
 from .errors import StartInCollisionError
 from .frames import frames_table
 from .rundir import RUNS_ROOT, RunDir, write_frames
+from .start import resolve_start
 from .world import World
 
 
@@ -49,15 +50,16 @@ def scripted_angles(start: np.ndarray, keyframes: list[tuple[float, np.ndarray]]
     return values[k - 1] + f * (values[k] - values[k - 1])
 
 
-def check_start(world: World, config: np.ndarray, what: str) -> None:
-    """Raise StartInCollisionError when `config` penetrates an obstacle beyond the tolerance."""
-    contacts = world.penetrations(config)
-    if contacts:
-        deepest = max(contacts, key=lambda c: c.depth)
-        raise StartInCollisionError(
-            f"{what} is in collision with obstacle '{deepest.obstacle}' "
-            f"(penetration {deepest.depth:.4g} m > tolerance {world.tolerance:g} m)"
-        )
+def free_start(world: World, scene: Scene) -> np.ndarray:
+    """The scene's start pose, pushed out of the obstacles if it rests a little inside them (as
+    any recorded pose does; see `start`); StartInCollisionError when it is deeper than
+    `analyze.max_start_correction` explains."""
+    try:
+        freed, _ = resolve_start(world, world.start_configuration(), scene.analyze.max_start_correction)
+    except StartInCollisionError as exc:
+        what = "the start pose (object.position/orientation/joints)"
+        raise StartInCollisionError(f"{what} is in collision: {exc}") from None
+    return freed
 
 
 def simulate_scene(
@@ -74,9 +76,10 @@ def simulate_scene(
     world = World(scene, tolerance=scene.analyze.collision_tolerance)
     try:
         client, body = world.client, world.body
-        start = world.start_configuration()
-        check_start(world, start, "the start pose (object.position/orientation/joints)")
-        world.set_configuration(start)
+        # A static scene records the pose as given (the analysis frees it and records start_shift,
+        # as for every recorded frame); a drop starts from the freed pose.
+        freed = free_start(world, scene)
+        world.set_configuration(world.start_configuration() if spec.duration == 0 else freed)
         pb.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=client)
         pb.setTimeStep(spec.time_step, physicsClientId=client)
         joints = world.dof_joints

@@ -16,8 +16,10 @@ import pandas as pd
 
 from .analyze import AnalyzeSettings, FrameInput, frame_inputs, frame_problem
 from .config import Scene
-from .configuration import JOINTS, POSITION, interpolate
+from .configuration import POSITION, interpolate
 from .frames import BASE_COLUMNS, joint_columns
+from .planning.goal import GOAL_THRESHOLD
+from .planning.problem import goal_distance
 from .planning.refine import CERTIFICATE_REFINE as REFINE
 from .rundir import RunDir, read_frames, read_table
 from .world import process_world
@@ -98,11 +100,9 @@ def check_path(
     if not np.allclose(waypoints[0], problem.start, atol=1e-9):
         moved = float(np.linalg.norm(waypoints[0][POSITION] - problem.start[POSITION]))
         return verdict(False, f"the path does not start at the frame's start ({moved:.4g} m away)")
-    end = waypoints[-1]
-    miss = float(np.linalg.norm(end[POSITION] - problem.goal_position) + np.linalg.norm(end[JOINTS]))
-    if miss > problem.goal_radius:
-        radius = problem.goal_radius
-        return verdict(False, f"the path ends {miss:.4g} from the goal point (goal radius {radius:.4g})")
+    miss = goal_distance(problem.reach_lower, problem.reach_upper, waypoints[-1])
+    if miss > GOAL_THRESHOLD:
+        return verdict(False, f"the path ends {miss:.4g} m inside the obstacles' reach (not in the goal)")
     counts = [refine * n for n in space.segment_counts(waypoints)]
     energy = world.energy
     peak = -np.inf

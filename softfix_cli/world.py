@@ -4,8 +4,10 @@ This is the only module that talks to PyBullet for collision checking (the drop 
 `simulate.py` steps the same world). A configuration is in collision when the object penetrates
 an obstacle — or itself, between links that are not parent and child — deeper than the
 collision tolerance (m). We use `getClosestPoints(…, distance=0)`, which needs no simulation
-step and reports signed distances; all built-in geometry is primitive shapes, which carry no
-hidden collision margin.
+step and reports signed distances. PyBullet pads convex meshes with a hidden collision margin
+(1 mm: a reported distance is the true one minus the margins of both shapes); the margins of
+links made only of convex meshes are added back to every distance, so the tolerance means the
+same for meshes as for primitive shapes (spheres, capsules, boxes), which have no margin.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import numpy as np
 import pybullet as pb
 
 from .assets import asset_urdf
+from .assets.user import prepare_body
 from .config import BodySpec, Scene
 from .configuration import JOINTS, POSITION, QUATERNION, make_configuration
 from .energy import EnergyModel
@@ -54,6 +57,8 @@ class World:
         self._tmp = tempfile.TemporaryDirectory(prefix="softfix-assets-")
         pb.setGravity(0.0, 0.0, -scene.gravity, physicsClientId=self.client)
         self.obstacle_names = [o.name for o in scene.obstacles]
+        #: Per loaded body, the collision margin (m) PyBullet adds to each link made of convex meshes.
+        self.margins: dict[int, dict[int, float]] = {}
         self.obstacles = [self._load(o, f"obstacles[{i}]", fixed=True) for i, o in enumerate(scene.obstacles)]
         self.obstacle_joints = [self._revolute_joints(b) for b in self.obstacles]
         for i, spec in enumerate(scene.obstacles):
@@ -75,15 +80,19 @@ class World:
             self.energy = EnergyModel.build(self.chain, scene.gravity, scene.object.stiffness)
         except ValueError as exc:
             raise ConfigError(f"object.stiffness: {exc}") from None
+        self._radius: float | None = None
         self.self_pairs = self._non_adjacent_link_pairs()
 
     # ---- loading -------------------------------------------------------------------------
     def _load(self, spec: BodySpec, key: str, fixed: bool) -> int:
+        path = Path(self._tmp.name) / f"{key.replace('[', '_').replace(']', '')}.urdf"
+        hull_links: frozenset[str] = frozenset()
         if spec.asset is not None:
-            path = Path(self._tmp.name) / f"{key.replace('[', '_').replace(']', '')}_{spec.asset}.urdf"
             path.write_text(asset_urdf(spec.asset, dict(spec.params)))
         else:
-            path = Path(spec.urdf)
+            prepared = prepare_body(spec, key, fixed)
+            path.write_text(prepared.urdf)
+            hull_links = prepared.hull_links
         # Only the object collides with itself; an articulated obstacle follows its script.
         flags = 0 if fixed else pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
         try:
@@ -96,8 +105,18 @@ class World:
                 physicsClientId=self.client,
             )
         except pb.error:
-            raise ConfigError(f"{key}: PyBullet could not load URDF {path}") from None
+            raise ConfigError(f"{key}: PyBullet could not load {spec.urdf or spec.mesh or path}") from None
+        self.margins[body] = self._hull_margins(body, hull_links)
         return body
+
+    def _hull_margins(self, body: int, hull_links: frozenset[str]) -> dict[int, float]:
+        """PyBullet's collision margin (m) of each link (base −1) whose shapes are all convex meshes."""
+        c = self.client
+        names = {pb.getBodyInfo(body, physicsClientId=c)[0].decode(): -1}
+        for j in range(pb.getNumJoints(body, physicsClientId=c)):
+            names[pb.getJointInfo(body, j, physicsClientId=c)[12].decode()] = j
+        return {names[n]: pb.getDynamicsInfo(body, names[n], physicsClientId=c)[11]
+                for n in hull_links if n in names}  # fmt: skip
 
     def _non_adjacent_link_pairs(self) -> list[tuple[int, int]]:
         """Link pairs (PyBullet numbering, base = −1) that are not parent and child and that the
@@ -114,13 +133,9 @@ class World:
                  if parent.get(b) != a and parent.get(a) != b]  # fmt: skip
         if not pairs:
             return []
-        lo, hi = self.chain.lower, self.chain.upper
-        odd = np.arange(len(lo)) % 2 == 1
-        samples = [lo, hi, np.where(odd, lo, hi), np.where(odd, hi, lo)]
-        samples += list(np.random.default_rng(0).uniform(lo, hi, size=(SELF_SAMPLES, len(lo))))
         reach = SELF_MARGIN + self.tolerance
         near: set[tuple[int, int]] = set()
-        for joints in samples:
+        for joints in self._joint_samples():
             self.set_configuration(make_configuration([0.0, 0.0, 0.0], [0, 0, 0, 1], joints))
             for a, b in pairs:
                 if (a, b) not in near and pb.getClosestPoints(
@@ -128,6 +143,17 @@ class World:
                 ):
                     near.add((a, b))
         return [p for p in pairs if p in near]
+
+    def _joint_samples(self) -> list[np.ndarray]:
+        """Joint configurations that explore the joint range: all joints at one limit together
+        (the tightest curls of a planar chain), alternating limits, and `SELF_SAMPLES` random ones
+        (seeded); none for a rigid object."""
+        lo, hi = self.chain.lower, self.chain.upper
+        if not len(lo):
+            return []
+        odd = np.arange(len(lo)) % 2 == 1
+        samples = [lo, hi, np.where(odd, lo, hi), np.where(odd, hi, lo)]
+        return samples + list(np.random.default_rng(0).uniform(lo, hi, size=(SELF_SAMPLES, len(lo))))
 
     def _revolute_joints(self, body: int) -> list[int]:
         """Indices of a body's revolute joints."""
@@ -215,18 +241,38 @@ class World:
         return make_configuration(pos, orn, joints)
 
     # ---- checking ------------------------------------------------------------------------
+    def _distance(self, contact: tuple, other: int) -> float:
+        """The true signed distance (m) of a PyBullet contact between the object and body `other`:
+        the reported one plus the convex-mesh margins of both links."""
+        return (contact[8] + self.margins[self.body].get(contact[3], 0.0)
+                + self.margins[other].get(contact[4], 0.0))  # fmt: skip
+
+    def _contacts(self, include_self: bool) -> list[tuple[str, tuple, float]]:
+        """(obstacle name, contact, true signed distance) of every contact the object has now."""
+        out = []
+        for name, obstacle in zip(self.obstacle_names, self.obstacles):
+            for c in pb.getClosestPoints(self.body, obstacle, 0.0, physicsClientId=self.client):
+                out.append((name, c, self._distance(c, obstacle)))
+        if include_self:
+            for a, b in self.self_pairs:
+                for c in pb.getClosestPoints(self.body, self.body, 0.0, a, b, physicsClientId=self.client):
+                    out.append(("itself", c, self._distance(c, self.body)))
+        return out
+
     def in_collision(self, config: np.ndarray, tolerance: float | None = None) -> bool:
         """True when ξ penetrates an obstacle (or the object itself) deeper than the collision
         tolerance (m; the world's own unless `tolerance` is given)."""
         self.set_configuration(config)
         limit = -(self.tolerance if tolerance is None else tolerance)
+        # The hot path: a reported distance is never above the true one, so most contacts are
+        # dismissed before their margins are looked up.
         for obstacle in self.obstacles:
             for c in pb.getClosestPoints(self.body, obstacle, 0.0, physicsClientId=self.client):
-                if c[8] < limit:
+                if c[8] < limit and self._distance(c, obstacle) < limit:
                     return True
         for a, b in self.self_pairs:
             for c in pb.getClosestPoints(self.body, self.body, 0.0, a, b, physicsClientId=self.client):
-                if c[8] < limit:
+                if c[8] < limit and self._distance(c, self.body) < limit:
                     return True
         return False
 
@@ -234,17 +280,8 @@ class World:
         """All contacts deeper than the tolerance between the object at ξ and the obstacles
         (and, with `include_self`, between its non-adjacent links, named 'itself')."""
         self.set_configuration(config)
-        limit, out = -self.tolerance, []
-        for name, obstacle in zip(self.obstacle_names, self.obstacles):
-            for c in pb.getClosestPoints(self.body, obstacle, 0.0, physicsClientId=self.client):
-                if c[8] < limit:
-                    out.append(Contact(depth=-c[8], normal=np.asarray(c[7]), obstacle=name))
-        if include_self:
-            for a, b in self.self_pairs:
-                for c in pb.getClosestPoints(self.body, self.body, 0.0, a, b, physicsClientId=self.client):
-                    if c[8] < limit:
-                        out.append(Contact(depth=-c[8], normal=np.asarray(c[7]), obstacle="itself"))
-        return out
+        return [Contact(depth=-d, normal=np.asarray(c[7]), obstacle=name)
+                for name, c, d in self._contacts(include_self) if d < -self.tolerance]  # fmt: skip
 
     # ---- extents -------------------------------------------------------------------------
     def obstacle_aabb(self) -> tuple[np.ndarray, np.ndarray]:
@@ -260,15 +297,18 @@ class World:
         return np.min(lows, axis=0), np.max(highs, axis=0)
 
     def object_radius(self) -> float:
-        """Radius (m) of a ball about the base centre of mass that holds the object at α = 0."""
-        origin = make_configuration([0.0, 0.0, 0.0], [0, 0, 0, 1], np.zeros(self.chain.dof_count))
-        self.set_configuration(origin)
-        corners = []
-        for link in range(-1, pb.getNumJoints(self.body, physicsClientId=self.client)):
-            lo, hi = pb.getAABB(self.body, link, physicsClientId=self.client)
-            corners += [lo, hi]
-        corners = np.asarray(corners)
-        return float(np.max(np.linalg.norm(np.abs(corners), axis=1)))
+        """The object's reach (m): the radius of a ball about the base centre of mass that holds
+        the object at every joint configuration (sampled as for self-collision, α = 0 included),
+        from the links' bounding boxes. Computed once."""
+        if self._radius is None:
+            reach = 0.0
+            for joints in [np.zeros(self.chain.dof_count), *self._joint_samples()]:
+                self.set_configuration(make_configuration([0.0, 0.0, 0.0], [0, 0, 0, 1], joints))
+                for link in range(-1, pb.getNumJoints(self.body, physicsClientId=self.client)):
+                    corners = np.abs(pb.getAABB(self.body, link, physicsClientId=self.client))
+                    reach = max(reach, float(np.linalg.norm(corners.max(axis=0))))
+            self._radius = reach
+        return self._radius
 
 
 _PROCESS_WORLD: dict[str, World] = {}

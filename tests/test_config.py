@@ -40,7 +40,7 @@ def test_relative_urdf_resolves_against_the_config_folder() -> None:
         ("name: a\nobject: {asset: ring}\nobstacles: [\n", "malformed YAML"),
         ("- just\n- a list\n", "mapping"),
         ("name: a\nobject: {asset: ring}\ncolour: red\n", "unknown key 'colour'"),
-        ("name: a\nobject: {asset: ring, mass: 3}\n", "unknown key 'object.mass'"),
+        ("name: a\nobject: {asset: ring, mass: 3}\n", "object.mass only applies to a body given as 'mesh'"),
         ("name: a\nobject: {asset: donut}\n", "object.asset"),
         ("name: a\nobject: {asset: ring, params: {radius: 1}}\n", "unknown parameter 'radius'"),
         ("name: a\nobject: {urdf: nowhere.urdf}\n", "file not found"),

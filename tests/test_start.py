@@ -6,7 +6,7 @@ import pytest
 
 from softfix_cli.configuration import make_configuration
 from softfix_cli.errors import StartInCollisionError
-from softfix_cli.planning.problem import resolve_start
+from softfix_cli.start import resolve_start
 from softfix_cli.world import World
 
 

@@ -7,14 +7,15 @@ meshes but not to primitives (see the project README, "Collision checking").
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from xml.sax.saxutils import quoteattr
 
 
 @dataclass(frozen=True)
 class Shape:
     """One collision/visual primitive placed at `xyz` (m) with fixed-axis `rpy` (rad) in its link.
 
-    `kind` is "capsule" (radius, length of the cylindrical part along local z), "sphere" (radius)
-    or "box" (size: full edge lengths in m).
+    `kind` is "capsule" (radius, length of the cylindrical part along local z), "sphere" (radius),
+    "box" (size: full edge lengths in m) or "mesh" (a mesh file `filename`, scaled by `size`).
     """
 
     kind: str
@@ -23,8 +24,12 @@ class Shape:
     size: tuple[float, float, float] = (0.0, 0.0, 0.0)
     xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
     rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    filename: str = ""
 
     def geometry_xml(self) -> str:
+        if self.kind == "mesh":
+            scale = "{:.9g} {:.9g} {:.9g}".format(*self.size)
+            return f'<mesh filename={quoteattr(self.filename)} scale="{scale}"/>'
         if self.kind == "capsule":
             return f'<capsule radius="{self.radius:.9g}" length="{self.length:.9g}"/>'
         if self.kind == "sphere":

@@ -1,8 +1,10 @@
-"""The escape goal region as an OMPL sampleable goal: base at the bottom of the ball B, α = 0.
+"""The escape goal region as an OMPL sampleable goal: the base outside the reach box.
 
-Any orientation is accepted; sampled goal states get uniformly random orientations drawn from
-OMPL's seeded generator, so runs stay reproducible. Few goal samples keep BIT* fast (each
-heuristic evaluation looks at every goal vertex).
+Any configuration whose base is outside the obstacles' reach box is escaped (see
+`problem`); the distance to the goal is how deep the base is inside that box. Goal samples sit
+just under the box with uniformly random orientations drawn from OMPL's seeded generator (so
+runs stay reproducible) and α = 0. Few goal samples keep BIT* fast (each heuristic evaluation
+looks at every goal vertex).
 """
 
 from __future__ import annotations
@@ -13,10 +15,12 @@ import numpy as np
 from ompl import base as ob
 from ompl import util as ou
 
-from .problem import EscapeProblem, goal_configuration
+from .problem import EscapeProblem, goal_configuration, goal_distance
 from .space import EscapeSpace
 
 GOAL_SAMPLES = 5
+#: OMPL needs a positive goal threshold; outside the reach box the distance is exactly 0.
+GOAL_THRESHOLD = 1e-9
 
 
 def random_quaternion(rng: ou.RNG) -> np.ndarray:
@@ -34,22 +38,21 @@ def random_quaternion(rng: ou.RNG) -> np.ndarray:
 
 
 class EscapeGoal(ob.GoalSampleableRegion):
-    """Goal region: |r − r_goal| + |α| ≤ goal radius (m + rad)."""
+    """Goal region: the base outside the reach box (distance 0); inside, the distance (m) to the
+    box's nearest face."""
 
     def __init__(self, problem: EscapeProblem, space: EscapeSpace) -> None:
         super().__init__(space.si)
-        self.setThreshold(problem.goal_radius)
+        self.setThreshold(GOAL_THRESHOLD)
         self.problem = problem
         self.space = space
-        self.target = problem.goal_position
         self.rng = ou.RNG()
+        lo, hi = problem.reach_lower, problem.reach_upper
+        read = space.read_position
+        self._distance = lambda state: goal_distance(lo, hi, read(state))
 
     def distanceGoal(self, state: ob.State) -> float:  # noqa: N802 (OMPL's name)
-        config = self.space.read(state)
-        d = float(np.linalg.norm(config[:3] - self.target))
-        if self.space.dof:
-            d += float(np.linalg.norm(config[7:]))
-        return d
+        return self._distance(state)
 
     def sampleGoal(self, state: ob.State) -> None:  # noqa: N802
         self.space.write(state, goal_configuration(self.problem, random_quaternion(self.rng)))

@@ -1,14 +1,15 @@
 """The paper's trivial escape trajectories, tried before any sampling, and their lifted variants.
 
 From the start, move horizontally at constant height in one of several directions until the
-base is outside the footprint of the inflated ball B, then straight down below every obstacle
-(joints relaxing to 0 on the way), then across to the goal point. Any collision-free one is an
-escape path; for an object that can slide off sideways (a ring not yet on the hook, a body on a
-table) it shows escape energy ≈ 0 directly, where a sampler would rarely find the thin slab of
-states at the start's height.
+base is outside the footprint of the reach box (then nothing can touch the object: it is in the
+goal region), or straight down until it is below the reach box. Any collision-free one is an
+escape path at the start's energy; for an object that can slide off sideways (a ring not yet on
+the hook, a body on a table) or fall past the obstacles it shows escape energy ≈ 0 directly,
+where a sampler would rarely find the thin slab of states at the start's height.
 
-When none is free, the same paths are tried after first lifting the object straight up by
-increasing heights h (the energy rise of such a path is the lift's m g h for a rigid object):
+When none is free, the sideways paths are tried after first lifting the object straight up by
+increasing heights h, and lowering it again outside the footprint (the energy rise of such a
+path is the lift's m g h for a rigid object; its end is not its peak, so peak descent can work):
 the lowest free one is a quick first upper bound — e.g. for an object that must be raised a few
 millimetres over a closing finger — which the planners then try to improve.
 """
@@ -19,12 +20,13 @@ import math
 
 import numpy as np
 
-from ..configuration import JOINTS, POSITION
 from .context import PlanningContext
 
 DIRECTIONS = 8
 #: Lift heights tried, as fractions of the room above the start (ascending).
 LIFT_LEVELS = 24
+#: How far (m) past the reach box's face a probe path ends, so its end is surely in the goal.
+BEYOND = 1e-4
 
 
 def probe_paths(ctx: PlanningContext, lift: float = 0.0) -> list[np.ndarray]:
@@ -33,26 +35,26 @@ def probe_paths(ctx: PlanningContext, lift: float = 0.0) -> list[np.ndarray]:
     start = p.start
     raised = start.copy()
     raised[2] += lift
-    center = p.ball_center[:2]
-    clear = p.ball_radius * 1.02
+    lo, hi = p.reach_lower[:2], p.reach_upper[:2]
     paths = []
     for k in range(DIRECTIONS):
         d = np.array([math.cos(2 * math.pi * k / DIRECTIONS), math.sin(2 * math.pi * k / DIRECTIONS)])
-        rel = start[:2] - center
-        # Smallest t ≥ 0 with |rel + t d| = clear (0 if the start is already outside).
-        b, c = float(rel @ d), float(rel @ rel) - clear * clear
-        t = 0.0 if c >= 0 else -b + math.sqrt(b * b - c)
-        side = raised.copy()
-        side[:2] = start[:2] + t * d
-        below = side.copy()
-        below[2] = p.goal_position[2]
-        below[JOINTS] = 0.0
-        goal = below.copy()
-        goal[POSITION] = p.goal_position
-        waypoints = np.array([start, raised, side, below, goal] if lift > 0 else [start, side, below, goal])
-        if np.all(waypoints[:, :3] >= p.lower) and np.all(waypoints[:, :3] <= p.upper):
-            paths.append(waypoints)
-    return paths
+        # Smallest t >= 0 that takes the base out of the box's footprint along d.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            exits = np.where(d > 0, (hi - start[:2]) / d, np.where(d < 0, (lo - start[:2]) / d, np.inf))
+        side = start.copy()
+        side[:2] = start[:2] + (max(float(np.min(exits)), 0.0) + BEYOND) * d
+        if lift > 0:  # up, across at the lifted height, and down again outside the footprint
+            over = side.copy()
+            over[2] = raised[2]
+            paths.append(np.array([start, raised, over, side]))
+        else:
+            paths.append(np.array([start, side]))
+    if lift == 0:
+        below = start.copy()
+        below[2] = p.reach_lower[2] - BEYOND
+        paths.append(np.array([start, below]))
+    return [w for w in paths if np.all(w[:, :3] >= p.lower) and np.all(w[:, :3] <= p.upper)]
 
 
 def lift_heights(ctx: PlanningContext) -> np.ndarray:

@@ -1,9 +1,18 @@
-"""The escape problem of one frame: start, search bounds and goal region, without OMPL.
+"""The escape problem of one frame: start, goal region and search bounds, without OMPL.
 
-Following the paper, B is a ball containing the obstacles; an object whose base reaches the
-lowest point of B inflated by the object's own radius, with α = 0, is below every obstacle and
-has escaped. The search bounds are that inflated ball's bounding box (plus a margin), grown to
-hold the start.
+The **goal region** is every configuration from which the object leaves without raising its
+energy. The object can touch an obstacle only while its base is inside the *reach box*: the
+obstacles' axis-aligned bounds inflated on every side by the object's reach (the farthest any of
+its points gets from its base centre of mass, over its joint range). From a base position
+outside that box the object moves horizontally away from the box — above it, beside it or below
+it nothing can be in the way, and the energy stays what it is — and then falls as far as it
+likes. So the goal region is {ξ : base outside the reach box}, any orientation, any joint
+angles; a start already there has escape energy exactly 0 (an object falling past the
+obstacles, or far away from them).
+
+The planners' goal samples are states just under the reach box (its lowest point, like the
+paper's bottom of the ball B), any orientation, α = 0. The search bounds are the bounding box of
+the ball B around the obstacles inflated by the reach (plus a margin), grown to hold the start.
 """
 
 from __future__ import annotations
@@ -12,12 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..configuration import JOINTS, POSITION
-from ..errors import StartInCollisionError
+from ..configuration import POSITION
+from ..start import resolve_start
 from ..world import World
-
-#: How far (rad) a recorded joint angle may overshoot its limit (PyBullet's limits are soft).
-JOINT_OVERSHOOT = 0.01
 
 #: Energy below which a bound counts as zero: lifting the object by 0.1 mm (J per kg·m/s²·m).
 ZERO_LIFT = 1e-4
@@ -28,10 +34,12 @@ class EscapeProblem:
     """Everything a planner run needs about one frame.
 
     `start` is the (resolved) start configuration, `start_shift` the distance (m) it was moved to
-    clear penetrations, `start_energy` E(ξ_s) in J. `lower`/`upper` bound the base position (m);
-    `goal_position` (m) and `goal_radius` (m) define the goal region; `ball_center`/`ball_radius`
-    the inflated ball B (m). `resolution` is the edge-checking resolution as a fraction of the
-    space's extent; `energy_epsilon` (J) the bound treated as zero.
+    clear penetrations, `start_energy` E(ξ_s) in J. `reach_lower`/`reach_upper` (m) are the
+    corners of the reach box (the goal region is outside it; an empty box when there are no
+    obstacles); `goal_position` (m) is where goal states are sampled. `lower`/`upper` bound the
+    base position (m); `ball_center`/`ball_radius` (m) are the inflated ball B. `resolution` is
+    the edge-checking resolution as a fraction of the space's extent; `energy_epsilon` (J) the
+    bound treated as zero.
     """
 
     world: World
@@ -42,8 +50,9 @@ class EscapeProblem:
     upper: np.ndarray
     ball_center: np.ndarray
     ball_radius: float
+    reach_lower: np.ndarray
+    reach_upper: np.ndarray
     goal_position: np.ndarray
-    goal_radius: float
     resolution: float
     energy_epsilon: float
 
@@ -56,55 +65,27 @@ class EscapeProblem:
         return self.world.chain.upper
 
 
-def resolve_start(world: World, config: np.ndarray, max_correction: float) -> tuple[np.ndarray, float]:
-    """Move a start that penetrates obstacles by the smallest translation that frees it.
-
-    Recorded frames rest in contact with small solver penetrations. While some contact is deeper
-    than the collision tolerance, the base is pushed along the deepest contact's normal until
-    that contact is half the tolerance deep. Joint angles that PyBullet's soft joint limits let
-    overshoot by up to `JOINT_OVERSHOOT` rad are clamped to the limits first. Returns the freed
-    configuration and the length (m) of the total move; raises StartInCollisionError when more
-    than `max_correction` m is needed.
-    """
-    config = np.array(config, dtype=float)
-    lo, hi = world.chain.lower, world.chain.upper
-    joints = config[JOINTS]
-    if np.any(joints < lo - JOINT_OVERSHOOT) or np.any(joints > hi + JOINT_OVERSHOOT):
-        j = int(np.argmax(np.maximum(lo - joints, joints - hi)))
-        raise StartInCollisionError(
-            f"start joint {j} = {joints[j]:.4g} rad is outside its limits [{lo[j]:.4g}, {hi[j]:.4g}] rad"
-        )
-    config[JOINTS] = np.clip(joints, lo, hi)
-    origin = config[POSITION].copy()
-    config, contacts = push_out(world, config, max_correction)
-    shift = float(np.linalg.norm(config[POSITION] - origin))
-    if contacts or shift > max_correction:
-        unmoved = config.copy()
-        unmoved[POSITION] = origin
-        worst = max((c.depth for c in world.penetrations(unmoved)), default=0.0)
-        raise StartInCollisionError(
-            f"start configuration penetrates the obstacles by {worst:.4g} m; freeing it needs more than "
-            f"max_start_correction = {max_correction:g} m (more than a simulation's contact explains)"
-        )
-    return config, shift
+def goal_distance(reach_lower: np.ndarray, reach_upper: np.ndarray, config: np.ndarray) -> float:
+    """How far (m) the base of `config` is inside the reach box: 0 when it is in the goal region,
+    else the distance to the box's nearest face."""
+    position = np.asarray(config[POSITION], dtype=float)
+    inside = np.minimum(position - reach_lower, reach_upper - position)
+    return max(float(np.min(inside)), 0.0)
 
 
-def push_out(world: World, config: np.ndarray, max_move: float) -> tuple[np.ndarray, list]:
-    """Translate a configuration's base out of the obstacles: while some contact is deeper than
-    the collision tolerance, push along the deepest contact's normal until it is half the
-    tolerance deep, moving at most about `max_move` m in all. Returns the moved configuration and
-    the contacts still deeper than the tolerance (empty: freed)."""
-    config = np.array(config, dtype=float)
-    origin = config[POSITION].copy()
-    target = 0.5 * world.tolerance
-    contacts = world.penetrations(config)
-    for _ in range(200):
-        if not contacts or np.linalg.norm(config[POSITION] - origin) > max_move:
-            break
-        deepest = max(contacts, key=lambda c: c.depth)
-        config[POSITION] += deepest.normal * (deepest.depth - target)
-        contacts = world.penetrations(config)
-    return config, contacts
+def in_goal(problem: EscapeProblem, config: np.ndarray) -> bool:
+    """True when ξ is in the goal region (its base outside the reach box)."""
+    return goal_distance(problem.reach_lower, problem.reach_upper, config) == 0.0
+
+
+def reach_box(world: World) -> tuple[np.ndarray, np.ndarray]:
+    """The reach box's corners (m): the obstacles' bounds inflated by the object's reach; an empty
+    box (lower > upper) when there are no obstacles."""
+    if not world.obstacles:
+        return np.full(3, np.inf), np.full(3, -np.inf)
+    lo, hi = world.obstacle_aabb()
+    reach = world.object_radius()
+    return lo - reach, hi + reach
 
 
 def build_problem(
@@ -114,18 +95,24 @@ def build_problem(
     max_correction: float = 0.02,
 ) -> EscapeProblem:
     """The escape problem for start configuration `start` in `world` (obstacles already placed)."""
-    start, shift = resolve_start(world, start, max_correction)
-    lo, hi = world.obstacle_aabb()
+    reach_lower, reach_upper = reach_box(world)
+    if goal_distance(reach_lower, reach_upper, start) == 0.0:
+        # Out of the obstacles' reach: nothing to push it out of (and no need to ask PyBullet
+        # about a body that may be placed absurdly far away).
+        start, shift = np.array(start, dtype=float), 0.0
+    else:
+        start, shift = resolve_start(world, start, max_correction)
     if world.obstacles:
+        lo, hi = world.obstacle_aabb()
         center = 0.5 * (lo + hi)
         radius = 0.5 * float(np.linalg.norm(hi - lo))
+        goal = np.array([center[0], center[1], reach_lower[2] - 0.01 * (reach_upper[2] - reach_lower[2])])
     else:
-        center, radius = start[POSITION].copy(), 0.0
+        center, radius, goal = start[POSITION].copy(), 0.0, start[POSITION].copy()
     clear = radius + world.object_radius()
     margin = 0.1 * clear + 0.01
-    goal = center - np.array([0.0, 0.0, clear])
     reach = start[POSITION]
-    lower = np.minimum(center - clear - margin, reach - margin)
+    lower = np.minimum(np.minimum(center - clear - margin, reach - margin), goal - margin)
     upper = np.maximum(center + clear + margin, reach + margin)
     energy = world.energy
     return EscapeProblem(
@@ -137,13 +124,14 @@ def build_problem(
         upper=upper,
         ball_center=center,
         ball_radius=clear,
+        reach_lower=reach_lower,
+        reach_upper=reach_upper,
         goal_position=goal,
-        goal_radius=0.02 * clear + 1e-3,
         resolution=resolution,
         energy_epsilon=ZERO_LIFT * energy.chain.total_mass * energy.gravity,
     )
 
 
 def goal_configuration(problem: EscapeProblem, quaternion: np.ndarray) -> np.ndarray:
-    """A configuration in the goal region: base at the goal point, given orientation, α = 0."""
+    """A goal state: base at the goal point under the reach box, given orientation, α = 0."""
     return np.concatenate([problem.goal_position, quaternion, np.zeros(problem.world.chain.dof_count)])

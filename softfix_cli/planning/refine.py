@@ -20,8 +20,8 @@ import time
 import numpy as np
 
 from ..configuration import JOINTS, POSITION, QUATERNION, interpolate, quat_from_axis_angle, quat_multiply
+from ..start import push_out
 from .context import PlanningContext
-from .problem import push_out
 
 #: Largest number of path states on each side of the peak that one change replaces.
 WINDOW = 4

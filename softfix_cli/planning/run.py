@@ -17,7 +17,7 @@ from .clock import Budget
 from .context import PlanningContext
 from .incremental import run_incremental
 from .probe import trivial_escape
-from .problem import EscapeProblem
+from .problem import EscapeProblem, in_goal
 from .refine import PeakDescent, certify
 from .result import RunResult
 
@@ -85,8 +85,10 @@ def run_planner(
     """
     if planner not in PLANNER_RUNNERS:
         raise ValueError(f"unknown planner '{planner}' (choose from {', '.join(PLANNER_RUNNERS)})")
-    ou.RNG.setSeed(max(int(seed), 1))
     budget = Budget(time_limit)
+    if in_goal(problem, problem.start):
+        return already_escaped(problem, planner, seed, budget)
+    ou.RNG.setSeed(max(int(seed), 1))
     ctx = PlanningContext.build(problem)
     result = RunResult(planner=planner, seed=seed, start_energy=problem.start_energy)
     found = PathFound(ctx, result, budget, PeakDescent(ctx, seed) if descent else None)
@@ -100,4 +102,14 @@ def run_planner(
     result.time_used = budget.elapsed()
     result.iterations = budget.iterations
     result.validity_checks = ctx.checker.calls + (found.descent.checks if found.descent else 0)
+    return result
+
+
+def already_escaped(problem: EscapeProblem, planner: str, seed: int, budget: Budget) -> RunResult:
+    """The run of a start in the goal region: escape energy exactly 0, its path the start alone
+    (as a two-state path, so it is a certificate like any other), found without sampling."""
+    result = RunResult(planner=planner, seed=seed, start_energy=problem.start_energy, probe_energy=0.0)
+    start = problem.start
+    result.accept_path(budget.elapsed(), 0.0, np.array([start, start]), start.copy())
+    result.time_used = budget.elapsed()
     return result

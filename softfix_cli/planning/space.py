@@ -51,6 +51,11 @@ class EscapeSpace:
             values += [joints[i] for i in range(self.dof)]
         return np.array(values)
 
+    def read_position(self, state: ob.State) -> tuple[float, float, float]:
+        """The base position (m) of an OMPL state."""
+        base = self._se3(state)
+        return (base.getX(), base.getY(), base.getZ())
+
     def read_height(self, state: ob.State) -> float:
         """The base's z coordinate (m) of an OMPL state."""
         return self._se3(state).getZ()
