@@ -6,7 +6,9 @@ Errors in the user's input end the command with a one-line message and exit code
 from __future__ import annotations
 
 import functools
+import logging
 import sys
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -27,6 +29,23 @@ app = typer.Typer(
 
 
 RUN_HELP = "Run directory [default: the most recently simulated under runs/]."
+
+
+@app.callback()
+def _setup() -> None:
+    """Notes (a mesh being decomposed) and warnings (a hull far from its mesh) as one line each."""
+    logger = logging.getLogger("softfix")
+    if not logger.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("softfix: %(message)s"))
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+        logger.propagate = False
+
+    def show(message, category, *_args, **_kwargs) -> None:
+        typer.echo(f"softfix: warning: {message}", err=True)
+
+    warnings.showwarning = show
 
 
 def _fail(message: str, code: int = 1) -> None:
@@ -87,10 +106,46 @@ def simulate(
         run = simulate_scene(spec, out, progress=bar.update)
     typer.echo(f"wrote {run.frames} ({total} frames)")
     if preview:
-        from .pictures import write_preview
+        _preview(run)
 
-        seconds = write_preview(run)
-        typer.echo(f"wrote {run.path / 'preview'}/frames.png and drop.gif (rendered in {seconds:.1f} s)")
+
+@app.command()
+@user_errors
+def replay(
+    scene: Path = typer.Argument(..., help="Scene config (YAML): the object and the obstacles."),
+    poses: Path = typer.Argument(
+        ..., help="CSV or Parquet table of poses in frames.parquet's columns (x, y, z in m, qx … qw, "
+        "joint_0 … in rad, optional time in s and obstacle_K_* columns)."
+    ),
+    out: Path = typer.Option(None, "--out", help="Run directory to write [default: runs/<scene name>]."),
+    origin: str = typer.Option(
+        "com", "--origin", help="What x, y, z and the quaternion locate: com (the base link's centre of "
+        "mass, as in frames.parquet) or link (the URDF base link frame, as most recorders give)."
+    ),
+    preview: bool = typer.Option(
+        True, "--preview/--no-preview", help="Render DIR/preview/frames.png and drop.gif (headless)."
+    ),
+) -> None:
+    """Bring in poses recorded elsewhere (another simulator, motion capture, a robot) as frames.
+
+    Writes DIR/frames.parquet like `simulate`, so analyze, report and verify work unchanged.
+    Example: softfix replay configs/ring_hook.yaml recorded.csv --origin link
+    """
+    from .config import load_scene
+    from .replay import replay_poses
+
+    run = replay_poses(load_scene(scene), poses, out, origin=origin)
+    typer.echo(f"wrote {run.frames}")
+    if preview:
+        _preview(run)
+
+
+def _preview(run: Any) -> None:
+    """Render a run's preview pictures and say where they are."""
+    from .pictures import write_preview
+
+    seconds = write_preview(run)
+    typer.echo(f"wrote {run.path / 'preview'}/frames.png and drop.gif (rendered in {seconds:.1f} s)")
 
 
 @app.command()

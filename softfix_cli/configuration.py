@@ -123,3 +123,14 @@ def interpolate_path(waypoints: np.ndarray, counts: list[int] | np.ndarray) -> n
         n = max(int(n), 1)
         pieces.append(interpolate(waypoints[i], waypoints[i + 1], np.arange(1, n + 1) / n))
     return np.concatenate(pieces, axis=0)
+
+
+def compose_poses(
+    position: np.ndarray, quaternion: np.ndarray, offset_position: np.ndarray, offset_quaternion: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Poses (…, 3) m and (…, 4) of frames given in the frames (position, quaternion) as a fixed
+    offset (offset_position m, offset_quaternion): p + R(q) p_off and q ⊗ q_off."""
+    q = np.asarray(quaternion, dtype=float)
+    offset_q = np.broadcast_to(np.asarray(offset_quaternion, dtype=float), q.shape)
+    offset_p = np.broadcast_to(np.asarray(offset_position, dtype=float), q.shape[:-1] + (3,))
+    return np.asarray(position, dtype=float) + quat_rotate(q, offset_p), quat_multiply(q, offset_q)

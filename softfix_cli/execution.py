@@ -18,16 +18,18 @@ interpreter, so no task overruns its budget by more than the grace.
 
 from __future__ import annotations
 
+import logging
 import signal
 import threading
 import traceback
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from joblib import Parallel, delayed, parallel_config
 
-from .errors import SoftfixError
+from .errors import GeometryWarning, SoftfixError
 
 BACKENDS = ("loky", "dask")
 
@@ -44,10 +46,13 @@ def grace(time_limit: float) -> float:
     return 10.0 + 0.2 * time_limit
 
 
-def _ignore_ctrl_c() -> None:
-    """Worker start-up: Ctrl-C is the parent's to handle (it stops the workers); a worker that
-    took it too would print a KeyboardInterrupt traceback into the user's terminal."""
+def _worker_setup() -> None:
+    """Worker start-up. Ctrl-C is the parent's to handle (it stops the workers); a worker that
+    took it too would print a KeyboardInterrupt traceback into the user's terminal. Geometry
+    warnings and notes were shown by the parent, which loaded the same scene first."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    warnings.simplefilter("ignore", GeometryWarning)
+    logging.getLogger("softfix").setLevel(logging.WARNING)
 
 
 def _guarded(index: int, fn: Callable[..., Any], args: tuple, watchdog: float | None) -> tuple[int, Any]:
@@ -104,7 +109,7 @@ def _run_parallel(
         calls = (delayed(_guarded)(i, *call(tasks[i]), watchdog) for i in pending)
         try:
             parallel = Parallel(
-                n_jobs=min(jobs, len(pending)), return_as="generator_unordered", initializer=_ignore_ctrl_c
+                n_jobs=min(jobs, len(pending)), return_as="generator_unordered", initializer=_worker_setup
             )
             for i, out in parallel(calls):
                 done.add(i)
@@ -123,7 +128,7 @@ def _run_parallel(
 def _isolated(index: int, task: Any, call: Callable, watchdog: float) -> Any:
     """Run one task alone in a worker process; a TaskFailure if the worker dies again."""
     try:
-        parallel = Parallel(n_jobs=2, initializer=_ignore_ctrl_c)
+        parallel = Parallel(n_jobs=2, initializer=_worker_setup)
         (_, out), *_ = parallel([delayed(_guarded)(index, *call(task), watchdog)])
         return out
     except Exception as exc:

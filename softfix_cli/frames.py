@@ -32,11 +32,14 @@ def frames_table(
     configs: np.ndarray,
     energy: EnergyModel,
     obstacles: list[list[np.ndarray]] | None = None,
+    numbers: np.ndarray | None = None,
 ) -> pd.DataFrame:
     """Build the frames table from frame times (s), object configurations (N, 7 + nj) and, per
-    frame, every obstacle's configuration (base pose and joint angles)."""
+    frame, every obstacle's configuration (base pose and joint angles); frames are numbered
+    0, 1, … unless `numbers` are given."""
     nj = configs.shape[1] - len(BASE_COLUMNS)
-    data = {"frame": np.arange(len(times), dtype=np.int64), "time": np.asarray(times, dtype=float)}
+    frame = np.arange(len(times), dtype=np.int64) if numbers is None else np.asarray(numbers, dtype=np.int64)
+    data = {"frame": frame, "time": np.asarray(times, dtype=float)}
     for i, name in enumerate(BASE_COLUMNS + joint_columns(nj)):
         data[name] = configs[:, i]
     data.update(energy.parts(configs))

@@ -76,9 +76,8 @@ def write_preview(run: RunDir) -> float:
     times = scenery.frames["time"].to_numpy()
 
     def picture(k: int) -> np.ndarray:
-        return labelled(
-            scenery.show(int(numbers[k]), configs[k]), f"frame {numbers[k]}, t = {times[k]:.3f} s"
-        )
+        when = f", t = {times[k]:.3f} s" if np.isfinite(times[k]) else ""
+        return labelled(scenery.show(int(numbers[k]), configs[k]), f"frame {numbers[k]}{when}")
 
     out = run.path / "preview"
     atomic_write_bytes(
@@ -87,6 +86,7 @@ def write_preview(run: RunDir) -> float:
     )
     picks = evenly(len(configs), MAX_GIF_FRAMES)
     spacing = float(np.median(np.diff(times[picks]))) if len(picks) > 1 else 0.1
+    spacing = spacing if np.isfinite(spacing) and spacing > 0 else 0.1  # replayed poses may have no times
     atomic_write_bytes(out / "drop.gif", gif_bytes([picture(k) for k in picks], spacing))
     return time.perf_counter() - t0
 

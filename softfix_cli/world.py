@@ -175,6 +175,12 @@ class World:
             raise ConfigError(f"{key}: {len(angles)} angles given, obstacle {index} has {n} joints")
         return np.asarray(angles, dtype=float)
 
+    def base_inertial_offset(self, body: int) -> tuple[np.ndarray, np.ndarray]:
+        """Where a body's base centre-of-mass frame sits in its URDF base link frame: position (m)
+        and quaternion (PyBullet's poses of a base are those of this frame)."""
+        info = pb.getDynamicsInfo(body, -1, physicsClientId=self.client)
+        return np.asarray(info[3], dtype=float), np.asarray(info[4], dtype=float)
+
     def obstacle_configurations(self) -> list[np.ndarray]:
         """Every obstacle's base pose and joint angles, as configuration arrays."""
         out = []

@@ -23,3 +23,15 @@ def sphere_in_cup() -> Scene:
         {"asset": "sphere", "params": {"radius": 0.05, "mass": 0.2}, "position": [0.0, 0.0, 0.05]},
         [{"asset": "cup", "params": {"inner_width": 0.3, "wall_height": 0.15}}],
     )
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _private_decomposition_cache(tmp_path_factory) -> None:
+    """Mesh decompositions go to a fresh cache per test session (never the user's): every session
+    decomposes its meshes itself."""
+    import os
+
+    os.environ["SOFTFIX_CACHE"] = str(tmp_path_factory.mktemp("softfix-cache"))
+
+
+MESHES = ROOT / "scenes" / "meshes"
