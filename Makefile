@@ -30,7 +30,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py
 
 lint: $(STAMP)
-	$(BIN)/ruff check softfix_cli tests benchmarks
+	$(BIN)/ruff check softfix_cli tests benchmarks scenes
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache

@@ -52,15 +52,17 @@ def tube(path: np.ndarray, radius: float, sides: int = 24, closed: bool = False,
     normals = np.array(normals)
     binormals = np.cross(tangents, normals)
     angles = 2 * math.pi * np.arange(sides) / sides
-    ring = np.cos(angles)[None, :, None] * normals[:, None, :] + np.sin(angles)[None, :, None] * binormals[:, None, :]
+    cos, sin = np.cos(angles)[None, :, None], np.sin(angles)[None, :, None]
+    ring = cos * normals[:, None, :] + sin * binormals[:, None, :]
     vertices = (path[:, None, :] + radius * ring).reshape(-1, 3)
     faces = []
 
-    def band(a: int, b: int) -> None:  # rings a → b, both of `sides` vertices starting at index
+    def band(a: int, b: int, flip: bool = False) -> None:
+        """Triangles between the rings of `sides` vertices starting at indices a and b."""
         for s in range(sides):
             s2 = (s + 1) % sides
-            faces.append((a + s, b + s, b + s2))
-            faces.append((a + s, b + s2, a + s2))
+            pair = [(a + s, b + s, b + s2), (a + s, b + s2, a + s2)]
+            faces.extend(tuple(reversed(t)) if flip else t for t in pair)
 
     for k in range(n - 1 if not closed else n):
         band(k * sides, ((k + 1) % n) * sides)
@@ -75,10 +77,7 @@ def tube(path: np.ndarray, radius: float, sides: int = 24, closed: bool = False,
                 for s in range(sides):
                     offset = radius * (math.cos(phi) * ring[end, s] + math.sin(phi) * t)
                     vertices.append(path[end] + offset)
-                if sign > 0:
-                    band(previous, start)
-                else:
-                    band_rev(faces, previous, start, sides)
+                band(previous, start, flip=sign < 0)
                 previous = start
             pole = len(vertices)
             vertices.append(path[end] + radius * t)
@@ -89,14 +88,6 @@ def tube(path: np.ndarray, radius: float, sides: int = 24, closed: bool = False,
                 else:
                     faces.append((previous + s, previous + s2, pole))
     return np.array(vertices), np.array(faces)[:, ::-1]  # outward normals
-
-
-def band_rev(faces: list, a: int, b: int, sides: int) -> None:
-    """Triangles between rings a and b with the opposite orientation of `tube`'s bands."""
-    for s in range(sides):
-        s2 = (s + 1) % sides
-        faces.append((a + s, b + s2, b + s))
-        faces.append((a + s, a + s2, b + s2))
 
 
 def revolve(profile: list[tuple[float, float]], segments: int = 48) -> tuple[np.ndarray, np.ndarray]:
