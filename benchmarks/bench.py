@@ -57,8 +57,15 @@ SCENES = [
     ("sphere_cup", ROOT / "scenes" / "validation" / "sphere_cup.yaml", 0),
     ("capsule_cup", ROOT / "scenes" / "validation" / "capsule_cup.yaml", 0),
     ("ring_peg", ROOT / "scenes" / "validation" / "ring_peg.yaml", 0),
+    # Meshes decomposed by V-HACD (convex hulls): much harder for the collision checker.
+    ("ring_hook_mesh", ROOT / "configs" / "ring_hook_mesh.yaml", "last"),
+    ("sphere_cup_mesh", ROOT / "configs" / "sphere_cup_mesh.yaml", 0),
 ]
-CONVERGENCE_SCENES = ("sphere_cup", "capsule_cup", "ring_peg", "ring_hook", "fish_bowl")
+CONVERGENCE_SCENES = (
+    "sphere_cup", "capsule_cup", "ring_peg", "sphere_cup_mesh", "ring_hook", "ring_hook_mesh", "fish_bowl"
+)
+#: Closed-form truths of scenes outside the validation suite (J): the mesh cup's m g H.
+MESH_TRUTHS = {"sphere_cup_mesh": 0.2 * 9.81 * 0.15}
 
 
 def prepare(config: Path, frame: str | int, tmp: Path) -> tuple[object, np.ndarray]:
@@ -129,8 +136,9 @@ def time_within(trace: list[tuple[float, float]], target: float) -> float:
 def bench_convergence(label: str, scene, start: np.ndarray) -> dict:
     calls = [delayed(converge_run)(scene, start, p, task_seed(0, 0, k), CONVERGE_SECONDS)
              for p in PLANNERS for k in range(SEEDS)]  # fmt: skip
-    if label in TRUTHS:
-        reference, source = TRUTHS[label].truth(scene), "truth"
+    if label in TRUTHS or label in MESH_TRUTHS:
+        reference = MESH_TRUTHS[label] if label in MESH_TRUTHS else TRUTHS[label].truth(scene)
+        source = "truth"
     else:
         calls.append(delayed(converge_run)(scene, start, "incremental", 7, REFERENCE_SECONDS))
         source = "reference"

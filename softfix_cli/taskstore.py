@@ -7,7 +7,8 @@ runs/<scene>/tasks/
   .lock                               held by the analyze process writing here
 ```
 A task's key hashes everything its result depends on: the softfix version, frame, planner, run,
-seed, the settings that change planning, and the frame's start and obstacle configurations. An
+seed, the settings that change planning, the frame's start and obstacle configurations, and the
+scene's bodies (geometry and collision settings; not the mesh files' contents). An
 analysis with other settings (another time limit, say) or another softfix version has other
 keys, so it never picks up results it did not compute. Files are written atomically; the
 directory is consistent at every instant.
@@ -33,18 +34,22 @@ from .rundir import RunDir, atomic_write_bytes
 
 if TYPE_CHECKING:
     from .analyze import AnalyzeSettings, FrameInput, Task
+    from .config import Scene
 
 #: Settings that do not change a task's result (which tasks exist is decided by the task list).
 NOT_IN_KEY = {"planners", "runs"}
 
 
-def task_key(task: Task, settings: AnalyzeSettings, frame: FrameInput) -> str:
-    """A hex digest identifying `task` run with `settings` on `frame`'s inputs."""
+def task_key(task: Task, settings: AnalyzeSettings, frame: FrameInput, scene: Scene) -> str:
+    """A hex digest identifying `task` run with `settings` on `frame`'s inputs in `scene` (its
+    geometry and collision settings: a static scene re-simulated with another obstacle keeps its
+    frame inputs, and must not keep its results)."""
     relevant = {k: v for k, v in asdict(settings).items() if k not in NOT_IN_KEY}
     inputs = [np.asarray(frame.start, dtype=float).tolist()]
     if frame.obstacles is not None:
         inputs += [np.asarray(o, dtype=float).tolist() for o in frame.obstacles]
-    blob = json.dumps([__version__, asdict(task), relevant, inputs], sort_keys=True, default=str)
+    geometry = {k: v for k, v in scene.to_dict().items() if k in ("gravity", "object", "obstacles")}
+    blob = json.dumps([__version__, asdict(task), relevant, inputs, geometry], sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 

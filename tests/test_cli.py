@@ -83,3 +83,22 @@ def test_help_mentions_units() -> None:
     result = run("analyze", "--help")
     assert result.exit_code == 0
     assert "in s" in result.output and "(J)" in result.output
+
+
+def test_replay_errors_are_one_line(tmp_path) -> None:
+    config = str(ROOT / "configs" / "sphere_cup.yaml")
+    assert_one_line_error(run("replay", config, str(tmp_path / "none.csv")), "poses file not found")
+    (tmp_path / "poses.csv").write_text("x,y,z\n0,0,0.05\n")
+    assert_one_line_error(run("replay", config, str(tmp_path / "poses.csv")), "missing column(s) qx")
+    (tmp_path / "ok.csv").write_text("x,y,z,qx,qy,qz,qw\n0,0,0.05,0,0,0,1\n")
+    assert_one_line_error(run("replay", config, str(tmp_path / "ok.csv"), "--origin", "tip"), "--origin")
+
+
+def test_missing_mesh_and_concave_object_are_one_line(scene_file) -> None:
+    path = scene_file("name: a\nobject: {mesh: nowhere.obj, mass: 1}\n")
+    assert_one_line_error(run("simulate", path), "nowhere.obj")
+    mesh = ROOT / "scenes" / "meshes" / "torus.obj"
+    path = scene_file(f"name: a\nobject: {{mesh: {mesh}, mass: 1, collision: {{mode: concave}}}}\n")
+    assert_one_line_error(run("simulate", path), "object.collision.mode")
+    path = scene_file(f"name: a\nobject: {{mesh: {mesh}}}\n")
+    assert_one_line_error(run("simulate", path), "object.mass")
