@@ -17,7 +17,9 @@ Every table carries JSON metadata under the key `softfix` (scene, settings, vers
 from __future__ import annotations
 
 import json
+import logging
 import os
+import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +34,7 @@ from .config import Scene, scene_from_dict
 from .errors import ConfigError, RunDirError
 
 RUNS_ROOT = Path("runs")
+log = logging.getLogger("softfix")
 META_KEY = b"softfix"
 
 
@@ -104,7 +107,20 @@ def read_table(path: Path, what: str) -> tuple[pd.DataFrame, dict[str, Any]]:
 
 
 def write_frames(run: RunDir, frames: pd.DataFrame, scene: Scene, extra: dict[str, Any]) -> None:
-    """Store the frames table with the scene inside it, plus a readable scene.yaml."""
+    """Store the frames table with the scene inside it, plus a readable scene.yaml.
+
+    New frames make the run's tables and report of earlier frames stale: they are removed (the
+    per-task results in tasks/ stay: they are keyed by their inputs, so frames recorded again
+    unchanged find theirs on the next analysis)."""
+    stale = [p for p in (run.escape, run.convergence, run.paths) if p.is_file()]
+    for path in stale:
+        path.unlink()
+    if run.report.is_dir():
+        shutil.rmtree(run.report)
+        stale.append(run.report)
+    if stale:
+        log.info("new frames in %s: removed the analysis of the earlier ones (%s)", run.path,
+                 ", ".join(p.name for p in stale))  # fmt: skip
     meta = {"scene": scene.to_dict(), **extra}
     atomic_write_bytes(run.scene_yaml, yaml.safe_dump(scene.to_dict(), sort_keys=False).encode())
     write_table(frames, run.frames, meta)

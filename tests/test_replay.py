@@ -102,3 +102,18 @@ def test_a_pose_deep_in_an_obstacle_names_its_frame(tmp_path) -> None:
     pd.DataFrame(rows).to_parquet(tmp_path / "poses.parquet")
     with pytest.raises(StartInCollisionError, match=r"frame 12 \(row 3\)"):
         replay_poses(make_scene(sphere_at(0.1), [CUP]), tmp_path / "poses.parquet", tmp_path / "run")
+
+
+def test_new_frames_remove_the_analysis_of_the_old_ones(tmp_path) -> None:
+    scene = make_scene(sphere_at(0.05), [CUP], simulate={"duration": 0.0},
+                       analyze={"planners": ["incremental"], "runs": 1})  # fmt: skip
+    run = simulate_scene(scene, tmp_path / "run")
+    analyze_run(run, jobs=1, time_limit=1.0)
+    assert run.escape.is_file() and run.paths.is_file()
+    rows = [{"x": 0.02, "y": -0.01, "z": z, "qx": 0, "qy": 0, "qz": 0, "qw": 1} for z in (0.05, 0.3)]
+    pd.DataFrame(rows).to_csv(tmp_path / "poses.csv", index=False)
+    replay_poses(scene, tmp_path / "poses.csv", run.path)
+    assert not run.escape.is_file() and not run.paths.is_file() and not run.convergence.is_file()
+    # Frame 0 is unchanged: its stored task is found again; frame 1 (in the air) is new.
+    escape = analyze_run(run, jobs=1, time_limit=1.0)
+    assert sorted(escape["frame"]) == [0, 1] and escape.set_index("frame").loc[1, "escape_energy"] == 0.0
