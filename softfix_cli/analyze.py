@@ -223,7 +223,8 @@ def analyze_run(
         raise SoftfixError(f"--jobs {jobs}: must be >= 1")
     runner = task_runner or run_task
     store = TaskStore(run)
-    keys = {t: task_key(t, settings, frames_in[t.frame], scene) for t in tasks}
+    files = process_world(scene, settings.collision_tolerance).geometry_digest()
+    keys = {t: task_key(t, settings, frames_in[t.frame], scene, files) for t in tasks}
     with store.lock():
         outputs: dict[Task, dict[str, Any]] = {}
         if not force:

@@ -8,7 +8,7 @@ runs/<scene>/tasks/
 ```
 A task's key hashes everything its result depends on: the softfix version, frame, planner, run,
 seed, the settings that change planning, the frame's start and obstacle configurations, and the
-scene's bodies (geometry and collision settings; not the mesh files' contents). An
+scene's bodies (geometry, collision settings and the bytes of the user's URDF and mesh files). An
 analysis with other settings (another time limit, say) or another softfix version has other
 keys, so it never picks up results it did not compute. Files are written atomically; the
 directory is consistent at every instant.
@@ -40,16 +40,18 @@ if TYPE_CHECKING:
 NOT_IN_KEY = {"planners", "runs"}
 
 
-def task_key(task: Task, settings: AnalyzeSettings, frame: FrameInput, scene: Scene) -> str:
+def task_key(task: Task, settings: AnalyzeSettings, frame: FrameInput, scene: Scene, files: str = "") -> str:
     """A hex digest identifying `task` run with `settings` on `frame`'s inputs in `scene` (its
-    geometry and collision settings: a static scene re-simulated with another obstacle keeps its
-    frame inputs, and must not keep its results)."""
+    bodies and collision settings, and `files`, a digest of the user files they are made of: a
+    static scene with another or an edited obstacle keeps its frame inputs, and must not keep
+    its results)."""
     relevant = {k: v for k, v in asdict(settings).items() if k not in NOT_IN_KEY}
     inputs = [np.asarray(frame.start, dtype=float).tolist()]
     if frame.obstacles is not None:
         inputs += [np.asarray(o, dtype=float).tolist() for o in frame.obstacles]
     geometry = {k: v for k, v in scene.to_dict().items() if k in ("gravity", "object", "obstacles")}
-    blob = json.dumps([__version__, asdict(task), relevant, inputs, geometry], sort_keys=True, default=str)
+    blob = json.dumps([__version__, asdict(task), relevant, inputs, geometry, files], sort_keys=True,
+                      default=str)  # fmt: skip
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 

@@ -12,6 +12,7 @@ same for meshes as for primitive shapes (spheres, capsules, boxes), which have n
 
 from __future__ import annotations
 
+import hashlib
 import json
 import tempfile
 from dataclasses import dataclass
@@ -59,6 +60,8 @@ class World:
         self.obstacle_names = [o.name for o in scene.obstacles]
         #: Per loaded body, the collision margin (m) PyBullet adds to each link made of convex meshes.
         self.margins: dict[int, dict[int, float]] = {}
+        #: The user's URDF and mesh files the bodies were made from.
+        self.sources: list[Path] = []
         self.obstacles = [self._load(o, f"obstacles[{i}]", fixed=True) for i, o in enumerate(scene.obstacles)]
         self.obstacle_joints = [self._revolute_joints(b) for b in self.obstacles]
         for i, spec in enumerate(scene.obstacles):
@@ -93,6 +96,7 @@ class World:
             prepared = prepare_body(spec, key, fixed)
             path.write_text(prepared.urdf)
             hull_links = prepared.hull_links
+            self.sources += prepared.sources
         # Only the object collides with itself; an articulated obstacle follows its script.
         flags = 0 if fixed else pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
         try:
@@ -163,6 +167,14 @@ class World:
     def _set_joints(self, body: int, joints: list[int], angles: np.ndarray) -> None:
         if joints:
             pb.resetJointStatesMultiDof(body, joints, [[a] for a in angles], physicsClientId=self.client)
+
+    def geometry_digest(self) -> str:
+        """A hex digest of the bytes of every user file the bodies were made from (URDFs and
+        collision meshes): an edited mesh changes it even where its path does not."""
+        digest = hashlib.sha256()
+        for path in self.sources:
+            digest.update(str(path).encode() + b"\0" + path.read_bytes())
+        return digest.hexdigest()[:16]
 
     def obstacle_targets(self, index: int, angles: tuple[float, ...], key: str) -> np.ndarray:
         """Joint angles (rad) for obstacle `index` from a config value: one for all, or one each."""

@@ -41,11 +41,12 @@ COLLISION_MESH_SUFFIXES = (".obj", ".stl")
 
 @dataclass(frozen=True)
 class PreparedBody:
-    """The URDF text to load and the names of its links whose collision shapes are all convex
-    meshes (they carry PyBullet's convex margin)."""
+    """The URDF text to load, the names of its links whose collision shapes are all convex
+    meshes (they carry PyBullet's convex margin) and the user's files it was made from."""
 
     urdf: str
     hull_links: frozenset[str]
+    sources: tuple[Path, ...]
 
 
 def prepare_body(spec: BodySpec, key: str, fixed: bool) -> PreparedBody:
@@ -61,7 +62,12 @@ def prepare_body(spec: BodySpec, key: str, fixed: bool) -> PreparedBody:
     except ET.ParseError as exc:
         raise ConfigError(f"{key}: {spec.urdf or spec.mesh} is not valid URDF XML ({exc})") from None
     hull_links = set()
+    sources = [Path(spec.urdf or spec.mesh)]
     for link in root.iter("link"):
+        for element in link.iter("collision"):
+            mesh = element.find("geometry/mesh")
+            if mesh is not None:
+                sources.append(resolve_mesh(mesh.get("filename", ""), folder, key))
         kinds = {_prepare_collision(c, link, spec, key, fixed, folder) for c in link.iter("collision")}
         for visual in link.iter("visual"):
             mesh = visual.find("geometry/mesh")
@@ -70,7 +76,8 @@ def prepare_body(spec: BodySpec, key: str, fixed: bool) -> PreparedBody:
         link.attrib.pop("concave", None)
         if kinds == {"hull"}:
             hull_links.add(link.get("name", ""))
-    return PreparedBody(urdf=ET.tostring(root, encoding="unicode"), hull_links=frozenset(hull_links))
+    return PreparedBody(urdf=ET.tostring(root, encoding="unicode"), hull_links=frozenset(hull_links),
+                        sources=tuple(dict.fromkeys(sources)))  # fmt: skip
 
 
 def _prepare_collision(
