@@ -20,10 +20,11 @@ import numpy as np
 import pandas as pd
 
 from . import __version__
-from .config import PLANNERS, AnalyzeSpec, Scene
+from .config import AnalyzeSpec, Scene
 from .errors import SoftfixError
 from .execution import TaskFailure, run_tasks
 from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns, select_frames
+from .planners import PLANNERS
 from .rundir import RunDir, read_frames, read_table, write_table
 from .taskstore import TaskStore, task_key
 from .world import World, process_world
@@ -101,9 +102,9 @@ def frame_problem(scene: Scene, frame: FrameInput, settings: AnalyzeSettings) ->
     from .planning import build_problem
 
     world = process_world(scene, settings.collision_tolerance)
-    if frame.obstacles is not None:
-        world.set_obstacles(frame.obstacles)
-    return world, build_problem(world, frame.start, settings.resolution, settings.max_start_correction)
+    problem = build_problem(world, frame.start, settings.resolution, settings.max_start_correction,
+                            frame.obstacles)  # fmt: skip
+    return world, problem
 
 
 def run_task(scene: Scene, frame: FrameInput, task: Task, settings: AnalyzeSettings) -> dict[str, Any]:

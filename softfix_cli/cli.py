@@ -153,7 +153,8 @@ def _preview(run: Any) -> None:
 def analyze(
     run: Path = typer.Option(None, "--run", help=RUN_HELP),
     planner: str = typer.Option(
-        None, "--planner", help="bitstar, incremental or all [default: the scene's analyze.planners]."
+        None, "--planner", help="bitstar, incremental, bitstar-ompl or all (bitstar and incremental) "
+        "[default: the scene's analyze.planners]."
     ),
     runs: int = typer.Option(
         None, "--runs", help="Independent seeded runs per frame and planner [default: analyze.runs]."
@@ -300,7 +301,9 @@ def report(
 @app.command()
 @user_errors
 def validate(
-    planner: str = typer.Option("all", "--planner", help="bitstar, incremental or all."),
+    planner: str = typer.Option(
+        "all", "--planner", help="bitstar, incremental, bitstar-ompl or all (bitstar and incremental)."
+    ),
     time_limit: float = typer.Option(10.0, "--time-limit", help="Planning budget per run in s."),
     runs: int = typer.Option(3, "--runs", min=1, help="Seeded runs per scene and planner."),
     jobs: int = typer.Option(None, "--jobs", min=1, help="Worker processes [default: all cores]."),
@@ -331,14 +334,14 @@ def validate(
 
 
 def _planners(planner: str) -> tuple[str, ...]:
-    """The planners a --planner value names ('all' for every one)."""
-    from .config import PLANNERS
+    """The planners a --planner value names ('all': the compared ones)."""
+    from .planners import planner_names
 
-    if planner == "all":
-        return PLANNERS
-    if planner not in PLANNERS:
-        _fail(f"--planner {planner}: unknown planner (choose from {', '.join(PLANNERS)} or all)")
-    return (planner,)
+    try:
+        return planner_names(planner)
+    except ValueError as exc:
+        _fail(f"--planner {planner}: {exc}")
+        raise
 
 
 @app.command()

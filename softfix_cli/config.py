@@ -15,9 +15,7 @@ from typing import Any
 import yaml
 
 from .errors import ConfigError
-
-PLANNERS: tuple[str, ...] = ("bitstar", "incremental")
-
+from .planners import PLANNERS
 
 #: How a non-convex collision mesh becomes shapes PyBullet can check (see `CollisionSpec`).
 COLLISION_MODES: tuple[str, ...] = ("decompose", "hull", "concave")

@@ -9,6 +9,8 @@ so that energies evaluated here lie on the same edges OMPL checks for collision.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 POSITION = slice(0, 3)
@@ -134,3 +136,29 @@ def compose_poses(
     offset_q = np.broadcast_to(np.asarray(offset_quaternion, dtype=float), q.shape)
     offset_p = np.broadcast_to(np.asarray(offset_position, dtype=float), q.shape[:-1] + (3,))
     return np.asarray(position, dtype=float) + quat_rotate(q, offset_p), quat_multiply(q, offset_q)
+
+
+def segment_counts(
+    a: np.ndarray, b: np.ndarray, position_step: float, rotation_step: float, joint_step: float
+) -> np.ndarray:
+    """OMPL's number of checked segments (≥ 1) on the geodesics a → b (batched (…, 7 + nj)) of a
+    compound SE(3) × Rⁿ space: the largest of each part's distance over its longest valid segment
+    (position in m, rotation angle and joint distance in rad)."""
+    n = np.ceil(np.linalg.norm(b[..., POSITION] - a[..., POSITION], axis=-1) / position_step)
+    n = np.maximum(n, np.ceil(rotation_angle(a[..., QUATERNION], b[..., QUATERNION]) / rotation_step))
+    if joint_count(a):
+        n = np.maximum(n, np.ceil(np.linalg.norm(b[..., JOINTS] - a[..., JOINTS], axis=-1) / joint_step))
+    return np.maximum(n, 1).astype(int)
+
+
+def segment_count(a: np.ndarray, b: np.ndarray, position_step: float, rotation_step: float,
+                  joint_step: float) -> int:  # fmt: skip
+    """`segment_counts` of one edge in plain floats (a planner's inner loop: no array overhead)."""
+    ax, ay, az, aqx, aqy, aqz, aqw, *aj = a.tolist()
+    bx, by, bz, bqx, bqy, bqz, bqw, *bj = b.tolist()
+    n = math.ceil(math.sqrt((bx - ax) ** 2 + (by - ay) ** 2 + (bz - az) ** 2) / position_step)
+    dot = min(abs(aqx * bqx + aqy * bqy + aqz * bqz + aqw * bqw), 1.0)
+    n = max(n, math.ceil(math.acos(dot) / rotation_step))
+    if aj:
+        n = max(n, math.ceil(math.sqrt(sum((q - p) ** 2 for p, q in zip(aj, bj))) / joint_step))
+    return max(n, 1)

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
 from .errors import ConfigError
 
@@ -47,9 +46,11 @@ class MeshShape:
         return self.closed and self.hull_ratio <= CONVEX_RATIO
 
 
-def read_mesh(path: str | Path, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> trimesh.Trimesh:
-    """All triangles of an OBJ or STL file as one mesh, scaled per axis; ConfigError if the file
-    holds no triangles or cannot be read."""
+def read_mesh(path: str | Path, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)):
+    """All triangles of an OBJ or STL file as one `trimesh.Trimesh`, scaled per axis; ConfigError
+    if the file holds no triangles or cannot be read."""
+    import trimesh  # (imported on first use: a second to import, and only mesh scenes need it)
+
     try:
         mesh = trimesh.load(str(path), force="mesh", process=True)
     except Exception as exc:  # trimesh raises many types for malformed files
@@ -83,6 +84,8 @@ def hull_volume(points: np.ndarray) -> float:
     """Volume (m³) of the convex hull of points (N, 3); 0 for flat or degenerate sets."""
     if len(points) < 4:
         return 0.0
+    import trimesh
+
     try:
         return float(trimesh.convex.convex_hull(points).volume)
     except Exception:  # qhull refuses coplanar points: a flat hull has no volume

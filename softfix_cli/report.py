@@ -37,9 +37,9 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from . import __version__  # noqa: E402
-from .config import PLANNERS  # noqa: E402
 from .errors import RunDirError  # noqa: E402
 from .escape import STD_DDOF, escape_stats  # noqa: E402
+from .planners import PLANNERS, REGISTRY  # noqa: E402
 from .render import png_bytes  # noqa: E402
 from .rundir import RunDir, atomic_write_bytes, read_frames, read_table  # noqa: E402
 
@@ -57,7 +57,7 @@ ENERGY_LINES = (
     ("energy_gravitational", "gravitational potential energy", "tab:purple"),
     ("energy_elastic", "elastic potential energy", "tab:blue"),
 )
-PLANNER_COLOURS = {"bitstar": "tab:red", "incremental": "tab:orange"}
+PLANNER_COLOURS = {name: info.colour for name, info in REGISTRY.items()}
 _SPARE_COLOURS = ("tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray")
 
 FRAMES_COLUMNS = ["frame", "energy_total", "energy_gravitational", "energy_elastic"]
@@ -85,7 +85,7 @@ def planner_order(planners: Any) -> list[str]:
 
 
 def planner_colour(planner: str, order: list[str]) -> str:
-    """The plot colour of a planner (bitstar red, incremental orange, others from a spare list)."""
+    """The plot colour of a planner (from the registry; unknown ones from a spare list)."""
     if planner in PLANNER_COLOURS:
         return PLANNER_COLOURS[planner]
     others = [p for p in order if p not in PLANNER_COLOURS]

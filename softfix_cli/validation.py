@@ -26,12 +26,13 @@ import pandas as pd
 
 from .analyze import analyze_run
 from .config import Scene, load_scene
+from .planners import REGISTRY
 from .rundir import atomic_write_bytes, read_table, write_table
 from .simulate import simulate_scene
 
 SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes" / "validation"
 #: How close each planner's mean estimate must come to a finite truth (relative).
-TARGETS = {"bitstar": 0.02, "incremental": 0.05}
+TARGETS = {name: info.validation_target for name, info in REGISTRY.items()}
 
 
 def _weight(scene: Scene) -> float:

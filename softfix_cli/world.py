@@ -139,7 +139,7 @@ class World:
             return []
         reach = SELF_MARGIN + self.tolerance
         near: set[tuple[int, int]] = set()
-        for joints in self._joint_samples():
+        for joints in self.joint_samples():
             self.set_configuration(make_configuration([0.0, 0.0, 0.0], [0, 0, 0, 1], joints))
             for a, b in pairs:
                 if (a, b) not in near and pb.getClosestPoints(
@@ -148,16 +148,16 @@ class World:
                     near.add((a, b))
         return [p for p in pairs if p in near]
 
-    def _joint_samples(self) -> list[np.ndarray]:
+    def joint_samples(self, count: int = SELF_SAMPLES) -> list[np.ndarray]:
         """Joint configurations that explore the joint range: all joints at one limit together
-        (the tightest curls of a planar chain), alternating limits, and `SELF_SAMPLES` random ones
+        (the tightest curls of a planar chain), alternating limits, and `count` random ones
         (seeded); none for a rigid object."""
         lo, hi = self.chain.lower, self.chain.upper
         if not len(lo):
             return []
         odd = np.arange(len(lo)) % 2 == 1
         samples = [lo, hi, np.where(odd, lo, hi), np.where(odd, hi, lo)]
-        return samples + list(np.random.default_rng(0).uniform(lo, hi, size=(SELF_SAMPLES, len(lo))))
+        return samples + list(np.random.default_rng(0).uniform(lo, hi, size=(count, len(lo))))
 
     def _revolute_joints(self, body: int) -> list[int]:
         """Indices of a body's revolute joints."""
@@ -320,7 +320,7 @@ class World:
         from the links' bounding boxes. Computed once."""
         if self._radius is None:
             reach = 0.0
-            for joints in [np.zeros(self.chain.dof_count), *self._joint_samples()]:
+            for joints in [np.zeros(self.chain.dof_count), *self.joint_samples()]:
                 self.set_configuration(make_configuration([0.0, 0.0, 0.0], [0, 0, 0, 1], joints))
                 for link in range(-1, pb.getNumJoints(self.body, physicsClientId=self.client)):
                     corners = np.abs(pb.getAABB(self.body, link, physicsClientId=self.client))

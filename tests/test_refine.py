@@ -5,11 +5,12 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import pytest
 
 from softfix_cli.configuration import interpolate
 from softfix_cli.planning import build_problem
 from softfix_cli.planning.context import PlanningContext
-from softfix_cli.planning.probe import trivial_escape
+from softfix_cli.planning.probe import probe_paths
 from softfix_cli.planning.refine import CERTIFICATE_REFINE, PeakDescent, certify
 from softfix_cli.world import World
 
@@ -20,8 +21,11 @@ FLOOR = TRUTH - 0.2 * 9.81 * 0.001  # the sphere may sink 1 mm (the tolerance) i
 def test_descent_lowers_the_lifted_probe_path_to_the_rim(sphere_in_cup) -> None:
     world = World(sphere_in_cup, tolerance=0.001)
     ctx = PlanningContext.build(build_problem(world, world.start_configuration()))
-    bound, path = trivial_escape(ctx)
-    assert bound > 1.03 * TRUTH  # the lifted probe clears the wall with room to spare
+    # A trivial escape lifted 0.16 m (the centre passes 1 cm above the wall): m g · 0.16 m.
+    path = next(p for p in probe_paths(ctx, lift=0.16) if all(
+        ctx.space.si.checkMotion(ctx.space.state(a), ctx.space.state(b)) for a, b in zip(p, p[1:])))
+    bound, _ = ctx.evaluate(path)
+    assert bound == pytest.approx(0.2 * 9.81 * 0.16) and bound > 1.05 * TRUTH
     descended = PeakDescent(ctx, seed=3).descend(path, time.perf_counter() + 5.0)
     lowered, critical = ctx.evaluate(descended)
     assert FLOOR <= lowered <= 1.01 * TRUTH < bound

@@ -6,6 +6,6 @@
 
 from .problem import EscapeProblem, build_problem
 from .result import RunResult
-from .run import PLANNER_RUNNERS, run_planner
+from .run import run_planner
 
-__all__ = ["EscapeProblem", "build_problem", "RunResult", "run_planner", "PLANNER_RUNNERS"]
+__all__ = ["EscapeProblem", "build_problem", "RunResult", "run_planner"]

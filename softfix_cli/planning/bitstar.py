@@ -1,46 +1,231 @@
-"""The BIT*-based escape-energy estimate: OMPL's BIT* under the max-energy path cost."""
+"""softfix's BIT* for max-energy escape paths (the paper's planner, built for this cost).
+
+Batch Informed Trees grow a random geometric graph in batches of samples and search it in order
+of a lower bound on the cost of a solution through each edge, evaluating edges lazily. With the
+paper's path cost — the peak energy rise max E − E(ξ_s) along the path, combined by max — that
+structure becomes simple and exact:
+
+- **Informed batches.** A better path than the bound u only visits E < E(ξ_s) + u, so every batch
+  is drawn from that set directly (`sampler.InformedSampler`), and states outside it drop out of
+  the graph as u falls.
+- **An energy-ordered queue.** The lower bound of a solution through an edge (v, x) reached at
+  cost g(v) is max(g(v), E(x) − E(ξ_s)): any path through x rises at least to E(x). The queue
+  pops edges in that order, so the search is a bottleneck Dijkstra from the start: the first
+  time a vertex is reached its cost is final for the graph, and the first goal reached is the
+  graph's best escape (for a rigid object, whose energy is affine along an edge, exactly).
+- **Lazy edges.** An edge is collision-checked only when it is popped, as OMPL's motion validator
+  checks it (its segment count, `configuration.segment_counts`), and only if its energy could
+  still beat u; results are cached across batches. Sample states are checked when drawn.
+- **Rewiring.** Each batch searches the grown graph again from the start (edge results cached),
+  so every vertex gets its best parent in the new graph.
+- **Goal.** Every sample outside the reach box is in the goal region (the search bounds reach a
+  shell around it); among edges of equal bound, those nearer the box's faces go first.
+- **Asymptotic optimality** as for BIT*: k = rewire factor · e (1 + 1/d) log n nearest
+  neighbours in an embedding of SE(3) × Rⁿ (`neighbours`).
+Every escape found is proposed at once; the bound that comes back (after peak descent, if on)
+prunes the rest.
+"""
 
 from __future__ import annotations
 
+import heapq
 import math
-from collections.abc import Callable
+from functools import lru_cache
 
 import numpy as np
-from ompl import geometric as og
+from ompl import util as ou
 
+from ..configuration import interpolate, interpolate_path, segment_count, segment_counts
 from .clock import Budget
 from .context import PlanningContext
-from .result import RunResult
+from .neighbours import Neighbourhoods, embed
+from .planner import Propose
+from .problem import goal_distance
+from .sampler import InformedSampler
 
-SAMPLES_PER_BATCH = 1000
+SAMPLES_PER_BATCH = 500
 REWIRE_FACTOR = 1.2
-# BIT*'s pruning removes samples one by one from its GNAT nearest-neighbour structure, which
-# rebuilds itself on removals: measured here, a single prune stalled a run for 5–120 s past
-# its budget. Without pruning BIT* keeps to the budget and converged lower on the ring-hook.
-PRUNING = False
+#: Escapes better by less than this many zero-energy lifts (0.1 mm each) are not proposed.
+IMPROVEMENT = 0.1
+#: Share of a batch drawn near the best path's high-energy states once there is one.
+FOCUS_SHARE = 0.5
 
 
-def run_bitstar(
-    ctx: PlanningContext, result: RunResult, budget: Budget, found: Callable[[np.ndarray], None]
-) -> None:
-    """Improve `result` with BIT* until the budget ends; every solution BIT* improves to goes to
-    `found` as soon as BIT* has it."""
-    pdef = ctx.problem_definition(with_objective=True)
-    planner = og.BITstar(ctx.space.si)
-    planner.setSamplesPerBatch(SAMPLES_PER_BATCH)
-    planner.setRewireFactor(REWIRE_FACTOR)
-    planner.setPruning(PRUNING)
-    planner.setConsiderApproximateSolutions(False)
-    planner.setProblemDefinition(pdef)
-    planner.setup()
-    # BIT* publishes its solution to the problem definition only when `solve` returns, so each
-    # solve stops as soon as the best cost improves; the next solve resumes the same search.
-    best_cost = planner.bestCost
-    seen = math.inf
-    while budget.remaining() > 0:
-        planner.solve(budget.condition(stop_when=lambda seen=seen: best_cost().value() < seen))
-        path = ctx.solution_path(pdef)
-        if path is None or best_cost().value() >= seen:
-            break
-        seen = best_cost().value()
-        found(path)
+@lru_cache(maxsize=256)
+def check_order(n: int) -> np.ndarray:
+    """The interior fractions k/n (0 < k < n) of an edge in bisection order, so that a blocked
+    edge is found blocked after few checks."""
+    order, seen, queue = [], set(), [(1, n - 1)]
+    while queue:
+        lo, hi = queue.pop(0)
+        if lo > hi:
+            continue
+        mid = (lo + hi) // 2
+        if mid not in seen:
+            seen.add(mid)
+            order.append(mid)
+        queue += [(lo, mid - 1), (mid + 1, hi)]
+    return np.asarray(order, dtype=float) / n
+
+
+class _Graph:
+    """The samples of one run (the start is vertex 0) and the edges evaluated so far."""
+
+    def __init__(self, ctx: PlanningContext) -> None:
+        problem = ctx.problem
+        self.ctx = ctx
+        self.world = problem.world
+        self.e_start = problem.start_energy
+        self.rigid = problem.world.energy.is_rigid
+        self.steps = ctx.space.steps
+        self.configs = problem.start[None].copy()
+        self.rise = np.zeros(1)
+        self.points = embed(self.configs)
+        self.depth = np.array([goal_distance(problem.reach_lower, problem.reach_upper, problem.start)])
+        self.edges: dict[tuple[int, int], float] = {}
+
+    def add(self, configs: np.ndarray) -> int:
+        """Add the collision-free ones of new sample configurations; returns how many."""
+        checker = self.ctx.checker
+        new = configs[np.array([checker.valid(c) for c in configs], dtype=bool).reshape(-1)]
+        if len(new):
+            p = self.ctx.problem
+            self.configs = np.concatenate([self.configs, new])
+            self.rise = np.concatenate([self.rise, self.world.energy.total(new) - self.e_start])
+            self.points = np.concatenate([self.points, embed(new)])
+            depth = [goal_distance(p.reach_lower, p.reach_upper, c) for c in new]
+            self.depth = np.concatenate([self.depth, depth])
+        return len(new)
+
+    def edge(self, i: int, j: int, bound: float) -> float:
+        """The energy rise (J) of edge i–j, +inf if it collides or cannot beat `bound` (u only
+        falls, so such an edge is never needed again)."""
+        key = (i, j) if i < j else (j, i)
+        cost = self.edges.get(key)
+        if cost is not None:
+            return cost
+        a, b = self.configs[i], self.configs[j]
+        n = segment_count(a, b, *self.steps)
+        if self.rigid:  # E = m g z is affine along the edge: its endpoints bound it
+            cost = max(self.rise[i], self.rise[j])
+        else:
+            states = interpolate(a, b, np.arange(n + 1) / n)
+            cost = float(np.max(self.world.energy.total(states))) - self.e_start
+        if cost >= bound:
+            self.edges[key] = math.inf
+            return math.inf
+        if n > 1:
+            checker = self.ctx.checker
+            for state in interpolate(a, b, check_order(n)):
+                if not checker.valid(state):
+                    cost = math.inf
+                    break
+        self.edges[key] = cost
+        return cost
+
+    def path(self, parent: dict[int, int], x: int) -> np.ndarray:
+        chain = [x]
+        while chain[-1] != 0:
+            chain.append(parent[chain[-1]])
+        return self.configs[chain[::-1]]
+
+
+class _Search:
+    """The best-first search of the growing graph, kept across batches: g (the best cost from the
+    start found so far, J) and parents only ever improve, so a batch only pushes the edges that
+    its new samples open, and a vertex reached more cheaply is expanded again."""
+
+    def __init__(self, graph: _Graph, min_gain: float) -> None:
+        self.graph = graph
+        self.min_gain = min_gain  # J: improvements smaller than this are not proposed
+        self.g: dict[int, float] = {0: 0.0}
+        self.parent: dict[int, int] = {}
+        self.queue: list[tuple[float, float, int, int]] = []
+        self.near: Neighbourhoods | None = None
+        self.k = 1
+
+    def neighbours(self, near: Neighbourhoods, k: int, new: np.ndarray, u: float) -> None:
+        """Use the neighbourhoods of a new batch: queue the edges from reached vertices to the new
+        samples `new` (the start's edges on the first batch)."""
+        self.near, self.k = near, k
+        if len(self.g) == 1:
+            self.expand(0, u)
+        if not len(new):
+            return
+        rise, depth, g = self.graph.rise, self.graph.depth, self.g
+        for x, vs in zip(new.tolist(), near.nearest_many(self.graph.points[new], k).tolist()):
+            for v in vs:
+                gv = g.get(v)
+                if gv is not None and v != x:
+                    key = max(gv, rise[x])
+                    if key < u:
+                        heapq.heappush(self.queue, (key, depth[x], v, x))
+
+    def expand(self, v: int, u: float) -> None:
+        """Queue the edges from v to its nearest neighbours that could improve them."""
+        graph, g = self.graph, self.g
+        gv = g[v]
+        ys = self.near.nearest(graph.points[v], self.k)
+        keys = np.maximum(gv, graph.rise[ys])
+        for y, key in zip(ys.tolist(), keys.tolist()):
+            if y != v and key < u and key < g.get(y, math.inf):
+                heapq.heappush(self.queue, (key, graph.depth[y], v, y))
+
+    def run(self, u: float, budget: Budget, found) -> float:
+        """Pop edges in order of their bound until none can beat u; `found(path)` is called for
+        every better escape and returns the bound kept (J). Returns the last bound."""
+        graph, g, queue = self.graph, self.g, self.queue
+        while queue and budget.remaining() > 0:
+            key, depth, v, x = heapq.heappop(queue)
+            budget.tick()
+            if key >= u:
+                queue.clear()  # everything left is at least as expensive
+                break
+            gx = g.get(x, math.inf)
+            if key >= gx or g[v] > key:  # x has it better already, or v's entry is outdated
+                continue
+            cost = max(g[v], graph.edge(v, x, u))
+            if cost >= gx or cost >= u:
+                continue
+            g[x], self.parent[x] = cost, v
+            if depth == 0.0:  # x is in the goal region
+                if cost < u - self.min_gain:
+                    u = min(cost, found(graph.path(self.parent, x)))
+                continue
+            self.expand(x, u)
+        return u
+
+
+class MaxEnergyBITstar:
+    """The planner (see the module docstring)."""
+
+    def solve(self, ctx: PlanningContext, budget: Budget, propose: Propose, bound: float) -> None:
+        rng = np.random.default_rng(ou.RNG().uniformInt(0, 2**31 - 2))  # seeded with the run
+        sampler = InformedSampler(ctx.problem, rng)
+        graph = _Graph(ctx)
+        search = _Search(graph, IMPROVEMENT * ctx.problem.energy_epsilon)
+        dimension = 6 + ctx.problem.world.chain.dof_count
+        k_rgg = REWIRE_FACTOR * math.e * (1.0 + 1.0 / dimension)
+        reach = ctx.problem.world.object_radius()
+        best: list[np.ndarray] = []  # the densified states of the best path found
+
+        def found(path: np.ndarray) -> float:
+            best[:] = [interpolate_path(path, segment_counts(path[:-1], path[1:], *graph.steps))]
+            return propose(path)
+
+        u = bound
+        while budget.remaining() > 0 and u > ctx.problem.energy_epsilon:
+            before = len(graph.rise)
+            if not best:
+                graph.add(sampler.sample(SAMPLES_PER_BATCH, u))
+            else:
+                focus = int(FOCUS_SHARE * SAMPLES_PER_BATCH)
+                graph.add(sampler.sample(SAMPLES_PER_BATCH - focus, u))
+                graph.add(sampler.near_path(best[0], focus, u, reach))
+            alive = np.flatnonzero(graph.rise < u)
+            if len(alive) < 2:
+                continue
+            k = int(math.ceil(k_rgg * math.log(len(alive)))) + 1
+            new = np.arange(before, len(graph.rise))
+            search.neighbours(Neighbourhoods(graph.points[alive], alive), k, new, u)
+            u = search.run(u, budget, found)

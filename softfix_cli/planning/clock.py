@@ -19,6 +19,10 @@ class Budget:
         self.t0 = time.perf_counter()
         self.iterations = 0
 
+    def tick(self) -> None:
+        """Count one iteration of a planner that is not OMPL's (softfix's BIT*: one edge popped)."""
+        self.iterations += 1
+
     def elapsed(self) -> float:
         return time.perf_counter() - self.t0
 

@@ -12,41 +12,60 @@ from .goal import EscapeGoal
 from .objective import MaxEnergyObjective
 from .problem import EscapeProblem
 from .space import EscapeSpace
-from .validity import ValidityChecker
+from .validity import Checks, ValidityChecker
 
 
 @dataclass
 class PlanningContext:
-    """Space, validity checker, goal region, objective and start state for one run."""
+    """Space, validity checker, goal region, objective and start state for one run, and the run's
+    count of collision checks. Building it places the frame's obstacles in the world."""
 
     problem: EscapeProblem
     space: EscapeSpace
     checker: ValidityChecker
+    checks: Checks
     goal: EscapeGoal
     objective: MaxEnergyObjective
     start: ob.State
 
     @staticmethod
     def build(problem: EscapeProblem) -> PlanningContext:
+        problem.place()
         space = EscapeSpace(problem)
         energy = problem.world.energy
-        checker = ValidityChecker(problem.world, space, energy)
+        checks = Checks()
+        checker = ValidityChecker(problem.world, space, energy, checks)
         space.si.setStateValidityChecker(checker)
         space.si.setup()
         return PlanningContext(
             problem=problem,
             space=space,
             checker=checker,
-            goal=EscapeGoal(problem, space),
+            checks=checks,
+            goal=EscapeGoal(problem, space, space.si),
             objective=MaxEnergyObjective(space, energy, problem.start_energy),
             start=space.state(problem.start),
         )
 
-    def problem_definition(self, with_objective: bool) -> ob.ProblemDefinition:
-        """A fresh ProblemDefinition: start state, goal region and (optionally) the objective."""
-        pdef = ob.ProblemDefinition(self.space.si)
+    def sublevel(self, ceiling: float) -> tuple[ob.SpaceInformation, EscapeGoal]:
+        """A SpaceInformation whose valid states are collision-free and below `ceiling` (J), with
+        the goal region on it (the incremental baseline's round)."""
+        checker = ValidityChecker(self.problem.world, self.space, self.problem.world.energy, self.checks,
+                                  ceiling)  # fmt: skip
+        si = self.space.information(checker)
+        return si, EscapeGoal(self.problem, self.space, si)
+
+    def problem_definition(
+        self,
+        si: ob.SpaceInformation | None = None,
+        goal: EscapeGoal | None = None,
+        with_objective: bool = False,
+    ) -> ob.ProblemDefinition:
+        """A fresh ProblemDefinition on `si` (default: the run's): start state, goal region and
+        (optionally) the objective."""
+        pdef = ob.ProblemDefinition(si or self.space.si)
         pdef.addStartState(self.start)
-        pdef.setGoal(self.goal)
+        pdef.setGoal(goal or self.goal)
         if with_objective:
             pdef.setOptimizationObjective(self.objective)
         return pdef

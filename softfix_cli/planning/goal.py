@@ -41,8 +41,8 @@ class EscapeGoal(ob.GoalSampleableRegion):
     """Goal region: the base outside the reach box (distance 0); inside, the distance (m) to the
     box's nearest face."""
 
-    def __init__(self, problem: EscapeProblem, space: EscapeSpace) -> None:
-        super().__init__(space.si)
+    def __init__(self, problem: EscapeProblem, space: EscapeSpace, si: ob.SpaceInformation) -> None:
+        super().__init__(si)
         self.setThreshold(GOAL_THRESHOLD)
         self.problem = problem
         self.space = space

@@ -1,21 +1,21 @@
 """The paper's baseline: RRT restricted to shrinking energy sublevel sets.
 
-Round i runs RRT inside U(ξ_s, uᵢ) = {E < E(ξ_s) + uᵢ} (collision-free); a path found there has
-peak energy V(pᵢ) and sets u_{i+1} = V(pᵢ) − E(ξ_s), shrunk by a hair so the next round must do
-strictly better. The loop ends when u ≈ 0 or when a round finds nothing before the budget ends.
+Round i runs OMPL's RRT inside U(ξ_s, uᵢ) = {E < E(ξ_s) + uᵢ} (collision-free), in the same
+search bounds as every planner; a path found there has peak energy V(pᵢ) and sets
+u_{i+1} = V(pᵢ) − E(ξ_s) (or the lower bound kept after peak descent), shrunk by a hair so the
+next round must do strictly better. The loop ends when u ≈ 0 or when a round finds nothing before
+the budget ends.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
-import numpy as np
 from ompl import geometric as og
 
 from .clock import Budget
 from .context import PlanningContext
-from .result import RunResult
+from .planner import Propose
 
 SHRINK = 1e-3
 # RRT's default step (0.2 × the space's extent, about 1 m + rad here) is too long for the narrow
@@ -25,26 +25,23 @@ SHRINK = 1e-3
 RANGE_FRACTION = 0.05
 
 
-def run_incremental(
-    ctx: PlanningContext, result: RunResult, budget: Budget, found: Callable[[np.ndarray], None]
-) -> None:
-    """Improve `result` by successive RRT searches in ever smaller sublevel sets; each path
-    found goes to `found`, which sets the next round's level through `result`."""
-    e_start = ctx.problem.start_energy
-    epsilon = ctx.problem.energy_epsilon
-    try:
-        while budget.remaining() > 0 and result.escape_energy > epsilon:
-            u = result.escape_energy
-            ctx.checker.ceiling = e_start + u * (1.0 - SHRINK) if math.isfinite(u) else math.inf
-            pdef = ctx.problem_definition(with_objective=False)
-            planner = og.RRT(ctx.space.si)
-            planner.setRange(RANGE_FRACTION * ctx.space.si.getMaximumExtent())
+class IncrementalRRT:
+    """Successive RRT searches in ever smaller sublevel sets."""
+
+    def solve(self, ctx: PlanningContext, budget: Budget, propose: Propose, bound: float = math.inf) -> None:
+        """Search from the bound kept so far (`bound`, J: the probe's, or +inf)."""
+        e_start = ctx.problem.start_energy
+        epsilon = ctx.problem.energy_epsilon
+        u = bound
+        while budget.remaining() > 0 and u > epsilon:
+            si, goal = ctx.sublevel(e_start + u * (1.0 - SHRINK) if math.isfinite(u) else math.inf)
+            pdef = ctx.problem_definition(si, goal)
+            planner = og.RRT(si)
+            planner.setRange(RANGE_FRACTION * si.getMaximumExtent())
             planner.setProblemDefinition(pdef)
             planner.setup()
             planner.solve(budget.condition())
             path = ctx.solution_path(pdef)
             if path is None:
                 break
-            found(path)
-    finally:
-        ctx.checker.ceiling = math.inf
+            u = propose(path)

@@ -10,9 +10,10 @@ likes. So the goal region is {ξ : base outside the reach box}, any orientation,
 angles; a start already there has escape energy exactly 0 (an object falling past the
 obstacles, or far away from them).
 
-The planners' goal samples are states just under the reach box (its lowest point, like the
-paper's bottom of the ball B), any orientation, α = 0. The search bounds are the bounding box of
-the ball B around the obstacles inflated by the reach (plus a margin), grown to hold the start.
+The **search bounds** are the reach box inflated by a quarter of the object's reach (so the
+planners sample a shell of goal states around it), grown to hold the start: derived from the
+scene alone, the region where anything can happen, and nothing a user has to tune. The OMPL
+planners' goal samples are states under the reach box (the paper's bottom of the ball B), α = 0.
 """
 
 from __future__ import annotations
@@ -34,22 +35,22 @@ class EscapeProblem:
     """Everything a planner run needs about one frame.
 
     `start` is the (resolved) start configuration, `start_shift` the distance (m) it was moved to
-    clear penetrations, `start_energy` E(ξ_s) in J. `reach_lower`/`reach_upper` (m) are the
-    corners of the reach box (the goal region is outside it; an empty box when there are no
-    obstacles); `goal_position` (m) is where goal states are sampled. `lower`/`upper` bound the
-    base position (m); `ball_center`/`ball_radius` (m) are the inflated ball B. `resolution` is
-    the edge-checking resolution as a fraction of the space's extent; `energy_epsilon` (J) the
-    bound treated as zero.
+    clear penetrations, `start_energy` E(ξ_s) in J. `obstacles` are the obstacles' configurations
+    of the frame (None: as the scene config places them), put into the world by `place`.
+    `reach_lower`/`reach_upper` (m) are the corners of the reach box (the goal region is outside
+    it; an empty box when there are no obstacles); `goal_position` (m) is where OMPL's planners
+    sample goal states. `lower`/`upper` bound the base position (m). `resolution` is the
+    edge-checking resolution as a fraction of the space's extent; `energy_epsilon` (J) the bound
+    treated as zero.
     """
 
     world: World
     start: np.ndarray
     start_shift: float
     start_energy: float
+    obstacles: list[np.ndarray] | None
     lower: np.ndarray
     upper: np.ndarray
-    ball_center: np.ndarray
-    ball_radius: float
     reach_lower: np.ndarray
     reach_upper: np.ndarray
     goal_position: np.ndarray
@@ -63,6 +64,11 @@ class EscapeProblem:
     @property
     def joint_upper(self) -> np.ndarray:
         return self.world.chain.upper
+
+    def place(self) -> None:
+        """Put the frame's obstacles where they were (the world is shared by a process's runs)."""
+        if self.obstacles is not None:
+            self.world.set_obstacles(self.obstacles)
 
 
 def goal_distance(reach_lower: np.ndarray, reach_upper: np.ndarray, config: np.ndarray) -> float:
@@ -88,13 +94,21 @@ def reach_box(world: World) -> tuple[np.ndarray, np.ndarray]:
     return lo - reach, hi + reach
 
 
+#: The search bounds reach this fraction of the object's reach beyond the reach box.
+SEARCH_MARGIN = 0.25
+
+
 def build_problem(
     world: World,
     start: np.ndarray,
     resolution: float = 0.005,
     max_correction: float = 0.02,
+    obstacles: list[np.ndarray] | None = None,
 ) -> EscapeProblem:
-    """The escape problem for start configuration `start` in `world` (obstacles already placed)."""
+    """The escape problem for start configuration `start` in `world`, with the obstacles at
+    `obstacles` (None: where the world has them)."""
+    if obstacles is not None:
+        world.set_obstacles(obstacles)
     reach_lower, reach_upper = reach_box(world)
     if goal_distance(reach_lower, reach_upper, start) == 0.0:
         # Out of the obstacles' reach: nothing to push it out of (and no need to ask PyBullet
@@ -102,28 +116,23 @@ def build_problem(
         start, shift = np.array(start, dtype=float), 0.0
     else:
         start, shift = resolve_start(world, start, max_correction)
+    margin = SEARCH_MARGIN * world.object_radius() + 0.01
+    position = start[POSITION]
     if world.obstacles:
-        lo, hi = world.obstacle_aabb()
-        center = 0.5 * (lo + hi)
-        radius = 0.5 * float(np.linalg.norm(hi - lo))
-        goal = np.array([center[0], center[1], reach_lower[2] - 0.01 * (reach_upper[2] - reach_lower[2])])
+        lower = np.minimum(reach_lower - margin, position - margin)
+        upper = np.maximum(reach_upper + margin, position + margin)
+        goal = np.array([*(0.5 * (reach_lower + reach_upper))[:2], reach_lower[2] - 0.5 * margin])
     else:
-        center, radius, goal = start[POSITION].copy(), 0.0, start[POSITION].copy()
-    clear = radius + world.object_radius()
-    margin = 0.1 * clear + 0.01
-    reach = start[POSITION]
-    lower = np.minimum(np.minimum(center - clear - margin, reach - margin), goal - margin)
-    upper = np.maximum(center + clear + margin, reach + margin)
+        lower, upper, goal = position - margin, position + margin, position.copy()
     energy = world.energy
     return EscapeProblem(
         world=world,
         start=start,
         start_shift=shift,
         start_energy=float(energy.total(start[None])[0]),
+        obstacles=obstacles,
         lower=lower,
         upper=upper,
-        ball_center=center,
-        ball_radius=clear,
         reach_lower=reach_lower,
         reach_upper=reach_upper,
         goal_position=goal,

@@ -145,22 +145,28 @@ REPAIR_DEPTH = 4
 REPAIR_MOVE = 0.005
 
 
-def certify(ctx: PlanningContext, states: np.ndarray) -> np.ndarray | None:
+def certify(
+    ctx: PlanningContext, states: np.ndarray, memo: dict[bytes, list | None] | None = None
+) -> np.ndarray | None:
     """The path with every state `softfix verify` will check collision-free, or None.
 
     Planners check an edge only at its segment states; between them an object sliding along a
     surface can sink a little deeper than the tolerance. Each edge is checked at the certificate
     resolution (`CERTIFICATE_REFINE` states per segment); a state found too deep is pushed out
     along the contact normal (`push_out`, at most `REPAIR_MOVE` m) and becomes a waypoint, and
-    the two new edges are checked the same way.
+    the two new edges are checked the same way. `memo` keeps each edge's outcome for the next
+    call (successive paths of one search share most of their edges).
     """
     world = ctx.problem.world
+    memo = {} if memo is None else memo
     out = [states[0]]
     for a, b in zip(states, states[1:]):
-        edge = _certified_edge(ctx, world, a, b, REPAIR_DEPTH)
-        if edge is None:
+        key = a.tobytes() + b.tobytes()
+        if key not in memo:
+            memo[key] = _certified_edge(ctx, world, a, b, REPAIR_DEPTH)
+        if memo[key] is None:
             return None
-        out.extend(edge)
+        out.extend(memo[key])
     return np.array(out)
 
 

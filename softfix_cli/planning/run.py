@@ -7,15 +7,12 @@ uses (`refine`), then kept.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 from ompl import util as ou
 
-from .bitstar import run_bitstar
+from ..planners import make_planner
 from .clock import Budget
 from .context import PlanningContext
-from .incremental import run_incremental
 from .probe import trivial_escape
 from .problem import EscapeProblem, in_goal
 from .refine import PeakDescent, certify
@@ -25,12 +22,6 @@ ou.setLogLevel(ou.LOG_NONE)
 
 #: Largest share of a run's budget one peak descent may take.
 DESCENT_SHARE = 0.1
-
-PlannerRunner = Callable[[PlanningContext, RunResult, Budget, Callable[[np.ndarray], None]], None]
-PLANNER_RUNNERS: dict[str, PlannerRunner] = {
-    "bitstar": run_bitstar,
-    "incremental": run_incremental,
-}
 
 
 class PathFound:
@@ -42,25 +33,27 @@ class PathFound:
         self, ctx: PlanningContext, result: RunResult, budget: Budget, descent: PeakDescent | None
     ) -> None:
         self.ctx, self.result, self.budget, self.descent = ctx, result, budget, descent
+        self.certified: dict[bytes, list | None] = {}  # edges certified so far
 
-    def __call__(self, waypoints: np.ndarray, from_planner: bool = True) -> None:
+    def __call__(self, waypoints: np.ndarray, from_planner: bool = True) -> float:
+        """Take an escape path; returns the bound kept so far (J)."""
         ctx, result, budget = self.ctx, self.result, self.budget
         bound, _ = ctx.evaluate(waypoints)  # the planner's own bound, before certification
         if from_planner:
             result.planner_energy = min(result.planner_energy, bound)
         if bound >= result.escape_energy:
-            return
+            return result.escape_energy
         # Keep the path as found (certified) at once, so the trace shows when it was found;
         # then polish it and keep the result if it is better.
-        if not self._keep(waypoints) or self.descent is None:
-            return
-        if result.escape_energy > ctx.problem.energy_epsilon:
+        kept = self._keep(waypoints)
+        if kept and self.descent is not None and result.escape_energy > ctx.problem.energy_epsilon:
             deadline = budget.t0 + min(budget.seconds, budget.elapsed() + DESCENT_SHARE * budget.seconds)
             self._keep(self.descent.descend(result.path, deadline))
+        return result.escape_energy
 
     def _keep(self, path: np.ndarray) -> bool:
         """Certify `path`, score it and keep it if it is the best so far."""
-        certified = certify(self.ctx, path)
+        certified = certify(self.ctx, path, self.certified)
         if certified is not None:
             path = certified
         bound, critical = self.ctx.evaluate(path)
@@ -75,16 +68,15 @@ def run_planner(
     probe: bool = True,
     descent: bool = True,
 ) -> RunResult:
-    """Estimate an escape-energy upper bound for `problem` with `planner` ('bitstar' or
-    'incremental') in at most `time_limit` s.
+    """Estimate an escape-energy upper bound for `problem` with `planner` (a name in
+    `softfix_cli.planners.REGISTRY`) in at most `time_limit` s.
 
     OMPL's generator is reseeded with `seed` (≥ 1) first, so a run is reproducible when it is
     stopped by the same number of iterations. With `probe`, the trivial escapes are tried first
     and their bound starts the trace; a bound of ≈ 0 is exact and ends the run there. With
     `descent`, every new best path is polished by peak descent (seeded with `seed` too).
     """
-    if planner not in PLANNER_RUNNERS:
-        raise ValueError(f"unknown planner '{planner}' (choose from {', '.join(PLANNER_RUNNERS)})")
+    search = make_planner(planner)
     budget = Budget(time_limit)
     if in_goal(problem, problem.start):
         return already_escaped(problem, planner, seed, budget)
@@ -98,10 +90,10 @@ def run_planner(
         if path is not None:
             found(path, from_planner=False)
     if result.escape_energy > problem.energy_epsilon:
-        PLANNER_RUNNERS[planner](ctx, result, budget, found)
+        search.solve(ctx, budget, found, result.escape_energy)
     result.time_used = budget.elapsed()
     result.iterations = budget.iterations
-    result.validity_checks = ctx.checker.calls + (found.descent.checks if found.descent else 0)
+    result.validity_checks = ctx.checks.count + (found.descent.checks if found.descent else 0)
     return result
 
 

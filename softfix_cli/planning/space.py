@@ -8,9 +8,12 @@ thing a callback can ask for.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from ompl import base as ob
 
+from ..configuration import segment_counts
 from .problem import EscapeProblem
 
 
@@ -38,8 +41,23 @@ class EscapeSpace:
         else:
             self.space = se3
         self._se3 = (lambda s: s[0]) if self.dof else (lambda s: s)
+        self.resolution = problem.resolution
+        # The longest valid segment (m, rad, rad) of the position, rotation and joint parts: OMPL
+        # checks each part of a compound space at the resolution × that part's own extent.
+        f = problem.resolution
+        joints = float(np.linalg.norm(problem.joint_upper - problem.joint_lower)) if self.dof else 1.0
+        self.steps = (f * float(np.linalg.norm(problem.upper - problem.lower)), f * math.pi / 2, f * joints)
         self.si = ob.SpaceInformation(self.space)
         self.si.setStateValidityCheckingResolution(problem.resolution)
+
+
+    def information(self, checker) -> ob.SpaceInformation:
+        """Another SpaceInformation on this space with its own validity checker, set up."""
+        si = ob.SpaceInformation(self.space)
+        si.setStateValidityCheckingResolution(self.resolution)
+        si.setStateValidityChecker(checker)
+        si.setup()
+        return si
 
     def read(self, state: ob.State) -> np.ndarray:
         """The configuration array of an OMPL state."""
@@ -78,9 +96,15 @@ class EscapeSpace:
         return s
 
     def segment_count(self, a: np.ndarray, b: np.ndarray) -> int:
-        """OMPL's number of checked segments (≥ 1) on the edge between configurations a and b."""
-        return max(1, self.space.validSegmentCount(self.state(a), self.state(b)))
+        """OMPL's number of checked segments (≥ 1) on the edge between configurations a and b,
+        computed as OMPL does (`configuration.segment_counts`; tested against
+        `validSegmentCount`) without making OMPL states."""
+        return int(segment_counts(a, b, *self.steps))
 
-    def segment_counts(self, waypoints: np.ndarray) -> list[int]:
+    def segment_counts(self, waypoints: np.ndarray) -> np.ndarray:
         """OMPL's number of checked segments on each edge of a path of configurations."""
-        return [self.segment_count(a, b) for a, b in zip(waypoints, waypoints[1:])]
+        return segment_counts(waypoints[:-1], waypoints[1:], *self.steps)
+
+    def ompl_segment_count(self, a: np.ndarray, b: np.ndarray) -> int:
+        """OMPL's own count for the edge a → b (what `segment_count` reproduces)."""
+        return max(1, self.space.validSegmentCount(self.state(a), self.state(b)))

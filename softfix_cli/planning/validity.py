@@ -1,13 +1,17 @@
 """State validity: collision-free within the tolerance, and optionally inside a sublevel set.
 
-The incremental baseline restricts the search to the sublevel set U(ξ_s, u) = {E ≤ E(ξ_s) + u}
-by setting `ceiling` = E(ξ_s) + u; BIT* leaves it at +inf and prices energy in its objective.
+`ValidityChecker` is OMPL's state validity callback and softfix's own planner's check alike;
+every check is counted in the run's shared `Checks`. The incremental baseline gives each round a
+checker of its own with a ceiling E(ξ_s) + u: the sublevel set U(ξ_s, u) = {E < E(ξ_s) + u};
+BIT* prices energy in its cost instead and checks collisions only.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
+import numpy as np
 from ompl import base as ob
 
 from ..energy import EnergyModel
@@ -15,19 +19,31 @@ from ..world import World
 from .space import EscapeSpace
 
 
-class ValidityChecker:
-    """Callable OMPL validity check that counts its calls."""
+@dataclass
+class Checks:
+    """How many configurations a run has checked for collision."""
 
-    def __init__(self, world: World, space: EscapeSpace, energy: EnergyModel) -> None:
+    count: int = 0
+
+
+class ValidityChecker:
+    """Callable OMPL validity check (collision-free and, with a finite `ceiling` in J, below it)."""
+
+    def __init__(
+        self, world: World, space: EscapeSpace, energy: EnergyModel, checks: Checks, ceiling: float = math.inf
+    ) -> None:
         self.world = world
         self.space = space
         self.energy = energy
-        self.ceiling = math.inf
-        self.calls = 0
+        self.checks = checks
+        self.ceiling = ceiling
 
     def __call__(self, state: ob.State) -> bool:
-        self.calls += 1
-        config = self.space.read(state)
+        return self.valid(self.space.read(state))
+
+    def valid(self, config: np.ndarray) -> bool:
+        """True when configuration ξ is collision-free (and below the ceiling)."""
+        self.checks.count += 1
         if self.ceiling < math.inf and self.energy.total_one(config) >= self.ceiling:
             return False
         return not self.world.in_collision(config)

@@ -1,0 +1,81 @@
+"""The planners softfix can run: one registry that configs, the CLI, validation, reports and
+benchmarks all read.
+
+Each entry names a planner, says what it is, and where its implementation lives — imported only
+when a run needs it, so reading a config or printing `--help` never imports OMPL.
+`--planner all` and a scene without `analyze.planners` mean the planners of the paper's
+comparison (`COMPARED`); `bitstar-ompl` runs only when named.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class PlannerInfo:
+    """A planner: its `name`, a one-line `summary`, the `module:attribute` of its class (an
+    `EscapePlanner` made with no arguments), whether it is part of the paper's comparison, the
+    relative accuracy `softfix validate` asks of its mean estimate on a finite truth, and its plot
+    colour."""
+
+    name: str
+    summary: str
+    implementation: str
+    compared: bool
+    validation_target: float
+    colour: str
+
+
+REGISTRY: dict[str, PlannerInfo] = {
+    info.name: info
+    for info in (
+        PlannerInfo(
+            "bitstar",
+            "softfix's BIT* for max-energy paths: batches of informed samples, an energy-ordered "
+            "edge queue, lazy edge checks",
+            "softfix_cli.planning.bitstar:MaxEnergyBITstar",
+            compared=True,
+            validation_target=0.02,
+            colour="tab:red",
+        ),
+        PlannerInfo(
+            "incremental",
+            "the paper's baseline: OMPL's RRT in shrinking energy sublevel sets",
+            "softfix_cli.planning.incremental:IncrementalRRT",
+            compared=True,
+            validation_target=0.05,
+            colour="tab:orange",
+        ),
+        PlannerInfo(
+            "bitstar-ompl",
+            "OMPL's BIT* under a Python max-energy objective (uniform sampling; for comparison)",
+            "softfix_cli.planning.bitstar_ompl:OmplBITstar",
+            compared=False,
+            validation_target=0.02,
+            colour="tab:purple",
+        ),
+    )
+}
+PLANNERS: tuple[str, ...] = tuple(REGISTRY)
+COMPARED: tuple[str, ...] = tuple(name for name, info in REGISTRY.items() if info.compared)
+
+
+def planner_names(spec: str) -> tuple[str, ...]:
+    """The planners a `--planner` value names: 'all' (the compared ones) or one name;
+    ValueError otherwise."""
+    if spec == "all":
+        return COMPARED
+    if spec not in REGISTRY:
+        raise ValueError(f"unknown planner '{spec}' (choose from {', '.join(PLANNERS)} or all)")
+    return (spec,)
+
+
+def make_planner(name: str) -> Any:
+    """A fresh instance of the named planner (imports its implementation)."""
+    if name not in REGISTRY:
+        raise ValueError(f"unknown planner '{name}' (choose from {', '.join(PLANNERS)})")
+    module, _, attribute = REGISTRY[name].implementation.partition(":")
+    return getattr(importlib.import_module(module), attribute)()

@@ -1,0 +1,116 @@
+"""Sampling where a better escape can be: the informed set {ξ : E(ξ) < E(ξ_s) + u}.
+
+A path whose peak energy rise is below the current bound u only visits states with
+E < E(ξ_s) + u, so no other state is worth sampling. Gravity makes that set a slab: for a rigid
+object E = m g z, so z < z_s + u / (m g) exactly; for an articulated one the links' centres of
+mass sit at most dᵢ from the base's (over the joint range) and elastic energy is never negative,
+so M g (z − Σ mᵢ dᵢ / M) ≤ E and z < (E(ξ_s) + u) / (M g) + Σ mᵢ dᵢ / M. Samples are drawn
+uniformly in the search bounds cut at that height — not by rejection from the whole box — and
+then kept only if their exact energy is in the set (which also bounds the joints through the
+springs). As u drops the slab shrinks and the samples crowd towards the critical region.
+Orientations are uniform on SO(3) (Shoemake's method), joints uniform within their limits.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..configuration import JOINTS, POSITION, QUATERNION, quat_from_axis_angle, quat_multiply
+from ..kinematics import link_com_positions
+from .problem import EscapeProblem
+
+#: Draws per wanted sample before giving up on a (nearly) empty informed set.
+MAX_DRAWS_PER_SAMPLE = 50
+
+
+def random_quaternions(rng: np.random.Generator, n: int) -> np.ndarray:
+    """n uniformly distributed unit quaternions (x, y, z, w), shape (n, 4)."""
+    u1, u2, u3 = rng.random(n), rng.random(n), rng.random(n)
+    a, b = np.sqrt(1.0 - u1), np.sqrt(u1)
+    return np.stack([a * np.sin(2 * np.pi * u2), a * np.cos(2 * np.pi * u2),
+                     b * np.sin(2 * np.pi * u3), b * np.cos(2 * np.pi * u3)], axis=1)  # fmt: skip
+
+
+def link_offset_bound(problem: EscapeProblem, samples: int = 300) -> float:
+    """Σ mᵢ dᵢ / M (m): how far below the base the links' mass-weighted centre can hang, with dᵢ
+    the largest distance of link i's centre of mass from the base's over sampled joint angles
+    (the joint limits, alternating limits and random angles; 0 for a rigid object)."""
+    chain = problem.world.chain
+    if chain.dof_count == 0:
+        return 0.0
+    joints = np.array(problem.world.joint_samples(samples))
+    base = np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (len(joints), 1))
+    coms = link_com_positions(chain, np.concatenate([base, joints], axis=1))  # (N, links, 3)
+    reach = np.max(np.linalg.norm(coms - coms[:, :1], axis=2), axis=0)
+    # A margin for the joint space between samples: never less than at the sampled extremes.
+    return float(1.05 * reach @ chain.masses / chain.total_mass)
+
+
+class InformedSampler:
+    """Draws configurations of the informed set of one escape problem (seeded)."""
+
+    def __init__(self, problem: EscapeProblem, rng: np.random.Generator) -> None:
+        self.problem = problem
+        self.rng = rng
+        energy = problem.world.energy
+        self.weight = energy.gravity * energy.chain.total_mass  # M g, N
+        self.offset = link_offset_bound(problem)
+        self.draws = 0
+
+    def height_cap(self, bound: float) -> float:
+        """The highest base z (m) of a state with E < E(ξ_s) + bound (J)."""
+        if not math.isfinite(bound):
+            return math.inf
+        return (self.problem.start_energy + bound) / self.weight + self.offset
+
+    def near_path(self, states: np.ndarray, n: int, bound: float, reach: float) -> np.ndarray:
+        """Up to n informed configurations near the high-energy part of a path (states (K, 7 + nj)
+        along it): the places where a slightly lower crossing is likeliest. Each is a path state
+        drawn with weight exp(−(u − rise) / (0.1 u)) and moved by a random step whose size is
+        log-uniform from 0.5 mm to 10 % of the object's `reach` (m) — rotations by that step over
+        the reach (rad)."""
+        p = self.problem
+        rise = p.world.energy.total(states) - p.start_energy
+        weights = np.exp(-(bound - rise) / max(0.1 * bound, 1e-12))
+        picks = self.rng.choice(len(states), size=2 * n, p=weights / weights.sum())
+        base = states[picks].copy()
+        step = np.exp(self.rng.uniform(math.log(5e-4), math.log(max(0.1 * reach, 1e-3)), 2 * n))
+        base[:, POSITION] += self.rng.normal(size=(2 * n, 3)) * step[:, None] / math.sqrt(3)
+        axes = self.rng.normal(size=(2 * n, 3))
+        axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+        turn = quat_from_axis_angle(axes, self.rng.normal(size=2 * n) * step / max(reach, 1e-3))
+        base[:, QUATERNION] = quat_multiply(turn, base[:, QUATERNION])
+        base[:, QUATERNION] /= np.linalg.norm(base[:, QUATERNION], axis=1, keepdims=True)
+        if base.shape[1] > 7:
+            base[:, JOINTS] += self.rng.normal(size=base[:, JOINTS].shape) * step[:, None] / max(reach, 1e-3)
+            base[:, JOINTS] = np.clip(base[:, JOINTS], p.joint_lower, p.joint_upper)
+        inside = np.all((base[:, POSITION] >= p.lower) & (base[:, POSITION] <= p.upper), axis=1)
+        base = base[inside]
+        self.draws += 2 * n
+        return base[(p.world.energy.total(base) - p.start_energy) < bound][:n]
+
+    def sample(self, n: int, bound: float) -> np.ndarray:
+        """Up to n configurations (n', 7 + nj) with E − E(ξ_s) < bound (J), uniform in the
+        informed part of the search bounds; fewer (maybe none) if that part is nearly empty."""
+        p = self.problem
+        lo, hi = p.lower.copy(), p.upper.copy()
+        hi[2] = min(hi[2], self.height_cap(bound))
+        if hi[2] <= lo[2]:
+            return np.empty((0, 7 + len(p.joint_lower)))
+        out, wanted = [], n
+        for _ in range(MAX_DRAWS_PER_SAMPLE):
+            m = max(2 * wanted, 64)
+            self.draws += m
+            configs = np.concatenate(
+                [self.rng.uniform(lo, hi, (m, 3)), random_quaternions(self.rng, m),
+                 self.rng.uniform(p.joint_lower, p.joint_upper, (m, len(p.joint_lower)))], axis=1,
+            )  # fmt: skip
+            rise = p.world.energy.total(configs) - p.start_energy
+            kept = configs[rise < bound]
+            out.append(kept[:wanted])
+            wanted -= len(out[-1])
+            if wanted <= 0:
+                break
+        return np.concatenate(out)
