@@ -39,14 +39,16 @@ from ..configuration import interpolate, interpolate_path, segment_count, segmen
 from .clock import Budget
 from .context import PlanningContext
 from .neighbours import Neighbourhoods, embed
-from .planner import Propose
-from .problem import goal_distance
+from .planner import Incumbent, Propose
+from .problem import goal_distance, goal_distances
 from .sampler import InformedSampler
 
+#: Samples per batch (measured on ring_peg and the ring-hook, 10 seeds: 500 beat 200, 1000, 2000).
 SAMPLES_PER_BATCH = 500
 REWIRE_FACTOR = 1.2
-#: Escapes better by less than this many zero-energy lifts (0.1 mm each) are not proposed.
-IMPROVEMENT = 0.1
+#: An escape is proposed when it beats the last one proposed by this fraction (the best one is
+#: proposed at the end in any case): each proposal is certified, which costs checks.
+PROPOSE_GAIN = 2e-3
 #: Share of a batch drawn near the best path's high-energy states once there is one.
 FOCUS_SHARE = 0.5
 
@@ -93,8 +95,7 @@ class _Graph:
             self.configs = np.concatenate([self.configs, new])
             self.rise = np.concatenate([self.rise, self.world.energy.total(new) - self.e_start])
             self.points = np.concatenate([self.points, embed(new)])
-            depth = [goal_distance(p.reach_lower, p.reach_upper, c) for c in new]
-            self.depth = np.concatenate([self.depth, depth])
+            self.depth = np.concatenate([self.depth, goal_distances(p.reach_lower, p.reach_upper, new)])
         return len(new)
 
     def edge(self, i: int, j: int, bound: float) -> float:
@@ -135,9 +136,10 @@ class _Search:
     start found so far, J) and parents only ever improve, so a batch only pushes the edges that
     its new samples open, and a vertex reached more cheaply is expanded again."""
 
-    def __init__(self, graph: _Graph, min_gain: float) -> None:
+    def __init__(self, graph: _Graph) -> None:
         self.graph = graph
-        self.min_gain = min_gain  # J: improvements smaller than this are not proposed
+        self.best: int | None = None  # the goal vertex of the best escape in the graph
+        self.proposed = math.inf  # the cost of the last escape proposed (J)
         self.g: dict[int, float] = {0: 0.0}
         self.parent: dict[int, int] = {}
         self.queue: list[tuple[float, float, int, int]] = []
@@ -171,6 +173,12 @@ class _Search:
             if y != v and key < u and key < g.get(y, math.inf):
                 heapq.heappush(self.queue, (key, graph.depth[y], v, y))
 
+    def propose(self, found) -> float:
+        """Propose the best escape in the graph; returns the bound to prune with (J)."""
+        cost = self.g[self.best]
+        self.proposed = cost
+        return min(cost, found(self.graph.path(self.parent, self.best)))
+
     def run(self, u: float, budget: Budget, found) -> float:
         """Pop edges in order of their bound until none can beat u; `found(path)` is called for
         every better escape and returns the bound kept (J). Returns the last bound."""
@@ -188,9 +196,10 @@ class _Search:
             if cost >= gx or cost >= u:
                 continue
             g[x], self.parent[x] = cost, v
-            if depth == 0.0:  # x is in the goal region
-                if cost < u - self.min_gain:
-                    u = min(cost, found(graph.path(self.parent, x)))
+            if depth == 0.0:  # x is in the goal region: the graph's best escape so far
+                self.best, u = x, cost
+                if cost < (1.0 - PROPOSE_GAIN) * self.proposed:
+                    u = self.propose(found)
                 continue
             self.expand(x, u)
         return u
@@ -199,29 +208,33 @@ class _Search:
 class MaxEnergyBITstar:
     """The planner (see the module docstring)."""
 
-    def solve(self, ctx: PlanningContext, budget: Budget, propose: Propose, bound: float) -> None:
+    def solve(self, ctx: PlanningContext, budget: Budget, propose: Propose, incumbent: Incumbent) -> None:
         rng = np.random.default_rng(ou.RNG().uniformInt(0, 2**31 - 2))  # seeded with the run
         sampler = InformedSampler(ctx.problem, rng)
         graph = _Graph(ctx)
-        search = _Search(graph, IMPROVEMENT * ctx.problem.energy_epsilon)
+        search = _Search(graph)
         dimension = 6 + ctx.problem.world.chain.dof_count
         k_rgg = REWIRE_FACTOR * math.e * (1.0 + 1.0 / dimension)
         reach = ctx.problem.world.object_radius()
-        best: list[np.ndarray] = []  # the densified states of the best path found
+        best: list[np.ndarray] = []  # the densified states of the kept escape path
+
+        def keep(kept: Incumbent) -> float:
+            if kept.path is not None:
+                path = kept.path
+                best[:] = [interpolate_path(path, segment_counts(path[:-1], path[1:], *graph.steps))]
+            return kept.bound
+
+        u = keep(incumbent)
 
         def found(path: np.ndarray) -> float:
-            best[:] = [interpolate_path(path, segment_counts(path[:-1], path[1:], *graph.steps))]
-            return propose(path)
+            return keep(propose(path))
 
-        u = bound
         while budget.remaining() > 0 and u > ctx.problem.energy_epsilon:
             before = len(graph.rise)
-            if not best:
-                graph.add(sampler.sample(SAMPLES_PER_BATCH, u))
-            else:
-                focus = int(FOCUS_SHARE * SAMPLES_PER_BATCH)
-                graph.add(sampler.sample(SAMPLES_PER_BATCH - focus, u))
-                graph.add(sampler.near_path(best[0], focus, u, reach))
+            focus = int(FOCUS_SHARE * SAMPLES_PER_BATCH) if best else 0
+            graph.add(sampler.sample(SAMPLES_PER_BATCH - focus, u))
+            if focus:
+                graph.add(sampler.near(best[0], focus, u, reach))
             alive = np.flatnonzero(graph.rise < u)
             if len(alive) < 2:
                 continue
@@ -229,3 +242,5 @@ class MaxEnergyBITstar:
             new = np.arange(before, len(graph.rise))
             search.neighbours(Neighbourhoods(graph.points[alive], alive), k, new, u)
             u = search.run(u, budget, found)
+        if search.best is not None and search.g[search.best] < search.proposed:
+            search.propose(found)

@@ -13,7 +13,7 @@ from ompl import geometric as og
 
 from .clock import Budget
 from .context import PlanningContext
-from .planner import Propose
+from .planner import Incumbent, Propose
 
 SAMPLES_PER_BATCH = 1000
 REWIRE_FACTOR = 1.2
@@ -26,7 +26,7 @@ PRUNING = False
 class OmplBITstar:
     """OMPL's BIT*; every solution it improves to is proposed as soon as BIT* has it."""
 
-    def solve(self, ctx: PlanningContext, budget: Budget, propose: Propose, bound: float = math.inf) -> None:
+    def solve(self, ctx: PlanningContext, budget: Budget, propose: Propose, incumbent: Incumbent) -> None:
         pdef = ctx.problem_definition(with_objective=True)
         planner = og.BITstar(ctx.space.si)
         planner.setSamplesPerBatch(SAMPLES_PER_BATCH)

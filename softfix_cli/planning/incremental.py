@@ -15,7 +15,7 @@ from ompl import geometric as og
 
 from .clock import Budget
 from .context import PlanningContext
-from .planner import Propose
+from .planner import Incumbent, Propose
 
 SHRINK = 1e-3
 # RRT's default step (0.2 × the space's extent, about 1 m + rad here) is too long for the narrow
@@ -28,11 +28,10 @@ RANGE_FRACTION = 0.05
 class IncrementalRRT:
     """Successive RRT searches in ever smaller sublevel sets."""
 
-    def solve(self, ctx: PlanningContext, budget: Budget, propose: Propose, bound: float = math.inf) -> None:
-        """Search from the bound kept so far (`bound`, J: the probe's, or +inf)."""
+    def solve(self, ctx: PlanningContext, budget: Budget, propose: Propose, incumbent: Incumbent) -> None:
         e_start = ctx.problem.start_energy
         epsilon = ctx.problem.energy_epsilon
-        u = bound
+        u = incumbent.bound
         while budget.remaining() > 0 and u > epsilon:
             si, goal = ctx.sublevel(e_start + u * (1.0 - SHRINK) if math.isfinite(u) else math.inf)
             pdef = ctx.problem_definition(si, goal)
@@ -44,4 +43,4 @@ class IncrementalRRT:
             path = ctx.solution_path(pdef)
             if path is None:
                 break
-            u = propose(path)
+            u = propose(path).bound

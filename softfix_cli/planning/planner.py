@@ -2,13 +2,15 @@
 
 A planner searches; the driver (`run.run_planner`) keeps score. Every escape path the planner
 finds goes to `propose(waypoints)`, which certifies it, polishes it (peak descent), keeps it if it
-is the best so far and returns the bound kept so far (J, +inf before any): the planner uses that
-to prune, and never writes results itself. The registry of planners is `softfix_cli.planners`.
+is the best so far and returns the escape kept so far (`Incumbent`): the planner uses its bound
+to prune and its path to sample near, and never writes results itself. The registry of planners
+is `softfix_cli.planners`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -16,12 +18,21 @@ import numpy as np
 from .clock import Budget
 from .context import PlanningContext
 
-#: waypoints (K, 7 + nj) of an escape path → the escape-energy bound kept so far (J).
-Propose = Callable[[np.ndarray], float]
+
+@dataclass(frozen=True)
+class Incumbent:
+    """The escape kept so far: its bound (J; +inf before any) and its waypoints (K, 7 + nj)."""
+
+    bound: float
+    path: np.ndarray | None
+
+
+#: waypoints (K, 7 + nj) of an escape path → the escape kept after it (certified, polished).
+Propose = Callable[[np.ndarray], Incumbent]
 
 
 class EscapePlanner(Protocol):
     """Searches escape paths for `ctx.problem` until `budget` ends, proposing each one it finds;
-    `bound` is the bound kept when the search starts (J; the trivial escapes', or +inf)."""
+    `incumbent` is the escape kept when the search starts (the trivial escapes', or none)."""
 
-    def solve(self, ctx: PlanningContext, budget: Budget, propose: Propose, bound: float) -> None: ...
+    def solve(self, ctx: PlanningContext, budget: Budget, propose: Propose, incumbent: Incumbent) -> None: ...

@@ -79,6 +79,13 @@ def goal_distance(reach_lower: np.ndarray, reach_upper: np.ndarray, config: np.n
     return max(float(np.min(inside)), 0.0)
 
 
+def goal_distances(reach_lower: np.ndarray, reach_upper: np.ndarray, configs: np.ndarray) -> np.ndarray:
+    """`goal_distance` of each of configs (N, 7 + nj), m."""
+    position = np.asarray(configs, dtype=float)[:, POSITION]
+    inside = np.minimum(position - reach_lower, reach_upper - position)
+    return np.maximum(np.min(inside, axis=1), 0.0)
+
+
 def in_goal(problem: EscapeProblem, config: np.ndarray) -> bool:
     """True when ξ is in the goal region (its base outside the reach box)."""
     return goal_distance(problem.reach_lower, problem.reach_upper, config) == 0.0

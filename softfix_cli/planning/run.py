@@ -13,6 +13,7 @@ from ompl import util as ou
 from ..planners import make_planner
 from .clock import Budget
 from .context import PlanningContext
+from .planner import Incumbent
 from .probe import trivial_escape
 from .problem import EscapeProblem, in_goal
 from .refine import PeakDescent, certify
@@ -35,21 +36,25 @@ class PathFound:
         self.ctx, self.result, self.budget, self.descent = ctx, result, budget, descent
         self.certified: dict[bytes, list | None] = {}  # edges certified so far
 
-    def __call__(self, waypoints: np.ndarray, from_planner: bool = True) -> float:
-        """Take an escape path; returns the bound kept so far (J)."""
+    def __call__(self, waypoints: np.ndarray, from_planner: bool = True) -> Incumbent:
+        """Take an escape path; returns the escape kept so far."""
         ctx, result, budget = self.ctx, self.result, self.budget
         bound, _ = ctx.evaluate(waypoints)  # the planner's own bound, before certification
         if from_planner:
             result.planner_energy = min(result.planner_energy, bound)
         if bound >= result.escape_energy:
-            return result.escape_energy
+            return self.incumbent()
         # Keep the path as found (certified) at once, so the trace shows when it was found;
         # then polish it and keep the result if it is better.
         kept = self._keep(waypoints)
         if kept and self.descent is not None and result.escape_energy > ctx.problem.energy_epsilon:
             deadline = budget.t0 + min(budget.seconds, budget.elapsed() + DESCENT_SHARE * budget.seconds)
             self._keep(self.descent.descend(result.path, deadline))
-        return result.escape_energy
+        return self.incumbent()
+
+    def incumbent(self) -> Incumbent:
+        """The escape kept so far."""
+        return Incumbent(self.result.escape_energy, self.result.path)
 
     def _keep(self, path: np.ndarray) -> bool:
         """Certify `path`, score it and keep it if it is the best so far."""
@@ -90,7 +95,7 @@ def run_planner(
         if path is not None:
             found(path, from_planner=False)
     if result.escape_energy > problem.energy_epsilon:
-        search.solve(ctx, budget, found, result.escape_energy)
+        search.solve(ctx, budget, found, found.incumbent())
     result.time_used = budget.elapsed()
     result.iterations = budget.iterations
     result.validity_checks = ctx.checks.count + (found.descent.checks if found.descent else 0)

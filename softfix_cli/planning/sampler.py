@@ -21,6 +21,11 @@ from ..configuration import JOINTS, POSITION, QUATERNION, quat_from_axis_angle, 
 from ..kinematics import link_com_positions
 from .problem import EscapeProblem
 
+#: Near-path samples favour path states within about this fraction of u of the peak.
+PEAK_TEMPERATURE = 0.1
+#: The largest near-path step, as a fraction of the object's reach (measured: 0.1 → 0.25 → 0.5
+#: took the ring-hook's median time to within 5 % from 2.0 to 1.9 to 1.8 s, 10 seeds).
+STEP_REACH = 0.5
 #: Draws per wanted sample before giving up on a (nearly) empty informed set.
 MAX_DRAWS_PER_SAMPLE = 50
 
@@ -65,18 +70,18 @@ class InformedSampler:
             return math.inf
         return (self.problem.start_energy + bound) / self.weight + self.offset
 
-    def near_path(self, states: np.ndarray, n: int, bound: float, reach: float) -> np.ndarray:
-        """Up to n informed configurations near the high-energy part of a path (states (K, 7 + nj)
-        along it): the places where a slightly lower crossing is likeliest. Each is a path state
-        drawn with weight exp(−(u − rise) / (0.1 u)) and moved by a random step whose size is
-        log-uniform from 0.5 mm to 10 % of the object's `reach` (m) — rotations by that step over
-        the reach (rad)."""
+    def near(self, states: np.ndarray, n: int, bound: float, reach: float) -> np.ndarray:
+        """Up to n informed configurations near the high-energy ones of `states` (K, 7 + nj), the
+        states along the best path: where a slightly lower crossing is likeliest. Each is one of
+        `states` drawn with weight exp(−(u − rise) / (0.1 u)) and moved by a random step whose
+        size is log-uniform from 0.5 mm to half the object's `reach` (m) — rotations by that step
+        over the reach (rad)."""
         p = self.problem
         rise = p.world.energy.total(states) - p.start_energy
-        weights = np.exp(-(bound - rise) / max(0.1 * bound, 1e-12))
+        weights = np.exp(-(bound - rise) / max(PEAK_TEMPERATURE * bound, 1e-12))
         picks = self.rng.choice(len(states), size=2 * n, p=weights / weights.sum())
         base = states[picks].copy()
-        step = np.exp(self.rng.uniform(math.log(5e-4), math.log(max(0.1 * reach, 1e-3)), 2 * n))
+        step = np.exp(self.rng.uniform(math.log(5e-4), math.log(max(STEP_REACH * reach, 1e-3)), 2 * n))
         base[:, POSITION] += self.rng.normal(size=(2 * n, 3)) * step[:, None] / math.sqrt(3)
         axes = self.rng.normal(size=(2 * n, 3))
         axes /= np.linalg.norm(axes, axis=1, keepdims=True)
