@@ -51,6 +51,14 @@ REWIRE_FACTOR = 1.2
 PROPOSE_GAIN = 2e-3
 #: Share of a batch drawn near the best path's high-energy states once there is one.
 FOCUS_SHARE = 0.5
+#: While no escape is known after `GROW_AFTER` batches, this share of a batch grows the searched
+#: region as RRT grows a tree: `GROW_STEP` × the space's extent from the nearest reached state
+#: towards a uniform target. (Measured: without it BIT* found nothing in 5 s on the starfish
+#: frames 15–16, where the baseline's RRT finds 0.09 J; from the first batch on it delayed the
+#: fish's first solution from 0.3 to 1.0 s.)
+GROW_SHARE = 0.5
+GROW_STEP = 0.05
+GROW_AFTER = 4
 
 
 @lru_cache(maxsize=256)
@@ -225,6 +233,7 @@ class MaxEnergyBITstar:
             return kept.bound
 
         u = keep(incumbent)
+        batches = 0
 
         def found(path: np.ndarray) -> float:
             return keep(propose(path))
@@ -232,9 +241,15 @@ class MaxEnergyBITstar:
         while budget.remaining() > 0 and u > ctx.problem.energy_epsilon:
             before = len(graph.rise)
             focus = int(FOCUS_SHARE * SAMPLES_PER_BATCH) if best else 0
-            graph.add(sampler.sample(SAMPLES_PER_BATCH - focus, u))
+            batches += 1
+            grow = 0 if best or batches <= GROW_AFTER else int(GROW_SHARE * SAMPLES_PER_BATCH)
+            graph.add(sampler.sample(SAMPLES_PER_BATCH - focus - grow, u))
             if focus:
                 graph.add(sampler.near(best[0], focus, u, reach))
+            if grow:
+                reached = np.fromiter(search.g, dtype=int)
+                step = GROW_STEP * ctx.space.si.getMaximumExtent()
+                graph.add(sampler.toward(graph.configs[reached], grow, u, step))
             alive = np.flatnonzero(graph.rise < u)
             if len(alive) < 2:
                 continue

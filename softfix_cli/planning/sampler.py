@@ -16,9 +16,19 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-from ..configuration import JOINTS, POSITION, QUATERNION, quat_from_axis_angle, quat_multiply
+from ..configuration import (
+    JOINTS,
+    POSITION,
+    QUATERNION,
+    distance,
+    interpolate,
+    quat_from_axis_angle,
+    quat_multiply,
+)
 from ..kinematics import link_com_positions
+from .neighbours import embed
 from .problem import EscapeProblem
 
 #: Near-path samples favour path states within about this fraction of u of the peak.
@@ -95,6 +105,22 @@ class InformedSampler:
         base = base[inside]
         self.draws += 2 * n
         return base[(p.world.energy.total(base) - p.start_energy) < bound][:n]
+
+    def toward(self, reached: np.ndarray, n: int, bound: float, step: float) -> np.ndarray:
+        """Up to n informed configurations that grow the searched region as RRT grows its tree:
+        for each of n uniform informed targets, the state `step` (OMPL's distance, m + rad) from
+        the nearest `reached` configuration towards it (or the target, if nearer). The nearest
+        reached state of a random target is most often one on the region's frontier, so these
+        samples push into narrow passages out of the start's basin, where uniform ones are rare."""
+        targets = self.sample(n, bound)
+        if not len(targets) or not len(reached):
+            return targets
+        _, nearest = cKDTree(embed(reached)).query(embed(targets), 1)
+        origins = reached[np.asarray(nearest).reshape(-1)]
+        gap = distance(origins, targets)
+        out = np.array([interpolate(a, b, np.array([min(1.0, step / d) if d > 0 else 1.0]))[0]
+                        for a, b, d in zip(origins, targets, gap)])  # fmt: skip
+        return out[(self.problem.world.energy.total(out) - self.problem.start_energy) < bound]
 
     def sample(self, n: int, bound: float) -> np.ndarray:
         """Up to n configurations (n', 7 + nj) with E − E(ξ_s) < bound (J), uniform in the
