@@ -18,8 +18,9 @@ from typing import Any
 class PlannerInfo:
     """A planner: its `name`, a one-line `summary`, the `module:attribute` of its class (an
     `EscapePlanner` made with no arguments), whether it is part of the paper's comparison, the
-    relative accuracy `softfix validate` asks of its mean estimate on a finite truth, and its plot
-    colour."""
+    relative accuracy `softfix validate` asks of its mean estimate on a finite truth, its plot
+    colour, and when peak descent polishes its paths: every new best one as it is found
+    (`descend_each`), or only the best at the end, in the budget's last 10 %."""
 
     name: str
     summary: str
@@ -27,6 +28,7 @@ class PlannerInfo:
     compared: bool
     validation_target: float
     colour: str
+    descend_each: bool = True
 
 
 REGISTRY: dict[str, PlannerInfo] = {
@@ -40,6 +42,10 @@ REGISTRY: dict[str, PlannerInfo] = {
             compared=True,
             validation_target=0.02,
             colour="tab:red",
+            # Its own samples near the kept path refine it; descending every one of the dozens of
+            # paths it proposes took the time that search needed (ring-hook: median time to
+            # within 5 % 3.5 s with descent on each path, 1.3 s without).
+            descend_each=False,
         ),
         PlannerInfo(
             "incremental",

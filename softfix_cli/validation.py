@@ -10,8 +10,8 @@ the planners on every case through the ordinary simulate → analyze pipeline an
 The cup cases rest on one fact: every chord of a sphere or capsule through its centre is at
 least its smallest width w. While the centre is above a wall's footprint, the vertical chord
 through it must clear the wall (or pass its opening), so the centre is at least w/2 above the
-wall's top (or a notch's sill); at rest it is w/2 above the floor. The ring case is derived in its
-config (`ring_peg.yaml`).
+wall's top (or a notch's sill); at rest it is w/2 above the floor. The ring and the slotted lid
+are derived in their configs (`ring_peg.yaml`, `box_slot.yaml`).
 """
 
 from __future__ import annotations
@@ -72,6 +72,13 @@ def ring_peg_sink(scene: Scene) -> float:
     return 1.0 / math.cos(math.pi / scene.object.params.get("segments", 16))
 
 
+def slot_truth(scene: Scene) -> float:
+    """m g (H + t): the box's lowest point must pass the lid's top face, and its centre is then at
+    least half its smallest edge above it — as high above the lid as it rested above the floor."""
+    lid = scene.obstacles[1].params
+    return _weight(scene) * (_wall(scene)["wall_height"] + lid["thickness"])
+
+
 def free_truth(scene: Scene) -> float:
     """0 J: the object slides off sideways at constant height."""
     return 0.0
@@ -98,6 +105,7 @@ CASES: tuple[ValidationCase, ...] = (
     ValidationCase("capsule_cup", cup_truth),
     ValidationCase("chain_plate", free_truth),
     ValidationCase("ring_peg", ring_peg_truth, ring_peg_sink),
+    ValidationCase("box_slot", slot_truth),
 )
 
 

@@ -271,10 +271,26 @@ def bowl(
     return robot_xml("bowl", [Link("bowl", 1.0, (1.0, 1.0, 1.0), shapes=tuple(shapes), rgba=OBSTACLE_RGBA)])
 
 
-def plate(width: float = 1.0, thickness: float = 0.02) -> str:
-    """A flat square plate `width` m wide; origin at the centre of its top face."""
-    shape = Shape("box", size=(width, width, thickness), xyz=(0.0, 0.0, -thickness / 2))
-    return robot_xml("plate", [Link("plate", 1.0, (1.0, 1.0, 1.0), shapes=(shape,), rgba=OBSTACLE_RGBA)])
+def plate(width: float = 1.0, thickness: float = 0.02, slot_length: float = 0.0,
+          slot_width: float = 0.0) -> str:  # fmt: skip
+    """A flat square plate `width` m wide and `thickness` m thick; origin at the centre of its top
+    face. With `slot_length` and `slot_width` > 0 it has a rectangular slot through its centre,
+    `slot_length` m along y and `slot_width` m along x (a slotted lid)."""
+    t = thickness
+    if slot_length <= 0 or slot_width <= 0:
+        shapes: tuple[Shape, ...] = (Shape("box", size=(width, width, t), xyz=(0.0, 0.0, -t / 2)),)
+    else:
+        if not (slot_length < width and slot_width < width):
+            raise ValueError("the slot must be smaller than the plate")
+        side = (width - slot_width) / 2  # the two strips along y, beside the slot
+        end = (width - slot_length) / 2  # the two pieces across the slot's ends
+        shapes = (
+            Shape("box", size=(side, width, t), xyz=(-(slot_width + side) / 2, 0.0, -t / 2)),
+            Shape("box", size=(side, width, t), xyz=((slot_width + side) / 2, 0.0, -t / 2)),
+            Shape("box", size=(slot_width, end, t), xyz=(0.0, -(slot_length + end) / 2, -t / 2)),
+            Shape("box", size=(slot_width, end, t), xyz=(0.0, (slot_length + end) / 2, -t / 2)),
+        )
+    return robot_xml("plate", [Link("plate", 1.0, (1.0, 1.0, 1.0), shapes=shapes, rgba=OBSTACLE_RGBA)])
 
 
 def _serial_chain(

@@ -19,6 +19,12 @@ class Budget:
         self.t0 = time.perf_counter()
         self.iterations = 0
 
+    def part(self, fraction: float) -> Budget:
+        """A budget that started with this one and ends after `fraction` of it."""
+        part = Budget(self.seconds * fraction)
+        part.t0 = self.t0
+        return part
+
     def tick(self) -> None:
         """Count one iteration of a planner that is not OMPL's (softfix's BIT*: one edge popped)."""
         self.iterations += 1

@@ -7,10 +7,12 @@ uses (`refine`), then kept.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from ompl import util as ou
 
-from ..planners import make_planner
+from ..planners import REGISTRY, make_planner
 from .clock import Budget
 from .context import PlanningContext
 from .planner import Incumbent
@@ -21,8 +23,10 @@ from .result import RunResult
 
 ou.setLogLevel(ou.LOG_NONE)
 
-#: Largest share of a run's budget one peak descent may take.
+#: Largest share of a run's budget one peak descent may take, and all of them together (the
+#: planner needs the rest).
 DESCENT_SHARE = 0.1
+DESCENT_TOTAL_SHARE = 0.25
 
 
 class PathFound:
@@ -35,6 +39,7 @@ class PathFound:
     ) -> None:
         self.ctx, self.result, self.budget, self.descent = ctx, result, budget, descent
         self.certified: dict[bytes, list | None] = {}  # edges certified so far
+        self.descending = 0.0  # s spent in peak descent
 
     def __call__(self, waypoints: np.ndarray, from_planner: bool = True) -> Incumbent:
         """Take an escape path; returns the escape kept so far."""
@@ -46,11 +51,20 @@ class PathFound:
             return self.incumbent()
         # Keep the path as found (certified) at once, so the trace shows when it was found;
         # then polish it and keep the result if it is better.
-        kept = self._keep(waypoints)
-        if kept and self.descent is not None and result.escape_energy > ctx.problem.energy_epsilon:
-            deadline = budget.t0 + min(budget.seconds, budget.elapsed() + DESCENT_SHARE * budget.seconds)
-            self._keep(self.descent.descend(result.path, deadline))
+        if self._keep(waypoints) and self.descent is not None:
+            allowance = min(DESCENT_SHARE, DESCENT_TOTAL_SHARE - self.descending / budget.seconds)
+            end = min(budget.t0 + budget.seconds, time.perf_counter() + allowance * budget.seconds)
+            self.polish(self.descent, end)
         return self.incumbent()
+
+    def polish(self, descent: PeakDescent, deadline: float) -> None:
+        """Peak descent on the kept path until `deadline` (a `time.perf_counter()` value); the
+        polished path is kept if it is better."""
+        if self.result.escape_energy <= self.ctx.problem.energy_epsilon or deadline <= time.perf_counter():
+            return
+        t0 = time.perf_counter()
+        self._keep(descent.descend(self.result.path, deadline))
+        self.descending += time.perf_counter() - t0
 
     def incumbent(self) -> Incumbent:
         """The escape kept so far."""
@@ -79,26 +93,32 @@ def run_planner(
     OMPL's generator is reseeded with `seed` (≥ 1) first, so a run is reproducible when it is
     stopped by the same number of iterations. With `probe`, the trivial escapes are tried first
     and their bound starts the trace; a bound of ≈ 0 is exact and ends the run there. With
-    `descent`, every new best path is polished by peak descent (seeded with `seed` too).
+    `descent`, paths are polished by peak descent (seeded with `seed` too): every new best one as
+    it is found, or — for planners that refine their own paths (`PlannerInfo.descend_each`
+    False) — the best one in the budget's last `DESCENT_SHARE`.
     """
-    search = make_planner(planner)
+    search, each = make_planner(planner), REGISTRY[planner].descend_each
     budget = Budget(time_limit)
     if in_goal(problem, problem.start):
         return already_escaped(problem, planner, seed, budget)
     ou.RNG.setSeed(max(int(seed), 1))
     ctx = PlanningContext.build(problem)
     result = RunResult(planner=planner, seed=seed, start_energy=problem.start_energy)
-    found = PathFound(ctx, result, budget, PeakDescent(ctx, seed) if descent else None)
+    descender = PeakDescent(ctx, seed) if descent else None
+    found = PathFound(ctx, result, budget, descender if each else None)
     if probe:
         bound, path = trivial_escape(ctx)
         result.probe_energy = bound
         if path is not None:
             found(path, from_planner=False)
+    searching = budget if each or descender is None else budget.part(1.0 - DESCENT_SHARE)
     if result.escape_energy > problem.energy_epsilon:
-        search.solve(ctx, budget, found, found.incumbent())
+        search.solve(ctx, budget=searching, propose=found, incumbent=found.incumbent())
+    if not each and descender is not None and result.path is not None:
+        found.polish(descender, budget.t0 + budget.seconds)
     result.time_used = budget.elapsed()
-    result.iterations = budget.iterations
-    result.validity_checks = ctx.checks.count + (found.descent.checks if found.descent else 0)
+    result.iterations = searching.iterations
+    result.validity_checks = ctx.checks.count + (descender.checks if descender else 0)
     return result
 
 
