@@ -18,12 +18,15 @@ class Budget:
         self.seconds = float(seconds)
         self.t0 = time.perf_counter()
         self.iterations = 0
+        self._reserve, self._reserving = 0.0, lambda: False
 
-    def part(self, fraction: float) -> Budget:
-        """A budget that started with this one and ends after `fraction` of it."""
-        part = Budget(self.seconds * fraction)
-        part.t0 = self.t0
-        return part
+    def reserve(self, seconds: float, when: Callable[[], bool]) -> None:
+        """End `seconds` early once `when()` holds (to leave time to polish what was found)."""
+        self._reserve, self._reserving = float(seconds), when
+
+    def end(self) -> float:
+        """The deadline, a `time.perf_counter()` value."""
+        return self.t0 + self.seconds - (self._reserve if self._reserving() else 0.0)
 
     def tick(self) -> None:
         """Count one iteration of a planner that is not OMPL's (softfix's BIT*: one edge popped)."""
@@ -33,14 +36,14 @@ class Budget:
         return time.perf_counter() - self.t0
 
     def remaining(self) -> float:
-        return self.seconds - self.elapsed()
+        return self.end() - time.perf_counter()
 
     def condition(self, stop_when: Callable[[], bool] | None = None) -> ob.PlannerTerminationCondition:
         """An OMPL termination condition: true at the deadline, or as soon as `stop_when()` is."""
-        clock, deadline = time.perf_counter, self.t0 + self.seconds
+        clock, end = time.perf_counter, self.end
 
         def done() -> bool:
             self.iterations += 1
-            return clock() >= deadline or (stop_when is not None and stop_when())
+            return clock() >= end() or (stop_when is not None and stop_when())
 
         return ob.PlannerTerminationCondition(done)

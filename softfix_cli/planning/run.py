@@ -111,13 +111,15 @@ def run_planner(
         result.probe_energy = bound
         if path is not None:
             found(path, from_planner=False)
-    searching = budget if each or descender is None else budget.part(1.0 - DESCENT_SHARE)
+    final = not each and descender is not None
+    if final:  # the last share of the budget polishes the best path, if there is one by then
+        budget.reserve(DESCENT_SHARE * budget.seconds, when=lambda: result.path is not None)
     if result.escape_energy > problem.energy_epsilon:
-        search.solve(ctx, budget=searching, propose=found, incumbent=found.incumbent())
-    if not each and descender is not None and result.path is not None:
+        search.solve(ctx, budget, found, found.incumbent())
+    if final and result.path is not None:
         found.polish(descender, budget.t0 + budget.seconds)
     result.time_used = budget.elapsed()
-    result.iterations = searching.iterations
+    result.iterations = budget.iterations
     result.validity_checks = ctx.checks.count + (descender.checks if descender else 0)
     return result
 
