@@ -214,7 +214,11 @@ class _Search:
 
 
 class MaxEnergyBITstar:
-    """The planner (see the module docstring)."""
+    """The planner (see the module docstring). `max_samples` stops it after that many samples
+    (for tests that must not depend on the machine's speed); by default only the budget does."""
+
+    def __init__(self, max_samples: int | None = None) -> None:
+        self.max_samples = max_samples
 
     def solve(self, ctx: PlanningContext, budget: Budget, propose: Propose, incumbent: Incumbent) -> None:
         rng = np.random.default_rng(ou.RNG().uniformInt(0, 2**31 - 2))  # seeded with the run
@@ -240,6 +244,8 @@ class MaxEnergyBITstar:
 
         while budget.remaining() > 0 and u > ctx.problem.energy_epsilon:
             before = len(graph.rise)
+            if self.max_samples is not None and before >= self.max_samples:
+                break
             focus = int(FOCUS_SHARE * SAMPLES_PER_BATCH) if best else 0
             batches += 1
             grow = 0 if best or batches <= GROW_AFTER else int(GROW_SHARE * SAMPLES_PER_BATCH)

@@ -1,0 +1,159 @@
+"""softfix's BIT* on closed-form scenes, bounded by samples (not by time) and seeded; and its parts:
+the informed sampler, the SE(3) embedding, OMPL's segment counts and the edge check order."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from ompl import util as ou
+
+from softfix_cli.config import load_scene
+from softfix_cli.configuration import (
+    make_configuration,
+    quat_multiply,
+    rotation_angle,
+    segment_count,
+    segment_counts,
+)
+from softfix_cli.planning import build_problem
+from softfix_cli.planning.bitstar import MaxEnergyBITstar, check_order
+from softfix_cli.planning.clock import Budget
+from softfix_cli.planning.context import PlanningContext
+from softfix_cli.planning.neighbours import embed
+from softfix_cli.planning.planner import Incumbent
+from softfix_cli.planning.probe import trivial_escape
+from softfix_cli.planning.sampler import InformedSampler, random_quaternions
+from softfix_cli.validation import CASES
+from softfix_cli.world import World
+from tests.conftest import ROOT
+
+G = 9.81
+
+
+def solve(scene_name: str, samples: int, seed: int, probe: bool) -> tuple[float, list, PlanningContext]:
+    """BIT* alone on a validation scene for `samples` samples; (best bound, proposed paths, ctx)."""
+    case = next(c for c in CASES if c.name == scene_name)
+    scene = load_scene(case.config)
+    world = World(scene, tolerance=scene.analyze.collision_tolerance)
+    problem = build_problem(world, world.start_configuration())
+    ou.RNG.setSeed(seed)
+    ctx = PlanningContext.build(problem)
+    kept = Incumbent(math.inf, None)
+    if probe:
+        bound, path = trivial_escape(ctx)
+        kept = Incumbent(bound, path)
+    proposed = []
+
+    def propose(path: np.ndarray) -> Incumbent:
+        nonlocal kept
+        bound, _ = ctx.evaluate(path)
+        proposed.append((bound, path))
+        if bound < kept.bound:
+            kept = Incumbent(bound, path)
+        return kept
+
+    MaxEnergyBITstar(max_samples=samples).solve(ctx, Budget(600.0), propose, kept)
+    return kept.bound, proposed, ctx
+
+
+def test_sphere_in_a_cup_without_probe_reaches_m_g_h() -> None:
+    bound, proposed, ctx = solve("sphere_cup", samples=6000, seed=3, probe=False)
+    truth = 0.2 * G * 0.15
+    assert truth - 0.2 * G * 0.001 - 1e-9 <= bound <= 1.02 * truth
+    # Every proposal is an escape: it starts at the start, ends out of the obstacles' reach,
+    # and each is better than the one before.
+    bounds = [b for b, _ in proposed]
+    assert bounds == sorted(bounds, reverse=True) and len(set(bounds)) == len(bounds)
+    for _, path in proposed:
+        assert (path[0] == ctx.problem.start).all()
+        assert np.any(np.abs(path[-1][:3] - 0.5 * (ctx.problem.reach_lower + ctx.problem.reach_upper))
+                      > 0.5 * (ctx.problem.reach_upper - ctx.problem.reach_lower))  # fmt: skip
+        for a, b in zip(path, path[1:]):
+            assert ctx.space.si.checkMotion(ctx.space.state(a), ctx.space.state(b))
+
+
+def test_ring_on_a_peg_within_two_percent_and_reproducible() -> None:
+    # The ring must slide along the peg with its plane upright and be lifted over the knob.
+    case = next(c for c in CASES if c.name == "ring_peg")
+    scene = load_scene(case.config)
+    truth = case.truth(scene)
+    floor = truth - scene.object.params["mass"] * G * scene.analyze.collision_tolerance * case.sink(scene)
+    first, _, _ = solve("ring_peg", samples=8000, seed=5, probe=True)
+    again, _, _ = solve("ring_peg", samples=8000, seed=5, probe=True)
+    assert first == again  # seeded, and bounded by samples: the same search
+    assert floor - 1e-6 <= first <= 1.02 * truth
+
+
+def test_caged_sphere_finds_nothing() -> None:
+    bound, proposed, _ = solve("sphere_box", samples=3000, seed=1, probe=True)
+    assert bound == math.inf and proposed == []
+
+
+def test_informed_samples_stay_below_the_bound_and_the_height_cap() -> None:
+    # Rigid: E = m g z, so the cap is exactly (E(ξ_s) + u) / (m g).
+    scene = load_scene(ROOT / "scenes" / "validation" / "sphere_cup.yaml")
+    world = World(scene)
+    problem = build_problem(world, world.start_configuration())
+    sampler = InformedSampler(problem, np.random.default_rng(0))
+    u = 0.05
+    assert sampler.height_cap(u) == pytest.approx((problem.start_energy + u) / (0.2 * G))
+    samples = sampler.sample(2000, u)
+    rise = world.energy.total(samples) - problem.start_energy
+    assert len(samples) == 2000 and np.all(rise < u)
+    assert np.all(samples[:, 2] <= sampler.height_cap(u)) and np.all(samples[:, :3] >= problem.lower)
+    # Articulated (the fish): every state of energy below E(ξ_s) + u has its base below the cap
+    # (checked on uniformly random states, not the sampler's own).
+    fish = World(load_scene(ROOT / "configs" / "fish_bowl.yaml"))
+    problem = build_problem(fish, fish.start_configuration())
+    sampler = InformedSampler(problem, np.random.default_rng(1))
+    rng = np.random.default_rng(2)
+    n = 20000
+    joints = rng.uniform(problem.joint_lower, problem.joint_upper, (n, 11))
+    configs = np.concatenate([rng.uniform(problem.lower, problem.upper, (n, 3)), random_quaternions(rng, n),
+                              joints], axis=1)  # fmt: skip
+    rise = fish.energy.total(configs) - problem.start_energy
+    for u in (0.05, 0.2, 0.5):
+        below = configs[rise < u]
+        assert len(below) > 100 and np.all(below[:, 2] < sampler.height_cap(u))
+    fish.close()
+    world.close()
+
+
+def test_embedding_is_near_ompls_rotation_distance_and_has_no_double_cover() -> None:
+    rng = np.random.default_rng(4)
+    q = random_quaternions(rng, 500)
+    base = np.concatenate([np.zeros((500, 3)), q], axis=1)
+    assert np.allclose(embed(base), embed(np.concatenate([np.zeros((500, 3)), -q], axis=1)))
+    axes = rng.normal(size=(500, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    angle = 0.01  # rad of rotation: OMPL's SO(3) distance is half of it
+    turn = np.concatenate([axes * math.sin(angle / 2), np.full((500, 1), math.cos(angle / 2))], axis=1)
+    turned = base.copy()
+    turned[:, 3:7] = quat_multiply(turn, q)
+    embedded = np.linalg.norm(embed(turned) - embed(base), axis=1)
+    ompl = rotation_angle(base[:, 3:7], turned[:, 3:7])
+    assert ompl == pytest.approx(np.full(500, angle / 2), abs=1e-9)
+    assert np.all((embedded > 0.8 * ompl) & (embedded < 1.2 * ompl))
+
+
+def test_segment_counts_are_ompls(sphere_in_cup) -> None:
+    world = World(load_scene(ROOT / "configs" / "fish_bowl.yaml"))
+    problem = build_problem(world, world.start_configuration())
+    ctx = PlanningContext.build(problem)
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        a, b = (make_configuration(rng.uniform(problem.lower, problem.upper), rng.normal(size=4),
+                                   rng.uniform(-0.5, 0.5, 11)) for _ in range(2))  # fmt: skip
+        ompl = ctx.space.ompl_segment_count(a, b)
+        assert segment_count(a, b, *ctx.space.steps) == ompl == int(segment_counts(a, b, *ctx.space.steps))
+    world.close()
+
+
+@pytest.mark.parametrize("n", [2, 3, 7, 16, 33])
+def test_check_order_visits_every_interior_state_once(n) -> None:
+    fractions = check_order(n)
+    assert sorted(np.round(fractions * n).astype(int).tolist()) == list(range(1, n))
+    if n > 2:
+        assert round(fractions[0] * n) == n // 2  # the middle first
