@@ -308,29 +308,35 @@ def validate(
     runs: int = typer.Option(3, "--runs", min=1, help="Seeded runs per scene and planner."),
     jobs: int = typer.Option(None, "--jobs", min=1, help="Worker processes [default: all cores]."),
     out: Path = typer.Option(Path("runs/validation"), "--out", help="Where to write the runs and tables."),
+    descent: str = typer.Option(
+        "both", "--descent", help="Peak descent: on (the full pipeline), off (the planner alone) or both."
+    ),
 ) -> None:
     """Run the planners on scenes with closed-form escape energies (J) and score them.
 
     Prints and writes OUT/validation.{csv,parquet,md}: truth, estimate, relative error, time to
-    first solution and to within 5 % and 1 % of the truth (s).
+    first solution and to within 5 % and 1 % of the truth (s), with peak descent on and off.
     """
     from .validation import validate as run_validation
 
     planners = _planners(planner)
     if not time_limit > 0:
         _fail(f"--time-limit {time_limit}: must be > 0 s")
+    descents = {"both": (True, False), "on": (True,), "off": (False,)}.get(descent)
+    if descents is None:
+        _fail(f"--descent {descent}: choose from on, off, both")
 
     def announce(k: int, n: int, name: str) -> None:
-        typer.echo(
-            f"[{k + 1}/{n}] {name}: {len(planners)} planner(s) × {runs} run(s) × {time_limit:g} s", err=True
-        )
+        typer.echo(f"[{k + 1}/{n}] {name}: {len(planners)} planner(s) × {len(descents)} descent setting(s) "
+                   f"× {runs} run(s) × {time_limit:g} s", err=True)  # fmt: skip
 
-    table = run_validation(planners, time_limit, runs, out, jobs=jobs, on_case=announce)
+    table = run_validation(planners, time_limit, runs, out, jobs=jobs, on_case=announce, descents=descents)
     typer.echo((out / "validation.md").read_text())
     typer.echo(f"wrote {out / 'validation.csv'}")
     if not table["ok"].all():
         bad = table[~table["ok"]]
-        _fail("validation failed for " + ", ".join(f"{r.scene}/{r.planner}" for r in bad.itertuples()))
+        failed = (f"{r.scene}/{r.planner}{'' if r.descent else ' (no descent)'}" for r in bad.itertuples())
+        _fail("validation failed for " + ", ".join(failed))
 
 
 def _planners(planner: str) -> tuple[str, ...]:

@@ -116,9 +116,10 @@ def time_within(trace: pd.DataFrame, target: float) -> float:
 
 
 def score(case: ValidationCase, scene: Scene, escape: pd.DataFrame, convergence: pd.DataFrame,
-          tolerance: float) -> pd.DataFrame:  # fmt: skip
+          tolerance: float, descent: bool = True) -> pd.DataFrame:  # fmt: skip
     """One row per planner: truth, estimate mean/std, relative error, times to 5 % and 1 %, and
-    `ok`: within the planner's target (`TARGETS`) and never below the floor."""
+    `ok`: within the planner's target (`TARGETS`) and never below the floor. `descent` says
+    whether peak descent was on (it labels the rows)."""
     truth = case.truth(scene)
     weight = _weight(scene)
     floor = truth - weight * tolerance * case.sink(scene) if math.isfinite(truth) else math.inf
@@ -138,6 +139,7 @@ def score(case: ValidationCase, scene: Scene, escape: pd.DataFrame, convergence:
         rows.append({
             "scene": case.name,
             "planner": planner,
+            "descent": descent,
             "truth": truth,
             "estimate_mean": mean,
             "estimate_std": float(finite.std(ddof=0)) if len(finite) else math.nan,
@@ -175,8 +177,10 @@ def validate(
     cases: tuple[ValidationCase, ...] = CASES,
     seed: int = 0,
     on_case: Callable[[int, int, str], None] | None = None,
+    descents: tuple[bool, ...] = (True, False),
 ) -> pd.DataFrame:
-    """Run every validation case and write `validation.csv`, `.parquet` and `.md` to `out`.
+    """Run every validation case, with peak descent on and/or off (`descents`), and write
+    `validation.csv`, `.parquet` and `.md` to `out`.
 
     `on_case(k, n, name)` is called before case k of n starts (for progress messages).
     """
@@ -185,11 +189,13 @@ def validate(
         if on_case:
             on_case(k, len(cases), case.name)
         scene = load_scene(case.config)
-        run = simulate_scene(scene, out / case.name)
-        escape = analyze_run(run, jobs=jobs, planners=planners, runs=runs, time_limit=time_limit, seed=seed)
-        convergence, meta = read_table(run.convergence, "")
-        tolerance = meta["settings"]["collision_tolerance"]
-        tables.append(score(case, scene, escape, convergence, tolerance))
+        for descent in descents:
+            run = simulate_scene(scene, out / (case.name if descent else f"{case.name}-no-descent"))
+            escape = analyze_run(run, jobs=jobs, planners=planners, runs=runs, time_limit=time_limit,
+                                 seed=seed, descent=descent)  # fmt: skip
+            convergence, meta = read_table(run.convergence, "")
+            tolerance = meta["settings"]["collision_tolerance"]
+            tables.append(score(case, scene, escape, convergence, tolerance, descent))
     table = pd.concat(tables, ignore_index=True)
     write_table(table, out / "validation.parquet", {"time_limit": time_limit, "runs": runs})
     atomic_write_bytes(out / "validation.csv", table.to_csv(index=False).encode())
@@ -208,9 +214,9 @@ def _fmt(value: float, digits: int = 4) -> str:
 def markdown(table: pd.DataFrame, time_limit: float, runs: int) -> str:
     """The validation table as Markdown (energies in J, times in s, medians over runs)."""
     head = (
-        "| scene | planner | truth [J] | estimate [J] (mean ± std) | rel. error | found | "
+        "| scene | planner | descent | truth [J] | estimate [J] (mean ± std) | rel. error | found | "
         "first solution [s] | within 5 % [s] | within 1 % [s] | ok | planner alone [J] |\n"
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|:---:|---:|\n"
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|:---:|---:|\n"
     )
     lines = []
     for r in table.itertuples():
@@ -221,13 +227,15 @@ def markdown(table: pd.DataFrame, time_limit: float, runs: int) -> str:
         )
         rel = "–" if math.isnan(r.relative_error) else f"{100 * r.relative_error:+.2f} %"
         lines.append(
-            f"| {r.scene} | {r.planner} | {_fmt(r.truth)} | {estimate} | {rel} | {r.found}/{r.runs} | "
+            f"| {r.scene} | {r.planner} | {'on' if r.descent else 'off'} | {_fmt(r.truth)} | {estimate} | "
+            f"{rel} | {r.found}/{r.runs} | "
             f"{_fmt(r.time_to_first_solution, 3)} | {_fmt(r.time_to_5pct, 3)} | {_fmt(r.time_to_1pct, 3)} | "
             f"{'yes' if r.ok else 'NO'} | {_fmt(r.planner_only_median)} |"
         )
     note = (
-        f"\n{runs} runs of {time_limit:g} s per scene and planner; times are medians over runs. "
-        "'planner alone' is the median best bound of the planner's own paths before peak descent "
-        "(∞: the planner never beat the probe's polished path).\n"
+        f"\n{runs} runs of {time_limit:g} s per scene, planner and descent setting (on: the full "
+        "pipeline as `softfix analyze` runs it; off: `--no-descent`, the planner alone after the "
+        "trivial-escape probe); times are medians over runs. 'planner alone' is the median best "
+        "bound of the planner's own paths (∞: the planner never beat the probe's path).\n"
     )
     return head + "\n".join(lines) + "\n" + note

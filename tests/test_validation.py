@@ -20,13 +20,14 @@ def test_truths_follow_from_the_scene_parameters() -> None:
     assert truths["capsule_cup"] == pytest.approx(0.2 * G * 0.15)
     assert truths["chain_plate"] == 0.0
     assert truths["ring_peg"] == pytest.approx(0.102 * G * 0.13 / math.cos(math.pi / 16))
+    assert truths["box_slot"] == pytest.approx(0.2 * G * 0.17)
 
 
 def test_validate_scores_the_quick_cases(tmp_path) -> None:
     quick = tuple(c for c in CASES if c.name in ("sphere_cup", "sphere_box", "chain_plate"))
-    table = validate(("bitstar", "incremental"), time_limit=4.0, runs=1, out=tmp_path, jobs=2, cases=quick)
-    assert len(table) == 6
-    by = {(r.scene, r.planner): r for r in table.itertuples()}
+    table = validate(("bitstar", "incremental"), time_limit=3.0, runs=1, out=tmp_path, jobs=2, cases=quick)
+    assert len(table) == 12 and set(table["descent"]) == {True, False}
+    by = {(r.scene, r.planner): r for r in table.itertuples() if r.descent}
     for planner in ("bitstar", "incremental"):
         cup = by[("sphere_cup", planner)]
         # The accuracy claims come from full `softfix validate` runs; this checks the scoring.
@@ -35,5 +36,6 @@ def test_validate_scores_the_quick_cases(tmp_path) -> None:
         assert by[("sphere_box", planner)].estimate_mean == math.inf and by[("sphere_box", planner)].ok
         assert by[("chain_plate", planner)].estimate_mean == 0.0 and by[("chain_plate", planner)].ok
     text = (tmp_path / "validation.md").read_text()
-    assert "| sphere_cup | bitstar | 0.2943 |" in text
+    assert "| sphere_cup | bitstar | on | 0.2943 |" in text
+    assert "| sphere_cup | bitstar | off | 0.2943 |" in text
     assert (tmp_path / "validation.csv").is_file() and (tmp_path / "validation.parquet").is_file()
