@@ -1,17 +1,21 @@
-"""softfix benchmarks (not tests): raw rates, convergence against truths, and parallel scaling.
+"""softfix benchmarks (not tests): rates, convergence with and without peak descent, the starfish's
+rise, scaling with degrees of freedom, and parallel scaling.
 
-Three parts, written to benchmarks/RESULTS.md and benchmarks/results.json by `make bench`:
+Written to benchmarks/RESULTS.md and benchmarks/results.json by `make bench`:
 
 1. Rates, per scene on one core: validity checks and energy evaluations per second on random
    configurations in the search bounds, and each planner's iterations and states checked per
-   second in one run from the scene's start with the probe and peak descent off (raw planner).
-2. Convergence, per scene and planner: time to first solution and to within 5 % and 1 % of the
-   truth (analytic scenes) or of a reference (dynamic scenes: the lowest bound of a long
-   incremental run and of all benchmark runs), median over `SEEDS` seeds, with the full pipeline
-   (probe, planner, peak descent) as `softfix analyze` runs it. Also the medians of the planner's
-   own bound (before descent), which shows what the planner alone achieves.
-3. Scaling: the same ring-hook analysis with `--jobs 1` and `--jobs 2`, as tasks per minute and
-   their ratio, and each worker's peak memory.
+   second in one run from the scene's start with the probe and peak descent off.
+2. Convergence, per scene, planner and descent setting: time to first solution and to within 5 %
+   and 1 % of the truth (analytic scenes) or of a reference (dynamic scenes: the lowest bound of
+   two long runs, one per planner, and of all benchmark runs), median over `SEEDS` seeds. "Off"
+   is `--no-descent`: the planner alone (after the trivial-escape probe); "on" the full pipeline.
+   OMPL's BIT* (`bitstar-ompl`) is measured alone on the dynamic scenes and ring_peg.
+3. The starfish in the closing gripper: per frame of the rise and of the closed roof, how many runs
+   of each planner found a path and their median bound (planner alone).
+4. Degrees of freedom: chains of 2, 4, 8 and 12 links (the same 0.24 m, 0.1 kg) resting in the
+   fish's bowl, time to within 5 % of the reference per planner (planner alone).
+5. Parallel scaling: the same ring-hook analysis with `--jobs 1` and `--jobs 2`.
 
 Budgets can be changed with BENCH_SECONDS (convergence runs, default 10 s).
 """
@@ -31,8 +35,8 @@ import numpy as np
 from joblib import Parallel, delayed
 
 from softfix_cli.analyze import analyze_run, task_seed
-from softfix_cli.config import load_scene
-from softfix_cli.frames import frame_configurations
+from softfix_cli.config import Scene, load_scene, scene_from_dict
+from softfix_cli.frames import frame_configurations, frame_obstacles
 from softfix_cli.planning import build_problem, run_planner
 from softfix_cli.rundir import read_frames
 from softfix_cli.simulate import simulate_scene
@@ -40,45 +44,58 @@ from softfix_cli.validation import CASES
 from softfix_cli.world import process_world
 
 ROOT = Path(__file__).resolve().parent.parent
-OUT = ROOT / "benchmarks"
+OUT = Path(os.environ.get("BENCH_OUT", ROOT / "benchmarks"))
 SAMPLES = 20000
 RATE_SECONDS = 5.0
 CONVERGE_SECONDS = float(os.environ.get("BENCH_SECONDS", "10"))
-REFERENCE_SECONDS = 60.0
-SEEDS = 5
+REFERENCE_SECONDS = float(os.environ.get("BENCH_REFERENCE_SECONDS", "60"))
+#: The chains' references: their spaces are small and their runs converge fast.
+CHAIN_REFERENCE_SECONDS = REFERENCE_SECONDS / 2
+SEEDS = int(os.environ.get("BENCH_SEEDS", "5"))
 PLANNERS = ("bitstar", "incremental")
 TRUTHS = {case.name: case for case in CASES}
-
-#: (label, config, frame): dynamic scenes are simulated and analysed at the given frame.
-SCENES = [
-    ("ring_hook", ROOT / "configs" / "ring_hook.yaml", "last"),
-    ("fish_bowl", ROOT / "configs" / "fish_bowl.yaml", "last"),
-    ("starfish_gripper", ROOT / "configs" / "starfish_gripper.yaml", "last"),
-    ("sphere_cup", ROOT / "scenes" / "validation" / "sphere_cup.yaml", 0),
-    ("capsule_cup", ROOT / "scenes" / "validation" / "capsule_cup.yaml", 0),
-    ("ring_peg", ROOT / "scenes" / "validation" / "ring_peg.yaml", 0),
-    # Meshes decomposed by V-HACD (convex hulls): much harder for the collision checker.
-    ("ring_hook_mesh", ROOT / "configs" / "ring_hook_mesh.yaml", "last"),
-    ("sphere_cup_mesh", ROOT / "configs" / "sphere_cup_mesh.yaml", 0),
-]
-CONVERGENCE_SCENES = (
-    "sphere_cup", "capsule_cup", "ring_peg", "sphere_cup_mesh", "ring_hook", "ring_hook_mesh", "fish_bowl"
-)
 #: Closed-form truths of scenes outside the validation suite (J): the mesh cup's m g H.
 MESH_TRUTHS = {"sphere_cup_mesh": 0.2 * 9.81 * 0.15}
 
+#: (label, config, frame): dynamic scenes are simulated and analysed at the given frame.
+SCENES = [
+    ("ring_peg", ROOT / "scenes" / "validation" / "ring_peg.yaml", 0),
+    ("box_slot", ROOT / "scenes" / "validation" / "box_slot.yaml", 0),
+    ("sphere_cup", ROOT / "scenes" / "validation" / "sphere_cup.yaml", 0),
+    ("sphere_cup_mesh", ROOT / "configs" / "sphere_cup_mesh.yaml", 0),
+    ("ring_hook", ROOT / "configs" / "ring_hook.yaml", "last"),
+    # Meshes decomposed by V-HACD (convex hulls): harder for the collision checker.
+    ("ring_hook_mesh", ROOT / "configs" / "ring_hook_mesh.yaml", "last"),
+    ("fish_bowl", ROOT / "configs" / "fish_bowl.yaml", "last"),
+    ("starfish_gripper", ROOT / "configs" / "starfish_gripper.yaml", 13),
+]
+#: Scenes measured with both planners, peak descent on and off.
+CONVERGENCE_SCENES = ("ring_peg", "box_slot", "sphere_cup_mesh", "ring_hook", "ring_hook_mesh", "fish_bowl")
+#: Scenes where OMPL's BIT* is measured too (planner alone).
+OMPL_SCENES = ("ring_peg", "ring_hook", "ring_hook_mesh", "fish_bowl")
+#: Starfish frames: the rise as thumb C stands up (8–16) and the closing roof (19, 22).
+STARFISH_FRAMES = (8, 13, 16, 19, 22)
+CHAIN_LINKS = (2, 4, 8, 12)
 
-def prepare(config: Path, frame: str | int, tmp: Path) -> tuple[object, np.ndarray]:
-    """The scene and the start configuration of the chosen frame (simulated if dynamic)."""
-    scene = load_scene(config)
+
+class Start:
+    """A scene and one of its frames: the start configuration and the obstacles' configurations."""
+
+    def __init__(self, scene: Scene, start: np.ndarray, obstacles: list[np.ndarray] | None) -> None:
+        self.scene, self.start, self.obstacles = scene, start, obstacles
+
+    def problem(self):
+        world = process_world(self.scene, self.scene.analyze.collision_tolerance)
+        a = self.scene.analyze
+        return world, build_problem(world, self.start, a.resolution, a.max_start_correction, self.obstacles)
+
+
+def prepare(scene: Scene, frame: str | int, tmp: Path) -> Start:
+    """The chosen frame of a scene (simulated if dynamic)."""
     frames, scene, _ = read_frames(simulate_scene(scene, tmp / scene.name))
-    configs = frame_configurations(frames)
-    return scene, configs[-1] if frame == "last" else configs[int(frame)]
-
-
-def problem_of(scene, start: np.ndarray):
-    world = process_world(scene, scene.analyze.collision_tolerance)
-    return world, build_problem(world, start, scene.analyze.resolution, scene.analyze.max_start_correction)
+    row = len(frames) - 1 if frame == "last" else int(frame)
+    obstacles = frame_obstacles(frames, len(scene.obstacles))
+    return Start(scene, frame_configurations(frames)[row], obstacles[row] if obstacles else None)
 
 
 def random_configs(problem, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -96,12 +113,13 @@ def rate(fn, items) -> float:
     return len(items) / (time.perf_counter() - t)
 
 
-def bench_rates(label: str, scene, start: np.ndarray) -> dict:
-    world, problem = problem_of(scene, start)
+def bench_rates(label: str, start: Start) -> dict:
+    world, problem = start.problem()
     configs = random_configs(problem, SAMPLES, np.random.default_rng(0))
     row = {
         "scene": label,
         "dof": 6 + world.chain.dof_count,
+        "search_box_m3": float(np.prod(problem.upper - problem.lower)),
         "validity_checks_per_s": rate(world.in_collision, configs),
         "energy_evals_per_s": rate(world.energy.total_one, configs),
     }
@@ -115,17 +133,20 @@ def bench_rates(label: str, scene, start: np.ndarray) -> dict:
     return row
 
 
-def converge_run(scene, start: np.ndarray, planner: str, seed: int, seconds: float) -> dict:
-    """One full-pipeline run; its trace, own planner bound and time to first solution."""
-    _, problem = problem_of(scene, start)
-    result = run_planner(problem, planner, seed, seconds)
+def converge_run(start: Start, planner: str, seed: int, seconds: float, descent: bool) -> dict:
+    """One run; its trace, own planner bound, time to first solution and rates."""
+    _, problem = start.problem()
+    result = run_planner(problem, planner, seed, seconds, descent=descent)
     return {
         "planner": planner,
+        "descent": descent,
         "seed": seed,
         "trace": result.trace,
         "escape_energy": result.escape_energy,
         "planner_energy": result.planner_energy,
         "first": result.time_to_first_solution if result.found else math.inf,
+        "iterations_per_s": result.iterations / max(result.time_used, 1e-9),
+        "checks_per_s": result.validity_checks / max(result.time_used, 1e-9),
     }
 
 
@@ -133,42 +154,93 @@ def time_within(trace: list[tuple[float, float]], target: float) -> float:
     return next((t for t, bound in trace if bound <= target), math.inf)
 
 
-def bench_convergence(label: str, scene, start: np.ndarray) -> dict:
-    calls = [delayed(converge_run)(scene, start, p, task_seed(0, 0, k), CONVERGE_SECONDS)
-             for p in PLANNERS for k in range(SEEDS)]  # fmt: skip
+def summarise(runs: list[dict], reference: float) -> dict:
+    """Medians over the runs of one planner and descent setting."""
+    out = {"first_s": float(np.median([r["first"] for r in runs]))}
+    for frac in (0.05, 0.01):
+        target = reference * (1 + frac)
+        times = [time_within(r["trace"], target) for r in runs]
+        out[f"to_{round(frac * 100)}pct_s"] = float(np.median(times))
+    out["final_J"] = float(np.median([r["escape_energy"] for r in runs]))
+    out["worst_J"] = float(np.max([r["escape_energy"] for r in runs]))
+    out["iterations_per_s"] = float(np.median([r["iterations_per_s"] for r in runs]))
+    out["checks_per_s"] = float(np.median([r["checks_per_s"] for r in runs]))
+    return out
+
+
+def bench_convergence(label: str, start: Start, settings: list[tuple[str, bool]], seconds: float,
+                      reference_seconds: float = REFERENCE_SECONDS) -> dict:  # fmt: skip
+    """Runs of every (planner, descent) setting, `SEEDS` seeds each, against the truth or a
+    reference (the best of two `reference_seconds` runs and all runs)."""
+    calls = [delayed(converge_run)(start, p, task_seed(0, 0, k), seconds, d) for p, d in settings
+             for k in range(SEEDS)]  # fmt: skip
     if label in TRUTHS or label in MESH_TRUTHS:
-        reference = MESH_TRUTHS[label] if label in MESH_TRUTHS else TRUTHS[label].truth(scene)
+        reference = MESH_TRUTHS[label] if label in MESH_TRUTHS else TRUTHS[label].truth(start.scene)
         source = "truth"
     else:
-        calls.append(delayed(converge_run)(scene, start, "incremental", 7, REFERENCE_SECONDS))
+        calls += [delayed(converge_run)(start, p, 7, reference_seconds, True) for p in PLANNERS]
         source = "reference"
     runs = Parallel(n_jobs=2)(calls)
     if source == "reference":
         reference = min(r["escape_energy"] for r in runs)
-        runs = runs[:-1]
-    row: dict = {"scene": label, "reference_J": reference, "reference_source": source}
-    for planner in PLANNERS:
-        mine = [r for r in runs if r["planner"] == planner]
-        row[f"{planner}_first_s"] = float(np.median([r["first"] for r in mine]))
-        for frac in (0.05, 0.01):
-            target = reference * (1 + frac)
-            row[f"{planner}_to_{round(frac * 100)}pct_s"] = float(
-                np.median([time_within(r["trace"], target) for r in mine])
-            )
-        row[f"{planner}_final_J"] = float(np.median([r["escape_energy"] for r in mine]))
-        row[f"{planner}_planner_alone_J"] = float(np.median([r["planner_energy"] for r in mine]))
-    for frac in ("5pct", "1pct"):
-        b, i = row[f"bitstar_to_{frac}_s"], row[f"incremental_to_{frac}_s"]
-        row[f"ratio_to_{frac}"] = b / i if math.isfinite(b) and math.isfinite(i) and i > 0 else math.nan
+        runs = runs[: -len(PLANNERS)]
+    row: dict = {"scene": label, "reference_J": reference, "reference_source": source, "settings": {}}
+    for p, d in settings:
+        mine = [r for r in runs if r["planner"] == p and r["descent"] == d]
+        row["settings"][f"{p}|{'on' if d else 'off'}"] = summarise(mine, reference)
     return row
 
 
-def bench_scaling(tmp: Path) -> dict:
-    """The same ring-hook analysis (8 frames × 2 runs × BIT*, 3 s each) with 1 and 2 jobs.
+def bench_starfish(tmp: Path) -> list[dict]:
+    """Per starfish frame: runs that found a path and their median bound, per planner (alone)."""
+    scene = load_scene(ROOT / "configs" / "starfish_gripper.yaml")
+    frames, scene, _ = read_frames(simulate_scene(scene, tmp / "starfish_frames"))
+    obstacles = frame_obstacles(frames, len(scene.obstacles))
+    configs = frame_configurations(frames)
+    rows = []
+    for frame in STARFISH_FRAMES:
+        start = Start(scene, configs[frame], obstacles[frame] if obstacles else None)
+        calls = [delayed(converge_run)(start, p, task_seed(0, frame, k), CONVERGE_SECONDS, False)
+                 for p in PLANNERS for k in range(SEEDS)]  # fmt: skip
+        runs = Parallel(n_jobs=2)(calls)
+        row = {"frame": frame, "time_s": float(frames["time"].iloc[frame])}
+        for p in PLANNERS:
+            values = np.array([r["escape_energy"] for r in runs if r["planner"] == p])
+            finite = values[np.isfinite(values)]
+            row[f"{p}_found"] = int(len(finite))
+            row[f"{p}_median_J"] = float(np.median(finite)) if len(finite) else math.inf
+        rows.append(row)
+    return rows
 
-    Throughput includes each job's start-up (worker processes import PyBullet and OMPL and load
-    the world; one job runs in-process), as a user's analysis does; 16 tasks amortise it about as
-    a short analysis would."""
+
+def chain_scene(links: int) -> Scene:
+    """A chain of `links` capsules (0.24 m, 0.1 kg, ±0.5 rad joints with springs) dropped into the
+    fish's bowl."""
+    return scene_from_dict({
+        "name": f"chain{links}_bowl",
+        "object": {"asset": "chain", "params": {"links": links, "link_length": 0.24 / links, "radius": 0.01,
+                                                "mass": 0.1, "joint_limit": 0.5},
+                   "position": [-0.1, 0.0, 0.08], "stiffness": 0.02},
+        "obstacles": [{"asset": "bowl", "params": {"radius": 0.25, "depth": 0.12, "thickness": 0.01,
+                                                   "rings": 6, "rim_radius": 0.01}}],
+        "simulate": {"duration": 1.0, "frames": 2, "time_step": 0.0005, "joint_damping": 0.0002},
+    })  # fmt: skip
+
+
+def bench_dof(tmp: Path) -> list[dict]:
+    """Time to within 5 % per planner (alone) for chains of more and more links in the bowl."""
+    rows = []
+    for links in CHAIN_LINKS:
+        start = prepare(chain_scene(links), "last", tmp)
+        row = bench_convergence(f"chain{links}", start, [(p, False) for p in PLANNERS], CONVERGE_SECONDS,
+                                CHAIN_REFERENCE_SECONDS)
+        row["dof"] = 6 + links - 1
+        rows.append(row)
+    return rows
+
+
+def bench_scaling(tmp: Path) -> dict:
+    """The same ring-hook analysis (8 frames × 2 runs × BIT*, 3 s each) with 1 and 2 jobs."""
     scene = load_scene(ROOT / "configs" / "ring_hook.yaml")
     scene = replace(scene, simulate=replace(scene.simulate, frames=10))
     row: dict = {"tasks": 16, "seconds_per_task": 3.0}
@@ -188,15 +260,28 @@ def _t(value: float) -> str:
     return "> budget" if math.isinf(value) else f"{value:.2f}"
 
 
-def markdown(rates: list[dict], convergence: list[dict], scaling: dict) -> str:
+def _s(value: float) -> str:
+    return "> budget" if math.isinf(value) else f"{value:.2f} s"
+
+
+def _ratio(slow: float, fast: float) -> float:
+    """How many times sooner `fast` is (inf when only it got there, nan when neither did)."""
+    if math.isinf(fast):
+        return math.nan
+    return math.inf if math.isinf(slow) else slow / max(fast, 1e-9)
+
+
+def markdown(data: dict) -> str:
+    rates, convergence, starfish, dof, scaling = (data[k] for k in ("rates", "convergence", "starfish",
+                                                                      "dof", "scaling"))  # fmt: skip
     out = [
         "## Rates (one core)\n",
-        "| scene | dof | validity checks/s | energy evals/s (one / batched) | BIT* iterations/s | "
-        "BIT* states checked/s | RRT iterations/s | RRT states checked/s |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|",
+        "| scene | dof | search box [m³] | validity checks/s | energy evals/s (one / batched) | "
+        "BIT* iterations/s | BIT* states checked/s | RRT iterations/s | RRT states checked/s |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     out += [
-        f"| {r['scene']} | {r['dof']} | {r['validity_checks_per_s']:,.0f} | "
+        f"| {r['scene']} | {r['dof']} | {r['search_box_m3']:.3g} | {r['validity_checks_per_s']:,.0f} | "
         f"{r['energy_evals_per_s']:,.0f} / {r['batched_energy_evals_per_s']:,.0f} | "
         f"{r['bitstar_iterations_per_s']:,.0f} | {r['bitstar_states_checked_per_s']:,.0f} | "
         f"{r['incremental_iterations_per_s']:,.0f} | {r['incremental_states_checked_per_s']:,.0f} |"
@@ -204,19 +289,48 @@ def markdown(rates: list[dict], convergence: list[dict], scaling: dict) -> str:
     ]
     out += [
         "",
-        f"## Convergence (median over {SEEDS} seeds, {CONVERGE_SECONDS:g} s runs, full pipeline)\n",
-        "| scene | reference [J] | planner | first solution [s] | within 5 % [s] | within 1 % [s] | "
-        "final [J] | planner alone [J] | BIT*/RRT time to 5 % / 1 % |",
-        "|---|---:|---|---:|---:|---:|---:|---:|---:|",
+        f"## Convergence (median over {SEEDS} seeds, {CONVERGE_SECONDS:g} s runs)\n",
+        "Descent off: the planner alone (after the trivial-escape probe); on: the full pipeline.\n",
+        "| scene | reference [J] | planner | descent | first solution [s] | within 5 % [s] | "
+        "within 1 % [s] | "
+        "final [J] (median / worst) | iterations/s | states checked/s |",
+        "|---|---:|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     for r in convergence:
-        for p in PLANNERS:
-            ratio = f"{r['ratio_to_5pct']:.2f} / {r['ratio_to_1pct']:.2f}" if p == "bitstar" else ""
+        for key, s in r["settings"].items():
+            p, d = key.split("|")
             out.append(
-                f"| {r['scene']} | {r['reference_J']:.4f} ({r['reference_source']}) | {p} | "
-                f"{_t(r[f'{p}_first_s'])} | {_t(r[f'{p}_to_5pct_s'])} | {_t(r[f'{p}_to_1pct_s'])} | "
-                f"{r[f'{p}_final_J']:.4f} | {r[f'{p}_planner_alone_J']:.4f} | {ratio} |"
+                f"| {r['scene']} | {r['reference_J']:.4f} ({r['reference_source']}) | {p} | {d} | "
+                f"{_t(s['first_s'])} | {_t(s['to_5pct_s'])} | {_t(s['to_1pct_s'])} | "
+                f"{s['final_J']:.4f} / {s['worst_J']:.4f} | {s['iterations_per_s']:,.0f} | "
+                f"{s['checks_per_s']:,.0f} |"
             )
+    out += ["", "**BIT* against the baseline** (how many times sooner BIT* is within 5 %; ∞: only BIT* got "
+            "there; final bounds as median BIT* / median baseline):\n",
+            "| scene | descent | baseline / BIT* time to 5 % | final BIT* / baseline |",
+            "|---|---|---:|---:|"]
+    for r in convergence:
+        for d in ("off", "on"):
+            b, i = r["settings"].get(f"bitstar|{d}"), r["settings"].get(f"incremental|{d}")
+            if b and i:
+                ratio = _ratio(i["to_5pct_s"], b["to_5pct_s"])
+                out.append(f"| {r['scene']} | {d} | {ratio:.2f} | {b['final_J'] / i['final_J']:.3f} |")
+    out += ["", f"## The starfish in the closing gripper (planner alone, {SEEDS} runs of "
+            f"{CONVERGE_SECONDS:g} s)\n",
+            "| frame | time [s] | BIT* found | BIT* median [J] | baseline found | baseline median [J] |",
+            "|---:|---:|---:|---:|---:|---:|"]
+    for r in starfish:
+        out.append(f"| {r['frame']} | {r['time_s']:.2f} | {r['bitstar_found']}/{SEEDS} | "
+                   f"{_t(r['bitstar_median_J'])} | {r['incremental_found']}/{SEEDS} | "
+                   f"{_t(r['incremental_median_J'])} |")  # fmt: skip
+    out += ["", f"## Degrees of freedom: chains resting in the bowl (planner alone, {SEEDS} seeds)\n",
+            "| links | dof | reference [J] | BIT* within 5 % [s] | baseline within 5 % [s] | "
+            "BIT* final [J] | "
+            "baseline final [J] |", "|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in dof:
+        b, i = r["settings"]["bitstar|off"], r["settings"]["incremental|off"]
+        out.append(f"| {r['dof'] - 5} | {r['dof']} | {r['reference_J']:.4f} | {_t(b['to_5pct_s'])} | "
+                   f"{_t(i['to_5pct_s'])} | {b['final_J']:.4f} | {i['final_J']:.4f} |")
     s = scaling
     out += [
         "",
@@ -231,72 +345,45 @@ def markdown(rates: list[dict], convergence: list[dict], scaling: dict) -> str:
     return "\n".join(out) + "\n"
 
 
-def _by_scene(rows: list[dict]) -> dict[str, dict]:
-    return {r["scene"]: r for r in rows}
-
-
-def targets(rates: list[dict], convergence: list[dict], scaling: dict) -> str:
-    """The issue's targets against this run's numbers: met or missed, and by how much."""
-    rate, conv = _by_scene(rates), _by_scene(convergence)
+def targets(data: dict) -> str:
+    """The planner issue's targets against this run's numbers: met or missed, and by how much."""
+    conv = {r["scene"]: r for r in data["convergence"]}
     lines = ["| target | measured | |", "|---|---:|:---:|"]
 
-    def row(text: str, value: float, ok: bool, unit: str = "") -> None:
-        shown = "> budget" if math.isinf(value) else f"{value:,.2f}{unit}"
+    def add(text: str, shown: str, ok: bool) -> None:
         lines.append(f"| {text} | {shown} | {'met' if ok else 'MISSED'} |")
 
-    for scene, floor in (("ring_hook", 100_000), ("fish_bowl", 20_000)):
-        if scene in rate:
-            value = rate[scene]["validity_checks_per_s"]
-            row(f"{scene}: ≥ {floor:,} validity checks/s", value, value >= floor)
-    for scene in ("sphere_cup", "capsule_cup", "ring_peg"):
+    for scene in ("ring_peg", "ring_hook", "ring_hook_mesh", "fish_bowl"):
         if scene in conv:
-            c = conv[scene]
-            row(
-                f"{scene}: BIT* within 5 % in ≤ 5 s",
-                c["bitstar_to_5pct_s"],
-                c["bitstar_to_5pct_s"] <= 5,
-                " s",
-            )
-            row(
-                f"{scene}: BIT* within 1 % in ≤ 30 s",
-                c["bitstar_to_1pct_s"],
-                c["bitstar_to_1pct_s"] <= 30,
-                " s",
-            )
-    for scene in ("sphere_cup", "capsule_cup", "ring_peg", "ring_hook"):
-        if scene not in conv:
-            continue
-        c = conv[scene]
-        for frac in ("5pct", "1pct"):
-            b, i = c[f"bitstar_to_{frac}_s"], c[f"incremental_to_{frac}_s"]
-            text = f"{scene}: BIT* time to {frac[0]} % ≤ the baseline's (BIT*/RRT)"
-            if math.isinf(b) and math.isinf(i):
-                lines.append(f"| {text} | neither within the budget | MISSED |")
-            elif math.isinf(b):
-                lines.append(f"| {text} | BIT* not within the budget, RRT {i:.2f} s | MISSED |")
-            else:
-                ratio = b / i if i > 0 else math.inf
-                verdict = "met" if ratio <= 1 else ("≈ (within 5 %)" if ratio <= 1.05 else "MISSED")
-                lines.append(f"| {text} | {ratio:.2f} | {verdict} |")
-    row("--jobs 2 ≥ 1.8× the throughput of --jobs 1", scaling["speedup"], scaling["speedup"] >= 1.8, "×")
+            b, i = conv[scene]["settings"]["bitstar|off"], conv[scene]["settings"]["incremental|off"]
+            ratio = _ratio(i["to_5pct_s"], b["to_5pct_s"])
+            add(f"{scene}: BIT* within 5 % ≥ 2× sooner than the baseline (alone)",
+                f"{_s(b['to_5pct_s'])} vs {_s(i['to_5pct_s'])} ({ratio:.2f}×)", ratio >= 2)  # fmt: skip
+    for scene, r in conv.items():
+        for d in ("off", "on"):
+            b, i = r["settings"].get(f"bitstar|{d}"), r["settings"].get(f"incremental|{d}")
+            if b and i:
+                add(f"{scene} ({d}): BIT*'s bound ≤ the baseline's (medians)",
+                    f"{b['final_J']:.4f} vs {i['final_J']:.4f} J", b["final_J"] <= i["final_J"] * (1 + 1e-3))
+    if "ring_hook_mesh" in conv:
+        b = conv["ring_hook_mesh"]["settings"]["bitstar|off"]
+        add("ring_hook_mesh: BIT*'s first solution ≤ 1 s", _s(b["first_s"]), b["first_s"] <= 1.0)
+        add("ring_hook_mesh: BIT* within 5 % ≤ 10 s", _s(b["to_5pct_s"]), b["to_5pct_s"] <= 10.0)
+    star = data["starfish"]
+    rise = [r for r in star if r["frame"] < 19]
+    every = all(r["bitstar_found"] >= (SEEDS if r["incremental_found"] else 0) for r in rise)
+    add("starfish: BIT* finds paths on every frame the baseline does (rise)", "see table", every)
+    closed = [r for r in star if r["frame"] >= 19]
+    neither = all(r["bitstar_found"] == 0 and r["incremental_found"] == 0 for r in closed)
+    shown = ", ".join(f"frame {r['frame']}: {r['bitstar_found']}+{r['incremental_found']}" for r in closed)
+    add("starfish: from frame 19 neither planner finds a path", shown, neither)
+    add("--jobs 2 ≥ 1.8× the throughput of --jobs 1", f"{data['scaling']['speedup']:.2f}×",
+        data["scaling"]["speedup"] >= 1.8)  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
-WHY = """
-Where BIT* is slower than the baseline, what bounds it (profiles with py-spy, see the README): in
-BIT* every state checked costs some 9–11 Python calls of the objective's heuristic, and half of
-its time goes to `computeNumberOfSamplesInInformedSet` (one heuristic callback per sample per
-batch), so it iterates some 30× slower than RRT on the ring-hook (rates table) and samples the
-narrow passage around the hook's shank far more rarely. Peak descent makes both equally fast
-on the analytic scenes (their times are those of the probe's polished path); on the hanging ring
-of the dynamic ring-hook scene BIT*'s own paths take a higher route that descent cannot leave.
-`analyze` therefore defaults to the incremental baseline when a scene names no planner.
-"""
-
-
-def write_results(rates: list[dict], convergence: list[dict], scaling: dict, header: str) -> str:
-    text = header + markdown(rates, convergence, scaling) + "\n## Targets\n\n"
-    text += targets(rates, convergence, scaling) + WHY
+def write_results(data: dict, header: str) -> str:
+    text = header + markdown(data) + "\n## Targets\n\n" + targets(data)
     (OUT / "RESULTS.md").write_text(text)
     return text
 
@@ -306,36 +393,35 @@ def main() -> None:
 
     if "--rewrite" in sys.argv:  # RESULTS.md again from results.json, without measuring
         data = json.loads((OUT / "results.json").read_text())
-        old = (OUT / "RESULTS.md").read_text() if (OUT / "RESULTS.md").is_file() else ""
-        header = data.get("header") or old.split("## Rates")[0] or "# softfix benchmark results\n\n"
-        print(write_results(data["rates"], data["convergence"], data["scaling"], header))
+        print(write_results(data, data["header"]))
         return
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
-        starts = {label: prepare(config, frame, Path(tmp)) for label, config, frame in SCENES}
-        rates = [bench_rates(label, *starts[label]) for label, _, _ in SCENES]
-        convergence = [bench_convergence(label, *starts[label]) for label in CONVERGENCE_SCENES]
-        scaling = bench_scaling(Path(tmp))
+        starts = {label: prepare(load_scene(config), frame, Path(tmp)) for label, config, frame in SCENES}
+        data: dict = {"rates": [bench_rates(label, starts[label]) for label, _, _ in SCENES]}
+        both = [(p, d) for p in PLANNERS for d in (False, True)]
+        data["convergence"] = []
+        for label in CONVERGENCE_SCENES:
+            settings = both + ([("bitstar-ompl", False)] if label in OMPL_SCENES else [])
+            data["convergence"].append(bench_convergence(label, starts[label], settings, CONVERGE_SECONDS))
+        data["starfish"] = bench_starfish(Path(tmp))
+        data["dof"] = bench_dof(Path(tmp))
+        data["scaling"] = bench_scaling(Path(tmp))
     machine = f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} "
     machine += platform.python_version()
-    header = (
+    data["header"] = (
         "# softfix benchmark results\n\n"
         f"Written by `make bench` on {time.strftime('%Y-%m-%d')} ({machine}) in "
         f"{time.perf_counter() - t0:.0f} s. Rates: {SAMPLES:,} uniformly random configurations in each "
         f"scene's search bounds, and one seeded {RATE_SECONDS:g} s planner run from the scene's start "
-        "(the last frame of dynamic scenes) with probe and descent off; RRT = the incremental baseline. "
-        "Convergence: the full pipeline as `softfix analyze` runs it (probe, planner, peak descent), two "
-        "runs at a time on the two cores; 'planner alone' is the planner's own best bound before "
-        "descent (∞: it never beat the probe's polished path); a reference that is not a closed-form "
-        f"truth is the lowest bound of a {REFERENCE_SECONDS:g} s incremental run and all runs shown. "
-        "Numbers vary by some 10 % between runs on this machine.\n\n"
+        "(the last frame of dynamic scenes; starfish: frame 13) with probe and descent off; RRT = the "
+        "incremental baseline. Convergence: two runs at a time on the two cores; a reference that is "
+        f"not a closed-form truth is the lowest bound of two {REFERENCE_SECONDS:g} s runs (one per "
+        "planner, descent on) and all runs shown. Numbers vary by some 10 % between runs on this "
+        "machine.\n\n"
     )
-    text = write_results(rates, convergence, scaling, header)
-    (OUT / "results.json").write_text(
-        json.dumps(
-            {"header": header, "rates": rates, "convergence": convergence, "scaling": scaling}, indent=2
-        )
-    )
+    text = write_results(data, data["header"])
+    (OUT / "results.json").write_text(json.dumps(data, indent=1))
     print(text)
 
 

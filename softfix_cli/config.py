@@ -135,7 +135,7 @@ class AnalyzeSpec:
 
     # The planner that converged faster in `make bench` (benchmarks/RESULTS.md) when a scene
     # names none; the shipped configs ask for both.
-    planners: tuple[str, ...] = ("incremental",)
+    planners: tuple[str, ...] = ("bitstar",)
     runs: int = 5
     time_limit: float = 120.0
     seed: int = 0
