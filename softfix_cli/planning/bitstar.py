@@ -198,7 +198,7 @@ class _Search:
                 queue.clear()  # everything left is at least as expensive
                 break
             gx = g.get(x, math.inf)
-            if key >= gx or g[v] > key:  # x has it better already, or v's entry is outdated
+            if key >= gx:  # x has it better already
                 continue
             cost = max(g[v], graph.edge(v, x, u))
             if cost >= gx or cost >= u:
@@ -249,16 +249,18 @@ class MaxEnergyBITstar:
             focus = int(FOCUS_SHARE * SAMPLES_PER_BATCH) if best else 0
             batches += 1
             grow = 0 if best or batches <= GROW_AFTER else int(GROW_SHARE * SAMPLES_PER_BATCH)
-            graph.add(sampler.sample(SAMPLES_PER_BATCH - focus - grow, u))
+            batch = [sampler.sample(SAMPLES_PER_BATCH - focus - grow, u)]
             if focus:
-                graph.add(sampler.near(best[0], focus, u, reach))
+                batch.append(sampler.near(best[0], focus, u, reach))
             if grow:
                 reached = np.fromiter(search.g, dtype=int)
                 step = GROW_STEP * ctx.space.si.getMaximumExtent()
-                graph.add(sampler.toward(graph.configs[reached], grow, u, step))
+                batch.append(sampler.toward(graph.configs[reached], grow, u, step))
+            if not sum(len(b) for b in batch):
+                break  # the informed set is (nearly) empty: nothing left to improve
+            for samples in batch:
+                graph.add(samples)
             alive = np.flatnonzero(graph.rise < u)
-            if len(alive) < 2:
-                continue
             k = int(math.ceil(k_rgg * math.log(len(alive)))) + 1
             new = np.arange(before, len(graph.rise))
             search.neighbours(Neighbourhoods(graph.points[alive], alive), k, new, u)
