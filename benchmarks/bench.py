@@ -37,6 +37,7 @@ from joblib import Parallel, delayed
 from softfix_cli.analyze import analyze_run, task_seed
 from softfix_cli.config import Scene, load_scene, scene_from_dict
 from softfix_cli.frames import frame_configurations, frame_obstacles
+from softfix_cli.planners import COMPARED
 from softfix_cli.planning import build_problem, run_planner
 from softfix_cli.rundir import read_frames
 from softfix_cli.simulate import simulate_scene
@@ -52,7 +53,7 @@ REFERENCE_SECONDS = float(os.environ.get("BENCH_REFERENCE_SECONDS", "60"))
 #: The chains' references: their spaces are small and their runs converge fast.
 CHAIN_REFERENCE_SECONDS = REFERENCE_SECONDS / 2
 SEEDS = int(os.environ.get("BENCH_SEEDS", "5"))
-PLANNERS = ("bitstar", "incremental")
+PLANNERS = COMPARED  # the paper's comparison: softfix's BIT* and the incremental baseline
 TRUTHS = {case.name: case for case in CASES}
 #: Closed-form truths of scenes outside the validation suite (J): the mesh cup's m g H.
 MESH_TRUTHS = {"sphere_cup_mesh": 0.2 * 9.81 * 0.15}

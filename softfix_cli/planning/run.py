@@ -23,10 +23,8 @@ from .result import RunResult
 
 ou.setLogLevel(ou.LOG_NONE)
 
-#: Largest share of a run's budget one peak descent may take, and all of them together (the
-#: planner needs the rest).
+#: Largest share of a run's budget one peak descent may take.
 DESCENT_SHARE = 0.1
-DESCENT_TOTAL_SHARE = 0.25
 
 
 class PathFound:
@@ -39,7 +37,6 @@ class PathFound:
     ) -> None:
         self.ctx, self.result, self.budget, self.descent = ctx, result, budget, descent
         self.certified: dict[bytes, list | None] = {}  # edges certified so far
-        self.descending = 0.0  # s spent in peak descent
 
     def __call__(self, waypoints: np.ndarray, from_planner: bool = True) -> Incumbent:
         """Take an escape path; returns the escape kept so far."""
@@ -52,19 +49,15 @@ class PathFound:
         # Keep the path as found (certified) at once, so the trace shows when it was found;
         # then polish it and keep the result if it is better.
         if self._keep(waypoints) and self.descent is not None:
-            allowance = min(DESCENT_SHARE, DESCENT_TOTAL_SHARE - self.descending / budget.seconds)
-            end = min(budget.t0 + budget.seconds, time.perf_counter() + allowance * budget.seconds)
-            self.polish(self.descent, end)
+            self.polish(self.descent, min(budget.t0 + budget.seconds,
+                                          time.perf_counter() + DESCENT_SHARE * budget.seconds))  # fmt: skip
         return self.incumbent()
 
     def polish(self, descent: PeakDescent, deadline: float) -> None:
         """Peak descent on the kept path until `deadline` (a `time.perf_counter()` value); the
         polished path is kept if it is better."""
-        if self.result.escape_energy <= self.ctx.problem.energy_epsilon or deadline <= time.perf_counter():
-            return
-        t0 = time.perf_counter()
-        self._keep(descent.descend(self.result.path, deadline))
-        self.descending += time.perf_counter() - t0
+        if self.result.escape_energy > self.ctx.problem.energy_epsilon and deadline > time.perf_counter():
+            self._keep(descent.descend(self.result.path, deadline))
 
     def incumbent(self) -> Incumbent:
         """The escape kept so far."""
