@@ -10,6 +10,7 @@ again loses nothing. Parallelism, crashed workers and the watchdog: see `executi
 
 from __future__ import annotations
 
+import logging
 import os
 import resource
 from collections.abc import Callable
@@ -20,8 +21,9 @@ import numpy as np
 import pandas as pd
 
 from . import __version__
+from .checks import check_fields
 from .config import AnalyzeSpec, Scene
-from .errors import SoftfixError
+from .errors import RunDirError, SoftfixError
 from .execution import TaskFailure, run_tasks
 from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns, select_frames
 from .planners import PLANNERS
@@ -32,6 +34,8 @@ from .world import World, process_world
 if TYPE_CHECKING:
     from .planning import EscapeProblem
 
+log = logging.getLogger("softfix")
+
 
 @dataclass(frozen=True)
 class AnalyzeSettings(AnalyzeSpec):
@@ -39,15 +43,27 @@ class AnalyzeSettings(AnalyzeSpec):
     with the command line's overrides applied and checked."""
 
     @staticmethod
-    def from_scene(scene: Scene, **overrides: Any) -> AnalyzeSettings:
+    def from_scene(
+        scene: Scene, name_of: Callable[[str], str] | None = None, **overrides: Any
+    ) -> AnalyzeSettings:
         """The scene's `analyze:` defaults with the given (non-None) overrides applied."""
-        settings = AnalyzeSettings(**asdict(scene.analyze))
-        settings = replace(settings, **{k: v for k, v in overrides.items() if v is not None})
+        return AnalyzeSettings(**asdict(scene.analyze)).with_overrides(name_of, **overrides)
+
+    def with_overrides(
+        self, name_of: Callable[[str], str] | None = None, **overrides: Any
+    ) -> AnalyzeSettings:
+        """These settings with the given (non-None) overrides applied and checked against the
+        ranges `AnalyzeSpec` declares — the same checks as the YAML reader's. `name_of(field)`
+        names a setting in messages (default: the field name, as the Python API takes it)."""
+        unknown = sorted(set(overrides) - set(AnalyzeSpec.__dataclass_fields__))
+        if unknown:
+            raise SoftfixError(f"unknown analysis setting(s) {', '.join(unknown)}")
+        given = {k: v for k, v in overrides.items() if v is not None}
+        checked = check_fields(AnalyzeSpec, given, name_of or (lambda key: key))
+        settings = replace(self, **checked)
         for p in settings.planners:
             if p not in PLANNERS:
                 raise SoftfixError(f"unknown planner '{p}' (choose from {', '.join(PLANNERS)} or all)")
-        if settings.runs < 1 or settings.time_limit <= 0:
-            raise SoftfixError("--runs must be >= 1 and --time-limit > 0 s")
         return settings
 
 
@@ -166,15 +182,31 @@ def check_starts(scene: Scene, frames: dict[int, FrameInput], settings: AnalyzeS
             raise type(exc)(f"frame {number}: {exc}") from None
 
 
-def _merge(run: RunDir, path_attr: str, new: pd.DataFrame, done: set[tuple[int, str]]) -> pd.DataFrame:
-    """New rows plus the earlier rows of (frame, planner) pairs not redone now."""
+def _merge(run: RunDir, path_attr: str, new: pd.DataFrame, done: set[tuple[int, str]],
+           time_limit: float | None = None) -> pd.DataFrame:  # fmt: skip
+    """New rows plus the earlier rows of (frame, planner) pairs not redone now. An unreadable
+    earlier table is said and left out (the stored tasks still hold its results); replacing rows
+    of another time limit (`time_limit`, s) is said too, so a shorter analysis never silently
+    hides a longer one's results."""
     path = getattr(run, path_attr)
     if not path.is_file():
         return new
-    old, _ = read_table(path, "")
-    if old.empty:
+    try:
+        old, _ = read_table(path, "")
+    except RunDirError as exc:
+        log.warning("%s; writing it again from this analysis's tasks", exc)
+        return new
+    if old.empty or not {"frame", "planner"} <= set(old.columns):
         return new
     keep = ~pd.Series([(f, p) in done for f, p in zip(old["frame"], old["planner"])], index=old.index)
+    if time_limit is not None and "time_limit" in old.columns:
+        other = old[~keep & (old["time_limit"] != time_limit)]
+        if len(other):
+            limits = ", ".join(f"{t:g} s" for t in sorted(set(other["time_limit"])))
+            log.warning(
+                "replacing %d earlier results of the same frames and planners analysed with a time limit "
+                "of %s by these of %g s (their task files stay in tasks/)", len(other), limits, time_limit,
+            )  # fmt: skip
     return pd.concat([old[keep], new], ignore_index=True) if not new.empty else old[keep]
 
 
@@ -209,8 +241,11 @@ def analyze_run(
     `task_runner` replaces `run_task` (same signature; for tests and instrumentation).
     """
     table, scene, _ = read_frames(run)
+    name_of = overrides.pop("name_of", None)
     if settings is None:
-        settings = AnalyzeSettings.from_scene(scene, **overrides)
+        settings = AnalyzeSettings.from_scene(scene, name_of, **overrides)
+    else:  # (keyword overrides apply to a given settings object too)
+        settings = settings.with_overrides(name_of, **overrides)
     try:
         chosen = select_frames(frames, [int(f) for f in table["frame"]])
     except ValueError as exc:
@@ -289,7 +324,7 @@ def _consolidate(
         "softfix_version": __version__,
         "versions": _versions(),
     }
-    escape = _merge(run, "escape", escape, pairs)
+    escape = _merge(run, "escape", escape, pairs, settings.time_limit)
     if not escape.empty:
         escape = escape.sort_values(order, ignore_index=True)
     write_table(escape, run.escape, meta)

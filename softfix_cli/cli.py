@@ -7,21 +7,55 @@ from __future__ import annotations
 
 import functools
 import logging
+import math
 import sys
+import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import typer
+from typer.core import TyperGroup
 
 from . import __version__
 from .errors import SoftfixError
 
+
+def one_line(text: str) -> str:
+    """A message on one line (Click's messages may span several)."""
+    return " ".join(text.split())
+
+
+class _OneLineErrors(TyperGroup):
+    """Click's own errors (a bad option value, an unknown option, a missing argument) in softfix's
+    style: one line `softfix: error: …` and exit code 1, like every other error."""
+
+    def main(self, *args: Any, **kwargs: Any) -> Any:
+        kwargs["standalone_mode"] = False
+        try:
+            code = super().main(*args, **kwargs)  # (without standalone mode an Exit comes back as its code)
+            sys.exit(code if isinstance(code, int) else 0)
+        except typer.Exit as exc:
+            sys.exit(exc.exit_code)
+        except typer.Abort:
+            typer.echo("softfix: interrupted", err=True)
+            sys.exit(130)
+        except typer.TyperException as exc:  # Click's usage errors
+            ctx = getattr(exc, "ctx", None)
+            if type(exc).__name__ == "NoArgsIsHelpError" and ctx is not None:
+                typer.echo(ctx.get_help())
+                sys.exit(0)
+            typer.echo(f"softfix: error: {one_line(exc.format_message())}", err=True)
+            sys.exit(1)
+
+
 app = typer.Typer(
+    cls=_OneLineErrors,
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # plain help: "[default: …]" is text, not markup
     help="Escape energies of soft fixtures: how much energy would it take for an object to escape "
     "the grip it is in? Pipeline: simulate SCENE.yaml → analyze → report. All quantities in SI units "
     "(m, kg, s, J, rad).",
@@ -29,6 +63,11 @@ app = typer.Typer(
 
 
 RUN_HELP = "Run directory [default: the most recently simulated under runs/]."
+#: The command-line option of each analysis setting (messages name what the user typed).
+ANALYZE_OPTIONS = {
+    "planners": "--planner", "runs": "--runs", "time_limit": "--time-limit", "seed": "--seed",
+    "probe": "--probe", "descent": "--descent", "collision_tolerance": "--tolerance",
+}  # fmt: skip
 
 
 @app.callback()
@@ -48,6 +87,40 @@ def _setup() -> None:
     warnings.showwarning = show
 
 
+class Progress:
+    """Progress of `total` units of work on standard error: a bar on a terminal; plain lines
+    elsewhere (a cluster job, CI, `| tee`), at most every `EVERY` s: `planning: 12/40 tasks,
+    35 s elapsed, about 80 s left`."""
+
+    EVERY = 10.0
+
+    def __init__(self, label: str, total: int, unit: str) -> None:
+        self.label, self.total, self.unit = label, total, unit
+        self.done, self.t0, self.said = 0, time.monotonic(), -math.inf
+        self.bar = None
+        if sys.stderr.isatty():
+            self.bar = typer.progressbar(length=total, label=label, file=sys.stderr)
+            self.bar.__enter__()
+
+    def to(self, done: int) -> None:
+        """Record that `done` units are finished (resumed work counts at once)."""
+        if self.bar is not None:
+            self.bar.update(done - self.done)
+        self.done = done
+        now = time.monotonic()
+        if self.bar is None and (now - self.said >= self.EVERY or done >= self.total):
+            self.said = now
+            elapsed = now - self.t0
+            rest = elapsed / done * (self.total - done) if 0 < done < self.total else None
+            left = f", about {rest:.0f} s left" if rest is not None else ""
+            line = f"{self.label}: {done}/{self.total} {self.unit}, {elapsed:.0f} s elapsed{left}"
+            typer.echo(line, err=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.__exit__(None, None, None)
+
+
 def _fail(message: str, code: int = 1) -> None:
     typer.echo(f"softfix: error: {message}", err=True)
     raise typer.Exit(code)
@@ -63,6 +136,9 @@ def user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
             return fn(*args, **kwargs)
         except SoftfixError as exc:
             _fail(str(exc), getattr(exc, "exit_code", 1))
+        except OSError as exc:  # a read-only run directory, a full disk, a file where a folder goes
+            where = f"{exc.filename}: " if exc.filename else ""
+            _fail(f"{where}{exc.strerror or exc}")
         except KeyboardInterrupt:
             typer.echo("softfix: interrupted", err=True)
             raise typer.Exit(130) from None
@@ -76,13 +152,12 @@ def simulate(
     scene: Path = typer.Argument(..., help="Scene config (YAML)."),
     out: Path = typer.Option(None, "--out", help="Run directory to write [default: runs/<scene name>]."),
     frames: int = typer.Option(
-        None, "--frames", min=1, help="Number of frames to record (overrides simulate.frames)."
+        None, "--frames", help="Number of frames to record [default: simulate.frames]."
     ),
     duration: float = typer.Option(
         None,
         "--duration",
-        min=0.0,
-        help="Simulated time in s (overrides simulate.duration; 0: the start only).",
+        help="Simulated time in s; 0: the start only [default: simulate.duration].",
     ),
     preview: bool = typer.Option(
         True, "--preview/--no-preview", help="Render DIR/preview/frames.png and drop.gif (headless)."
@@ -95,15 +170,20 @@ def simulate(
     """
     from dataclasses import replace
 
-    from .config import load_scene
+    from .checks import check_fields
+    from .config import SimulateSpec, load_scene
     from .simulate import frame_steps, simulate_scene
 
     spec = load_scene(scene)
     changes = {k: v for k, v in {"frames": frames, "duration": duration}.items() if v is not None}
+    changes = check_fields(SimulateSpec, changes, lambda key: f"--{key}")
     spec = replace(spec, simulate=replace(spec.simulate, **changes))
     total = len(frame_steps(spec.simulate.duration, spec.simulate.frames, spec.simulate.time_step))
-    with typer.progressbar(length=total, label="simulating", file=sys.stderr) as bar:
-        run = simulate_scene(spec, out, progress=bar.update)
+    bar = Progress("simulating", total, "frames")
+    try:
+        run = simulate_scene(spec, out, progress=lambda k: bar.to(bar.done + k))
+    finally:
+        bar.close()
     typer.echo(f"wrote {run.frames} ({total} frames)")
     if preview:
         _preview(run)
@@ -206,52 +286,47 @@ def analyze(
     from .rundir import resolve_run
 
     planners = _planners(planner) if planner is not None else None
-    for name, value, low in [("--runs", runs, 1), ("--jobs", jobs, 1)]:
-        if value is not None and value < low:
-            _fail(f"{name} {value}: must be >= {low}")
-    if time_limit is not None and not time_limit > 0:
-        _fail(f"--time-limit {time_limit}: must be > 0 s")
-    if tolerance is not None and tolerance < 0:
-        _fail(f"--tolerance {tolerance}: must be >= 0 m")
+    if jobs is not None and not 1 <= jobs <= 4096:
+        _fail(f"--jobs = {jobs}: must be >= 1 and <= 4096")
     rundir = resolve_run(run)
     typer.echo(f"analysing {rundir.path}", err=True)
-    state: dict[str, Any] = {}
+    state: dict[str, Progress] = {}
 
     def progress(done: int, total: int) -> None:
         if "bar" not in state:
-            state["bar"] = typer.progressbar(length=total, label="planning", file=sys.stderr)
-            state["bar"].__enter__()
-            state["done"] = 0
-        state["bar"].update(done - state["done"])  # resumed tasks count as done at once
-        state["done"] = done
+            state["bar"] = Progress("planning", total, "tasks")
+        state["bar"].to(done)
 
     try:
         escape = analyze_run(
             rundir, frames=frames, jobs=jobs, progress=progress, planners=planners, runs=runs,
             time_limit=time_limit, seed=seed, probe=probe, descent=descent,
             collision_tolerance=tolerance, force=force, backend=backend, scheduler=scheduler,
+            name_of=lambda key: ANALYZE_OPTIONS.get(key, key),
         )  # fmt: skip
     finally:
         if "bar" in state:
-            state["bar"].__exit__(None, None, None)
+            state["bar"].close()
     summary = escape_stats(escape)
     typer.echo(f"wrote {rundir.escape}")
-    typer.echo("frame  planner      escape energy [J]      found")
+    typer.echo("frame  planner       time limit [s]  escape energy [J]      found")
     for row in summary.itertuples():
         if row.runs_found:
             value = f"{row.escape_energy_mean:.4f} ± {row.escape_energy_std:.4f}"
         else:
             value = "no escape found"
-        typer.echo(f"{row.frame:5d}  {row.planner:<11s}  {value:<21s}  {row.runs_found}/{row.runs}")
+        limit = f"{row.time_limit:g}" if math.isfinite(row.time_limit) else "mixed"
+        found = f"{row.runs_found}/{row.runs}"
+        typer.echo(f"{row.frame:5d}  {row.planner:<12s}  {limit:>14s}  {value:<21s}  {found}")
     if verify:
         _verify(rundir)
 
 
-def _verify(rundir: Any) -> None:
+def _verify(rundir: Any, tolerance: float | None = None) -> None:
     """Verify the stored paths of a run, print the outcome, fail on any bad certificate."""
     from .verify import verify_run
 
-    verdicts = verify_run(rundir)
+    verdicts = verify_run(rundir, tolerance=tolerance)
     bad = verdicts[~verdicts["ok"]] if len(verdicts) else verdicts
     typer.echo(f"verified {len(verdicts)} escape paths: {len(verdicts) - len(bad)} ok, {len(bad)} failed")
     for v in bad.itertuples():
@@ -264,15 +339,20 @@ def _verify(rundir: Any) -> None:
 @user_errors
 def verify_command(
     run: Path = typer.Option(None, "--run", help=RUN_HELP),
+    tolerance: float = typer.Option(
+        None, "--tolerance",
+        help="Collision tolerance in m to check with [default: the scene's analyze.collision_tolerance].",
+    ),
 ) -> None:
-    """Re-check every stored escape path at 10x the planning resolution.
+    """Re-check every reported escape: its stored path at 10x the planning resolution.
 
-    Each path must start at its frame's start configuration, end in the goal region, stay
-    collision-free within the tolerance (m) and have the reported peak energy rise (J).
+    Each escape found must have its path stored; the path must start at its frame's start
+    configuration, end in the goal region, stay collision-free within the tolerance (m) and have
+    the reported peak energy rise (J), with every number finite.
     """
     from .rundir import resolve_run
 
-    _verify(resolve_run(run))
+    _verify(resolve_run(run), tolerance)
 
 
 @app.command()
@@ -305,8 +385,8 @@ def validate(
         "all", "--planner", help="bitstar, incremental, bitstar-ompl or all (bitstar and incremental)."
     ),
     time_limit: float = typer.Option(10.0, "--time-limit", help="Planning budget per run in s."),
-    runs: int = typer.Option(3, "--runs", min=1, help="Seeded runs per scene and planner."),
-    jobs: int = typer.Option(None, "--jobs", min=1, help="Worker processes [default: all cores]."),
+    runs: int = typer.Option(3, "--runs", help="Seeded runs per scene and planner."),
+    jobs: int = typer.Option(None, "--jobs", help="Worker processes [default: all cores]."),
     out: Path = typer.Option(Path("runs/validation"), "--out", help="Where to write the runs and tables."),
     descent: str = typer.Option(
         "both", "--descent", help="Peak descent: on (the full pipeline), off (the planner alone) or both."
@@ -317,11 +397,15 @@ def validate(
     Prints and writes OUT/validation.{csv,parquet,md}: truth, estimate, relative error, time to
     first solution and to within 5 % and 1 % of the truth (s), with peak descent on and off.
     """
+    from .checks import check_fields
+    from .config import AnalyzeSpec
     from .validation import validate as run_validation
 
     planners = _planners(planner)
-    if not time_limit > 0:
-        _fail(f"--time-limit {time_limit}: must be > 0 s")
+    checked = check_fields(AnalyzeSpec, {"time_limit": time_limit, "runs": runs}, ANALYZE_OPTIONS.__getitem__)
+    time_limit, runs = checked["time_limit"], checked["runs"]
+    if jobs is not None and not 1 <= jobs <= 4096:
+        _fail(f"--jobs = {jobs}: must be >= 1 and <= 4096")
     descents = {"both": (True, False), "on": (True,), "off": (False,)}.get(descent)
     if descents is None:
         _fail(f"--descent {descent}: choose from on, off, both")

@@ -14,8 +14,14 @@ from typing import Any
 
 import yaml
 
+from .checks import SettingError, check, check_fields, ranges, setting
 from .errors import ConfigError
 from .planners import PLANNERS
+
+#: Upper bounds that keep a mistyped setting from running for ever: a day of simulated time or of
+#: planning per run, a million frames.
+MAX_SECONDS = 86_400.0
+MAX_FRAMES = 1_000_000
 
 #: How a non-convex collision mesh becomes shapes PyBullet can check (see `CollisionSpec`).
 COLLISION_MODES: tuple[str, ...] = ("decompose", "hull", "concave")
@@ -34,9 +40,9 @@ class CollisionSpec:
     """
 
     mode: str = "decompose"
-    resolution: int = 1_000_000
-    concavity: float = 0.001
-    max_vertices_per_hull: int = 64
+    resolution: int = setting(1_000_000, "integer", 10_000, 64_000_000, unit="voxels")
+    concavity: float = setting(0.001, low=0.0, high=1.0, low_open=True)
+    max_vertices_per_hull: int = setting(64, "integer", 4, 1024)
 
 
 @dataclass(frozen=True)
@@ -57,7 +63,7 @@ class BodySpec:
     params: dict[str, float] = field(default_factory=dict)
     position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
-    mass: float | None = None
+    mass: float | None = setting(None, low=0.0, high=1e4, low_open=True, unit="kg")
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     collision: CollisionSpec = CollisionSpec()
 
@@ -72,8 +78,9 @@ class ObjectSpec(BodySpec):
     """
 
     joints: tuple[float, ...] = ()
-    stiffness: float | tuple[float, ...] = 0.0
-    joint_limit: float | None = None
+    # (one range for the scalar and for each element of a list)
+    stiffness: float | tuple[float, ...] = setting(0.0, low=0.0, high=1e4, unit="N·m/rad")
+    joint_limit: float | None = setting(None, low=0.0, high=math.pi - 1e-6, low_open=True, unit="rad")
 
 
 @dataclass(frozen=True)
@@ -101,10 +108,10 @@ class ObstacleSpec(BodySpec):
 class SimulateSpec:
     """The drop simulation: `duration` s of simulated time, `frames` recorded evenly in it."""
 
-    duration: float = 3.0
-    frames: int = 100
-    time_step: float = 1.0 / 240.0
-    joint_damping: float = 0.0
+    duration: float = setting(3.0, low=0.0, high=MAX_SECONDS, unit="s")
+    frames: int = setting(100, "integer", 1, MAX_FRAMES)
+    time_step: float = setting(1.0 / 240.0, low=0.0, high=0.1, low_open=True, unit="s")
+    joint_damping: float = setting(0.0, low=0.0, high=1e3, unit="N·m·s/rad")
 
 
 @dataclass(frozen=True)
@@ -114,12 +121,12 @@ class CameraSpec:
     and `height` (pixels)."""
 
     target: tuple[float, float, float] | None = None
-    distance: float | None = None
-    yaw: float | None = None
-    pitch: float | None = None
-    fov: float | None = None
-    width: int | None = None
-    height: int | None = None
+    distance: float | None = setting(None, low=0.0, high=1e4, low_open=True, unit="m")
+    yaw: float | None = setting(None, low=-1e4, high=1e4, unit="degrees")
+    pitch: float | None = setting(None, low=-1e4, high=1e4, unit="degrees")
+    fov: float | None = setting(None, low=0.0, high=179.0, low_open=True, unit="degrees")
+    width: int | None = setting(None, "integer", 16, 4096, unit="pixels")
+    height: int | None = setting(None, "integer", 16, 4096, unit="pixels")
 
 
 @dataclass(frozen=True)
@@ -136,14 +143,14 @@ class AnalyzeSpec:
     # The planner that converged faster in `make bench` (benchmarks/RESULTS.md) when a scene
     # names none; the shipped configs ask for both.
     planners: tuple[str, ...] = ("bitstar",)
-    runs: int = 5
-    time_limit: float = 120.0
-    seed: int = 0
-    collision_tolerance: float = 0.001
-    max_start_correction: float = 0.02
-    resolution: float = 0.005
-    probe: bool = True
-    descent: bool = True
+    runs: int = setting(5, "integer", 1, 10_000)
+    time_limit: float = setting(120.0, low=0.0, high=MAX_SECONDS, low_open=True, unit="s")
+    seed: int = setting(0, "integer", 0, 2**31 - 2)
+    collision_tolerance: float = setting(0.001, low=0.0, high=0.05, unit="m")
+    max_start_correction: float = setting(0.02, low=0.0, high=1.0, unit="m")
+    resolution: float = setting(0.005, low=0.0, high=0.1, low_open=True, unit="of the space's extent")
+    probe: bool = setting(True, "flag")
+    descent: bool = setting(True, "flag")
 
 
 @dataclass(frozen=True)
@@ -153,7 +160,7 @@ class Scene:
     name: str
     object: ObjectSpec
     obstacles: tuple[ObstacleSpec, ...]
-    gravity: float = 9.81
+    gravity: float = setting(9.81, low=0.0, high=1000.0, unit="m/s²")
     simulate: SimulateSpec = SimulateSpec()
     analyze: AnalyzeSpec = AnalyzeSpec()
     camera: CameraSpec = CameraSpec()
@@ -180,13 +187,35 @@ def _plain(value: Any) -> Any:
     return value
 
 
+class _StrictLoader(yaml.SafeLoader):
+    """YAML's safe loader, refusing a key given twice in one mapping (YAML would keep the last)."""
+
+
+def _mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+    seen: set[Any] = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if not isinstance(key, (str, int, float, bool, type(None))):
+            continue  # (an unhashable key: construct_mapping reports it)
+        if key in seen:
+            mark = key_node.start_mark
+            raise yaml.constructor.ConstructorError(
+                None, None, f"key {key!r} given twice (line {mark.line + 1})", mark
+            )
+        seen.add(key)
+    return loader.construct_mapping(node, deep=deep)
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping)
+
+
 def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene YAML file; relative URDF paths resolve against its folder."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: scene config not found")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.load(path.read_text(), Loader=_StrictLoader)  # noqa: S506 (a safe loader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
@@ -205,7 +234,7 @@ def scene_from_dict(data: Any, base_dir: str | Path = ".", source: str = "scene"
     name = r.string(r.required(top, "name", ""), "name")
     if not name.replace("_", "").replace("-", "").isalnum():
         r.fail("name", name, "use letters, digits, '_' and '-' only (it names the run directory)")
-    gravity = r.number(top.get("gravity", 9.81), "gravity", minimum=0.0)
+    gravity = r.settings(Scene, {"gravity": top.get("gravity", 9.81)}, "")["gravity"]
     obj = r.object(r.required(top, "object", ""))
     obstacles_raw = top.get("obstacles", [])
     if not isinstance(obstacles_raw, list):
@@ -338,6 +367,8 @@ class _Reader:
         """An existing file named by a config value, relative to the config's folder."""
         path = Path(self.string(value, key))
         resolved = path if path.is_absolute() else (self.base_dir / path).resolve()
+        if resolved.is_dir():
+            raise ConfigError(f"{self.source}: {key}: {resolved} is a directory, not a file")
         if not resolved.is_file():
             raise ConfigError(f"{self.source}: {key}: file not found: {resolved}")
         return resolved
@@ -355,29 +386,17 @@ class _Reader:
         if any(v <= 0 for v in out["scale"]):
             self.fail(f"{prefix}.scale", scale, "must be > 0 (one factor, or one per axis)")
         if prefix == "object":  # (obstacles are fixed: they have no `mass` key)
-            out["mass"] = self.number(self.required(data, "mass", "object."), "object.mass", positive=True)
+            mass = self.required(data, "mass", "object.")
+            out["mass"] = self.settings(BodySpec, {"mass": mass}, "object.")["mass"]
         return out
 
     def collision(self, value: Any, key: str) -> CollisionSpec:
         data = self.mapping(value, key)
         self.known(data, f"{key}.", set(CollisionSpec.__dataclass_fields__))
-        d = CollisionSpec()
-        mode = data.get("mode", d.mode)
+        mode = data.get("mode", CollisionSpec().mode)
         if mode not in COLLISION_MODES:
             self.fail(f"{key}.mode", mode, f"choose from {', '.join(COLLISION_MODES)}")
-        resolution = self.integer(data.get("resolution", d.resolution), f"{key}.resolution", 10_000)
-        if resolution > 64_000_000:
-            self.fail(f"{key}.resolution", resolution, "must be <= 64000000 voxels")
-        concavity = self.number(data.get("concavity", d.concavity), f"{key}.concavity", positive=True)
-        if concavity > 1.0:
-            self.fail(f"{key}.concavity", concavity, "must be <= 1 (a fraction of the mesh's size)")
-        vertices = self.integer(
-            data.get("max_vertices_per_hull", d.max_vertices_per_hull), f"{key}.max_vertices_per_hull", 4
-        )
-        if vertices > 1024:
-            self.fail(f"{key}.max_vertices_per_hull", vertices, "must be <= 1024")
-        return CollisionSpec(mode=mode, resolution=resolution, concavity=concavity,
-                             max_vertices_per_hull=vertices)  # fmt: skip
+        return CollisionSpec(**self.settings(CollisionSpec, data, f"{key}."))
 
     def object(self, value: Any) -> ObjectSpec:
         data = self.mapping(value, "object")
@@ -391,18 +410,21 @@ class _Reader:
         if body.get("collision", CollisionSpec()).mode == "concave":
             self.fail("object.collision.mode", "concave",
                       "a triangle mesh only collides as a fixed obstacle; use decompose or hull")  # fmt: skip
+        declared = ranges(ObjectSpec)
         stiffness_raw = data.get("stiffness", 0.0)
-        if isinstance(stiffness_raw, list):
-            stiffness: float | tuple[float, ...] = self.vector(stiffness_raw, "object.stiffness", None)
-            if any(k < 0 for k in stiffness):  # type: ignore[union-attr]
-                self.fail("object.stiffness", stiffness_raw, "must be >= 0")
-        else:
-            stiffness = self.number(stiffness_raw, "object.stiffness", minimum=0.0)
-        limit = data.get("joint_limit")
-        if limit is not None:
-            limit = self.number(limit, "object.joint_limit", positive=True)
-            if limit >= math.pi:
-                self.fail("object.joint_limit", limit, "must be < pi rad")
+        try:
+            if isinstance(stiffness_raw, list):
+                stiffness: float | tuple[float, ...] = tuple(
+                    check(k, declared["stiffness"], f"object.stiffness[{i}]")
+                    for i, k in enumerate(stiffness_raw)
+                )
+            else:
+                stiffness = check(stiffness_raw, declared["stiffness"], "object.stiffness")
+            limit = data.get("joint_limit")
+            if limit is not None:
+                limit = check(limit, declared["joint_limit"], "object.joint_limit")
+        except SettingError as exc:
+            raise ConfigError(f"{self.source}: {exc}") from None
         return ObjectSpec(
             **body,
             joints=self.vector(data.get("joints", []), "object.joints", None),
@@ -444,18 +466,22 @@ class _Reader:
             return (self.number(value, key),)
         return self.vector(value, key, None)
 
+    def settings(self, cls: type, data: dict[str, Any], prefix: str) -> dict[str, Any]:
+        """The fields of `data` checked against `cls`'s declared ranges (a ConfigError naming
+        `prefix` + key otherwise)."""
+        try:
+            return check_fields(cls, data, lambda key: f"{prefix}{key}")
+        except SettingError as exc:
+            raise ConfigError(f"{self.source}: {exc}") from None
+
     def simulate(self, value: Any) -> SimulateSpec:
         data = self.mapping(value, "simulate")
-        self.known(data, "simulate.", {"duration", "frames", "time_step", "joint_damping"})
-        d = SimulateSpec()
-        return SimulateSpec(
-            duration=self.number(data.get("duration", d.duration), "simulate.duration", minimum=0.0),
-            frames=self.integer(data.get("frames", d.frames), "simulate.frames", 1),
-            time_step=self.number(data.get("time_step", d.time_step), "simulate.time_step", positive=True),
-            joint_damping=self.number(
-                data.get("joint_damping", d.joint_damping), "simulate.joint_damping", minimum=0.0
-            ),
-        )
+        self.known(data, "simulate.", set(SimulateSpec.__dataclass_fields__))
+        spec = SimulateSpec(**self.settings(SimulateSpec, data, "simulate."))
+        if 0 < spec.duration < spec.time_step:
+            why = f"longer than simulate.duration = {spec.duration:g} s (no step would be taken)"
+            self.fail("simulate.time_step", spec.time_step, why)
+        return spec
 
     def camera(self, value: Any) -> CameraSpec:
         data = self.mapping(value if value is not None else {}, "camera")
@@ -463,21 +489,7 @@ class _Reader:
         out: dict[str, Any] = {k: v for k, v in data.items() if v is not None}
         if "target" in out:
             out["target"] = self.vector(out["target"], "camera.target", 3)
-        if "distance" in out:
-            out["distance"] = self.number(out["distance"], "camera.distance", positive=True)
-        for key in ("yaw", "pitch"):
-            if key in out:
-                out[key] = self.number(out[key], f"camera.{key}")
-        if "fov" in out:
-            out["fov"] = self.number(out["fov"], "camera.fov", positive=True)
-            if out["fov"] >= 180:
-                self.fail("camera.fov", out["fov"], "must be < 180 degrees")
-        for key in ("width", "height"):
-            if key in out:
-                out[key] = self.integer(out[key], f"camera.{key}", 16)
-                if out[key] > 4096:
-                    self.fail(f"camera.{key}", out[key], "must be <= 4096 pixels")
-        return CameraSpec(**out)
+        return CameraSpec(**self.settings(CameraSpec, out, "camera."))
 
     def analyze(self, value: Any) -> AnalyzeSpec:
         data = self.mapping(value, "analyze")
@@ -486,8 +498,7 @@ class _Reader:
             "max_start_correction", "resolution", "probe", "descent",
         }  # fmt: skip
         self.known(data, "analyze.", fields)
-        d = AnalyzeSpec()
-        planners = data.get("planners", list(d.planners))
+        planners = data.get("planners", list(AnalyzeSpec().planners))
         if isinstance(planners, str):
             planners = [planners]
         if not isinstance(planners, list) or not planners:
@@ -495,29 +506,5 @@ class _Reader:
         for p in planners:
             if p not in PLANNERS:
                 self.fail("analyze.planners", p, f"unknown planner (choose from {', '.join(PLANNERS)})")
-        switches = {}
-        for key in ("probe", "descent"):
-            switches[key] = data.get(key, getattr(d, key))
-            if not isinstance(switches[key], bool):
-                self.fail(f"analyze.{key}", switches[key], "expected true or false")
-        resolution = self.number(data.get("resolution", d.resolution), "analyze.resolution", positive=True)
-        if resolution > 0.1:
-            self.fail("analyze.resolution", resolution, "must be <= 0.1 (a fraction of the space's extent)")
-        return AnalyzeSpec(
-            planners=tuple(planners),
-            runs=self.integer(data.get("runs", d.runs), "analyze.runs", 1),
-            time_limit=self.number(data.get("time_limit", d.time_limit), "analyze.time_limit", positive=True),
-            seed=self.integer(data.get("seed", d.seed), "analyze.seed", 0),
-            collision_tolerance=self.number(
-                data.get("collision_tolerance", d.collision_tolerance),
-                "analyze.collision_tolerance",
-                minimum=0.0,
-            ),
-            max_start_correction=self.number(
-                data.get("max_start_correction", d.max_start_correction),
-                "analyze.max_start_correction",
-                minimum=0.0,
-            ),
-            resolution=resolution,
-            **switches,
-        )
+        values = self.settings(AnalyzeSpec, {k: v for k, v in data.items() if k != "planners"}, "analyze.")
+        return AnalyzeSpec(planners=tuple(planners), **values)

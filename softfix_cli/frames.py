@@ -61,18 +61,34 @@ def frame_obstacles(frames: pd.DataFrame, count: int) -> list[list[np.ndarray]] 
         missing = [c for c in cols if c not in frames.columns]
         if missing:
             raise RunDirError(f"frames table lacks columns {missing}")
-        per_obstacle.append(frames[cols].to_numpy(dtype=float))
+        per_obstacle.append(_finite(frames, cols))
     return [[values[r] for values in per_obstacle] for r in range(len(frames))]
 
 
 def frame_configurations(frames: pd.DataFrame) -> np.ndarray:
-    """The configurations (N, 7 + nj) stored in a frames table, in row order."""
+    """The configurations (N, 7 + nj) stored in a frames table, in row order; RunDirError for a
+    missing column or a number that is not finite (naming the frame)."""
     nj = sum(1 for c in frames.columns if c.startswith("joint_"))  # the object's own joints
     cols = BASE_COLUMNS + joint_columns(nj)
     missing = [c for c in cols if c not in frames.columns]
     if missing:
         raise RunDirError(f"frames table lacks columns {missing}")
-    return frames[cols].to_numpy(dtype=float)
+    return _finite(frames, cols)
+
+
+def _finite(frames: pd.DataFrame, cols: list[str]) -> np.ndarray:
+    """The columns as floats (N, len(cols)); RunDirError naming the first frame and column with a
+    number that is not finite (a damaged or hand-edited table)."""
+    try:
+        values = frames[cols].to_numpy(dtype=float)
+    except (TypeError, ValueError):
+        raise RunDirError(f"frames table: columns {cols} must hold numbers") from None
+    bad = np.argwhere(~np.isfinite(values))
+    if len(bad):
+        row, col = bad[0]
+        frame = frames["frame"].iloc[row] if "frame" in frames.columns else row
+        raise RunDirError(f"frames table: frame {frame}, column {cols[col]} = {values[row, col]}: not finite")
+    return values
 
 
 def select_frames(spec: str | None, available: list[int]) -> list[int]:

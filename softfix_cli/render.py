@@ -14,9 +14,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
-import pybullet as pb
 from PIL import Image, ImageDraw
 
+from .bullet import pb
 from .config import CameraSpec
 from .world import World
 

@@ -10,12 +10,13 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
 
 from . import __version__
+from .bullet import pb
 from .config import Scene
-from .errors import StartInCollisionError
+from .errors import ConfigError, StartInCollisionError
 from .frames import frames_table
+from .health import Health, check_stiffness
 from .rundir import RUNS_ROOT, RunDir, write_frames
 from .start import resolve_start
 from .world import World
@@ -90,15 +91,21 @@ def simulate_scene(
             )
         scripts = []
         for i, obstacle in enumerate(scene.obstacles):
+            if obstacle.motion and not world.obstacle_joints[i]:
+                why = f"obstacle '{obstacle.name}' has no revolute joints to move"
+                raise ConfigError(f"obstacles[{i}].motion: {why}")
             if obstacle.motion:
                 start_angles = world.obstacle_targets(i, obstacle.joints, f"obstacles[{i}].joints")
                 keys = [(k.time, world.obstacle_targets(i, k.joints, f"obstacles[{i}].motion[{n}].joints"))
                         for n, k in enumerate(obstacle.motion)]  # fmt: skip
                 scripts.append((world.obstacles[i], world.obstacle_joints[i], start_angles, keys))
         steps = frame_steps(spec.duration, spec.frames, spec.time_step)
+        if len(steps) > 1:
+            check_stiffness(world, scene)
+        health = Health(world, scene, moving_obstacles=bool(scripts))
         configs, obstacle_configs = [], []
         step = 0
-        for target in steps:
+        for number, target in enumerate(steps):
             while step < target:
                 for obstacle_body, obstacle_joints, start_angles, keys in scripts:
                     angles = scripted_angles(start_angles, keys, step * spec.time_step)
@@ -115,6 +122,8 @@ def simulate_scene(
                     )
                 pb.stepSimulation(physicsClientId=client)
                 step += 1
+            if number:
+                health.frame(number, step * spec.time_step)
             configs.append(world.get_configuration())
             obstacle_configs.append(world.obstacle_configurations())
             if progress:

@@ -19,6 +19,8 @@ from __future__ import annotations
 import fcntl
 import hashlib
 import json
+import logging
+import math
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -35,6 +37,10 @@ from .rundir import RunDir, atomic_write_bytes
 if TYPE_CHECKING:
     from .analyze import AnalyzeSettings, FrameInput, Task
     from .config import Scene
+
+log = logging.getLogger("softfix")
+#: The numeric columns of a stored path state (joint columns are checked by prefix too).
+PATH_NUMBERS = {"x", "y", "z", "qx", "qy", "qz", "qw", "energy"}
 
 #: Settings that do not change a task's result (which tasks exist is decided by the task list).
 NOT_IN_KEY = {"planners", "runs"}
@@ -65,12 +71,20 @@ class TaskStore:
         return f"f{task.frame:05d}-{task.planner}-r{task.run:03d}-{key}"
 
     def load(self, task: Task, key: str) -> dict[str, Any] | None:
-        """The stored output of a finished task, or None (also for an unreadable file)."""
+        """The stored output of a finished task, or None: none stored, or a file that is
+        unreadable, damaged or not this task's (said once, and the task is computed again)."""
         path = self.folder / f"{self._stem(task, key)}.json"
-        try:
-            return json.loads(path.read_text())
-        except (OSError, ValueError):
+        if not path.is_file():
             return None
+        try:
+            output = json.loads(path.read_text())
+            problem = damage(task, output)
+        except (OSError, ValueError) as exc:
+            problem = f"unreadable ({type(exc).__name__})"
+        if problem is None:
+            return output
+        log.warning("%s: %s; computing the task again", path, problem)
+        return None
 
     def save(self, task: Task, key: str, output: dict[str, Any]) -> None:
         """Store a finished task's output (and clear an earlier failure of it)."""
@@ -121,3 +135,40 @@ def _plain(value: Any) -> Any:
 def file_count(folder: Path) -> int:
     """Finished task files in a tasks folder (for progress and tests)."""
     return len(list(Path(folder).glob("*.json")))
+
+
+def _finite(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def damage(task: Task, output: Any) -> str | None:
+    """What is wrong with a stored task output (None: nothing): the task's own rows of the three
+    tables, with finite numbers where numbers must be, a bound ≥ 0 or +inf, and a stored path for
+    every escape found."""
+    if not isinstance(output, dict) or not {"escape", "convergence", "paths"} <= set(output):
+        return "not a task result"
+    row, trace, paths = output["escape"], output["convergence"], output["paths"]
+    if not isinstance(row, dict) or not isinstance(trace, list) or not isinstance(paths, list):
+        return "not a task result"
+    if (row.get("frame"), row.get("planner"), row.get("run")) != (task.frame, task.planner, task.run):
+        return "the result of another task"
+    bound = row.get("escape_energy")
+    if not isinstance(bound, (int, float)) or math.isnan(bound) or bound < 0:
+        return f"escape energy {bound!r} is not a bound (>= 0 J or +inf)"
+    if row.get("found") is not math.isfinite(bound) or not _finite(row.get("start_energy")):
+        return "its found flag or start energy does not match its bound"
+    rows = [r for r in trace if isinstance(r, dict)]
+    finite = all(_finite(r.get("time")) and _finite(r.get("escape_energy")) for r in rows)
+    if len(rows) < len(trace) or not finite:
+        return "a convergence row with a number that is not finite"
+    if row["found"]:
+        waypoints = [r for r in paths if isinstance(r, dict) and r.get("kind") == "waypoint"]
+        if len(waypoints) < 2:
+            return "an escape found without its stored path"
+        for r in paths:
+            if not isinstance(r, dict):
+                return "a path state that is not a row"
+            numbers = [v for k, v in r.items() if k in PATH_NUMBERS or k.startswith("joint_")]
+            if not all(_finite(v) for v in numbers):
+                return "a path state with a number that is not finite"
+    return None

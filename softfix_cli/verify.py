@@ -9,6 +9,7 @@ times as many states as planning checked.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,28 +45,38 @@ class Verdict:
     reported: float
 
 
-def verify_run(run: RunDir, refine: int = REFINE) -> pd.DataFrame:
-    """Verify every stored escape path of a run; one row per path (see `Verdict`)."""
+def verify_run(run: RunDir, refine: int = REFINE, tolerance: float | None = None) -> pd.DataFrame:
+    """Verify every escape a run reports; one row per escape found (see `Verdict`).
+
+    Paths are re-checked with the scene's collision tolerance (or `tolerance`, m), never with one
+    stored beside the results; an escape reported without its stored path, or with a number that
+    is not finite, fails."""
     frames, scene, _ = read_frames(run)
     escape, meta = read_table(run.escape, "run `softfix analyze` first")
     paths, _ = read_table(run.paths, "run `softfix analyze` first")
-    settings = AnalyzeSettings.from_scene(scene, **_stored_settings(meta))
+    stored = {k: v for k, v in _stored_settings(meta).items() if k in ("resolution", "max_start_correction")}
+    settings = AnalyzeSettings.from_scene(scene, **stored, collision_tolerance=tolerance)
     inputs = frame_inputs(frames, scene)
     world = process_world(scene, settings.collision_tolerance)
+    names = BASE_COLUMNS + joint_columns(world.chain.dof_count)
     verdicts: list[Verdict] = []
-    if paths.empty:
-        return pd.DataFrame(columns=list(Verdict.__dataclass_fields__))
-    for (frame, planner, run_no), group in paths.groupby(["frame", "planner", "run"], sort=True):
-        row = escape[(escape["frame"] == frame) & (escape["planner"] == planner) & (escape["run"] == run_no)]
-        reported = float(row["escape_energy"].iloc[0]) if len(row) else float("nan")
-        waypoints = group[group["kind"] == "waypoint"].sort_values("index")
-        names = BASE_COLUMNS + joint_columns(world.chain.dof_count)
-        states = waypoints[names].to_numpy(dtype=float)
-        verdicts.append(
-            check_path(scene, inputs[int(frame)], states, reported, settings, refine,
-                       (int(frame), str(planner), int(run_no)))
-        )  # fmt: skip
-    return pd.DataFrame([v.__dict__ for v in verdicts])
+    groups = dict(iter(paths.groupby(["frame", "planner", "run"], sort=True))) if len(paths) else {}
+    found = escape[escape["found"].astype(bool)] if "found" in escape.columns else escape.iloc[:0]
+    for row in found.sort_values(["frame", "planner", "run"]).itertuples():
+        key = (int(row.frame), str(row.planner), int(row.run))
+        reported = float(row.escape_energy)
+        group = groups.get((row.frame, row.planner, row.run))
+        if group is None:
+            verdicts.append(Verdict(*key, False, "an escape is reported but its path is not stored", 0,
+                                    float("nan"), reported))  # fmt: skip
+            continue
+        if key[0] not in inputs:
+            why = "its frame is not in the frames table"
+            verdicts.append(Verdict(*key, False, why, 0, float("nan"), reported))
+            continue
+        states = group[group["kind"] == "waypoint"].sort_values("index")[names].to_numpy(dtype=float)
+        verdicts.append(check_path(scene, inputs[key[0]], states, reported, settings, refine, key))
+    return pd.DataFrame([v.__dict__ for v in verdicts], columns=list(Verdict.__dataclass_fields__))
 
 
 def _stored_settings(meta: dict) -> dict:
@@ -95,8 +106,12 @@ def check_path(
     def verdict(ok: bool, reason: str, checked: int = 0, peak: float = float("nan")) -> Verdict:
         return Verdict(frame, planner, run_no, ok, reason, checked, peak, reported)
 
+    if not math.isfinite(reported) or reported < 0:
+        return verdict(False, f"the reported escape energy {reported!r} J is not a finite bound >= 0")
     if len(waypoints) < 2:
         return verdict(False, "the path has fewer than two states")
+    if not np.all(np.isfinite(waypoints)):
+        return verdict(False, "the path has a state with a number that is not finite")
     if not np.allclose(waypoints[0], problem.start, atol=1e-9):
         moved = float(np.linalg.norm(waypoints[0][POSITION] - problem.start[POSITION]))
         return verdict(False, f"the path does not start at the frame's start ({moved:.4g} m away)")

@@ -14,15 +14,16 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
 
 from .assets import asset_urdf
 from .assets.user import prepare_body
+from .bullet import captured, pb, reason
 from .config import BodySpec, Scene
 from .configuration import JOINTS, POSITION, QUATERNION, make_configuration
 from .energy import EnergyModel
@@ -30,6 +31,9 @@ from .errors import ConfigError
 from .kinematics import Chain
 
 REVOLUTE, FIXED = pb.JOINT_REVOLUTE, pb.JOINT_FIXED
+#: The heaviest link an object may have (kg), and the largest collision tolerance against its reach.
+MAX_MASS = 1e4
+TOLERANCE_SHARE = 0.1
 #: Self-collision pairs closer than this (m) in some sampled joint configuration are checked.
 SELF_MARGIN = 0.005
 SELF_SAMPLES = 300
@@ -84,6 +88,7 @@ class World:
         except ValueError as exc:
             raise ConfigError(f"object.stiffness: {exc}") from None
         self._radius: float | None = None
+        self._check_physics()
         self.self_pairs = self._non_adjacent_link_pairs()
 
     # ---- loading -------------------------------------------------------------------------
@@ -99,17 +104,21 @@ class World:
             self.sources += prepared.sources
         # Only the object collides with itself; an articulated obstacle follows its script.
         flags = 0 if fixed else pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
-        try:
-            body = pb.loadURDF(
-                str(path),
-                basePosition=spec.position,
-                baseOrientation=spec.orientation,
-                useFixedBase=fixed,
-                flags=flags,
-                physicsClientId=self.client,
-            )
-        except pb.error:
-            raise ConfigError(f"{key}: PyBullet could not load {spec.urdf or spec.mesh or path}") from None
+        with captured() as said:
+            try:
+                body = pb.loadURDF(
+                    str(path),
+                    basePosition=spec.position,
+                    baseOrientation=spec.orientation,
+                    useFixedBase=fixed,
+                    flags=flags,
+                    physicsClientId=self.client,
+                )
+            except pb.error:
+                body = -1
+        if body < 0:
+            source = spec.urdf or spec.mesh or path
+            raise ConfigError(f"{key}: PyBullet could not load {source}: {reason(said)}")
         self.margins[body] = self._hull_margins(body, hull_links)
         return body
 
@@ -121,6 +130,29 @@ class World:
             names[pb.getJointInfo(body, j, physicsClientId=c)[12].decode()] = j
         return {names[n]: pb.getDynamicsInfo(body, names[n], physicsClientId=c)[11]
                 for n in hull_links if n in names}  # fmt: skip
+
+    def _check_physics(self) -> None:
+        """ConfigError unless every link of the object has a positive, finite mass (at most
+        `MAX_MASS`) and inertia and a collision shape, and the collision tolerance is small
+        against the object."""
+        c = self.client
+        for link in range(-1, pb.getNumJoints(self.body, physicsClientId=c)):
+            name = self.chain.link_names[link + 1]
+            mass, _, inertia, *_ = pb.getDynamicsInfo(self.body, link, physicsClientId=c)
+            if not (math.isfinite(mass) and 0 < mass <= MAX_MASS):
+                why = f"expected > 0 and <= {MAX_MASS:g} kg"
+                raise ConfigError(f"object: link '{name}' has mass {mass!r} kg ({why})")
+            if not all(math.isfinite(i) and i > 0 for i in inertia):
+                raise ConfigError(f"object: link '{name}' has inertia {tuple(inertia)} kg·m² (expected > 0)")
+            if not pb.getCollisionShapeData(self.body, link, physicsClientId=c):
+                why = "it would fall through everything"
+                raise ConfigError(f"object: link '{name}' has no collision geometry ({why})")
+        reach = self.object_radius()
+        if self.tolerance > TOLERANCE_SHARE * reach:
+            raise ConfigError(
+                f"collision tolerance {self.tolerance:g} m is not small against the object (its reach is "
+                f"{reach:.3g} m; at most {TOLERANCE_SHARE:g} of it)"
+            )
 
     def _non_adjacent_link_pairs(self) -> list[tuple[int, int]]:
         """Link pairs (PyBullet numbering, base = −1) that are not parent and child and that the

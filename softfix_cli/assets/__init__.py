@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import inspect
+import math
 from collections.abc import Callable
 
 from .shapes import (
@@ -38,12 +39,29 @@ ASSETS: dict[str, Callable[..., str]] = {
 }
 
 
+#: The largest count (links, segments, rings) an asset may be built with.
+MAX_COUNT = 256
+
+
 def check_params(name: str, params: dict[str, object]) -> None:
-    """Raise ValueError naming any parameter the asset does not take."""
+    """Raise ValueError naming a parameter the asset does not take, or a value it cannot be built
+    with: every parameter is a finite number, ≥ 0 — > 0 where its default is (sizes, masses,
+    counts) — and an integer from 1 to `MAX_COUNT` where the asset counts something."""
     accepted = inspect.signature(ASSETS[name]).parameters
-    for key in params:
+    for key, value in params.items():
         if key not in accepted:
             raise ValueError(f"unknown parameter '{key}' for asset '{name}' (takes: {', '.join(accepted)})")
+        param = accepted[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ValueError(f"{key} = {value!r}: expected a finite number")
+        if param.annotation in ("int", int):
+            if value != int(value) or not 1 <= value <= MAX_COUNT:
+                raise ValueError(f"{key} = {value!r}: expected a whole number from 1 to {MAX_COUNT}")
+        elif value < 0 or (isinstance(param.default, (int, float)) and param.default > 0 and value <= 0):
+            need = "> 0" if isinstance(param.default, (int, float)) and param.default > 0 else ">= 0"
+            raise ValueError(f"{key} = {value!r}: must be {need} (SI units)")
+        elif param.default is None and value <= 0:
+            raise ValueError(f"{key} = {value!r}: must be > 0 (SI units)")
 
 
 def asset_urdf(name: str, params: dict[str, float]) -> str:

@@ -14,7 +14,7 @@ OBSTACLE_RGBA = (0.55, 0.6, 0.65, 1.0)
 
 
 def ring(
-    major_radius: float = 0.3, tube_radius: float = 0.04, mass: float = 0.102, segments: float = 16
+    major_radius: float = 0.3, tube_radius: float = 0.04, mass: float = 0.102, segments: int = 16
 ) -> str:
     """A rigid ring (torus) in its local x–y plane, centred on its centre of mass.
 
@@ -43,7 +43,7 @@ def hook(
     shank_length: float = 1.2,
     tip_length: float = 0.7,
     barb_length: float = 0.06,
-    segments: float = 8,
+    segments: int = 8,
 ) -> str:
     """A J-shaped fish hook in its local x–z plane, origin at the centre of the bend.
 
@@ -228,7 +228,7 @@ def bowl(
     radius: float = 0.25,
     depth: float = 0.12,
     thickness: float = 0.01,
-    rings: float = 6,
+    rings: int = 6,
     rim_radius: float = 0.01,
 ) -> str:
     """A bowl: a spherical cap of `radius` m and `depth` m tiled with flat boxes, and a rim.
@@ -316,7 +316,7 @@ def _serial_chain(
 
 
 def chain(
-    links: float = 4,
+    links: int = 4,
     link_length: float = 0.1,
     radius: float = 0.015,
     mass: float = 0.2,
@@ -334,7 +334,7 @@ def chain(
 
 
 def fish(
-    links: float = 12,
+    links: int = 12,
     length: float = 0.3,
     mass: float = 0.1,
     head_radius: float = 0.012,

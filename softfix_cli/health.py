@@ -1,0 +1,115 @@
+"""Is this simulation physics? Checks before the drop and at every recorded frame.
+
+Before: a torsion spring integrated explicitly is stable only while its swing is slow against
+the time step, ω dt ≲ 1 with ω = √(k / I) for the joint's stiffness k and the child link's
+moment of inertia I about the joint (`check_stiffness`). During: a falling object's mechanical
+energy (potential + elastic + kinetic) can only fall when nothing but fixed obstacles does work
+on it; an object never moves faster than falling from its start height explains; a resting
+contact is millimetres deep, not centimetres; joints stay near their limits (`Health.frame`).
+A failed check stops the simulation with an error naming the frame and the likely cause.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .bullet import pb
+from .config import Scene
+from .errors import SoftfixError
+from .world import World
+
+
+class SimulationError(SoftfixError):
+    """A simulation that left physics behind (it diverged, or let the object through a wall)."""
+
+
+#: The largest ω dt an explicitly integrated spring may have.
+MAX_SWING = 1.0
+#: Energy the simulation may gain (J) beyond rounding: a fraction of the start energy, plus this.
+ENERGY_SLACK = 0.05
+#: How far (rad) a joint may overshoot its limit in a simulated frame (PyBullet's limits are soft).
+JOINT_SLACK = 0.2
+
+
+def check_stiffness(world: World, scene: Scene) -> None:
+    """SimulationError when a spring is too stiff for the time step (see the module docstring)."""
+    dt = scene.simulate.time_step
+    for dof, joint in enumerate(world.dof_joints):
+        k = float(world.energy.stiffness[dof])
+        if k <= 0:
+            continue
+        mass, _, inertia, offset, *_ = pb.getDynamicsInfo(world.body, joint, physicsClientId=world.client)
+        moment = max(min(inertia) + mass * float(np.dot(offset, offset)), 1e-12)
+        omega = math.sqrt(k / moment)
+        if omega * dt > MAX_SWING:
+            raise SimulationError(
+                f"object.stiffness = {k:g} N·m/rad is too stiff for simulate.time_step = {dt:g} s: the "
+                f"spring of joint {dof} swings at {omega:.3g} rad/s; use a time step below "
+                f"{MAX_SWING / omega:.2g} s or a softer spring"
+            )
+
+
+class Health:
+    """Watches one drop simulation frame by frame."""
+
+    def __init__(self, world: World, scene: Scene, moving_obstacles: bool) -> None:
+        self.world, self.scene = world, scene
+        self.moving = moving_obstacles  # scripted obstacles do work: no energy check then
+        start = world.start_configuration()
+        self.energy0 = self.mechanical()
+        lowest = world.obstacle_aabb()[0][2] if world.obstacles else start[2]
+        drop = max(start[2] - lowest, 0.0) + 2 * world.object_radius() + 1.0
+        # Falling the whole height, with room for being flung by a moving obstacle.
+        self.max_speed = 3.0 * math.sqrt(2 * max(scene.gravity, 1e-9) * drop) + 10.0
+
+    def mechanical(self) -> float:
+        """Potential + elastic + (a lower bound on the) kinetic energy of the object now, J."""
+        w, c = self.world, self.world.client
+        config = w.get_configuration()
+        energy = float(w.energy.total(config[None])[0])
+        links = [-1, *range(pb.getNumJoints(w.body, physicsClientId=c))]
+        for link in links:
+            mass, _, inertia, *_ = pb.getDynamicsInfo(w.body, link, physicsClientId=c)
+            if link < 0:
+                v, omega = pb.getBaseVelocity(w.body, physicsClientId=c)
+            else:
+                state = pb.getLinkState(w.body, link, computeLinkVelocity=1, physicsClientId=c)
+                v, omega = state[6], state[7]
+            energy += 0.5 * mass * float(np.dot(v, v)) + 0.5 * min(inertia) * float(np.dot(omega, omega))
+        return energy
+
+    def frame(self, number: int, time: float) -> None:
+        """SimulationError if recorded frame `number` (at `time` s) is not physics."""
+        w, c = self.world, self.world.client
+        at = f"frame {number} (t = {time:.3f} s)"
+        speed = float(np.linalg.norm(pb.getBaseVelocity(w.body, physicsClientId=c)[0]))
+        if not math.isfinite(speed) or speed > self.max_speed:
+            raise SimulationError(
+                f"{at}: the object moves at {speed:.3g} m/s, faster than anything in the scene explains "
+                f"(< {self.max_speed:.3g} m/s): the simulation diverged — check the masses and inertias, "
+                "object.stiffness and simulate.time_step"
+            )
+        energy = self.mechanical()
+        if not self.moving and energy > self.energy0 + ENERGY_SLACK * (abs(self.energy0) + 1.0):
+            raise SimulationError(
+                f"{at}: the object's energy grew from {self.energy0:.4g} J to {energy:.4g} J with no work "
+                "done on it: the simulation diverged — use a shorter simulate.time_step or a softer spring"
+            )
+        config = w.get_configuration()
+        joints = config[7:]
+        over = np.maximum(w.chain.lower - joints, joints - w.chain.upper)
+        if over.size and float(np.max(over)) > JOINT_SLACK:
+            j = int(np.argmax(over))
+            raise SimulationError(
+                f"{at}: joint {j} is at {joints[j]:.3g} rad, {over[j]:.2g} rad beyond its limit: the "
+                "simulation could not hold it — use a shorter simulate.time_step"
+            )
+        deepest = max((p.depth for p in w.penetrations(config)), default=0.0)
+        if deepest > self.scene.analyze.max_start_correction:
+            raise SimulationError(
+                f"{at}: the object is {deepest:.3g} m inside an obstacle, deeper than a resting contact "
+                f"(analyze.max_start_correction = {self.scene.analyze.max_start_correction:g} m): the "
+                "simulation let it through — use a shorter simulate.time_step or lighter masses"
+            )
