@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 RUN    := runs/ring_hook
 
-.PHONY: install demo test bench lint clean
+.PHONY: install demo test fuzz bench lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -24,6 +24,10 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/pytest -q
+
+## Property-based tests with many fresh random examples (a failure prints how to reproduce it).
+fuzz: $(STAMP)
+	HYPOTHESIS_PROFILE=fuzz $(BIN)/pytest -q tests/test_config_fuzz.py
 
 ## Rates, convergence to truths (5 seeds), jobs 1 vs 2 scaling → benchmarks/RESULTS.md (~8 min).
 bench: $(STAMP)

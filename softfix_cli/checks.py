@@ -39,10 +39,23 @@ class Range:
         unit = f" {self.unit}" if self.unit else ""
         parts = []
         if self.low is not None:
-            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
+            parts.append(f"{'>' if self.low_open else '>='} {_number(self.low)}")
         if self.high is not None:
-            parts.append(f"<= {self.high:g}")
+            parts.append(f"<= {_number(self.high)}")
         return " and ".join(parts) + unit if parts else self.kind
+
+
+def _number(x: float) -> str:
+    """A bound as written by a person: integers in full (1000000, not 1e+06), others with %g."""
+    return str(int(x)) if float(x).is_integer() and abs(x) < 1e15 else f"{x:g}"
+
+
+def _shown(value: Any) -> str:
+    """A value as a message shows it: large floats as %g (1e+09), long texts cut at 60 characters."""
+    if isinstance(value, float) and math.isfinite(value) and abs(value) >= 1e6:
+        return f"{value:g}"
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def setting(default: Any, kind: str = "number", low: float | None = None, high: float | None = None,
@@ -53,7 +66,7 @@ def setting(default: Any, kind: str = "number", low: float | None = None, high: 
 
 def check(value: Any, rng: Range, name: str) -> Any:
     """The value as its kind (float, int or bool) if it is in range; SettingError otherwise."""
-    shown = repr(value) if len(repr(value)) <= 60 else repr(value)[:57] + "..."
+    shown = _shown(value)
     if rng.kind == "flag":
         if not isinstance(value, bool):
             raise SettingError(f"{name} = {shown}: expected true or false")

@@ -70,12 +70,20 @@ ANALYZE_OPTIONS = {
 }  # fmt: skip
 
 
+class _EchoHandler(logging.Handler):
+    """Log records to whatever stderr is now (a handler holding the stream of its first command
+    would write into a closed one when the app is invoked again in the same process)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        typer.echo(self.format(record), err=True)
+
+
 @app.callback()
 def _setup() -> None:
     """Notes (a mesh being decomposed) and warnings (a hull far from its mesh) as one line each."""
     logger = logging.getLogger("softfix")
     if not logger.handlers:
-        handler = logging.StreamHandler(sys.stderr)
+        handler = _EchoHandler()
         handler.setFormatter(logging.Formatter("softfix: %(message)s"))
         logger.addHandler(handler)
         logger.setLevel(logging.INFO)

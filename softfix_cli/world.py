@@ -387,7 +387,7 @@ def chain_from_body(body: int, client: int, joint_limit: float | None = None) ->
     """
     n = pb.getNumJoints(body, physicsClientId=client)
     masses = [pb.getDynamicsInfo(body, -1, physicsClientId=client)[0]]
-    names = ["base"]
+    names = [pb.getBodyInfo(body, physicsClientId=client)[0].decode()]
     parent, opos, oorn, axis, dof, cpos, corn, lower, upper = ([] for _ in range(9))
     for j in range(n):
         info = pb.getJointInfo(body, j, physicsClientId=client)

@@ -2,13 +2,28 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 from softfix_cli.config import Scene, scene_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
+
+# Property-based tests: `make test` runs a fixed, derandomized set of examples (the same every
+# run, so a red CI is reproducible); `make fuzz` runs many fresh random ones and prints how to
+# reproduce a failure.
+settings.register_profile(
+    "default", max_examples=150, derandomize=True, database=None, deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)  # fmt: skip
+settings.register_profile(
+    "fuzz", max_examples=5000, derandomize=False, deadline=None, print_blob=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)  # fmt: skip
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 
 def make_scene(obj: dict, obstacles: list[dict], **extra) -> Scene:
@@ -29,8 +44,6 @@ def sphere_in_cup() -> Scene:
 def _private_decomposition_cache(tmp_path_factory) -> None:
     """Mesh decompositions go to a fresh cache per test session (never the user's): every session
     decomposes its meshes itself."""
-    import os
-
     os.environ["SOFTFIX_CACHE"] = str(tmp_path_factory.mktemp("softfix-cache"))
 
 

@@ -1,12 +1,13 @@
 """Hostile input: random and mutated scene configs either load or raise ConfigError, never
-anything else (property-based, bounded so the suite stays fast)."""
+anything else (property-based: a fixed set of examples in `make test`, many random ones in
+`make fuzz`; the profiles are in conftest.py)."""
 
 from __future__ import annotations
 
 import copy
 
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from softfix_cli.config import Scene, load_scene, scene_from_dict
@@ -14,7 +15,6 @@ from softfix_cli.errors import ConfigError
 from tests.conftest import ROOT
 
 BASE = yaml.safe_load((ROOT / "configs" / "starfish_gripper.yaml").read_text())
-FAST = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 scalars = st.one_of(
     st.none(), st.booleans(), st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True),
@@ -60,7 +60,6 @@ def _loads_or_config_error(data) -> None:
         assert isinstance(scene, Scene)
 
 
-@FAST
 @given(st.lists(st.tuples(st.sampled_from(PATHS), values), min_size=1, max_size=4))
 def test_mutated_configs_load_or_raise_config_error(mutations) -> None:
     data = copy.deepcopy(BASE)
@@ -72,13 +71,11 @@ def test_mutated_configs_load_or_raise_config_error(mutations) -> None:
     _loads_or_config_error(data)
 
 
-@FAST
 @given(values)
 def test_random_documents_load_or_raise_config_error(data) -> None:
     _loads_or_config_error(data)
 
 
-@settings(max_examples=60, deadline=None)
 @given(st.text(max_size=200))
 def test_random_yaml_text_loads_or_raises_config_error(tmp_path_factory, text) -> None:
     path = tmp_path_factory.mktemp("fuzz") / "scene.yaml"

@@ -137,7 +137,7 @@ CONFIGS = [
     (SPHERE, "analyze: {time_limit: .inf}\n", "analyze.time_limit = inf: expected a finite number"),
     (SPHERE, "analyze: {runs: 2.5}\n", "analyze.runs = 2.5: expected an integer"),
     (SPHERE, "analyze: {probe: 1}\n", "analyze.probe = 1: expected true or false"),
-    (SPHERE, "simulate: {frames: 1e9}\n", "simulate.frames = 1000000000.0: must be >= 1 and <= 1000000"),
+    (SPHERE, "simulate: {frames: 1e9}\n", "simulate.frames = 1e+09: must be >= 1 and <= 1000000"),
     (SPHERE, "simulate: {frames: 1000000000}\n", "simulate.frames = 1000000000: must be >= 1 and <= 1000000"),
     (SPHERE, "simulate: {duration: 0.001, time_step: 0.01}\n", "simulate.time_step = 0.01: longer than"),
     (SPHERE, "simulate: {time_step: 0}\n", "simulate.time_step = 0: must be > 0"),
@@ -336,7 +336,7 @@ def test_files_follow_the_umask(sphere_run) -> None:
 def test_help_shows_defaults_and_no_banner() -> None:
     result = run("analyze", "--help")
     assert result.exit_code == 0
-    assert "[default: the most recently simulated under runs/]" in result.output
+    assert "[default: the most recently simulated under runs/]" in " ".join(result.output.split())
     assert "pybullet build time" not in result.output
 
 
