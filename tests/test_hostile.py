@@ -192,6 +192,14 @@ URDFS = [
      "mesh file not found"),
     (link("a") + link("c"), '<joint name="j" type="revolute"><parent link="a"/><child link="c"/></joint>',
      "does not specify limits"),
+    (link().replace('radius="0.05"', 'radius="-0.05"'), "", "link 'b' <sphere>: radius = '-0.05': must be > 0"),
+    (link().replace('<mass value="0.2"/>', '<mass value="heavy"/>'), "", "<mass>: value = 'heavy': expected a"),
+    (link().replace('ixx="1e-3"', 'ixx="-1e-3"'), "", "<inertia>: ixx = '-1e-3': must be > 0 kg·m²"),
+    (link().replace("<geometry>", '<origin xyz="nan 0 0"/><geometry>'), "", "<origin>: xyz = 'nan 0 0'"),
+    (link("a") + link("c"), '<joint name="j" type="revolute"><parent link="a"/><child link="c"/>'
+     '<axis xyz="0 0 0"/><limit lower="-1" upper="1"/></joint>', "joint 'j' <axis>: xyz = '0 0 0'"),
+    (link("a") + link("c"), '<joint name="j" type="revolute"><parent link="a"/><child link="c"/>'
+     '<limit lower="1" upper="-1"/></joint>', "lower = 1 rad is above upper = -1 rad"),
 ]  # fmt: skip
 
 

@@ -32,6 +32,7 @@ from ..errors import ConfigError, GeometryWarning
 from ..meshes import mesh_shape, solid_mass_properties
 from .shapes import OBSTACLE_RGBA
 from .urdf import Link, Shape, robot_xml
+from .urdf_values import check_urdf_values
 
 #: A hull asked for explicitly whose volume exceeds the mesh's by more than this factor is warned
 #: about: the body the planner sees is then clearly not the one the user drew.
@@ -61,6 +62,7 @@ def prepare_body(spec: BodySpec, key: str, fixed: bool) -> PreparedBody:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
         raise ConfigError(f"{key}: {spec.urdf or spec.mesh} is not valid URDF XML ({exc})") from None
+    check_urdf_values(root, f"{key}: {spec.urdf or spec.mesh}")
     hull_links = set()
     sources = [Path(spec.urdf or spec.mesh)]
     for link in root.iter("link"):
