@@ -106,7 +106,7 @@ class Health:
                 f"{at}: joint {j} is at {joints[j]:.3g} rad, {over[j]:.2g} rad beyond its limit: the "
                 "simulation could not hold it — use a shorter simulate.time_step"
             )
-        deepest = max((p.depth for p in w.penetrations(config)), default=0.0)
+        deepest = max((p.depth for p in w.penetrations_now()), default=0.0)
         if deepest > self.scene.analyze.max_start_correction:
             raise SimulationError(
                 f"{at}: the object is {deepest:.3g} m inside an obstacle, deeper than a resting contact "

@@ -330,6 +330,11 @@ class World:
         """All contacts deeper than the tolerance between the object at ξ and the obstacles
         (and, with `include_self`, between its non-adjacent links, named 'itself')."""
         self.set_configuration(config)
+        return self.penetrations_now(include_self)
+
+    def penetrations_now(self, include_self: bool = False) -> list[Contact]:
+        """As `penetrations`, where the object is now — without placing it (placing resets its
+        velocities, which a running simulation must keep)."""
         return [Contact(depth=-d, normal=np.asarray(c[7]), obstacle=name)
                 for name, c, d in self._contacts(include_self) if d < -self.tolerance]  # fmt: skip
 
