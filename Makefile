@@ -4,6 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 RUN    := runs/ring_hook
+LINTED := softfix_cli tests benchmarks scenes
 
 .PHONY: install demo test fuzz bench lint clean
 
@@ -22,7 +23,8 @@ demo: $(STAMP)
 	$(BIN)/softfix report --run $(RUN)
 	@echo "demo report: $(RUN)/report/index.html"
 
-test: $(STAMP)
+## The linters (ruff; mypy --strict on softfix_cli, configured in pyproject.toml), then the suite.
+test: lint
 	$(BIN)/pytest -q
 
 ## Property-based tests with many fresh random examples (a failure prints how to reproduce it).
@@ -34,7 +36,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py
 
 lint: $(STAMP)
-	$(BIN)/ruff check softfix_cli tests benchmarks scenes
+	$(BIN)/ruff check $(LINTED)
+	$(BIN)/mypy
 
 clean:
-	rm -rf $(VENV) runs .pytest_cache
+	rm -rf $(VENV) runs .pytest_cache .mypy_cache

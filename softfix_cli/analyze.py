@@ -161,6 +161,8 @@ def run_task(scene: Scene, frame: FrameInput, task: Task, settings: AnalyzeSetti
                 {**key, "kind": "waypoint", "index": i, **dict(zip(names, config)), "energy": energy}
             )
         crit = result.critical
+        if crit is None:
+            raise ValueError("a run result with an escape path but no critical configuration")
         paths.append(
             {
                 **key,

@@ -13,7 +13,7 @@ import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import typer
 from typer.core import TyperGroup
@@ -89,7 +89,7 @@ def _setup() -> None:
         logger.setLevel(logging.INFO)
         logger.propagate = False
 
-    def show(message, category, *_args, **_kwargs) -> None:
+    def show(message: Warning | str, category: type[Warning], *_args: object, **_kwargs: object) -> None:
         typer.echo(f"softfix: warning: {message}", err=True)
 
     warnings.showwarning = show
@@ -129,7 +129,7 @@ class Progress:
             self.bar.__exit__(None, None, None)
 
 
-def _fail(message: str, code: int = 1) -> None:
+def _fail(message: str, code: int = 1) -> NoReturn:
     typer.echo(f"softfix: error: {message}", err=True)
     raise typer.Exit(code)
 
@@ -183,8 +183,8 @@ def simulate(
     from .simulate import frame_steps, simulate_scene
 
     spec = load_scene(scene)
-    changes = {k: v for k, v in {"frames": frames, "duration": duration}.items() if v is not None}
-    changes = check_fields(SimulateSpec, changes, lambda key: f"--{key}")
+    given = {k: v for k, v in {"frames": frames, "duration": duration}.items() if v is not None}
+    changes = check_fields(SimulateSpec, given, lambda key: f"--{key}")
     spec = replace(spec, simulate=replace(spec.simulate, **changes))
     total = len(frame_steps(spec.simulate.duration, spec.simulate.frames, spec.simulate.time_step))
     bar = Progress("simulating", total, "frames")
@@ -318,6 +318,7 @@ def analyze(
     summary = escape_stats(escape)
     typer.echo(f"wrote {rundir.escape}")
     typer.echo("frame  planner       time limit [s]  escape energy [J]      found")
+    row: Any  # (a row's fields are the summary's columns, which pandas-stubs cannot know)
     for row in summary.itertuples():
         if row.runs_found:
             value = f"{row.escape_energy_mean:.4f} ± {row.escape_energy_std:.4f}"

@@ -11,7 +11,7 @@ import math
 import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import yaml
 
@@ -176,7 +176,8 @@ class Scene:
                 del body["scale"]
             if "asset" in body:
                 del body["collision"]
-        return _plain(data)
+        plain: dict[str, Any] = _plain(data)
+        return plain
 
 
 def _plain(value: Any) -> Any:
@@ -263,7 +264,7 @@ class _Reader:
         self.source = source
         self.base_dir = base_dir
 
-    def fail(self, key: str, value: Any, why: str) -> None:
+    def fail(self, key: str, value: Any, why: str) -> NoReturn:
         shown = repr(value)
         if len(shown) > 60:
             shown = shown[:57] + "..."
@@ -453,7 +454,7 @@ class _Reader:
         motion_raw = data.get("motion", [])
         if not isinstance(motion_raw, list):
             self.fail(f"{prefix}.motion", motion_raw, "expected a list of {time, joints} keyframes")
-        motion = []
+        motion: list[Keyframe] = []
         for k, frame in enumerate(motion_raw):
             key = f"{prefix}.motion[{k}]"
             frame = self.mapping(frame, key)

@@ -10,6 +10,7 @@ so that energies evaluated here lie on the same edges OMPL checks for collision.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -20,9 +21,9 @@ BASE_DIMENSION = 7
 
 
 def make_configuration(
-    position: np.ndarray | list[float],
-    quaternion: np.ndarray | list[float],
-    joints: np.ndarray | list[float] = (),
+    position: np.ndarray | Sequence[float],
+    quaternion: np.ndarray | Sequence[float],
+    joints: np.ndarray | Sequence[float] = (),
 ) -> np.ndarray:
     """One configuration array from its parts (the quaternion is normalised)."""
     q = np.asarray(quaternion, dtype=float)
@@ -58,7 +59,7 @@ def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     return v + w * t + np.cross(u, t)
 
 
-def quat_from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+def quat_from_axis_angle(axis: np.ndarray, angle: np.ndarray | float) -> np.ndarray:
     """Unit quaternions (…, 4) for rotations by `angle` (rad) about unit `axis` (…, 3)."""
     half = 0.5 * np.asarray(angle, dtype=float)[..., None]
     return np.concatenate([np.asarray(axis, dtype=float) * np.sin(half), np.cos(half)], axis=-1)
@@ -80,12 +81,13 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 def rotation_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """OMPL's SO(3) distance between unit quaternions: acos(|a·b|), in [0, π/2] rad."""
     dot = np.abs(np.sum(a * b, axis=-1))
-    return np.arccos(np.clip(dot, 0.0, 1.0))
+    angle: np.ndarray = np.arccos(np.clip(dot, 0.0, 1.0))
+    return angle
 
 
 def distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """OMPL's distance in SE(3) × Rⁿ with unit weights: |Δr| (m) + SO(3) angle + |Δα| (rad)."""
-    d = np.linalg.norm(b[..., POSITION] - a[..., POSITION], axis=-1)
+    d: np.ndarray = np.linalg.norm(b[..., POSITION] - a[..., POSITION], axis=-1)
     d = d + rotation_angle(a[..., QUATERNION], b[..., QUATERNION])
     if joint_count(a):
         d = d + np.linalg.norm(b[..., JOINTS] - a[..., JOINTS], axis=-1)
@@ -98,7 +100,7 @@ def interpolate(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
     Returns an (N, 7 + nj) array: r and α linear in t, q by slerp along the shorter arc.
     """
     t = np.asarray(t, dtype=float)[:, None]
-    out = a[None, :] + t * (b - a)[None, :]
+    out: np.ndarray = a[None, :] + t * (b - a)[None, :]
     qa, qb = a[QUATERNION], b[QUATERNION]
     dot = float(np.dot(qa, qb))
     if dot < 0.0:
@@ -148,7 +150,8 @@ def segment_counts(
     n = np.maximum(n, np.ceil(rotation_angle(a[..., QUATERNION], b[..., QUATERNION]) / rotation_step))
     if joint_count(a):
         n = np.maximum(n, np.ceil(np.linalg.norm(b[..., JOINTS] - a[..., JOINTS], axis=-1) / joint_step))
-    return np.maximum(n, 1).astype(int)
+    counts: np.ndarray = np.maximum(n, 1).astype(int)
+    return counts
 
 
 def segment_count(a: np.ndarray, b: np.ndarray, position_step: float, rotation_step: float,

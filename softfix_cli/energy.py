@@ -14,6 +14,11 @@ import numpy as np
 from .configuration import JOINTS
 from .kinematics import Chain, PlanarChain, link_com_positions, planar_form, planar_weighted_offset
 
+#: One vector v of a planar chain's joint as plain floats: (v, a × v, a·v) for the joint axis a.
+PlanarVectorTerm = tuple[tuple[float, ...], tuple[float, ...], float]
+#: One joint of a planar chain: (k, tail mass, its origin's terms, its child centre's terms).
+PlanarTerm = tuple[float, float, PlanarVectorTerm, PlanarVectorTerm]
+
 
 @dataclass(frozen=True)
 class EnergyModel:
@@ -23,7 +28,7 @@ class EnergyModel:
     gravity: float
     stiffness: np.ndarray
     planar: PlanarChain | None = None
-    planar_terms: tuple = field(default=(), compare=False, repr=False)
+    planar_terms: tuple[PlanarTerm, ...] = field(default=(), compare=False, repr=False)
 
     @staticmethod
     def build(chain: Chain, gravity: float, stiffness: float | tuple[float, ...]) -> EnergyModel:
@@ -47,7 +52,7 @@ class EnergyModel:
     def total_one(self, config: np.ndarray) -> float:
         """E(ξ) of one configuration (J), without batching overhead for rigid objects."""
         if self.is_rigid:
-            return self.gravity * self.chain.masses[0] * float(config[2])
+            return self.gravity * float(self.chain.masses[0]) * float(config[2])
         if self.planar is not None:
             return _planar_total_one(self, config)
         return float(self.total(config[None])[0])
@@ -61,18 +66,22 @@ class EnergyModel:
             row = np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)
             offset = planar_weighted_offset(self.planar, configs[:, JOINTS])
             heights = self.chain.total_mass * configs[:, 2] + np.sum(row * offset, axis=1)
-            return self.gravity * heights
+            planar_energy: np.ndarray = self.gravity * heights
+            return planar_energy
         z = link_com_positions(self.chain, configs)[..., 2]
-        return self.gravity * (z @ self.chain.masses)
+        energy: np.ndarray = self.gravity * (z @ self.chain.masses)
+        return energy
 
     def elastic(self, configs: np.ndarray) -> np.ndarray:
         """Σ ½ k_h α_h² over the joints, shape (N,), J."""
         alpha = np.atleast_2d(configs)[:, JOINTS]
-        return 0.5 * (alpha * alpha) @ self.stiffness
+        energy: np.ndarray = 0.5 * (alpha * alpha) @ self.stiffness
+        return energy
 
     def total(self, configs: np.ndarray) -> np.ndarray:
         """Gravitational plus elastic energy, shape (N,), J."""
-        return self.gravitational(configs) + self.elastic(configs)
+        energy: np.ndarray = self.gravitational(configs) + self.elastic(configs)
+        return energy
 
     def parts(self, configs: np.ndarray) -> dict[str, np.ndarray]:
         """The three energies of the frames table, each shape (N,), J."""
@@ -85,7 +94,7 @@ class EnergyModel:
         }
 
 
-def _planar_terms(p: PlanarChain, stiffness: np.ndarray) -> tuple:
+def _planar_terms(p: PlanarChain, stiffness: np.ndarray) -> tuple[PlanarTerm, ...]:
     """Per-joint constants of a planar chain as plain floats, for `_planar_total_one`.
 
     For a vector v turned by θ about the axis a and projected on a unit row r:
@@ -93,19 +102,23 @@ def _planar_terms(p: PlanarChain, stiffness: np.ndarray) -> tuple:
     for its origin (angle before it) and its child's centre (angle after it), weighted by the mass
     beyond it; this returns, per joint, (k, tail mass, v, a × v, a·v) for both vectors.
     """
+
+    def vector_terms(v: np.ndarray) -> PlanarVectorTerm:
+        return tuple(map(float, v)), tuple(map(float, np.cross(p.axis, v))), float(v @ p.axis)
+
     terms = []
     for j in range(len(p.tail_mass)):
-        pair = []
-        for v in (p.origin[j], p.com[j]):
-            pair.append((tuple(map(float, v)), tuple(map(float, np.cross(p.axis, v))), float(v @ p.axis)))
-        terms.append((float(stiffness[j]), float(p.tail_mass[j]), *pair))
+        origin, com = vector_terms(p.origin[j]), vector_terms(p.com[j])
+        terms.append((float(stiffness[j]), float(p.tail_mass[j]), origin, com))
     return tuple(terms)
 
 
 def _planar_total_one(model: EnergyModel, config: np.ndarray) -> float:
     """E(ξ) of one configuration of a planar chain in plain floats (no array overhead), J."""
+    if model.planar is None:
+        raise ValueError("_planar_total_one needs a planar chain")
     ax, ay, az = (float(v) for v in model.planar.axis)
-    values = config.tolist()
+    values: list[float] = config.tolist()
     x, y, z, w = values[3:7]
     r0, r1, r2 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
     ra = r0 * ax + r1 * ay + r2 * az

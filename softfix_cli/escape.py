@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import SupportsInt, cast
 
 import numpy as np
 import pandas as pd
@@ -19,7 +20,8 @@ def escape_stats(escape: pd.DataFrame) -> pd.DataFrame:
     `escape_energy_mean`, `escape_energy_std` (J, over finite values only; NaN when none is finite).
     """
     rows = []
-    for (frame, planner), group in escape.groupby(["frame", "planner"], sort=True):
+    for key, group in escape.groupby(["frame", "planner"], sort=True):
+        frame, planner = cast("tuple[SupportsInt, str]", key)  # (the stubs' keys are only Hashable)
         values = group["escape_energy"].to_numpy(dtype=float)
         finite = values[np.isfinite(values)]
         limits = sorted(set(group["time_limit"])) if "time_limit" in group.columns else []

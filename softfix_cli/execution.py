@@ -33,6 +33,9 @@ from .errors import GeometryWarning, SoftfixError
 
 BACKENDS = ("loky", "dask")
 
+#: What a task is run as: a function and its positional arguments.
+TaskCall = tuple[Callable[..., Any], tuple[Any, ...]]
+
 
 @dataclass(frozen=True)
 class TaskFailure:
@@ -55,10 +58,12 @@ def _worker_setup() -> None:
     logging.getLogger("softfix").setLevel(logging.WARNING)
 
 
-def _guarded(index: int, fn: Callable[..., Any], args: tuple, watchdog: float | None) -> tuple[int, Any]:
+def _guarded(
+    index: int, fn: Callable[..., Any], args: tuple[Any, ...], watchdog: float | None
+) -> tuple[int, Any]:
     """Worker side: run fn(*args) under the watchdog; exceptions become a TaskFailure."""
     armed = watchdog is not None and threading.current_thread() is threading.main_thread()
-    if armed:
+    if armed and watchdog is not None:
         signal.signal(signal.SIGALRM, signal.SIG_DFL)
         signal.setitimer(signal.ITIMER_REAL, watchdog)
     try:
@@ -79,7 +84,7 @@ def _worker_died(exc: BaseException) -> bool:
 
 def run_tasks(
     tasks: Sequence[Any],
-    call: Callable[[Any], tuple[Callable[..., Any], tuple]],
+    call: Callable[[Any], TaskCall],
     time_limit: float,
     jobs: int,
     backend: str = "loky",
@@ -100,7 +105,7 @@ def run_tasks(
 
 
 def _run_parallel(
-    tasks: Sequence[Any], call: Callable, time_limit: float, jobs: int
+    tasks: Sequence[Any], call: Callable[[Any], TaskCall], time_limit: float, jobs: int
 ) -> Iterator[tuple[Any, Any]]:
     watchdog = time_limit + grace(time_limit)
     pending = list(range(len(tasks)))
@@ -125,7 +130,7 @@ def _run_parallel(
             yield tasks[i], _isolated(i, tasks[i], call, watchdog)
 
 
-def _isolated(index: int, task: Any, call: Callable, watchdog: float) -> Any:
+def _isolated(index: int, task: Any, call: Callable[[Any], TaskCall], watchdog: float) -> Any:
     """Run one task alone in a worker process; a TaskFailure if the worker dies again."""
     try:
         parallel = Parallel(n_jobs=2, initializer=_worker_setup)
@@ -141,7 +146,7 @@ def _isolated(index: int, task: Any, call: Callable, watchdog: float) -> Any:
 
 
 def _run_dask(
-    tasks: Sequence[Any], call: Callable, time_limit: float, scheduler: str | None
+    tasks: Sequence[Any], call: Callable[[Any], TaskCall], time_limit: float, scheduler: str | None
 ) -> Iterator[tuple[Any, Any]]:
     """Tasks on a Dask cluster; Dask itself retries a task whose worker died (KilledWorker)."""
     try:

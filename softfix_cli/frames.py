@@ -43,8 +43,9 @@ def frames_table(
     for i, name in enumerate(BASE_COLUMNS + joint_columns(nj)):
         data[name] = configs[:, i]
     data.update(energy.parts(configs))
-    for k in range(len(obstacles[0]) if obstacles else 0):
-        values = np.array([frame[k] for frame in obstacles])
+    obstacle_frames = obstacles or []
+    for k in range(len(obstacle_frames[0]) if obstacle_frames else 0):
+        values = np.array([frame[k] for frame in obstacle_frames])
         for i, name in enumerate(obstacle_columns(k, values.shape[1] - len(BASE_COLUMNS))):
             data[name] = values[:, i]
     return pd.DataFrame(data)

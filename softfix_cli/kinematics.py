@@ -144,7 +144,8 @@ def _rotate_about(axis: np.ndarray, v: np.ndarray, cos: np.ndarray, sin: np.ndar
     """Rodrigues: v (nj, 3) turned about unit `axis` by angles given as cos, sin (N, nj)."""
     cross = np.cross(axis, v)
     along = np.outer(v @ axis, axis)
-    return v * cos[..., None] + cross * sin[..., None] + along * (1.0 - cos)[..., None]
+    turned: np.ndarray = v * cos[..., None] + cross * sin[..., None] + along * (1.0 - cos)[..., None]
+    return turned
 
 
 def planar_weighted_offset(planar: PlanarChain, angles: np.ndarray) -> np.ndarray:
@@ -158,4 +159,5 @@ def planar_weighted_offset(planar: PlanarChain, angles: np.ndarray) -> np.ndarra
     before = np.concatenate([np.zeros((theta.shape[0], 1)), theta[:, :-1]], axis=1)
     steps = _rotate_about(planar.axis, planar.origin, np.cos(before), np.sin(before))
     steps += _rotate_about(planar.axis, planar.com, np.cos(theta), np.sin(theta))
-    return np.einsum("nj,njk->nk", np.broadcast_to(planar.tail_mass, theta.shape), steps)
+    offset: np.ndarray = np.einsum("nj,njk->nk", np.broadcast_to(planar.tail_mass, theta.shape), steps)
+    return offset

@@ -12,10 +12,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .errors import ConfigError
+
+if TYPE_CHECKING:
+    import trimesh
 
 #: A mesh whose hulls exceed its own volume by at most this factor counts as convex.
 CONVEX_RATIO = 1.02
@@ -46,7 +50,7 @@ class MeshShape:
         return self.closed and self.hull_ratio <= CONVEX_RATIO
 
 
-def read_mesh(path: str | Path, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)):
+def read_mesh(path: str | Path, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> trimesh.Trimesh:
     """All triangles of an OBJ or STL file as one `trimesh.Trimesh`, scaled per axis; ConfigError
     if the file holds no triangles or cannot be read."""
     import trimesh  # (imported on first use: a second to import, and only mesh scenes need it)

@@ -121,7 +121,7 @@ class EscapePictures:
         positive = self.best[self.best["escape_energy"] > 0]
         pool = positive if len(positive) else self.best
         numbers = pool["frame"].tolist()
-        top = int(pool.loc[pool["escape_energy"].idxmax(), "frame"])
+        top = int(pool["frame"].at[pool["escape_energy"].idxmax()])
         spread = [numbers[k] for k in evenly(len(numbers), count - 1)]
         return sorted({top, *spread})
 

@@ -48,7 +48,8 @@ def auto_camera(world: World, spec: CameraSpec | None = None, positions: np.ndar
     if world.obstacles:
         obstacles_lo, obstacles_hi = world.obstacle_aabb()
         lo, hi = np.minimum(lo, obstacles_lo), np.maximum(hi, obstacles_hi)
-    camera = Camera(target=tuple(float(v) for v in 0.5 * (lo + hi)), distance=1.0)
+    middle = 0.5 * (lo + hi)
+    camera = Camera(target=(float(middle[0]), float(middle[1]), float(middle[2])), distance=1.0)
     radius = 0.5 * float(np.linalg.norm(hi - lo))
     camera = replace(camera, distance=max(radius / math.sin(math.radians(camera.fov / 2)), 1e-3))
     if spec is not None:

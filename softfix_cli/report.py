@@ -21,9 +21,9 @@ import io
 import json
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, SupportsInt, cast
 
 import matplotlib
 
@@ -102,7 +102,7 @@ def default_frame(frames: pd.DataFrame, escape: pd.DataFrame) -> int:
     finite = escape[np.isfinite(energies)]
     if len(finite):
         means = finite.groupby("frame")["escape_energy"].mean()
-        return int(means.idxmax())
+        return int(cast(SupportsInt, means.idxmax()))  # (a frame number; the stubs say Hashable)
     available = [int(f) for f in frames["frame"]]
     return 0 if 0 in available or not available else min(available)
 
@@ -134,7 +134,8 @@ def _interp(x: Any, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
     lo_slope = (fp[1] - fp[0]) / (xp[1] - xp[0])
     hi_slope = (fp[-1] - fp[-2]) / (xp[-1] - xp[-2])
     y = np.where(x < xp[0], fp[0] + (x - xp[0]) * lo_slope, y)
-    return np.where(x > xp[-1], fp[-1] + (x - xp[-1]) * hi_slope, y)
+    extrapolated: np.ndarray = np.where(x > xp[-1], fp[-1] + (x - xp[-1]) * hi_slope, y)
+    return extrapolated
 
 
 def _time_axis(ax: Axes, frames: pd.DataFrame) -> None:
@@ -229,7 +230,8 @@ def plot_convergence(
     at_frame = escape[escape["frame"] == frame]
     used = {
         (str(r.planner), int(r.run)): float(r.time_used)
-        for r in at_frame[["planner", "run", "time_used"]].itertuples(index=False)
+        # (rows typed Any: their fields are the table's columns, which pandas-stubs cannot know)
+        for r in cast("Iterable[Any]", at_frame[["planner", "run", "time_used"]].itertuples(index=False))
     }
     if rows.empty:
         ax.text(
@@ -251,7 +253,7 @@ def plot_convergence(
                 trace = trace.sort_values("time")
                 t = trace["time"].to_numpy(dtype=float)
                 e = np.minimum.accumulate(trace["escape_energy"].to_numpy(dtype=float))
-                end = used.get((planner, int(run)), math.nan)
+                end = used.get((planner, int(cast(SupportsInt, run))), math.nan)
                 if math.isfinite(end) and end > t[-1]:
                     t, e = np.append(t, end), np.append(e, e[-1])
                 t_max = max(t_max, float(t[-1]))
@@ -351,6 +353,7 @@ def render_html(
         "mean time used [s]", "mean start shift [mm]",
     ]  # fmt: skip
     body_rows = []
+    r: Any  # (a row's fields are the summary's columns, which pandas-stubs cannot know)
     for r in summary.itertuples(index=False):
         if r.runs_found == 0:
             mean_cell = f'<td class="none" colspan="2">{e(NO_ESCAPE)}</td>'

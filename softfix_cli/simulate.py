@@ -48,7 +48,8 @@ def scripted_angles(start: np.ndarray, keyframes: list[tuple[float, np.ndarray]]
         return values[-1]
     k = int(np.searchsorted(times, t, side="right"))
     f = (t - times[k - 1]) / (times[k] - times[k - 1])
-    return values[k - 1] + f * (values[k] - values[k - 1])
+    angles: np.ndarray = values[k - 1] + f * (values[k] - values[k - 1])
+    return angles
 
 
 def free_start(world: World, scene: Scene) -> np.ndarray:
@@ -103,7 +104,8 @@ def simulate_scene(
         if len(steps) > 1:
             check_stiffness(world, scene)
         health = Health(world, scene, moving_obstacles=bool(scripts))
-        configs, obstacle_configs = [], []
+        configs: list[np.ndarray] = []
+        obstacle_configs: list[list[np.ndarray]] = []
         step = 0
         for number, target in enumerate(steps):
             while step < target:
@@ -128,8 +130,7 @@ def simulate_scene(
             obstacle_configs.append(world.obstacle_configurations())
             if progress:
                 progress(1)
-        configs = np.asarray(configs)
-        table = frames_table(steps * spec.time_step, configs, world.energy, obstacle_configs)
+        table = frames_table(steps * spec.time_step, np.asarray(configs), world.energy, obstacle_configs)
     finally:
         world.close()
     write_frames(run, table, scene, {"softfix_version": __version__, "pybullet_time_step": spec.time_step})

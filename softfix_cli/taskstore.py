@@ -81,7 +81,7 @@ class TaskStore:
             problem = damage(task, output)
         except (OSError, ValueError) as exc:
             problem = f"unreadable ({type(exc).__name__})"
-        if problem is None:
+        if problem is None and isinstance(output, dict):  # (damage() said it is one)
             return output
         log.warning("%s: %s; computing the task again", path, problem)
         return None

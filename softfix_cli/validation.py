@@ -20,6 +20,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -219,6 +220,7 @@ def markdown(table: pd.DataFrame, time_limit: float, runs: int) -> str:
         "|---|---|---|---:|---:|---:|---:|---:|---:|---:|:---:|---:|\n"
     )
     lines = []
+    r: Any  # (a row's fields are the table's columns, which pandas-stubs cannot know)
     for r in table.itertuples():
         estimate = (
             "no escape found"

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -62,6 +63,7 @@ def verify_run(run: RunDir, refine: int = REFINE, tolerance: float | None = None
     verdicts: list[Verdict] = []
     groups = dict(iter(paths.groupby(["frame", "planner", "run"], sort=True))) if len(paths) else {}
     found = escape[escape["found"].astype(bool)] if "found" in escape.columns else escape.iloc[:0]
+    row: Any  # (a row's fields are the table's columns, which pandas-stubs cannot know)
     for row in found.sort_values(["frame", "planner", "run"]).itertuples():
         key = (int(row.frame), str(row.planner), int(row.run))
         reported = float(row.escape_energy)
@@ -79,7 +81,7 @@ def verify_run(run: RunDir, refine: int = REFINE, tolerance: float | None = None
     return pd.DataFrame([v.__dict__ for v in verdicts], columns=list(Verdict.__dataclass_fields__))
 
 
-def _stored_settings(meta: dict) -> dict:
+def _stored_settings(meta: dict[str, Any]) -> dict[str, Any]:
     """The analysis settings recorded in a table's metadata (lists back to tuples)."""
     stored = dict(meta.get("settings", {}))
     if "planners" in stored:

@@ -18,6 +18,7 @@ import math
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -104,6 +105,7 @@ class World:
             self.sources += prepared.sources
         # Only the object collides with itself; an articulated obstacle follows its script.
         flags = 0 if fixed else pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
+        body: int
         with captured() as said:
             try:
                 body = pb.loadURDF(
@@ -291,13 +293,14 @@ class World:
         return make_configuration(pos, orn, joints)
 
     # ---- checking ------------------------------------------------------------------------
-    def _distance(self, contact: tuple, other: int) -> float:
+    def _distance(self, contact: tuple[Any, ...], other: int) -> float:
         """The true signed distance (m) of a PyBullet contact between the object and body `other`:
         the reported one plus the convex-mesh margins of both links."""
-        return (contact[8] + self.margins[self.body].get(contact[3], 0.0)
+        reported: float = contact[8]
+        return (reported + self.margins[self.body].get(contact[3], 0.0)
                 + self.margins[other].get(contact[4], 0.0))  # fmt: skip
 
-    def _contacts(self, include_self: bool) -> list[tuple[str, tuple, float]]:
+    def _contacts(self, include_self: bool) -> list[tuple[str, tuple[Any, ...], float]]:
         """(obstacle name, contact, true signed distance) of every contact the object has now."""
         out = []
         for name, obstacle in zip(self.obstacle_names, self.obstacles):
@@ -388,7 +391,8 @@ def chain_from_body(body: int, client: int, joint_limit: float | None = None) ->
     n = pb.getNumJoints(body, physicsClientId=client)
     masses = [pb.getDynamicsInfo(body, -1, physicsClientId=client)[0]]
     names = [pb.getBodyInfo(body, physicsClientId=client)[0].decode()]
-    parent, opos, oorn, axis, dof, cpos, corn, lower, upper = ([] for _ in range(9))
+    columns: list[list[Any]] = [[] for _ in range(9)]
+    parent, opos, oorn, axis, dof, cpos, corn, lower, upper = columns
     for j in range(n):
         info = pb.getJointInfo(body, j, physicsClientId=client)
         dyn = pb.getDynamicsInfo(body, j, physicsClientId=client)
@@ -414,7 +418,7 @@ def chain_from_body(body: int, client: int, joint_limit: float | None = None) ->
         else:
             dof.append(-1)
 
-    def arr(values: list, width: int) -> np.ndarray:
+    def arr(values: list[Any], width: int) -> np.ndarray:
         return np.asarray(values, dtype=float).reshape(-1, width)
 
     return Chain(

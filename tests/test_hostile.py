@@ -53,7 +53,9 @@ def analysed_run(tmp_path_factory) -> Path:
     """The same, analysed once (1 run of the baseline, 1 s)."""
     out = tmp_path_factory.mktemp("hostile") / "analysed"
     assert run("simulate", SPHERE_CUP, "--out", out, "--no-preview").exit_code == 0
-    result = run("analyze", "--run", out, "--planner", "incremental", "--runs", 1, "--time-limit", 1, "--jobs", 1)
+    result = run(
+        "analyze", "--run", out, "--planner", "incremental", "--runs", 1, "--time-limit", 1, "--jobs", 1
+    )
     assert result.exit_code == 0, result.output
     return out
 
@@ -83,7 +85,9 @@ ANALYZE_OPTIONS = [
 ]
 
 
-@pytest.mark.parametrize(("options", "needle"), ANALYZE_OPTIONS, ids=[" ".join(o) for o, _ in ANALYZE_OPTIONS])
+@pytest.mark.parametrize(
+    ("options", "needle"), ANALYZE_OPTIONS, ids=[" ".join(o) for o, _ in ANALYZE_OPTIONS]
+)
 def test_bad_analyze_options(sphere_run, options, needle) -> None:
     one_line_error(run("analyze", "--run", sphere_run, "--jobs", 1, *options), needle)
 
@@ -98,7 +102,9 @@ SIMULATE_OPTIONS = [
 ]
 
 
-@pytest.mark.parametrize(("options", "needle"), SIMULATE_OPTIONS, ids=[" ".join(o) for o, _ in SIMULATE_OPTIONS])
+@pytest.mark.parametrize(
+    ("options", "needle"), SIMULATE_OPTIONS, ids=[" ".join(o) for o, _ in SIMULATE_OPTIONS]
+)
 def test_bad_simulate_options(tmp_path, options, needle) -> None:
     one_line_error(run("simulate", SPHERE_CUP, "--out", tmp_path / "r", *options), needle)
 
@@ -132,7 +138,11 @@ def test_python_api_checks_what_the_command_line_checks(sphere_run) -> None:
 SCENE = "name: hostile\nobject: {object}\nobstacles: [{{asset: cup}}]\n{extra}"
 SPHERE = "{asset: sphere, position: [0, 0, 0.05]}"
 CONFIGS = [
-    (SPHERE, "analyze: {collision_tolerance: 1.0}\n", "analyze.collision_tolerance = 1.0: must be >= 0 and <= 0.05 m"),
+    (
+        SPHERE,
+        "analyze: {collision_tolerance: 1.0}\n",
+        "analyze.collision_tolerance = 1.0: must be >= 0 and <= 0.05 m",
+    ),
     (SPHERE, "analyze: {collision_tolerance: .nan}\n", "analyze.collision_tolerance = nan"),
     (SPHERE, "analyze: {time_limit: .inf}\n", "analyze.time_limit = inf: expected a finite number"),
     (SPHERE, "analyze: {runs: 2.5}\n", "analyze.runs = 2.5: expected an integer"),
@@ -268,7 +278,9 @@ def test_a_damaged_task_file_is_computed_again(analysed_run, tmp_path, damage) -
         task.write_text(json.dumps(data))
     else:
         task.write_bytes(b"\x00\xff not json")
-    result = run("analyze", "--run", damaged, "--planner", "incremental", "--runs", 1, "--time-limit", 1, "--jobs", 1)
+    result = run(
+        "analyze", "--run", damaged, "--planner", "incremental", "--runs", 1, "--time-limit", 1, "--jobs", 1
+    )
     assert result.exit_code == 0, result.output
     assert "computing the task again" in result.output
     escape, _ = read_table(damaged / "escape.parquet", "")
@@ -286,14 +298,18 @@ def test_a_nan_in_the_frames_table_names_its_frame(sphere_run, tmp_path) -> None
 def test_a_corrupt_escape_table_is_rebuilt(analysed_run, tmp_path) -> None:
     damaged = _copy(analysed_run, tmp_path / "corrupt")
     (damaged / "escape.parquet").write_bytes(b"not parquet at all")
-    result = run("analyze", "--run", damaged, "--planner", "incremental", "--runs", 1, "--time-limit", 1, "--jobs", 1)
+    result = run(
+        "analyze", "--run", damaged, "--planner", "incremental", "--runs", 1, "--time-limit", 1, "--jobs", 1
+    )
     assert result.exit_code == 0 and "writing it again" in result.output, result.output
     assert len(read_table(damaged / "escape.parquet", "")[0]) == 1
 
 
 def test_a_shorter_analysis_says_it_replaces_a_longer_one(analysed_run, tmp_path) -> None:
     again = _copy(analysed_run, tmp_path / "again")
-    result = run("analyze", "--run", again, "--planner", "incremental", "--runs", 1, "--time-limit", 0.5, "--jobs", 1)
+    result = run(
+        "analyze", "--run", again, "--planner", "incremental", "--runs", 1, "--time-limit", 0.5, "--jobs", 1
+    )
     assert result.exit_code == 0 and "replacing 1 earlier results" in result.output, result.output
     assert "0.5" in result.output  # the summary's time-limit column
 
@@ -342,7 +358,9 @@ def test_help_shows_defaults_and_no_banner() -> None:
 
 def test_progress_is_plain_lines_off_a_terminal(sphere_run, tmp_path) -> None:
     again = _copy(sphere_run, tmp_path / "progress")
-    result = run("analyze", "--run", again, "--planner", "incremental", "--runs", 2, "--time-limit", 0.3, "--jobs", 1)
+    result = run(
+        "analyze", "--run", again, "--planner", "incremental", "--runs", 2, "--time-limit", 0.3, "--jobs", 1
+    )
     assert result.exit_code == 0
     assert "planning: 2/2 tasks" in result.output and "s elapsed" in result.output
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import inspect
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 from .shapes import (
     bowl,
@@ -43,7 +43,7 @@ ASSETS: dict[str, Callable[..., str]] = {
 MAX_COUNT = 256
 
 
-def check_params(name: str, params: dict[str, object]) -> None:
+def check_params(name: str, params: Mapping[str, object]) -> None:
     """Raise ValueError naming a parameter the asset does not take, or a value it cannot be built
     with: every parameter is a finite number, ≥ 0 — > 0 where its default is (sizes, masses,
     counts) — and an integer from 1 to `MAX_COUNT` where the asset counts something."""

@@ -260,7 +260,8 @@ def bowl(
             e_phi = (-math.sin(phi), math.cos(phi), 0.0)
             inward = (-out[0], -out[1], -out[2])
             surface = (radius * out[0], radius * out[1], radius + radius * out[2])
-            center = tuple(surface[i] + out[i] * thickness / 2 for i in range(3))
+            center = (surface[0] + out[0] * thickness / 2, surface[1] + out[1] * thickness / 2,
+                      surface[2] + out[2] * thickness / 2)  # fmt: skip
             shapes.append(Shape("box", size=(radius * step * overlap, width, thickness), xyz=center,
                                 rpy=rpy_from_axes(e_theta, e_phi, inward)))  # fmt: skip
     rim_r, rim_z = radius * math.sin(top), depth

@@ -6,6 +6,7 @@ meshes but not to primitives (see the project README, "Collision checking").
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from xml.sax.saxutils import quoteattr
 
@@ -102,7 +103,7 @@ class Joint:
         )
 
 
-def robot_xml(name: str, links: list[Link], joints: list[Joint] = ()) -> str:
+def robot_xml(name: str, links: list[Link], joints: Sequence[Joint] = ()) -> str:
     """The URDF document of a robot made of `links` joined by `joints`."""
     body = "\n".join([link.xml() for link in links] + [j.xml() for j in joints])
     return f'<?xml version="1.0"?>\n<robot name="{name}">\n{body}\n</robot>\n'

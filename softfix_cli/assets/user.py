@@ -53,16 +53,20 @@ def prepare_body(spec: BodySpec, key: str, fixed: bool) -> PreparedBody:
     """The URDF of a user body (`spec.urdf` or `spec.mesh`) ready to load; `key` names the body in
     messages (e.g. 'obstacles[0]'), `fixed` says whether it is a fixed obstacle."""
     if spec.mesh is not None:
+        source = spec.mesh
         text, folder = mesh_urdf(spec, fixed), Path(spec.mesh).parent
-    else:
+    elif spec.urdf is not None:
+        source = spec.urdf
         folder = Path(spec.urdf).parent
         text = Path(spec.urdf).read_text(errors="replace")
+    else:
+        raise ValueError(f"{key}: prepare_body needs a body given as 'urdf' or 'mesh'")
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
-        raise ConfigError(f"{key}: {spec.urdf or spec.mesh} is not valid URDF XML ({exc})") from None
+        raise ConfigError(f"{key}: {source} is not valid URDF XML ({exc})") from None
     hull_links = set()
-    sources = [Path(spec.urdf or spec.mesh)]
+    sources = [Path(source)]
     for link in root.iter("link"):
         for element in link.iter("collision"):
             mesh = element.find("geometry/mesh")
@@ -161,10 +165,14 @@ def mesh_urdf(spec: BodySpec, fixed: bool) -> str:
     """A one-link URDF for the `mesh:` short form. The object's link weighs `spec.mass` kg spread
     uniformly over the mesh's volume (its centre of mass and the diagonal of its inertia tensor in
     the mesh's axes — PyBullet reads no products of inertia); a fixed obstacle gets unit mass."""
+    if spec.mesh is None:
+        raise ValueError("mesh_urdf needs a body given as 'mesh'")
     shape = Shape("mesh", filename=spec.mesh, size=spec.scale)
     name = re.sub(r"[^A-Za-z0-9_]", "_", Path(spec.mesh).stem) or "mesh"
     if fixed:
         return robot_xml(name, [Link(name, 1.0, (1.0, 1.0, 1.0), shapes=(shape,), rgba=OBSTACLE_RGBA)])
+    if spec.mass is None:
+        raise ConfigError(f"{spec.mesh}: an object given as 'mesh' needs a mass (kg)")
     com, inertia = solid_mass_properties(spec.mesh, spec.scale, float(spec.mass))
     diagonal = (float(inertia[0, 0]), float(inertia[1, 1]), float(inertia[2, 2]))
     return robot_xml(name, [Link(name, float(spec.mass), diagonal, com=tuple(com), shapes=(shape,))])

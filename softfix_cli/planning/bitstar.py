@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import heapq
 import math
+from collections.abc import Callable
 from functools import lru_cache
 
 import numpy as np
@@ -173,21 +174,26 @@ class _Search:
 
     def expand(self, v: int, u: float) -> None:
         """Queue the edges from v to its nearest neighbours that could improve them."""
-        graph, g = self.graph, self.g
+        graph, g, near = self.graph, self.g, self.near
+        if near is None:
+            raise RuntimeError("expand() before neighbours()")
         gv = g[v]
-        ys = self.near.nearest(graph.points[v], self.k)
+        ys = near.nearest(graph.points[v], self.k)
         keys = np.maximum(gv, graph.rise[ys])
         for y, key in zip(ys.tolist(), keys.tolist()):
             if y != v and key < u and key < g.get(y, math.inf):
                 heapq.heappush(self.queue, (key, graph.depth[y], v, y))
 
-    def propose(self, found) -> float:
+    def propose(self, found: Callable[[np.ndarray], float]) -> float:
         """Propose the best escape in the graph; returns the bound to prune with (J)."""
-        cost = self.g[self.best]
+        best = self.best
+        if best is None:
+            raise RuntimeError("propose() without an escape in the graph")
+        cost = self.g[best]
         self.proposed = cost
-        return min(cost, found(self.graph.path(self.parent, self.best)))
+        return min(cost, found(self.graph.path(self.parent, best)))
 
-    def run(self, u: float, budget: Budget, found) -> float:
+    def run(self, u: float, budget: Budget, found: Callable[[np.ndarray], float]) -> float:
         """Pop edges in order of their bound until none can beat u; `found(path)` is called for
         every better escape and returns the bound kept (J). Returns the last bound."""
         graph, g, queue = self.graph, self.g, self.queue

@@ -40,7 +40,12 @@ class OmplBITstar:
         best_cost = planner.bestCost
         seen = math.inf
         while budget.remaining() > 0:
-            planner.solve(budget.condition(stop_when=lambda seen=seen: best_cost().value() < seen))
+
+            def improved(seen: float = seen) -> bool:
+                cost: float = best_cost().value()
+                return cost < seen
+
+            planner.solve(budget.condition(stop_when=improved))
             path = ctx.solution_path(pdef)
             if path is None or best_cost().value() >= seen:
                 break

@@ -18,7 +18,8 @@ class Budget:
         self.seconds = float(seconds)
         self.t0 = time.perf_counter()
         self.iterations = 0
-        self._reserve, self._reserving = 0.0, lambda: False
+        self._reserve = 0.0
+        self._reserving: Callable[[], bool] = lambda: False
 
     def reserve(self, seconds: float, when: Callable[[], bool]) -> None:
         """End `seconds` early once `when()` holds (to leave time to polish what was found)."""

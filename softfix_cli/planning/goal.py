@@ -10,6 +10,7 @@ looks at every goal vertex).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from ompl import base as ob
@@ -37,7 +38,7 @@ def random_quaternion(rng: ou.RNG) -> np.ndarray:
     )
 
 
-class EscapeGoal(ob.GoalSampleableRegion):
+class EscapeGoal(ob.GoalSampleableRegion):  # type: ignore[misc]  # (OMPL is untyped: Any)
     """Goal region: the base outside the reach box (distance 0); inside, the distance (m) to the
     box's nearest face."""
 
@@ -49,7 +50,7 @@ class EscapeGoal(ob.GoalSampleableRegion):
         self.rng = ou.RNG()
         lo, hi = problem.reach_lower, problem.reach_upper
         read = space.read_position
-        self._distance = lambda state: goal_distance(lo, hi, read(state))
+        self._distance: Callable[[ob.State], float] = lambda state: goal_distance(lo, hi, read(state))
 
     def distanceGoal(self, state: ob.State) -> float:  # noqa: N802 (OMPL's name)
         return self._distance(state)

@@ -39,10 +39,12 @@ class Neighbourhoods:
         """The ids of the k nearest points to `point` (itself included if it is one of them)."""
         k = min(k, len(self.ids))
         _, local = self.tree.query(point, k)
-        return self.ids[np.atleast_1d(local)]
+        ids: np.ndarray = self.ids[np.atleast_1d(local)]
+        return ids
 
     def nearest_many(self, points: np.ndarray, k: int) -> np.ndarray:
         """The ids (M, k) of the k nearest points to each of points (M, d)."""
         k = min(k, len(self.ids))
         _, local = self.tree.query(points, k)
-        return self.ids[np.asarray(local).reshape(len(points), k)]
+        ids: np.ndarray = self.ids[np.asarray(local).reshape(len(points), k)]
+        return ids

@@ -10,6 +10,7 @@ path through ξ₂ costs at least that.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from ompl import base as ob
@@ -19,7 +20,7 @@ from ..energy import EnergyModel
 from .space import EscapeSpace
 
 
-class MaxEnergyObjective(ob.OptimizationObjective):
+class MaxEnergyObjective(ob.OptimizationObjective):  # type: ignore[misc]  # (OMPL is untyped: Any)
     """OMPL objective whose cost is the peak energy rise above the start, in J."""
 
     def __init__(self, space: EscapeSpace, energy: EnergyModel, start_energy: float) -> None:
@@ -29,6 +30,8 @@ class MaxEnergyObjective(ob.OptimizationObjective):
         self.start_energy = start_energy
         self._memo: dict[bytes, float] = {}
         self.setCostThreshold(ob.Cost(-math.inf))  # never stop early as "good enough"
+        self.rise: Callable[[ob.State], float]
+        self.edge_rise: Callable[[ob.State, ob.State], float]
         if energy.is_rigid:
             weight = energy.gravity * energy.chain.total_mass
             offset = start_energy

@@ -18,6 +18,7 @@ planners' goal samples are states under the reach box (the paper's bottom of the
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,9 +72,11 @@ class EscapeProblem:
             self.world.set_obstacles(self.obstacles)
 
 
-def goal_distance(reach_lower: np.ndarray, reach_upper: np.ndarray, config: np.ndarray) -> float:
-    """How far (m) the base of `config` is inside the reach box: 0 when it is in the goal region,
-    else the distance to the box's nearest face."""
+def goal_distance(
+    reach_lower: np.ndarray, reach_upper: np.ndarray, config: np.ndarray | Sequence[float]
+) -> float:
+    """How far (m) the base of `config` (a configuration, or just its base position) is inside the
+    reach box: 0 when it is in the goal region, else the distance to the box's nearest face."""
     position = np.asarray(config[POSITION], dtype=float)
     inside = np.minimum(position - reach_lower, reach_upper - position)
     return max(float(np.min(inside)), 0.0)
@@ -83,7 +86,8 @@ def goal_distances(reach_lower: np.ndarray, reach_upper: np.ndarray, configs: np
     """`goal_distance` of each of configs (N, 7 + nj), m."""
     position = np.asarray(configs, dtype=float)[:, POSITION]
     inside = np.minimum(position - reach_lower, reach_upper - position)
-    return np.maximum(np.min(inside, axis=1), 0.0)
+    distances: np.ndarray = np.maximum(np.min(inside, axis=1), 0.0)
+    return distances
 
 
 def in_goal(problem: EscapeProblem, config: np.ndarray) -> bool:

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..configuration import JOINTS, POSITION, QUATERNION, interpolate, quat_from_axis_angle, quat_multiply
 from ..start import push_out
+from ..world import World
 from .context import PlanningContext
 
 #: Largest number of path states on each side of the peak that one change replaces.
@@ -146,7 +147,7 @@ REPAIR_MOVE = 0.005
 
 
 def certify(
-    ctx: PlanningContext, states: np.ndarray, memo: dict[bytes, list | None] | None = None
+    ctx: PlanningContext, states: np.ndarray, memo: dict[bytes, list[np.ndarray] | None] | None = None
 ) -> np.ndarray | None:
     """The path with every state `softfix verify` will check collision-free, or None.
 
@@ -164,13 +165,16 @@ def certify(
         key = a.tobytes() + b.tobytes()
         if key not in memo:
             memo[key] = _certified_edge(ctx, world, a, b, REPAIR_DEPTH)
-        if memo[key] is None:
+        edge = memo[key]
+        if edge is None:
             return None
-        out.extend(memo[key])
+        out.extend(edge)
     return np.array(out)
 
 
-def _certified_edge(ctx: PlanningContext, world, a: np.ndarray, b: np.ndarray, depth: int) -> list | None:
+def _certified_edge(
+    ctx: PlanningContext, world: World, a: np.ndarray, b: np.ndarray, depth: int
+) -> list[np.ndarray] | None:
     """States after a up to b, with repaired states inserted; None if a repair fails."""
     n = CERTIFICATE_REFINE * ctx.space.segment_count(a, b)
     for config in interpolate(a, b, np.arange(1, n) / n):

@@ -36,7 +36,7 @@ class PathFound:
         self, ctx: PlanningContext, result: RunResult, budget: Budget, descent: PeakDescent | None
     ) -> None:
         self.ctx, self.result, self.budget, self.descent = ctx, result, budget, descent
-        self.certified: dict[bytes, list | None] = {}  # edges certified so far
+        self.certified: dict[bytes, list[np.ndarray] | None] = {}  # edges certified so far
 
     def __call__(self, waypoints: np.ndarray, from_planner: bool = True) -> Incumbent:
         """Take an escape path; returns the escape kept so far."""
@@ -56,8 +56,11 @@ class PathFound:
     def polish(self, descent: PeakDescent, deadline: float) -> None:
         """Peak descent on the kept path until `deadline` (a `time.perf_counter()` value); the
         polished path is kept if it is better."""
+        path = self.result.path
+        if path is None:  # (nothing kept yet: nothing to polish)
+            return
         if self.result.escape_energy > self.ctx.problem.energy_epsilon and deadline > time.perf_counter():
-            self._keep(descent.descend(self.result.path, deadline))
+            self._keep(descent.descend(path, deadline))
 
     def incumbent(self) -> Incumbent:
         """The escape kept so far."""
@@ -109,7 +112,7 @@ def run_planner(
         budget.reserve(DESCENT_SHARE * budget.seconds, when=lambda: result.path is not None)
     if result.escape_energy > problem.energy_epsilon:
         search.solve(ctx, budget, found, found.incumbent())
-    if final and result.path is not None:
+    if final and descender is not None and result.path is not None:
         found.polish(descender, budget.t0 + budget.seconds)
     result.time_used = budget.elapsed()
     result.iterations = budget.iterations

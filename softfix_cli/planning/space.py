@@ -9,6 +9,8 @@ thing a callback can ask for.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from ompl import base as ob
@@ -40,7 +42,8 @@ class EscapeSpace:
             self.space.addSubspace(joints, 1.0)
         else:
             self.space = se3
-        self._se3 = (lambda s: s[0]) if self.dof else (lambda s: s)
+        # (OMPL's states are untyped: the SE(3) part of a state)
+        self._se3: Callable[[Any], Any] = (lambda s: s[0]) if self.dof else (lambda s: s)
         self.resolution = problem.resolution
         # The longest valid segment (m, rad, rad) of the position, rotation and joint parts: OMPL
         # checks each part of a compound space at the resolution × that part's own extent.
@@ -51,7 +54,7 @@ class EscapeSpace:
         self.si.setStateValidityCheckingResolution(problem.resolution)
 
 
-    def information(self, checker) -> ob.SpaceInformation:
+    def information(self, checker: Callable[[ob.State], bool]) -> ob.SpaceInformation:
         """Another SpaceInformation on this space with its own validity checker, set up."""
         si = ob.SpaceInformation(self.space)
         si.setStateValidityCheckingResolution(self.resolution)
@@ -76,7 +79,8 @@ class EscapeSpace:
 
     def read_height(self, state: ob.State) -> float:
         """The base's z coordinate (m) of an OMPL state."""
-        return self._se3(state).getZ()
+        z: float = self._se3(state).getZ()
+        return z
 
     def write(self, state: ob.State, config: np.ndarray) -> None:
         """Set an OMPL state to a configuration array."""
@@ -107,4 +111,4 @@ class EscapeSpace:
 
     def ompl_segment_count(self, a: np.ndarray, b: np.ndarray) -> int:
         """OMPL's own count for the edge a → b (what `segment_count` reproduces)."""
-        return max(1, self.space.validSegmentCount(self.state(a), self.state(b)))
+        return max(1, int(self.space.validSegmentCount(self.state(a), self.state(b))))
