@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import re
+from dataclasses import asdict
 from pathlib import Path
 
 import pybullet as pb
@@ -59,7 +60,7 @@ SETTINGS_VALUES = st.one_of(numbers, st.booleans(), st.none(), st.text(max_size=
 @example({"collision_tolerance": -1.0})
 @example({"time_limit": math.inf})
 def test_api_settings_are_in_range_or_refused(overrides) -> None:
-    base = AnalyzeSettings(**{name: getattr(AnalyzeSpec(), name) for name in AnalyzeSpec.__dataclass_fields__})
+    base = AnalyzeSettings(**asdict(AnalyzeSpec()))
     try:
         settings = base.with_overrides(**overrides)
     except SoftfixError as exc:
@@ -94,8 +95,8 @@ TWO_LINKS = """<robot name="pair">
   </joint>
 </robot>
 """
-ATTRIBUTES = [(m.start(1), m.end(1)) for m in re.finditer(r'="([^"]*)"', TWO_LINKS)]
-ELEMENTS = ["inertial", "collision", "geometry", "limit", "axis", "origin", "mass", "inertia", "parent", "child"]
+ELEMENTS = ["inertial", "collision", "geometry", "limit", "axis", "origin", "mass", "inertia", "parent",
+            "child"]  # fmt: skip
 
 attribute_values = st.one_of(
     texts, st.sampled_from(["0 0", "1 1 1 1", "nan nan nan", "-1 -1 -1", "1e308 0 0", "0 0 0", "a", "b"]),

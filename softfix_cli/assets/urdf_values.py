@@ -49,6 +49,10 @@ def _owner(element: ET.Element, parents: dict[ET.Element, ET.Element]) -> str:
     return f"{node.tag} '{node.get('name', '')}'" if node is not None else "robot"
 
 
+def _is_revolute(joint: ET.Element | None) -> bool:
+    return joint is not None and joint.tag == "joint" and joint.get("type") == "revolute"
+
+
 def check_urdf_values(root: ET.Element, source: str) -> None:
     """ConfigError unless every origin, geometry size, joint axis, mass, inertia and revolute
     joint limit in the URDF tree `root` is a finite number in range; `source` names the file."""
@@ -66,7 +70,8 @@ def check_urdf_values(root: ET.Element, source: str) -> None:
             for name, count in GEOMETRY[tag].items():
                 values = _numbers(element.get(name), count, where, name)
                 if not all(0 < v <= MAX_LENGTH for v in values):
-                    raise ConfigError(f"{where}: {name} = {element.get(name)!r}: must be > 0 and <= {MAX_LENGTH:g} m")
+                    why = f"must be > 0 and <= {MAX_LENGTH:g} m"
+                    raise ConfigError(f"{where}: {name} = {element.get(name)!r}: {why}")
         elif tag == "axis":
             values = _numbers(element.get("xyz", "1 0 0"), 3, where, "xyz")
             if math.hypot(*values) == 0:
@@ -78,8 +83,9 @@ def check_urdf_values(root: ET.Element, source: str) -> None:
                 (value,) = _numbers(element.get(name, "0"), 1, where, name)
                 if name in INERTIA_DIAGONAL and value <= 0:
                     raise ConfigError(f"{where}: {name} = {element.get(name)!r}: must be > 0 kg·m²")
-        elif tag == "limit" and parents.get(element) is not None and parents[element].get("type") == "revolute":
-            bounds = [_numbers(element.get(n), 1, where, n)[0] for n in ("lower", "upper") if n in element.attrib]
+        elif tag == "limit" and _is_revolute(parents.get(element)):
+            given = [n for n in ("lower", "upper") if n in element.attrib]
+            bounds = [_numbers(element.get(n), 1, where, n)[0] for n in given]
             if len(bounds) == 2 and bounds[0] > bounds[1]:
                 lower, upper = element.get("lower"), element.get("upper")
                 raise ConfigError(f"{where}: lower = {lower} rad is above upper = {upper} rad")
