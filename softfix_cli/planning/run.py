@@ -25,6 +25,10 @@ ou.setLogLevel(ou.LOG_NONE)
 
 #: Largest share of a run's budget one peak descent may take.
 DESCENT_SHARE = 0.1
+#: Peak descent may take as long in all as the planner has searched so far, and at least this
+#: share of the budget: a planner that proposes many paths (the baseline's sublevel rounds) is
+#: not starved by polishing them, and the first paths (the probe's) are still polished at once.
+DESCENT_FLOOR = 0.05
 
 
 class PathFound:
@@ -37,6 +41,7 @@ class PathFound:
     ) -> None:
         self.ctx, self.result, self.budget, self.descent = ctx, result, budget, descent
         self.certified: dict[bytes, list[np.ndarray] | None] = {}  # edges certified so far
+        self.descent_time = 0.0  # s spent in peak descent so far
 
     def __call__(self, waypoints: np.ndarray, from_planner: bool = True) -> Incumbent:
         """Take an escape path; returns the escape kept so far."""
@@ -49,8 +54,11 @@ class PathFound:
         # Keep the path as found (certified) at once, so the trace shows when it was found;
         # then polish it and keep the result if it is better.
         if self._keep(waypoints) and self.descent is not None:
-            self.polish(self.descent, min(budget.t0 + budget.seconds,
-                                          time.perf_counter() + DESCENT_SHARE * budget.seconds))  # fmt: skip
+            searched = budget.elapsed() - self.descent_time
+            allowance = max(searched, DESCENT_FLOOR * budget.seconds) - self.descent_time
+            seconds = min(DESCENT_SHARE * budget.seconds, allowance)
+            if seconds > 0:
+                self.polish(self.descent, min(budget.t0 + budget.seconds, time.perf_counter() + seconds))
         return self.incumbent()
 
     def polish(self, descent: PeakDescent, deadline: float) -> None:
@@ -59,8 +67,10 @@ class PathFound:
         path = self.result.path
         if path is None:  # (nothing kept yet: nothing to polish)
             return
-        if self.result.escape_energy > self.ctx.problem.energy_epsilon and deadline > time.perf_counter():
+        started = time.perf_counter()
+        if self.result.escape_energy > self.ctx.problem.energy_epsilon and deadline > started:
             self._keep(descent.descend(path, deadline))
+        self.descent_time += time.perf_counter() - started
 
     def incumbent(self) -> Incumbent:
         """The escape kept so far."""
@@ -90,8 +100,10 @@ def run_planner(
     stopped by the same number of iterations. With `probe`, the trivial escapes are tried first
     and their bound starts the trace; a bound of ≈ 0 is exact and ends the run there. With
     `descent`, paths are polished by peak descent (seeded with `seed` too): every new best one as
-    it is found, or — for planners that refine their own paths (`PlannerInfo.descend_each`
-    False) — the best one in the budget's last `DESCENT_SHARE`.
+    it is found (each for at most `DESCENT_SHARE` of the budget, and in all no longer than the
+    planner has searched so far, `DESCENT_FLOOR` of the budget at least), or — for planners that
+    refine their own paths (`PlannerInfo.descend_each` False) — the best one in the budget's last
+    `DESCENT_SHARE`.
     """
     search, each = make_planner(planner), REGISTRY[planner].descend_each
     budget = Budget(time_limit)
