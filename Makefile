@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 RUN    := runs/ring_hook
 LINTED := softfix_cli tests benchmarks scenes
 
-.PHONY: install demo test fuzz bench lint clean
+.PHONY: install demo test fuzz bench paper lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +34,10 @@ fuzz: $(STAMP)
 ## Rates, convergence to truths (5 seeds), jobs 1 vs 2 scaling → benchmarks/RESULTS.md (~8 min).
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py
+
+## The paper's evaluation at its scale → docs/paper/ (figures, summary.md); PAPER_SCALE=0.1 for a quick look.
+paper: $(STAMP)
+	$(BIN)/python benchmarks/paper.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check $(LINTED)

@@ -24,7 +24,7 @@ from . import __version__
 from .checks import check_fields
 from .config import AnalyzeSpec, Scene
 from .errors import RunDirError, SoftfixError
-from .execution import TaskFailure, run_tasks
+from .execution import TaskCall, TaskFailure, run_tasks
 from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns, select_frames
 from .planners import PLANNERS
 from .rundir import RunDir, read_frames, read_table, write_table
@@ -123,14 +123,18 @@ def frame_problem(scene: Scene, frame: FrameInput, settings: AnalyzeSettings) ->
     return world, problem
 
 
-def run_task(scene: Scene, frame: FrameInput, task: Task, settings: AnalyzeSettings) -> dict[str, Any]:
-    """Run one task in this process; returns its escape row, convergence rows and path rows."""
+def run_task(
+    scene: Scene, frame: FrameInput, task: Task, settings: AnalyzeSettings, hint: np.ndarray | None = None
+) -> dict[str, Any]:
+    """Run one task in this process; returns its escape row, convergence rows and path rows.
+    `hint`: an escape path of the previous frame offered as a warm start."""
     from .planning import run_planner
 
     world, problem = frame_problem(scene, frame, settings)
     result = run_planner(
-        problem, task.planner, task.seed, settings.time_limit, probe=settings.probe, descent=settings.descent
-    )
+        problem, task.planner, task.seed, settings.time_limit, probe=settings.probe, descent=settings.descent,
+        stall=settings.stall, hints=() if hint is None else (hint,),
+    )  # fmt: skip
     key = {"frame": task.frame, "planner": task.planner, "run": task.run}
     escape = {
         **key,
@@ -173,6 +177,44 @@ def run_task(scene: Scene, frame: FrameInput, task: Task, settings: AnalyzeSetti
             }
         )
     return {"escape": escape, "convergence": convergence, "paths": paths}
+
+
+def _previous_frames(chosen: list[int], settings: AnalyzeSettings, jobs: int) -> dict[int, int | None]:
+    """For warm starts: the frame whose paths each frame is offered (None: the first of its
+    segment). The frames are split into as many consecutive segments as it takes for every
+    worker to have a task in each wave (a wave: the tasks of one frame of every segment)."""
+    per_frame = max(len(settings.planners) * settings.runs, 1)
+    segments = max(1, min(len(chosen), -(-jobs // per_frame)))
+    previous: dict[int, int | None] = {}
+    for part in np.array_split(np.asarray(chosen, dtype=int), segments):
+        for k, frame in enumerate(part):
+            previous[int(frame)] = int(part[k - 1]) if k else None
+    return previous
+
+
+def _waves(chosen: list[int], previous: dict[int, int | None]) -> list[list[int]]:
+    """Frames in waves: wave k holds the k-th frame of every segment, so a frame runs after the
+    frame it is warm-started from."""
+    depth: dict[int, int] = {}
+    for frame in chosen:
+        before = previous[frame]
+        depth[frame] = 0 if before is None else depth[before] + 1
+    return [[f for f in chosen if depth[f] == k] for k in range(max(depth.values(), default=-1) + 1)]
+
+
+def _hint(
+    done: dict[tuple[int, str, int], dict[str, Any]], task: Task, previous: dict[int, int | None]
+) -> np.ndarray | None:
+    """The escape path (waypoints) the same planner's same run found for the previous frame."""
+    before = previous.get(task.frame)
+    output = done.get((before, task.planner, task.run)) if before is not None else None
+    if output is None or not output["escape"].get("found"):
+        return None
+    rows = sorted((r for r in output["paths"] if r["kind"] == "waypoint"), key=lambda r: r["index"])
+    if len(rows) < 2:
+        return None
+    columns = BASE_COLUMNS + joint_columns(sum(c.startswith("joint_") for c in rows[0]))
+    return np.array([[float(r[c]) for c in columns] for r in rows])
 
 
 def check_starts(scene: Scene, frames: dict[int, FrameInput], settings: AnalyzeSettings) -> None:
@@ -262,31 +304,42 @@ def analyze_run(
     runner = task_runner or run_task
     store = TaskStore(run)
     files = process_world(scene, settings.collision_tolerance).geometry_digest()
-    keys = {t: task_key(t, settings, frames_in[t.frame], scene, files) for t in tasks}
+    previous = _previous_frames(chosen, settings, n_jobs)
+    waves = _waves(chosen, previous) if settings.warm_start else [chosen]
     with store.lock():
         outputs: dict[Task, dict[str, Any]] = {}
-        if not force:
-            for t in tasks:
-                stored = store.load(t, keys[t])
-                if stored is not None:
-                    outputs[t] = stored
         failures: dict[Task, str] = {}
-        todo = [t for t in tasks if t not in outputs]
-        if progress and outputs:
-            progress(len(outputs), len(tasks))  # stored by an earlier, interrupted analysis
+        by_key: dict[tuple[int, str, int], dict[str, Any]] = {}
         try:
-            for task, out in run_tasks(
-                todo, lambda t: (runner, (scene, frames_in[t.frame], t, settings)),
-                settings.time_limit, min(n_jobs, max(len(todo), 1)), backend, scheduler,
-            ):  # fmt: skip
-                if isinstance(out, TaskFailure):
-                    failures[task] = out.error
-                    store.save_failure(task, keys[task], out.error)
-                else:
-                    outputs[task] = out
-                    store.save(task, keys[task], out)
-                if progress:
-                    progress(len(outputs) + len(failures), len(tasks))
+            for wave in waves:
+                members = set(wave)
+                batch = [t for t in tasks if t.frame in members]
+                hints = {t: _hint(by_key, t, previous) for t in batch} if settings.warm_start else {}
+                keys = {t: task_key(t, settings, frames_in[t.frame], scene, files, hints.get(t))
+                        for t in batch}  # fmt: skip
+                if not force:
+                    for t in batch:
+                        stored = store.load(t, keys[t])
+                        if stored is not None:
+                            outputs[t] = by_key[(t.frame, t.planner, t.run)] = stored
+                todo = [t for t in batch if t not in outputs]
+                if progress and len(todo) < len(batch):
+                    progress(len(outputs) + len(failures), len(tasks))  # stored by an earlier analysis
+
+                def call(t: Task, hints: dict[Task, np.ndarray | None] = hints) -> TaskCall:
+                    args = (scene, frames_in[t.frame], t, settings)
+                    return runner, (*args, hints[t]) if settings.warm_start else args
+
+                for task, out in run_tasks(todo, call, settings.time_limit, min(n_jobs, max(len(todo), 1)),
+                                           backend, scheduler):  # fmt: skip
+                    if isinstance(out, TaskFailure):
+                        failures[task] = out.error
+                        store.save_failure(task, keys[task], out.error)
+                    else:
+                        outputs[task] = by_key[(task.frame, task.planner, task.run)] = out
+                        store.save(task, keys[task], out)
+                    if progress:
+                        progress(len(outputs) + len(failures), len(tasks))
         except KeyboardInterrupt:
             if outputs:
                 _consolidate(run, tasks, outputs, settings)

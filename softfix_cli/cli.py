@@ -67,6 +67,7 @@ RUN_HELP = "Run directory [default: the most recently simulated under runs/]."
 ANALYZE_OPTIONS = {
     "planners": "--planner", "runs": "--runs", "time_limit": "--time-limit", "seed": "--seed",
     "probe": "--probe", "descent": "--descent", "collision_tolerance": "--tolerance",
+    "warm_start": "--warm-start", "stall": "--stall",
 }  # fmt: skip
 
 
@@ -270,6 +271,15 @@ def analyze(
     tolerance: float = typer.Option(
         None, "--tolerance", help="Collision tolerance: penetration depth in m that still counts as free."
     ),
+    warm_start: bool = typer.Option(
+        None, "--warm-start/--no-warm-start",
+        help="Offer each run the escape path the same run found for the previous frame (frames then "
+        "run in order, one wave of tasks per frame) [default: analyze.warm_start].",
+    ),
+    stall: float = typer.Option(
+        None, "--stall", help="End a run once its bound has not improved for this many s; 0: use the whole "
+        "time limit [default: analyze.stall].",
+    ),
     verify: bool = typer.Option(
         False, "--verify", help="Verify every escape path found afterwards (see `softfix verify`)."
     ),
@@ -309,7 +319,8 @@ def analyze(
         escape = analyze_run(
             rundir, frames=frames, jobs=jobs, progress=progress, planners=planners, runs=runs,
             time_limit=time_limit, seed=seed, probe=probe, descent=descent,
-            collision_tolerance=tolerance, force=force, backend=backend, scheduler=scheduler,
+            collision_tolerance=tolerance, warm_start=warm_start, stall=stall, force=force, backend=backend,
+            scheduler=scheduler,
             name_of=lambda key: ANALYZE_OPTIONS.get(key, key),
         )  # fmt: skip
     finally:

@@ -139,6 +139,9 @@ class AnalyzeSpec:
     largest move in m allowed to bring a recorded start within that tolerance, `resolution` the
     edge-checking resolution as a fraction of the search space's extent; `probe` tries the
     trivial escapes first and `descent` polishes every new best path by peak descent.
+    `warm_start` offers each run the escape path the same run found for the previous frame
+    (frames are then analysed in order, a wave of tasks per frame); `stall` ends a run once its
+    bound has not improved for that many s (0: every run uses its whole time limit).
     """
 
     # The planner that converged faster in `make bench` (benchmarks/RESULTS.md) when a scene
@@ -152,6 +155,8 @@ class AnalyzeSpec:
     resolution: float = setting(0.005, low=0.0, high=0.1, low_open=True, unit="of the space's extent")
     probe: bool = setting(True, "flag")
     descent: bool = setting(True, "flag")
+    warm_start: bool = setting(False, "flag")
+    stall: float = setting(0.0, low=0.0, high=MAX_SECONDS, unit="s")
 
 
 @dataclass(frozen=True)
@@ -501,7 +506,7 @@ class _Reader:
         data = self.mapping(value, "analyze")
         fields = {
             "planners", "runs", "time_limit", "seed", "collision_tolerance",
-            "max_start_correction", "resolution", "probe", "descent",
+            "max_start_correction", "resolution", "probe", "descent", "warm_start", "stall",
         }  # fmt: skip
         self.known(data, "analyze.", fields)
         planners = data.get("planners", list(AnalyzeSpec().planners))

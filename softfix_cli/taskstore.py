@@ -46,18 +46,21 @@ PATH_NUMBERS = {"x", "y", "z", "qx", "qy", "qz", "qw", "energy"}
 NOT_IN_KEY = {"planners", "runs"}
 
 
-def task_key(task: Task, settings: AnalyzeSettings, frame: FrameInput, scene: Scene, files: str = "") -> str:
+def task_key(task: Task, settings: AnalyzeSettings, frame: FrameInput, scene: Scene, files: str = "",
+             hint: np.ndarray | None = None) -> str:  # fmt: skip
     """A hex digest identifying `task` run with `settings` on `frame`'s inputs in `scene` (its
     bodies and collision settings, and `files`, a digest of the user files they are made of: a
     static scene with another or an edited obstacle keeps its frame inputs, and must not keep
-    its results)."""
+    its results), and with `hint`, the warm-start path it was offered."""
     relevant = {k: v for k, v in asdict(settings).items() if k not in NOT_IN_KEY}
     inputs = [np.asarray(frame.start, dtype=float).tolist()]
     if frame.obstacles is not None:
         inputs += [np.asarray(o, dtype=float).tolist() for o in frame.obstacles]
     geometry = {k: v for k, v in scene.to_dict().items() if k in ("gravity", "object", "obstacles")}
-    blob = json.dumps([__version__, asdict(task), relevant, inputs, geometry, files], sort_keys=True,
-                      default=str)  # fmt: skip
+    parts = [__version__, asdict(task), relevant, inputs, geometry, files]
+    if hint is not None:
+        parts.append(hashlib.sha256(np.ascontiguousarray(hint, dtype=float).tobytes()).hexdigest())
+    blob = json.dumps(parts, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 

@@ -1,4 +1,5 @@
-"""A termination condition that stops at a time limit and counts planner iterations."""
+"""A termination condition that stops at a time limit (or when the bound stalls) and counts
+planner iterations."""
 
 from __future__ import annotations
 
@@ -12,22 +13,33 @@ class Budget:
     """Wall-clock budget of one run, started at construction (s).
 
     OMPL's planners evaluate a `condition()` once per iteration, so `iterations` counts them.
+    With `stall` > 0 the run also ends once `stall` s have passed since its bound last improved
+    (`improved()`); before a first bound the whole budget stays available.
     """
 
-    def __init__(self, seconds: float) -> None:
+    def __init__(self, seconds: float, stall: float = 0.0) -> None:
         self.seconds = float(seconds)
+        self.stall = float(stall)
         self.t0 = time.perf_counter()
         self.iterations = 0
         self._reserve = 0.0
         self._reserving: Callable[[], bool] = lambda: False
+        self._improved_at: float | None = None
 
     def reserve(self, seconds: float, when: Callable[[], bool]) -> None:
         """End `seconds` early once `when()` holds (to leave time to polish what was found)."""
         self._reserve, self._reserving = float(seconds), when
 
+    def improved(self) -> None:
+        """Note that the bound improved now (restarts the stall clock)."""
+        self._improved_at = time.perf_counter()
+
     def end(self) -> float:
-        """The deadline, a `time.perf_counter()` value."""
-        return self.t0 + self.seconds - (self._reserve if self._reserving() else 0.0)
+        """The deadline of the search, a `time.perf_counter()` value."""
+        end = self.t0 + self.seconds - (self._reserve if self._reserving() else 0.0)
+        if self.stall > 0 and self._improved_at is not None:
+            end = min(end, self._improved_at + self.stall)
+        return end
 
     def tick(self) -> None:
         """Count one iteration of a planner that is not OMPL's (softfix's BIT*: one edge popped)."""

@@ -8,6 +8,7 @@ uses (`refine`), then kept.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 
 import numpy as np
 from ompl import util as ou
@@ -20,6 +21,7 @@ from .probe import trivial_escape
 from .problem import EscapeProblem, in_goal
 from .refine import PeakDescent, certify
 from .result import RunResult
+from .warm_start import carried_path
 
 ou.setLogLevel(ou.LOG_NONE)
 
@@ -29,6 +31,8 @@ DESCENT_SHARE = 0.1
 #: share of the budget: a planner that proposes many paths (the baseline's sublevel rounds) is
 #: not starved by polishing them, and the first paths (the probe's) are still polished at once.
 DESCENT_FLOOR = 0.05
+#: An improvement of the bound smaller than this fraction does not restart the stall clock.
+STALL_GAIN = 0.001
 
 
 class PathFound:
@@ -82,7 +86,11 @@ class PathFound:
         if certified is not None:
             path = certified
         bound, critical = self.ctx.evaluate(path)
-        return self.result.accept_path(self.budget.elapsed(), bound, path, critical)
+        before = self.result.escape_energy
+        kept = self.result.accept_path(self.budget.elapsed(), bound, path, critical)
+        if kept and bound < before * (1.0 - STALL_GAIN):
+            self.budget.improved()
+        return kept
 
 
 def run_planner(
@@ -92,6 +100,8 @@ def run_planner(
     time_limit: float,
     probe: bool = True,
     descent: bool = True,
+    stall: float = 0.0,
+    hints: Sequence[np.ndarray] = (),
 ) -> RunResult:
     """Estimate an escape-energy upper bound for `problem` with `planner` (a name in
     `softfix_cli.planners.REGISTRY`) in at most `time_limit` s.
@@ -104,9 +114,13 @@ def run_planner(
     planner has searched so far, `DESCENT_FLOOR` of the budget at least), or — for planners that
     refine their own paths (`PlannerInfo.descend_each` False) — the best one in the budget's last
     `DESCENT_SHARE`.
+
+    `hints` are escape paths of neighbouring frames: each that is an escape path here too
+    (`warm_start.carried_path`) is proposed after the probe's. With `stall` > 0 (s) the search
+    ends once the bound has not improved by `STALL_GAIN` for that long.
     """
     search, each = make_planner(planner), REGISTRY[planner].descend_each
-    budget = Budget(time_limit)
+    budget = Budget(time_limit, stall)
     if in_goal(problem, problem.start):
         return already_escaped(problem, planner, seed, budget)
     ou.RNG.setSeed(max(int(seed), 1))
@@ -119,13 +133,19 @@ def run_planner(
         result.probe_energy = bound
         if path is not None:
             found(path, from_planner=False)
+    for hint in hints:
+        carried = carried_path(ctx, np.asarray(hint, dtype=float), found.certified)
+        if carried is not None:
+            found(carried, from_planner=False)
     final = not each and descender is not None
     if final:  # the last share of the budget polishes the best path, if there is one by then
         budget.reserve(DESCENT_SHARE * budget.seconds, when=lambda: result.path is not None)
     if result.escape_energy > problem.energy_epsilon:
         search.solve(ctx, budget, found, found.incumbent())
     if final and descender is not None and result.path is not None:
-        found.polish(descender, budget.t0 + budget.seconds)
+        # (to the time limit, or for the reserved share after a search that stalled early)
+        found.polish(descender, min(budget.t0 + budget.seconds,
+                                    time.perf_counter() + DESCENT_SHARE * budget.seconds))  # fmt: skip
     result.time_used = budget.elapsed()
     result.iterations = budget.iterations
     result.validity_checks = ctx.checks.count + (descender.checks if descender else 0)

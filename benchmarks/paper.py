@@ -1,0 +1,367 @@
+"""The paper's evaluation, at its scale, with softfix's planners: `make paper` → docs/paper/.
+
+Parts (each through the ordinary pipeline: simulate → analyze → figures):
+1. The ring-hook, capsules and meshes: 100 frames of the drop, 5 runs per frame and planner,
+   both planners — energy curves (Fig. 1 top) and BIT* against the baseline per frame (Fig. 2
+   left). Runs are warm-started from the same run's previous frame and end when their bound
+   has stalled (see the README, "Reproducing the paper").
+2. Convergence at the frame about 1/5 into the drop where the ring hangs on the hook: 10 fresh
+   runs per planner of `CONVERGE_SECONDS` s, median and 10–90 % band of the best bound over time,
+   and a long reference run per planner (Fig. 2 right).
+3. The fish falling into the bowl (Fig. 1 bottom) and the starfish in the closing gripper.
+4. Accuracy: long reference runs at a few hanging frames of each ring-hook against the paper
+   run's per-frame results there.
+5. docs/paper/summary.md: the paper's claims beside what softfix measured, wall times, settings,
+   versions and the machine.
+
+PAPER_SCALE (default 1: the paper's scale) shrinks frames, runs and budgets for a quick look;
+PAPER_OUT (default docs/paper) and PAPER_RUNS (default runs/paper) move the outputs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import shutil
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from softfix_cli import __version__  # noqa: E402
+from softfix_cli.analyze import analyze_run  # noqa: E402
+from softfix_cli.config import load_scene  # noqa: E402
+from softfix_cli.escape import escape_stats  # noqa: E402
+from softfix_cli.report import plot_energy_curves  # noqa: E402
+from softfix_cli.rundir import RunDir, read_frames, read_table  # noqa: E402
+from softfix_cli.simulate import simulate_scene  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+SCALE = float(os.environ.get("PAPER_SCALE", "1"))
+OUT = Path(os.environ.get("PAPER_OUT", ROOT / "docs" / "paper"))
+RUNS = Path(os.environ.get("PAPER_RUNS", ROOT / "runs" / "paper"))
+PLANNERS = ("bitstar", "incremental")
+LABEL = {"bitstar": "BIT* (softfix)", "incremental": "incremental RRT (baseline)"}
+COLOUR = {"bitstar": "tab:blue", "incremental": "tab:orange"}
+
+FRAMES = max(5, round(100 * SCALE))
+RUNS_PER_FRAME = max(2, round(5 * SCALE))
+TIME_LIMIT = 4.0  # s per run: the most a run may take
+STALL = 0.75  # s: a run ends once its bound has not improved (by 0.1 %) for this long
+CONVERGE_RUNS = max(3, round(10 * SCALE))
+CONVERGE_SECONDS = 10.0 * max(SCALE, 0.3)
+REFERENCE_SECONDS = 60.0 * max(SCALE, 0.25)
+CHECKED_FRAMES = 3  # hanging frames of each ring-hook checked against a long reference
+
+SCENES = {
+    "ring_hook": ("configs/ring_hook.yaml", FRAMES, None),
+    "ring_hook_mesh": ("configs/ring_hook_mesh.yaml", FRAMES, None),
+    "fish_bowl": ("configs/fish_bowl.yaml", max(5, round(24 * SCALE)), 1.1),
+    "starfish_gripper": ("configs/starfish_gripper.yaml", max(5, round(23 * SCALE)), None),
+}
+
+
+def log(message: str) -> None:
+    print(f"paper: {message}", file=sys.stderr, flush=True)
+
+
+def simulate(name: str) -> RunDir:
+    config, frames, duration = SCENES[name]
+    scene = load_scene(ROOT / config)
+    sim = replace(scene.simulate, frames=frames, **({"duration": duration} if duration else {}))
+    return simulate_scene(replace(scene, simulate=sim), RUNS / name)
+
+
+def analyse(run: RunDir, **settings: Any) -> pd.DataFrame:
+    base: dict[str, Any] = {"planners": PLANNERS, "runs": RUNS_PER_FRAME, "time_limit": TIME_LIMIT,
+                            "warm_start": True, "stall": STALL}  # fmt: skip
+    return analyze_run(run, **{**base, **settings})
+
+
+def per_frame(escape: pd.DataFrame) -> pd.DataFrame:
+    """Mean, std and runs found per (frame, planner)."""
+    return escape_stats(escape).pivot(index="frame", columns="planner")
+
+
+def plot_bitstar_vs_baseline(stats: pd.DataFrame, path: Path, title: str) -> None:
+    """Fig. 2 left: BIT*'s mean escape energy against the baseline's, one point per frame."""
+    fig, ax = plt.subplots(figsize=(5.2, 5.0), layout="constrained")
+    x = stats["escape_energy_mean"]["incremental"].to_numpy(float)
+    y = stats["escape_energy_mean"]["bitstar"].to_numpy(float)
+    xe = stats["escape_energy_std"]["incremental"].to_numpy(float)
+    ye = stats["escape_energy_std"]["bitstar"].to_numpy(float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    ax.errorbar(x[ok], y[ok], xerr=np.nan_to_num(xe[ok]), yerr=np.nan_to_num(ye[ok]), fmt="o", ms=3,
+                alpha=0.7, color="tab:blue", ecolor="0.7")  # fmt: skip
+    top = max(float(np.nanmax(np.r_[x[ok], y[ok]])) if ok.any() else 1.0, 1e-3) * 1.05
+    ax.plot([0, top], [0, top], "k--", lw=1, label="equal")
+    ax.set(xlim=(0, top), ylim=(0, top), xlabel="baseline escape energy [J] (mean over runs)",
+           ylabel="BIT* escape energy [J] (mean over runs)", title=title)  # fmt: skip
+    ax.legend(loc="upper left")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def convergence_runs(source: RunDir, frame: int, name: str) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Fresh runs (no warm start, no stall) at one frame: the convergence table and the escape table."""
+    run = RunDir(RUNS / f"{name}_convergence")
+    if run.path.exists():
+        shutil.rmtree(run.path)
+    run.path.mkdir(parents=True)
+    shutil.copy2(source.frames, run.frames)
+    escape = analyze_run(run, frames=str(frame), planners=PLANNERS, runs=CONVERGE_RUNS,
+                         time_limit=CONVERGE_SECONDS)  # fmt: skip
+    conv, _ = read_table(run.convergence, "")
+    return conv, escape
+
+
+def reference_bound(source: RunDir, frames: list[int], name: str) -> pd.DataFrame:
+    """The best of one long run per planner (descent on) at each of `frames`."""
+    run = RunDir(RUNS / f"{name}_reference")
+    if run.path.exists():
+        shutil.rmtree(run.path)
+    run.path.mkdir(parents=True)
+    shutil.copy2(source.frames, run.frames)
+    spec = ",".join(str(f) for f in frames)
+    escape = analyze_run(run, frames=spec, planners=PLANNERS, runs=1, time_limit=REFERENCE_SECONDS, seed=7)
+    return escape.groupby("frame")["escape_energy"].min()
+
+
+def plot_convergence_band(conv: pd.DataFrame, escape: pd.DataFrame, reference: float, path: Path,
+                          title: str) -> dict[str, dict[str, float]]:  # fmt: skip
+    """Fig. 2 right: median and 10–90 % band of the best bound over time per planner; returns
+    per planner the median time (s) to within 5 % and 1 % of the reference."""
+    fig, ax = plt.subplots(figsize=(7.0, 4.2), layout="constrained")
+    grid = np.linspace(0.0, CONVERGE_SECONDS, 400)
+    times: dict[str, dict[str, float]] = {}
+    for planner in PLANNERS:
+        curves, to5, to1 = [], [], []
+        for run in sorted(escape.loc[escape["planner"] == planner, "run"]):
+            rows = conv[(conv["planner"] == planner) & (conv["run"] == run)].sort_values("time")
+            t, e = rows["time"].to_numpy(float), rows["escape_energy"].to_numpy(float)
+            idx = np.searchsorted(t, grid, side="right") - 1
+            curve = np.where(idx >= 0, e[np.clip(idx, 0, None)] if len(e) else np.inf, np.inf)
+            curves.append(curve)
+            to5.append(next((a for a, b in zip(t, e) if b <= reference * 1.05), math.inf))
+            to1.append(next((a for a, b in zip(t, e) if b <= reference * 1.01), math.inf))
+        arr = np.array(curves)
+        med = np.median(arr, axis=0)
+        lo, hi = np.percentile(arr, 10, axis=0), np.percentile(arr, 90, axis=0)
+        ax.plot(grid, np.where(np.isfinite(med), med, np.nan), color=COLOUR[planner], label=LABEL[planner])
+        ax.fill_between(grid, np.where(np.isfinite(lo), lo, np.nan), np.where(np.isfinite(hi), hi, np.nan),
+                        color=COLOUR[planner], alpha=0.2, lw=0)  # fmt: skip
+        times[planner] = {
+            "within_5_percent_s": float(np.median(to5)),
+            "within_1_percent_s": float(np.median(to1)),
+            "final_median_J": float(np.median(arr[:, -1])),
+        }
+    ax.axhline(reference, color="k", ls="--", lw=1, label=f"reference {reference:.4f} J")
+    finite = np.isfinite(conv["escape_energy"].to_numpy(float))
+    top = float(np.percentile(conv["escape_energy"].to_numpy(float)[finite], 95)) if finite.any() else 1.0
+    ax.set(xlabel="time [s]", ylabel="best escape energy bound [J]", title=title,
+           ylim=(reference * 0.9, max(top, reference * 1.2)))  # fmt: skip
+    ax.legend()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return times
+
+
+def hanging_frames(stats: pd.DataFrame, count: int) -> list[int]:
+    """`count` frames spread over the second half of the drop (the ring caught on the hook)."""
+    frames = stats.index.to_numpy(int)
+    late = frames[len(frames) // 2:]
+    return sorted({int(f) for f in late[np.linspace(0, len(late) - 1, count).round().astype(int)]})
+
+
+def caught_frame(stats: pd.DataFrame, frames: pd.DataFrame) -> int:
+    """The frame about 1/5 into the drop at which the ring hangs on the hook (its escape energy
+    positive): the first such frame at or after 20 % of the frames."""
+    numbers = stats.index.to_numpy(int)
+    positive = stats["escape_energy_mean"].min(axis=1).to_numpy(float) > 0.05
+    start = int(round(0.2 * (len(numbers) - 1)))
+    for k in range(start, len(numbers)):
+        if positive[k]:
+            return int(numbers[k])
+    return int(numbers[-1])
+
+
+def main() -> None:
+    OUT.mkdir(parents=True, exist_ok=True)
+    RUNS.mkdir(parents=True, exist_ok=True)
+    wall: dict[str, float] = {}
+    facts: dict[str, Any] = {"scale": SCALE}
+    t_all = time.perf_counter()
+    for name in ("ring_hook", "ring_hook_mesh", "fish_bowl", "starfish_gripper"):
+        t0 = time.perf_counter()
+        log(f"{name}: simulating {SCENES[name][1]} frames")
+        run = simulate(name)
+        log(f"{name}: analysing ({RUNS_PER_FRAME} runs per frame and planner, ≤ {TIME_LIMIT:g} s each)")
+        escape = analyse(run)
+        frames, _, _ = read_frames(run)
+        stats = per_frame(escape)
+        title = f"{name} (softfix {__version__})"
+        plot_energy_curves(frames, escape, OUT / f"{name}_energy_curves.png", title=title)
+        if name.startswith("ring_hook"):
+            plot_bitstar_vs_baseline(stats, OUT / f"{name}_bitstar_vs_baseline.png",
+                                     f"{name}: BIT* against the baseline per frame")  # fmt: skip
+        wall[name] = time.perf_counter() - t0
+        facts[name] = scene_facts(escape, frames, stats)
+        if name.startswith("ring_hook"):
+            t0 = time.perf_counter()
+            checked = hanging_frames(stats, CHECKED_FRAMES)
+            log(f"{name}: reference runs of {REFERENCE_SECONDS:g} s at frames {checked}")
+            ref = reference_bound(run, checked, name)
+            facts[name]["accuracy"] = accuracy(stats, ref)
+            wall[f"{name} references"] = time.perf_counter() - t0
+        if name == "ring_hook":
+            t0 = time.perf_counter()
+            frame = caught_frame(stats, frames)
+            log(f"{name}: convergence at frame {frame}, {CONVERGE_RUNS} runs of {CONVERGE_SECONDS:g} s")
+            conv, conv_escape = convergence_runs(run, frame, name)
+            reference = float(min(reference_bound(run, [frame], f"{name}_convergence").min(),
+                                  conv_escape["escape_energy"].min()))  # fmt: skip
+            title = f"ring_hook frame {frame}: {CONVERGE_RUNS} runs per planner"
+            figure = OUT / "ring_hook_convergence.png"
+            times = plot_convergence_band(conv, conv_escape, reference, figure, title)
+            facts["convergence"] = {"frame": frame, "reference_J": reference, **times}
+            wall["ring_hook convergence"] = time.perf_counter() - t0
+    wall["total"] = time.perf_counter() - t_all
+    facts["wall_s"] = wall
+    (OUT / "facts.json").write_text(json.dumps(facts, indent=1, default=float))
+    (OUT / "summary.md").write_text(summary(facts))
+    log(f"wrote {OUT / 'summary.md'} in {wall['total']:.0f} s")
+
+
+def scene_facts(escape: pd.DataFrame, frames: pd.DataFrame, stats: pd.DataFrame) -> dict[str, Any]:
+    """The numbers the summary's claims are checked against."""
+    mean = stats["escape_energy_mean"]
+    found = stats["runs_found"]
+    zero = [int(f) for f in mean.index if (mean.loc[f].fillna(np.inf) < 1e-3).all()]
+    last = mean.iloc[len(mean) // 2:]
+    ratio = (mean["bitstar"] / mean["incremental"]).replace([np.inf, -np.inf], np.nan)
+    return {
+        "frames": int(len(frames)),
+        "tasks": int(len(escape)),
+        "zero_frames": zero,
+        "plateau_J": {p: float(np.nanmedian(last[p])) for p in PLANNERS},
+        "bitstar_over_baseline_median": float(np.nanmedian(ratio)),
+        "bitstar_lower_frames": int((ratio < 1.0 - 1e-9).sum()),
+        "baseline_lower_frames": int((ratio > 1.0 + 1e-9).sum()),
+        "compared_frames": int(ratio.notna().sum()),
+        "no_path_frames": {p: [int(f) for f in found.index if found.loc[f, p] == 0] for p in PLANNERS},
+        "mean_task_s": float(escape["time_used"].mean()),
+        "paths_found": int(escape["found"].sum()),
+    }
+
+
+def accuracy(stats: pd.DataFrame, reference: pd.Series) -> list[dict[str, float]]:
+    """Per checked frame: the reference, each planner's mean bound and its error relative to it."""
+    rows = []
+    for frame, ref in reference.items():
+        row: dict[str, float] = {"frame": int(frame), "reference_J": float(ref)}
+        for p in PLANNERS:
+            value = float(stats["escape_energy_mean"][p].get(frame, math.nan))
+            row[f"{p}_J"] = value
+            row[f"{p}_error"] = value / float(ref) - 1.0 if ref > 0 else math.nan
+        rows.append(row)
+    return rows
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:+.1f} %" if math.isfinite(x) else "–"
+
+
+def summary(f: dict[str, Any]) -> str:
+    """docs/paper/summary.md."""
+    rh, rm, fish, star = f["ring_hook"], f["ring_hook_mesh"], f["fish_bowl"], f["starfish_gripper"]
+    conv = f["convergence"]
+    b5, i5 = conv["bitstar"]["within_5_percent_s"], conv["incremental"]["within_5_percent_s"]
+    lines = [
+        "# The paper's evaluation, reproduced by softfix",
+        "",
+        f"Written by `make paper` (softfix {__version__}, PAPER_SCALE = {f['scale']:g}) on "
+        f"{time.strftime('%Y-%m-%d')}: {platform.machine()}, {os.cpu_count()} cores, Python "
+        f"{platform.python_version()}. Settings: {RUNS_PER_FRAME} runs per frame and planner, each at "
+        f"most {TIME_LIMIT:g} s, warm-started from the same run's previous frame and ended once its "
+        f"bound stalled for {STALL:g} s; convergence: {CONVERGE_RUNS} fresh runs per planner of "
+        f"{CONVERGE_SECONDS:g} s; references: one run per planner of {REFERENCE_SECONDS:g} s.",
+        "",
+        "| claim of the paper | softfix measured | agrees |",
+        "|---|---|:---:|",
+        _claim("Ring-hook: escape energy 0 before the ring is caught",
+               f"0 J at frames {_span(rh['zero_frames'])} (capsules), {_span(rm['zero_frames'])} (meshes)",
+               bool(rh["zero_frames"]) and rh["zero_frames"][0] == 0),
+        _claim("Ring-hook: ≈ 1 J plateau of the 1 N ring once caught",
+               f"median over the second half: BIT* {rh['plateau_J']['bitstar']:.3f} J, baseline "
+               f"{rh['plateau_J']['incremental']:.3f} J (meshes: {rm['plateau_J']['bitstar']:.3f} / "
+               f"{rm['plateau_J']['incremental']:.3f} J)",
+               0.6 < rh["plateau_J"]["bitstar"] < 1.2),
+        _claim("BIT* ≈ baseline per frame",
+               f"BIT*/baseline median {rh['bitstar_over_baseline_median']:.3f} (capsules), "
+               f"{rm['bitstar_over_baseline_median']:.3f} (meshes); BIT* lower on "
+               f"{rh['bitstar_lower_frames']} of {rh['compared_frames']} frames",
+               abs(rh["bitstar_over_baseline_median"] - 1) < 0.1),
+        _claim("BIT* converges faster than the baseline",
+               f"frame {conv['frame']}: median time to within 5 % of {conv['reference_J']:.4f} J: BIT* "
+               f"{_s(b5)}, baseline {_s(i5)}", b5 < i5 or (math.isfinite(b5) and not math.isfinite(i5))),
+        _claim("Fish: the escape energy rises as the fish reaches the rim and settles in the bowl",
+               f"0 J at frames {_span(fish['zero_frames'])}; plateau BIT* "
+               f"{fish['plateau_J']['bitstar']:.3f} J, baseline {fish['plateau_J']['incremental']:.3f} J",
+               fish["plateau_J"]["bitstar"] > 0.05),
+        _claim("Starfish: a soft fixture whose escape energy rises as the gripper closes, then a cage",
+               f"frames without any path: BIT* {_span(star['no_path_frames']['bitstar'])}, baseline "
+               f"{_span(star['no_path_frames']['incremental'])}",
+               bool(set(star["no_path_frames"]["bitstar"]) & set(star["no_path_frames"]["incremental"]))),
+        "",
+        "## Accuracy against long reference runs",
+        "",
+        "| scene | frame | reference [J] | BIT* mean [J] | error | baseline mean [J] | error |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name in ("ring_hook", "ring_hook_mesh"):
+        for row in f[name]["accuracy"]:
+            lines.append(
+                f"| {name} | {row['frame']} | {row['reference_J']:.4f} | {row['bitstar_J']:.4f} | "
+                f"{_pct(row['bitstar_error'])} | {row['incremental_J']:.4f} | "
+                f"{_pct(row['incremental_error'])} |"
+            )
+    lines += ["", "## Wall time (s)", "", "| part | s |", "|---|---:|"]
+    lines += [f"| {k} | {v:.0f} |" for k, v in f["wall_s"].items()]
+    lines += ["", "## Per scene", "", "| scene | frames | tasks | mean task [s] | paths found |",
+              "|---|---:|---:|---:|---:|"]  # fmt: skip
+    for name in ("ring_hook", "ring_hook_mesh", "fish_bowl", "starfish_gripper"):
+        s = f[name]
+        lines.append(
+            f"| {name} | {s['frames']} | {s['tasks']} | {s['mean_task_s']:.2f} | {s['paths_found']} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _claim(claim: str, measured: str, agrees: bool) -> str:
+    return f"| {claim} | {measured} | {'yes' if agrees else 'NO'} |"
+
+
+def _span(frames: list[int]) -> str:
+    if not frames:
+        return "none"
+    if len(frames) > 1 and frames == list(range(frames[0], frames[-1] + 1)):
+        return f"{frames[0]}–{frames[-1]}"
+    return ", ".join(map(str, frames))
+
+
+def _s(x: float) -> str:
+    return f"{x:.2f} s" if math.isfinite(x) else f"> {CONVERGE_SECONDS:g} s"
+
+
+if __name__ == "__main__":
+    main()
