@@ -149,6 +149,7 @@ def run_task(
         "improvements": result.improvements,
         "probe_energy": result.probe_energy,
         "planner_energy": result.planner_energy,
+        "warm_start_energy": result.warm_start_energy,
         "start_shift": problem.start_shift,
         # The worker's peak resident memory so far (ru_maxrss is in KiB on Linux).
         "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
@@ -202,12 +203,25 @@ def _waves(chosen: list[int], previous: dict[int, int | None]) -> list[list[int]
     return [[f for f in chosen if depth[f] == k] for k in range(max(depth.values(), default=-1) + 1)]
 
 
-def _hint(
-    done: dict[tuple[int, str, int], dict[str, Any]], task: Task, previous: dict[int, int | None]
-) -> np.ndarray | None:
-    """The escape path (waypoints) the same planner's same run found for the previous frame."""
+#: Task outputs by (frame, planner, run).
+Done = dict[tuple[int, str, int], dict[str, Any]]
+
+
+def _before(done: Done, task: Task, previous: dict[int, int | None]) -> dict[str, Any] | None:
+    """The output of the same planner's same run on the frame before `task`'s, if there is one."""
     before = previous.get(task.frame)
-    output = done.get((before, task.planner, task.run)) if before is not None else None
+    return done.get((before, task.planner, task.run)) if before is not None else None
+
+
+def _took(done: Done, task: Task, previous: dict[int, int | None]) -> float:
+    """How long (s) the same planner's same run took on the previous frame (0 if unknown)."""
+    output = _before(done, task, previous)
+    return float(output["escape"].get("time_used", 0.0)) if output is not None else 0.0
+
+
+def _hint(done: Done, task: Task, previous: dict[int, int | None]) -> np.ndarray | None:
+    """The escape path (waypoints) the same planner's same run found for the previous frame."""
+    output = _before(done, task, previous)
     if output is None or not output["escape"].get("found"):
         return None
     rows = sorted((r for r in output["paths"] if r["kind"] == "waypoint"), key=lambda r: r["index"])
@@ -309,7 +323,7 @@ def analyze_run(
     with store.lock():
         outputs: dict[Task, dict[str, Any]] = {}
         failures: dict[Task, str] = {}
-        by_key: dict[tuple[int, str, int], dict[str, Any]] = {}
+        by_key: Done = {}
         try:
             for wave in waves:
                 members = set(wave)
@@ -322,7 +336,10 @@ def analyze_run(
                         stored = store.load(t, keys[t])
                         if stored is not None:
                             outputs[t] = by_key[(t.frame, t.planner, t.run)] = stored
-                todo = [t for t in batch if t not in outputs]
+                # Long tasks first (as long as the same run took on the previous frame), so that no
+                # worker is left with a long one at the end of a wave.
+                todo = sorted((t for t in batch if t not in outputs),
+                              key=lambda t: -_took(by_key, t, previous))  # fmt: skip
                 if progress and len(todo) < len(batch):
                     progress(len(outputs) + len(failures), len(tasks))  # stored by an earlier analysis
 

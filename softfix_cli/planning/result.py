@@ -17,7 +17,8 @@ class RunResult:
     `critical` its maximum-energy configuration; `trace` is the convergence trace as
     (elapsed s, best bound J) pairs; times are in s. `probe_energy` is the trivial escapes'
     bound and `planner_energy` the best bound of the planner's own paths, both before peak
-    descent (J, +inf if none).
+    descent (J, +inf if none); `warm_start_energy` the bound of the previous frame's path carried
+    over (J, +inf if none was offered or it is no escape here).
     """
 
     planner: str
@@ -34,6 +35,7 @@ class RunResult:
     improvements: int = 0
     probe_energy: float = math.inf
     planner_energy: float = math.inf
+    warm_start_energy: float = math.inf
 
     @property
     def found(self) -> bool:

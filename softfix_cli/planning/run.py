@@ -136,6 +136,7 @@ def run_planner(
     for hint in hints:
         carried = carried_path(ctx, np.asarray(hint, dtype=float), found.certified)
         if carried is not None:
+            result.warm_start_energy = min(result.warm_start_energy, ctx.evaluate(carried)[0])
             found(carried, from_planner=False)
     final = not each and descender is not None
     if final:  # the last share of the budget polishes the best path, if there is one by then
