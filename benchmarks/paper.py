@@ -155,8 +155,9 @@ def plot_convergence_band(conv: pd.DataFrame, escape: pd.DataFrame, reference: f
             to5.append(next((a for a, b in zip(t, e) if b <= reference * 1.05), math.inf))
             to1.append(next((a for a, b in zip(t, e) if b <= reference * 1.01), math.inf))
         arr = np.array(curves)
-        med = np.median(arr, axis=0)
-        lo, hi = np.percentile(arr, 10, axis=0), np.percentile(arr, 90, axis=0)
+        with np.errstate(invalid="ignore"):  # (+inf before a run's first bound)
+            med = np.median(arr, axis=0)
+            lo, hi = np.percentile(arr, 10, axis=0), np.percentile(arr, 90, axis=0)
         ax.plot(grid, np.where(np.isfinite(med), med, np.nan), color=COLOUR[planner], label=LABEL[planner])
         ax.fill_between(grid, np.where(np.isfinite(lo), lo, np.nan), np.where(np.isfinite(hi), hi, np.nan),
                         color=COLOUR[planner], alpha=0.2, lw=0)  # fmt: skip
