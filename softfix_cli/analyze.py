@@ -76,6 +76,11 @@ class Task:
     run: int
     seed: int
 
+    @property
+    def stem(self) -> str:
+        """The start of its task file's name: f00007-bitstar-r002."""
+        return f"f{self.frame:05d}-{self.planner}-r{self.run:03d}"
+
 
 def task_seed(base_seed: int, frame: int, run: int) -> int:
     """A seed in [1, 2³¹) for (frame, run), shared by both planners so they are paired."""

@@ -14,9 +14,10 @@ import numpy as np
 from . import __version__
 from .bullet import pb
 from .config import Scene
-from .errors import ConfigError, StartInCollisionError
+from .errors import StartInCollisionError
 from .frames import frames_table
 from .health import Health, check_stiffness
+from .motion import Stepper, scene_scripts
 from .rundir import RUNS_ROOT, RunDir, write_frames
 from .start import resolve_start
 from .world import World
@@ -28,28 +29,6 @@ def frame_steps(duration: float, frames: int, time_step: float) -> np.ndarray:
     if n_steps == 0 or frames == 1:
         return np.zeros(1, dtype=int)
     return np.unique(np.round(np.linspace(0, n_steps, frames)).astype(int))
-
-
-#: Torque limit (N·m) of an obstacle's position-controlled joints: far above anything the object
-#: can push with, so scripted obstacles follow their script.
-OBSTACLE_FORCE = 1e4
-#: Position gain of those joints (PyBullet's default 0.1 lags a script by tenths of a radian).
-OBSTACLE_GAIN = 0.5
-
-
-def scripted_angles(start: np.ndarray, keyframes: list[tuple[float, np.ndarray]], t: float) -> np.ndarray:
-    """Joint targets (rad) at time t (s): linear from `start` at t = 0 through the keyframes
-    (time s, angles rad), held after the last."""
-    times = [0.0] + [k[0] for k in keyframes]
-    values = [start] + [k[1] for k in keyframes]
-    if keyframes and keyframes[0][0] == 0.0:
-        times, values = times[1:], values[1:]
-    if t >= times[-1]:
-        return values[-1]
-    k = int(np.searchsorted(times, t, side="right"))
-    f = (t - times[k - 1]) / (times[k] - times[k - 1])
-    angles: np.ndarray = values[k - 1] + f * (values[k] - values[k - 1])
-    return angles
 
 
 def free_start(world: World, scene: Scene) -> np.ndarray:
@@ -77,55 +56,23 @@ def simulate_scene(
     spec = scene.simulate
     world = World(scene, tolerance=scene.analyze.collision_tolerance)
     try:
-        client, body = world.client, world.body
         # A static scene records the pose as given (the analysis frees it and records start_shift,
         # as for every recorded frame); a drop starts from the freed pose.
         freed = free_start(world, scene)
         world.set_configuration(world.start_configuration() if spec.duration == 0 else freed)
-        pb.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=client)
-        pb.setTimeStep(spec.time_step, physicsClientId=client)
-        joints = world.dof_joints
-        stiffness = world.energy.stiffness
-        if joints:
-            pb.setJointMotorControlArray(
-                body, joints, pb.VELOCITY_CONTROL, forces=[0.0] * len(joints), physicsClientId=client
-            )
-        scripts = []
-        for i, obstacle in enumerate(scene.obstacles):
-            if obstacle.motion and not world.obstacle_joints[i]:
-                why = f"obstacle '{obstacle.name}' has no revolute joints to move"
-                raise ConfigError(f"obstacles[{i}].motion: {why}")
-            if obstacle.motion:
-                start_angles = world.obstacle_targets(i, obstacle.joints, f"obstacles[{i}].joints")
-                keys = [(k.time, world.obstacle_targets(i, k.joints, f"obstacles[{i}].motion[{n}].joints"))
-                        for n, k in enumerate(obstacle.motion)]  # fmt: skip
-                scripts.append((world.obstacles[i], world.obstacle_joints[i], start_angles, keys))
+        pb.resetBaseVelocity(world.body, [0, 0, 0], [0, 0, 0], physicsClientId=world.client)
+        stepper = Stepper(world, scene_scripts(world, scene), spec.time_step, spec.joint_damping)
         steps = frame_steps(spec.duration, spec.frames, spec.time_step)
         if len(steps) > 1:
             check_stiffness(world, scene)
-        health = Health(world, scene, moving_obstacles=bool(scripts))
+        health = Health(world, scene, moving_obstacles=bool(stepper.scripts))
         configs: list[np.ndarray] = []
         obstacle_configs: list[list[np.ndarray]] = []
-        step = 0
         for number, target in enumerate(steps):
-            while step < target:
-                for obstacle_body, obstacle_joints, start_angles, keys in scripts:
-                    angles = scripted_angles(start_angles, keys, step * spec.time_step)
-                    pb.setJointMotorControlArray(obstacle_body, obstacle_joints, pb.POSITION_CONTROL,
-                                                 targetPositions=list(angles),
-                                                 forces=[OBSTACLE_FORCE] * len(obstacle_joints),
-                                                 positionGains=[OBSTACLE_GAIN] * len(obstacle_joints),
-                                                 physicsClientId=client)  # fmt: skip
-                if joints:
-                    states = pb.getJointStates(body, joints, physicsClientId=client)
-                    torque = [-k * s[0] - spec.joint_damping * s[1] for k, s in zip(stiffness, states)]
-                    pb.setJointMotorControlArray(
-                        body, joints, pb.TORQUE_CONTROL, forces=torque, physicsClientId=client
-                    )
-                pb.stepSimulation(physicsClientId=client)
-                step += 1
+            while stepper.steps < target:
+                stepper.step()
             if number:
-                health.frame(number, step * spec.time_step)
+                health.frame(number, stepper.time)
             configs.append(world.get_configuration())
             obstacle_configs.append(world.obstacle_configurations())
             if progress:

@@ -22,11 +22,11 @@ import json
 import logging
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -46,34 +46,52 @@ PATH_NUMBERS = {"x", "y", "z", "qx", "qy", "qz", "qw", "energy"}
 NOT_IN_KEY = {"planners", "runs"}
 
 
-def task_key(task: Task, settings: AnalyzeSettings, frame: FrameInput, scene: Scene, files: str = "",
-             hint: np.ndarray | None = None) -> str:  # fmt: skip
-    """A hex digest identifying `task` run with `settings` on `frame`'s inputs in `scene` (its
-    bodies and collision settings, and `files`, a digest of the user files they are made of: a
-    static scene with another or an edited obstacle keeps its frame inputs, and must not keep
-    its results), and with `hint`, the warm-start path it was offered."""
-    relevant = {k: v for k, v in asdict(settings).items() if k not in NOT_IN_KEY}
+def inputs_key(parts: list[Any], frame: FrameInput, scene: Scene, files: str) -> str:
+    """A hex digest of `parts` (a task and its settings, as JSON-able values), the softfix version,
+    `frame`'s inputs and `scene`'s bodies (geometry, collision settings, gravity) with `files`, a
+    digest of the user files they are made of: a static scene with another or an edited obstacle
+    keeps its frame inputs, and must not keep its results."""
     inputs = [np.asarray(frame.start, dtype=float).tolist()]
     if frame.obstacles is not None:
         inputs += [np.asarray(o, dtype=float).tolist() for o in frame.obstacles]
     geometry = {k: v for k, v in scene.to_dict().items() if k in ("gravity", "object", "obstacles")}
-    parts = [__version__, asdict(task), relevant, inputs, geometry, files]
-    if hint is not None:
-        parts.append(hashlib.sha256(np.ascontiguousarray(hint, dtype=float).tobytes()).hexdigest())
-    blob = json.dumps(parts, sort_keys=True, default=str)
+    blob = json.dumps([__version__, *parts, inputs, geometry, files], sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
+def task_key(task: Task, settings: AnalyzeSettings, frame: FrameInput, scene: Scene, files: str = "",
+             hint: np.ndarray | None = None) -> str:  # fmt: skip
+    """A hex digest identifying `task` run with `settings` on `frame`'s inputs in `scene` (see
+    `inputs_key`), and with `hint`, the warm-start path it was offered."""
+    relevant = {k: v for k, v in asdict(settings).items() if k not in NOT_IN_KEY}
+    parts: list[Any] = [asdict(task), relevant]
+    if hint is not None:
+        parts.append(hashlib.sha256(np.ascontiguousarray(hint, dtype=float).tobytes()).hexdigest())
+    return inputs_key(parts, frame, scene, files)
+
+
+class StoredTask(Protocol):
+    """What a task store keeps results of: a task that names its own files."""
+
+    @property
+    def stem(self) -> str: ...
+
+
 class TaskStore:
-    """The `tasks/` folder of a run directory."""
+    """A folder of per-task results in a run directory: `tasks/` of the analysis by default.
 
-    def __init__(self, run: RunDir) -> None:
-        self.folder = run.path / "tasks"
+    `check(task, output)` says what is wrong with a stored output (None: nothing); a damaged
+    output is computed again."""
 
-    def _stem(self, task: Task, key: str) -> str:
-        return f"f{task.frame:05d}-{task.planner}-r{task.run:03d}-{key}"
+    def __init__(self, run: RunDir, folder: str = "tasks",
+                 check: Callable[[Any, Any], str | None] | None = None) -> None:  # fmt: skip
+        self.folder = run.path / folder
+        self.check: Callable[[Any, Any], str | None] = check or damage
 
-    def load(self, task: Task, key: str) -> dict[str, Any] | None:
+    def _stem(self, task: StoredTask, key: str) -> str:
+        return f"{task.stem}-{key}"
+
+    def load(self, task: StoredTask, key: str) -> dict[str, Any] | None:
         """The stored output of a finished task, or None: none stored, or a file that is
         unreadable, damaged or not this task's (said once, and the task is computed again)."""
         path = self.folder / f"{self._stem(task, key)}.json"
@@ -81,7 +99,7 @@ class TaskStore:
             return None
         try:
             output = json.loads(path.read_text())
-            problem = damage(task, output)
+            problem = self.check(task, output)
         except (OSError, ValueError) as exc:
             problem = f"unreadable ({type(exc).__name__})"
         if problem is None and isinstance(output, dict):  # (damage() said it is one)
@@ -89,13 +107,13 @@ class TaskStore:
         log.warning("%s: %s; computing the task again", path, problem)
         return None
 
-    def save(self, task: Task, key: str, output: dict[str, Any]) -> None:
+    def save(self, task: StoredTask, key: str, output: dict[str, Any]) -> None:
         """Store a finished task's output (and clear an earlier failure of it)."""
         data = json.dumps(output, default=_plain).encode()
         atomic_write_bytes(self.folder / f"{self._stem(task, key)}.json", data)
         (self.folder / f"{self._stem(task, key)}.failed").unlink(missing_ok=True)
 
-    def save_failure(self, task: Task, key: str, error: str) -> None:
+    def save_failure(self, task: StoredTask, key: str, error: str) -> None:
         atomic_write_bytes(self.folder / f"{self._stem(task, key)}.failed", error.encode())
 
     def finished(self) -> list[Path]:
@@ -103,7 +121,7 @@ class TaskStore:
 
     @contextmanager
     def lock(self) -> Iterator[None]:
-        """Hold the folder's lock for one analysis; RunDirError if another process holds it."""
+        """Hold the folder's lock while one process writes it; RunDirError if another holds it."""
         self.folder.mkdir(parents=True, exist_ok=True)
         path = self.folder / ".lock"
         with open(path, "a+") as fh:
@@ -113,8 +131,8 @@ class TaskStore:
                 fh.seek(0)
                 holder = fh.read().strip() or "?"
                 raise RunDirError(
-                    f"{self.folder.parent}: another softfix analyze (pid {holder}) is writing this run; "
-                    "wait for it to finish"
+                    f"{self.folder.parent}: another softfix process (pid {holder}) is writing "
+                    f"{self.folder.name}/; wait for it to finish"
                 ) from None
             fh.truncate(0)
             fh.write(str(os.getpid()))

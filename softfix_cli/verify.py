@@ -21,7 +21,7 @@ from .config import Scene
 from .configuration import POSITION, interpolate
 from .frames import BASE_COLUMNS, joint_columns
 from .planning.goal import GOAL_THRESHOLD
-from .planning.problem import goal_distance
+from .planning.problem import EscapeProblem, goal_distance
 from .planning.refine import CERTIFICATE_REFINE as REFINE
 from .rundir import RunDir, read_frames, read_table
 from .world import process_world
@@ -99,48 +99,58 @@ def check_path(
     key: tuple[int, str, int],
 ) -> Verdict:
     """Check one path (waypoints (K, 7 + nj)) against the four certificate conditions."""
-    from .planning.context import PlanningContext
-
     frame, planner, run_no = key
-    world, problem = frame_problem(scene, frame_input, settings)
-    space = PlanningContext.build(problem).space
 
     def verdict(ok: bool, reason: str, checked: int = 0, peak: float = float("nan")) -> Verdict:
         return Verdict(frame, planner, run_no, ok, reason, checked, peak, reported)
 
     if not math.isfinite(reported) or reported < 0:
         return verdict(False, f"the reported escape energy {reported!r} J is not a finite bound >= 0")
-    if len(waypoints) < 2:
-        return verdict(False, "the path has fewer than two states")
-    if not np.all(np.isfinite(waypoints)):
-        return verdict(False, "the path has a state with a number that is not finite")
-    if not np.allclose(waypoints[0], problem.start, atol=1e-9):
-        moved = float(np.linalg.norm(waypoints[0][POSITION] - problem.start[POSITION]))
-        return verdict(False, f"the path does not start at the frame's start ({moved:.4g} m away)")
-    miss = goal_distance(problem.reach_lower, problem.reach_upper, waypoints[-1])
-    if miss > GOAL_THRESHOLD:
-        return verdict(False, f"the path ends {miss:.4g} m inside the obstacles' reach (not in the goal)")
-    counts = [refine * n for n in space.segment_counts(waypoints)]
-    energy = world.energy
-    peak = -np.inf
-    checked = 0
-    for i, n in enumerate(counts):
-        states = interpolate(waypoints[i], waypoints[i + 1], np.arange(n + 1) / n)
-        peak = max(peak, float(np.max(energy.total(states))))
-        for j, state in enumerate(states):
-            checked += 1
-            contacts = world.penetrations(state, include_self=True)
-            if contacts:
-                worst = max(contacts, key=lambda c: c.depth)
-                return verdict(
-                    False,
-                    f"edge {i}, state {j}/{n}: penetrates obstacle '{worst.obstacle}' by {worst.depth:.4g} m "
-                    f"(tolerance {world.tolerance:g} m)",
-                    checked,
-                )
-    rise = max(peak - problem.start_energy, 0.0)
+    _, problem = frame_problem(scene, frame_input, settings)
+    reason, checked, rise = path_certificate(problem, waypoints, refine)
+    if reason:
+        return verdict(False, reason, checked)
     slack = ENERGY_SLACK + ENERGY_RELATIVE_SLACK * abs(reported)
     if not abs(rise - reported) <= slack:
         why = f"peak energy rise {rise:.6g} J differs from the reported {reported:.6g} J"
         return verdict(False, why, checked, rise)
     return verdict(True, "", checked, rise)
+
+
+def path_certificate(
+    problem: EscapeProblem, waypoints: np.ndarray, refine: int = REFINE
+) -> tuple[str, int, float]:
+    """Is `waypoints` (K, 7 + nj) an escape path of `problem`: from its start to the goal region,
+    collision-free within the world's tolerance at every state of every edge split into `refine`
+    times as many states as planning checks? Returns why not ('' if it is), the number of states
+    checked and the path's peak energy rise above the start (J; NaN unless it is one)."""
+    from .planning.context import PlanningContext
+
+    nan = float("nan")
+    if len(waypoints) < 2:
+        return "the path has fewer than two states", 0, nan
+    if not np.all(np.isfinite(waypoints)):
+        return "the path has a state with a number that is not finite", 0, nan
+    if not np.allclose(waypoints[0], problem.start, atol=1e-9):
+        moved = float(np.linalg.norm(waypoints[0][POSITION] - problem.start[POSITION]))
+        return f"the path does not start at the frame's start ({moved:.4g} m away)", 0, nan
+    miss = goal_distance(problem.reach_lower, problem.reach_upper, waypoints[-1])
+    if miss > GOAL_THRESHOLD:
+        return f"the path ends {miss:.4g} m inside the obstacles' reach (not in the goal)", 0, nan
+    world = problem.world
+    space = PlanningContext.build(problem).space
+    counts = [refine * n for n in space.segment_counts(waypoints)]
+    peak = -np.inf
+    checked = 0
+    for i, n in enumerate(counts):
+        states = interpolate(waypoints[i], waypoints[i + 1], np.arange(n + 1) / n)
+        peak = max(peak, float(np.max(world.energy.total(states))))
+        for j, state in enumerate(states):
+            checked += 1
+            contacts = world.penetrations(state, include_self=True)
+            if contacts:
+                worst = max(contacts, key=lambda c: c.depth)
+                depth = f"by {worst.depth:.4g} m (tolerance {world.tolerance:g} m)"
+                why = f"edge {i}, state {j}/{n}: penetrates obstacle '{worst.obstacle}' {depth}"
+                return why, checked, nan
+    return "", checked, max(peak - problem.start_energy, 0.0)

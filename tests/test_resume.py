@@ -148,7 +148,7 @@ def test_watchdog_ends_a_task_that_overruns() -> None:
 def test_a_second_analysis_of_the_same_run_is_refused(dropped, tmp_path) -> None:
     run = fresh_copy(dropped, tmp_path)
     with TaskStore(run).lock():
-        with pytest.raises(RunDirError, match="another softfix analyze"):
+        with pytest.raises(RunDirError, match="another softfix process"):
             analyze_run(run, jobs=1, frames="0", **SETTINGS)
     analyze_run(run, jobs=1, frames="0", runs=1, time_limit=0.2)  # the lock was released
 

@@ -1,0 +1,117 @@
+"""Stepping the PyBullet world forward: torsion springs on the object, obstacles on their script.
+
+The drop simulation (`simulate`) and the perturbation trials (`perturb`) step the world the same
+way: each step the object's revolute joints get the spring torque −k α − c α̇ (the same springs
+as in the energy), every articulated obstacle is driven under stiff position control to its
+joint targets — its script's at that time, or angles it is held at — and PyBullet steps once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .bullet import pb
+from .config import Scene
+from .errors import ConfigError
+from .world import World
+
+#: Torque limit (N·m) of an obstacle's position-controlled joints: far above anything the object
+#: can push with, so scripted obstacles follow their script.
+OBSTACLE_FORCE = 1e4
+#: Position gain of those joints (PyBullet's default 0.1 lags a script by tenths of a radian).
+OBSTACLE_GAIN = 0.5
+
+
+def scripted_angles(start: np.ndarray, keyframes: list[tuple[float, np.ndarray]], t: float) -> np.ndarray:
+    """Joint targets (rad) at time t (s): linear from `start` at t = 0 through the keyframes
+    (time s, angles rad), held after the last (and `start` for ever without keyframes)."""
+    times = [0.0] + [k[0] for k in keyframes]
+    values = [start] + [k[1] for k in keyframes]
+    if keyframes and keyframes[0][0] == 0.0:
+        times, values = times[1:], values[1:]
+    if t >= times[-1]:
+        return values[-1]
+    k = int(np.searchsorted(times, t, side="right"))
+    f = (t - times[k - 1]) / (times[k] - times[k - 1])
+    angles: np.ndarray = values[k - 1] + f * (values[k] - values[k - 1])
+    return angles
+
+
+@dataclass(frozen=True)
+class ObstacleScript:
+    """Joint targets of one articulated obstacle: `start` angles (rad) at t = 0, then `keys`
+    (time s, angles rad); no keys: held at `start`."""
+
+    body: int
+    joints: list[int]
+    start: np.ndarray
+    keys: list[tuple[float, np.ndarray]]
+
+
+def scene_scripts(world: World, scene: Scene) -> list[ObstacleScript]:
+    """The scripts of the scene's moving obstacles (those with a `motion`); ConfigError for a
+    motion on an obstacle without revolute joints."""
+    scripts = []
+    for i, obstacle in enumerate(scene.obstacles):
+        if obstacle.motion and not world.obstacle_joints[i]:
+            why = f"obstacle '{obstacle.name}' has no revolute joints to move"
+            raise ConfigError(f"obstacles[{i}].motion: {why}")
+        if obstacle.motion:
+            start = world.obstacle_targets(i, obstacle.joints, f"obstacles[{i}].joints")
+            keys = [(k.time, world.obstacle_targets(i, k.joints, f"obstacles[{i}].motion[{n}].joints"))
+                    for n, k in enumerate(obstacle.motion)]  # fmt: skip
+            scripts.append(ObstacleScript(world.obstacles[i], world.obstacle_joints[i], start, keys))
+    return scripts
+
+
+def held_scripts(world: World, configs: list[np.ndarray]) -> list[ObstacleScript]:
+    """Scripts that hold every articulated obstacle at the joint angles of `configs` (one
+    configuration per obstacle, as recorded in a frame)."""
+    return [ObstacleScript(body, joints, np.asarray(config[7:], dtype=float), [])
+            for body, joints, config in zip(world.obstacles, world.obstacle_joints, configs)
+            if joints]  # fmt: skip
+
+
+class Stepper:
+    """Steps `world` by `time_step` s with the object's springs (damping `damping` N·m·s/rad)
+    and the obstacles following `scripts`; the script clock starts at `t0` s."""
+
+    def __init__(self, world: World, scripts: list[ObstacleScript], time_step: float, damping: float,
+                 t0: float = 0.0) -> None:  # fmt: skip
+        self.world, self.scripts = world, scripts
+        self.damping = damping
+        self.time_step, self.t0 = time_step, t0
+        self.steps = 0
+        client, body, joints = world.client, world.body, world.dof_joints
+        pb.setTimeStep(time_step, physicsClientId=client)
+        if joints:  # the default velocity motors would hold the joints: switch them off
+            pb.setJointMotorControlArray(
+                body, joints, pb.VELOCITY_CONTROL, forces=[0.0] * len(joints), physicsClientId=client
+            )
+
+    @property
+    def time(self) -> float:
+        """Simulated time (s) on the script clock."""
+        return self.t0 + self.steps * self.time_step
+
+    def step(self) -> None:
+        """One simulation step."""
+        world, client = self.world, self.world.client
+        for script in self.scripts:
+            angles = scripted_angles(script.start, script.keys, self.time)
+            n = len(script.joints)
+            pb.setJointMotorControlArray(
+                script.body, script.joints, pb.POSITION_CONTROL, targetPositions=list(angles),
+                forces=[OBSTACLE_FORCE] * n, positionGains=[OBSTACLE_GAIN] * n, physicsClientId=client,
+            )
+        joints = world.dof_joints
+        if joints:
+            states = pb.getJointStates(world.body, joints, physicsClientId=client)
+            torque = [-k * s[0] - self.damping * s[1] for k, s in zip(world.energy.stiffness, states)]
+            pb.setJointMotorControlArray(
+                world.body, joints, pb.TORQUE_CONTROL, forces=torque, physicsClientId=client
+            )
+        pb.stepSimulation(physicsClientId=client)
+        self.steps += 1
