@@ -398,6 +398,104 @@ def report(
     typer.echo(f"report: {index}")
 
 
+def _levels(text: str | None, option: str) -> list[float] | None:
+    """A comma-separated list of numbers (None when not given)."""
+    if text is None:
+        return None
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        _fail(f"{option} {text}: expected numbers separated by commas, e.g. 0.5,1,2")
+
+
+@app.command()
+@user_errors
+def perturb(
+    run: Path = typer.Option(None, "--run", help=RUN_HELP),
+    frame: str = typer.Option(
+        None, "--frame", help="Frames to kick: 7, 0,5,9, 10-20 or last [default: every analysed frame]."
+    ),
+    trials: int = typer.Option(20, "--trials", help="Trials per frame and energy level."),
+    energies: str = typer.Option(None, "--energies", help="Kick energies in J, e.g. 0.2,0.5,1."),
+    relative: str = typer.Option(
+        None, "--relative", help="Kick energies as multiples of each frame's best escape energy "
+        "[default: 0.25,0.5,0.75,0.9,1.1,1.25,1.5,2,3,4].",
+    ),
+    seed: int = typer.Option(0, "--seed", help="Base seed; each trial derives its own."),
+    obstacles: str = typer.Option(
+        "hold", "--obstacles", help="hold (articulated obstacles held where the frame recorded them: the "
+        "situation the escape energy describes) or script (they go on following their motion script).",
+    ),
+    duration: float = typer.Option(3.0, "--duration", help="Longest simulated time per trial in s."),
+    time_step: float = typer.Option(0.001, "--time-step", help="Simulation time step of the trials in s."),
+    jobs: int = typer.Option(None, "--jobs", help="Worker processes [default: all cores]."),
+    force: bool = typer.Option(False, "--force", help="Run every trial again, even those already stored."),
+    backend: str = typer.Option(
+        "loky", "--backend", help="loky (local worker processes) or dask (a Dask cluster, see --scheduler)."
+    ),
+    scheduler: str = typer.Option(
+        None, "--scheduler", help="Dask scheduler address for --backend dask, e.g. tcp://10.0.0.5:8786."
+    ),
+) -> None:
+    """Kick the object out of a frame's configuration with random kicks of given kinetic energy (J)
+    and count how often it escapes: a physical cross-check of the escape energy.
+
+    A kick of k J that escapes proves the escape energy is at most k (energy is conserved or
+    dissipated); one below the stored bound by more than m g × tolerance is reported (exit 1 when
+    its trajectory certifies as an escape path). Writes DIR/perturb.parquet; each finished trial
+    goes to DIR/perturb_tasks/ at once (resume). Example: softfix perturb --frame 7 --trials 20
+    """
+    from .perturb import escape_rates, perturb_run
+    from .rundir import resolve_run
+
+    if jobs is not None and not 1 <= jobs <= 4096:
+        _fail(f"--jobs = {jobs}: must be >= 1 and <= 4096")
+    rundir = resolve_run(run)
+    typer.echo(f"kicking in {rundir.path}", err=True)
+    state: dict[str, Progress] = {}
+
+    def progress(done: int, total: int) -> None:
+        if "bar" not in state:
+            state["bar"] = Progress("trials", total, "trials")
+        state["bar"].to(done)
+
+    options = {"trials": "--trials", "seed": "--seed", "obstacles": "--obstacles", "duration": "--duration",
+               "time_step": "--time-step"}  # fmt: skip
+    try:
+        result = perturb_run(
+            rundir, frames=frame, energies=_levels(energies, "--energies"),
+            relative=_levels(relative, "--relative"), jobs=jobs, progress=progress, force=force,
+            backend=backend, scheduler=scheduler, trials=trials, seed=seed, obstacles=obstacles,
+            duration=duration, time_step=time_step,
+            name_of=lambda key: options.get(key, key),
+        )  # fmt: skip
+    finally:
+        if "bar" in state:
+            state["bar"].close()
+    typer.echo(f"wrote {rundir.path / 'perturb.parquet'}")
+    typer.echo("frame  kick [J]   relative  escaped")
+    row: Any
+    for row in escape_rates(result.trials).itertuples():
+        rel = f"{row.relative:.3g}" if math.isfinite(row.relative) else "–"
+        typer.echo(f"{row.frame:5d}  {row.energy:8.4g}  {rel:>8s}  {row.escapes}/{row.trials}")
+    violations = []
+    for row in result.check.itertuples():
+        bound = f"{row.bound:.4g} J" if math.isfinite(row.bound) else ("not analysed" if math.isnan(row.bound)
+                                                                       else "no escape found")  # fmt: skip
+        least = f"{row.smallest_escape:.4g} J" if math.isfinite(row.smallest_escape) else "none"
+        typer.echo(f"frame {row.frame}: bound {bound}, smallest kick that escaped {least}: {row.verdict}")
+        if row.verdict in ("violation", "suspect"):
+            replay = f"frame {row.frame}, level {row.level}, trial {row.trial}, seed {row.seed}"
+            typer.echo(f"softfix: {'error' if row.verdict == 'violation' else 'warning'}: frame {row.frame}: "
+                       f"{row.detail} ({replay})", err=True)  # fmt: skip
+            if row.verdict == "violation":
+                violations.append(int(row.frame))
+    if violations:
+        frames_failed = ", ".join(map(str, violations))
+        _fail(f"cross-check failed for frame(s) {frames_failed}: physical escapes below the stored "
+              "escape-energy bound (results are written)")  # fmt: skip
+
+
 @app.command()
 @user_errors
 def validate(

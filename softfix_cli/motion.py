@@ -103,8 +103,13 @@ class Stepper:
             angles = scripted_angles(script.start, script.keys, self.time)
             n = len(script.joints)
             pb.setJointMotorControlArray(
-                script.body, script.joints, pb.POSITION_CONTROL, targetPositions=list(angles),
-                forces=[OBSTACLE_FORCE] * n, positionGains=[OBSTACLE_GAIN] * n, physicsClientId=client,
+                script.body,
+                script.joints,
+                pb.POSITION_CONTROL,
+                targetPositions=list(angles),
+                forces=[OBSTACLE_FORCE] * n,
+                positionGains=[OBSTACLE_GAIN] * n,
+                physicsClientId=client,
             )
         joints = world.dof_joints
         if joints:
