@@ -39,6 +39,7 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 from . import __version__  # noqa: E402
 from .errors import RunDirError  # noqa: E402
 from .escape import STD_DDOF, escape_stats  # noqa: E402
+from .perturb import escape_rates, read_perturb  # noqa: E402
 from .planners import PLANNERS, REGISTRY  # noqa: E402
 from .render import png_bytes  # noqa: E402
 from .rundir import RunDir, atomic_write_bytes, read_frames, read_table  # noqa: E402
@@ -46,6 +47,7 @@ from .rundir import RunDir, atomic_write_bytes, read_frames, read_table  # noqa:
 ENERGY_PNG = "energy_curves.png"
 CONVERGENCE_PNG = "convergence.png"
 INDEX_HTML = "index.html"
+PERTURB_PNG = "perturbation.png"
 
 DPI = 120
 FIGSIZE = (9.0, 4.5)
@@ -276,6 +278,75 @@ def plot_convergence(
 # ----------------------------------------------------------------------------- summary and HTML
 
 
+def wilson(escapes: np.ndarray, trials: np.ndarray, z: float = 1.96) -> tuple[np.ndarray, np.ndarray]:
+    """The Wilson score interval (95 %) of an escape probability: lower and upper ends."""
+    n = np.maximum(trials, 1)
+    p = escapes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return centre - half, centre + half
+
+
+def plot_escape_probability(trials: pd.DataFrame, check: pd.DataFrame, path: Path, title: str = "") -> None:
+    """Escape probability (with 95 % Wilson intervals) against the kick's kinetic energy: in J
+    (left, each frame's escape-energy bound marked by a dashed line) and relative to that bound
+    (right, the bound at 1); a violation of the cross-check is marked with a red cross."""
+    rates = escape_rates(trials)
+    bounds = dict(zip(check["frame"], check["bound"])) if len(check) else {}
+    fig, (left, right) = plt.subplots(1, 2, figsize=(FIGSIZE[0] * 1.25, FIGSIZE[1]), layout="constrained")
+    colours = plt.get_cmap("viridis")
+    frames = sorted(rates["frame"].unique())
+    for i, frame in enumerate(frames):
+        r = rates[rates["frame"] == frame].sort_values("energy")
+        colour = colours(i / max(len(frames) - 1, 1))
+        lo, hi = wilson(r["escapes"].to_numpy(dtype=float), r["trials"].to_numpy(dtype=float))
+        prob = r["probability"].to_numpy(dtype=float)
+        for ax, column in ((left, "energy"), (right, "relative")):
+            ax.errorbar(r[column].to_numpy(dtype=float), prob, yerr=[prob - lo, hi - prob], color=colour,
+                        marker="o", ms=4, lw=1.4, capsize=2, label=f"frame {frame}")  # fmt: skip
+        bound = bounds.get(frame, math.nan)
+        if math.isfinite(bound):
+            left.axvline(bound, color=colour, ls="--", lw=1)
+    right.axvline(1.0, color="black", ls="--", lw=1, label="escape energy (bound)")
+    if len(check):
+        for row in check[check["verdict"] == "violation"].itertuples():
+            left.plot([row.smallest_escape], [0.02], marker="x", color="red", ms=10, mew=2, clip_on=False)
+    left.set_xlabel("kinetic energy of the kick [J]")
+    right.set_xlabel("kick energy / escape energy")
+    for ax in (left, right):
+        ax.set_ylabel("escape probability")
+        ax.set_ylim(-0.03, 1.03)
+        ax.grid(True, alpha=0.3)
+    right.legend(loc="upper left", fontsize="small", frameon=False)
+    if title:
+        fig.suptitle(title)
+    _save(fig, path)
+
+
+def cross_check_html(check: pd.DataFrame) -> str:
+    """The cross-check table as HTML: one row per frame, violations and suspects marked."""
+    e = html.escape
+    head = ["frame", "escape energy bound [J]", "kicks", "escapes", "smallest escaping kick [J]", "verdict",
+            "detail (trial, seed)"]  # fmt: skip
+    rows = []
+    r: Any
+    for r in check.itertuples(index=False):
+        mark = {"violation": ' class="bad"', "suspect": ' class="warn"'}.get(r.verdict, "")
+        named = f" (trial {r.trial}, level {r.level}, seed {r.seed})" if r.trial >= 0 else ""
+        rows.append(
+            f"<tr{mark}><td>{r.frame}</td><td>{_num(r.bound)}</td><td>{r.trials}</td><td>{r.escapes}</td>"
+            f"<td>{_num(r.smallest_escape)}</td><td>{e(r.verdict)}</td><td>{e(r.detail + named)}</td></tr>"
+        )
+    return (
+        "<h2>Perturbation cross-check</h2>\n<p>A kick of kinetic energy k that escapes proves the escape "
+        "energy is at most k (energy is conserved or dissipated); a kick that does not escape "
+        "proves nothing. A violation: a kick below the bound by more than m g × tolerance escaped along a "
+        "path that certifies (collision-free within the tolerance).</p>\n<table>\n<thead><tr>"
+        + "".join(f"<th>{e(h)}</th>" for h in head)
+        + "</tr></thead>\n<tbody>\n" + "\n".join(rows) + "\n</tbody>\n</table>"
+    )
+
+
 def summary_table(frames: pd.DataFrame, escape: pd.DataFrame) -> pd.DataFrame:
     """One row per frame × planner in the escape table.
 
@@ -340,9 +411,10 @@ def render_html(
     settings: Mapping[str, Any],
     images: list[tuple[str, str]],
     version: str = __version__,
+    extra: str = "",
 ) -> str:
     """A self-contained HTML page: title, images (src — a data: URI or a file name — and caption),
-    summary, settings.
+    summary, `extra` HTML (the perturbation cross-check), settings.
 
     `summary` is a `summary_table` frame (J, s; start shift in mm).
     """
@@ -387,6 +459,8 @@ table {{ border-collapse: collapse; font-size: 0.9em; }}
 th, td {{ border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }}
 th {{ background: #f0f0f0; }}
 td.none {{ text-align: center; color: #a00; font-style: italic; }}
+tr.bad td {{ background: #fdd; color: #a00; font-weight: bold; }}
+tr.warn td {{ background: #ffe9c4; }}
 tbody tr:nth-child(even) {{ background: #fafafa; }}
 footer {{ margin-top: 2em; color: #777; font-size: 0.85em; }}
 </style>
@@ -403,6 +477,7 @@ time to first solution is averaged over those runs as well.</p>
 {chr(10).join(body_rows)}
 </tbody>
 </table>
+{extra}
 <h2>Settings</h2>
 <ul>
 {items or "<li>(none recorded)</li>"}
@@ -471,7 +546,16 @@ def write_report(
             atomic_write_bytes(out / f"escape_{animate}.gif", gif)
             images.append((data_uri(gif), f"The best escape path of frame {animate}."))
         settings["rendering_time_s"] = round(time.perf_counter() - t0, 2)
-    page = render_html(scene.name, summary_table(frames, escape), settings, images)
+    extra = ""
+    perturbed = read_perturb(run)
+    if perturbed is not None and len(perturbed[0]):
+        trials, check = perturbed
+        plot_escape_probability(trials, check, out / PERTURB_PNG, title=f"{scene.name}: perturbation trials")
+        images.append((data_uri((out / PERTURB_PNG).read_bytes()),
+                       "Escape probability of random kicks against their kinetic energy (95 % intervals); "
+                       "dashed: the frame's escape-energy bound."))  # fmt: skip
+        extra = cross_check_html(check)
+    page = render_html(scene.name, summary_table(frames, escape), settings, images, extra=extra)
     index = out / INDEX_HTML
     atomic_write_bytes(index, page.encode())
     return index
