@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 RUN    := runs/ring_hook
 LINTED := softfix_cli tests benchmarks scenes
 
-.PHONY: install demo test fuzz bench paper lint clean
+.PHONY: install demo test fuzz bench crosscheck paper lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -31,9 +31,13 @@ test: lint
 fuzz: $(STAMP)
 	HYPOTHESIS_PROFILE=fuzz $(BIN)/pytest -q tests/test_config_fuzz.py
 
-## Rates, convergence to truths (5 seeds), jobs 1 vs 2 scaling → benchmarks/RESULTS.md (~8 min).
+## Rates, convergence to truths (5 seeds), jobs 1 vs 2 scaling → benchmarks/RESULTS.md (~28 min).
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py
+
+## Perturbation trials on every validation scene against its truth → docs/perturb/validation.md (~4 min).
+crosscheck: $(STAMP)
+	$(BIN)/python benchmarks/crosscheck.py
 
 ## The paper's evaluation at its scale → docs/paper/ (figures, summary.md); PAPER_SCALE=0.1 for a quick look.
 paper: $(STAMP)

@@ -419,7 +419,7 @@ def perturb(
     energies: str = typer.Option(None, "--energies", help="Kick energies in J, e.g. 0.2,0.5,1."),
     relative: str = typer.Option(
         None, "--relative", help="Kick energies as multiples of each frame's best escape energy "
-        "[default: 0.25,0.5,0.75,0.9,1.1,1.25,1.5,2,3,4].",
+        "[default: 0.25,0.5,0.75,0.9,1.1,1.5,2,3,4,6,8].",
     ),
     seed: int = typer.Option(0, "--seed", help="Base seed; each trial derives its own."),
     obstacles: str = typer.Option(
@@ -428,6 +428,10 @@ def perturb(
     ),
     duration: float = typer.Option(3.0, "--duration", help="Longest simulated time per trial in s."),
     time_step: float = typer.Option(0.001, "--time-step", help="Simulation time step of the trials in s."),
+    certify: str = typer.Option(
+        "below", "--certify", help="below (check the trajectories of escapes below the bound as escape "
+        "paths) or all (every escape's: each certified one is a bound of its own; slower).",
+    ),
     jobs: int = typer.Option(None, "--jobs", help="Worker processes [default: all cores]."),
     force: bool = typer.Option(False, "--force", help="Run every trial again, even those already stored."),
     backend: str = typer.Option(
@@ -460,13 +464,13 @@ def perturb(
         state["bar"].to(done)
 
     options = {"trials": "--trials", "seed": "--seed", "obstacles": "--obstacles", "duration": "--duration",
-               "time_step": "--time-step"}  # fmt: skip
+               "time_step": "--time-step", "certify": "--certify"}  # fmt: skip
     try:
         result = perturb_run(
             rundir, frames=frame, energies=_levels(energies, "--energies"),
             relative=_levels(relative, "--relative"), jobs=jobs, progress=progress, force=force,
             backend=backend, scheduler=scheduler, trials=trials, seed=seed, obstacles=obstacles,
-            duration=duration, time_step=time_step,
+            duration=duration, time_step=time_step, certify=certify,
             name_of=lambda key: options.get(key, key),
         )  # fmt: skip
     finally:

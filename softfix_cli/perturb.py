@@ -57,8 +57,10 @@ from .world import World, process_world
 
 #: Obstacle modes: held at the frame's configuration, or following their script.
 OBSTACLE_MODES = ("hold", "script")
+#: Which escapes have their trajectories certified: those the cross-check needs, or all.
+CERTIFY_MODES = ("below", "all")
 #: Default kick energies as multiples of the frame's best escape energy.
-RELATIVE_LEVELS = (0.25, 0.5, 0.75, 0.9, 1.1, 1.25, 1.5, 2.0, 3.0, 4.0)
+RELATIVE_LEVELS = (0.25, 0.5, 0.75, 0.9, 1.1, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0)
 #: Settled: kinetic energy below this share of m g R (R the object's reach) for SETTLE_TIME s.
 SETTLE_SHARE = 1e-4
 SETTLE_TIME = 0.25
@@ -72,13 +74,16 @@ WALL_PER_SIMULATED = 40.0
 @dataclass(frozen=True)
 class PerturbSettings:
     """How trials run: `trials` per energy level, base `seed`, `obstacles` 'hold' or 'script',
-    at most `duration` s of simulated time per trial with steps of `time_step` s."""
+    at most `duration` s of simulated time per trial with steps of `time_step` s; `certify`
+    'below' checks the trajectories of escapes below the cross-check's line as escape paths,
+    'all' those of every escape (slower; each certified one is a bound of its own)."""
 
     trials: int = setting(20, "integer", 1, 100_000)
     seed: int = setting(0, "integer", 0, 2**31 - 1)
     obstacles: str = "hold"
     duration: float = setting(3.0, low=0.0, high=600.0, low_open=True, unit="s")
     time_step: float = setting(0.001, low=0.0, high=0.01, low_open=True, unit="s")
+    certify: str = "below"
 
     def with_overrides(
         self, name_of: Callable[[str], str] | None = None, **overrides: Any
@@ -95,6 +100,8 @@ class PerturbSettings:
             raise SoftfixError(
                 f"{name('obstacles')} {checked.obstacles}: choose from {', '.join(OBSTACLE_MODES)}"
             )
+        if checked.certify not in CERTIFY_MODES:
+            raise SoftfixError(f"{name('certify')} {checked.certify}: choose from {', '.join(CERTIFY_MODES)}")
         if checked.time_step > checked.duration:
             raise SoftfixError(
                 f"{name('time_step')} = {checked.time_step:g} s is longer than the trial "
@@ -443,6 +450,8 @@ def perturb_run(
     for frame in chosen:
         bound = bounds.get(frame)
         certify_below = -math.inf if bound is None else bound - margin
+        if settings.certify == "all":
+            certify_below = math.inf
         for level, (energy, rel) in enumerate(frame_levels(frame, bound, energies, relative)):
             tasks += [
                 Trial(frame, level, energy, rel, k, trial_seed(settings.seed, frame, level, k), certify_below)
