@@ -68,7 +68,8 @@ def main() -> None:
                 else True,
                 "certified paths": len(certified),
                 "their rise ≥ truth − m g t": bool((certified["certified_rise"] >= truth - margin).all()),
-                "verdict": check["verdict"],
+                "largest energy gain [J]": float(trials["energy_gain"].max()),
+            "verdict": check["verdict"],
                 "escape probability per level": ", ".join(
                     f"{e:.3g} J: {k}/{n}"
                     for e, k, n in zip(rates["energy"], rates["escapes"], rates["trials"])
@@ -104,7 +105,9 @@ def markdown(table: pd.DataFrame, seconds: float) -> str:
         f"or {absolute} J where the bound is 0 J or inf), held obstacles, 1 ms steps, at most 3 s each. "
         "'kick ≥ truth − m g t': every kick that escaped carried at least the truth (energy "
         "conservation; t the collision tolerance). 'their rise': every escape trajectory that certified "
-        "as an escape path (`--certify all`) rose at least that much (no physical path beats the truth)."
+        "as an escape path (`--certify all`) rose at least that much (no physical path beats the truth). "
+        "'largest energy gain': the most that kinetic plus potential energy ever exceeded what the "
+        "object had after its kick, over all trials (> 0: the simulation added energy)."
     )
     return f"# Perturbation cross-check on the validation scenes\n\n{how}\n\n{head}{body}\n"
 

@@ -45,6 +45,7 @@ import pandas as pd
 from . import __version__
 from .analyze import AnalyzeSettings, FrameInput, frame_inputs
 from .checks import check_fields, setting
+from .config import Scene
 from .errors import RunDirError, SoftfixError
 from .execution import TaskCall, TaskFailure, run_tasks
 from .frames import BASE_COLUMNS, joint_columns, select_frames
@@ -74,7 +75,8 @@ WALL_PER_SIMULATED = 40.0
 @dataclass(frozen=True)
 class PerturbSettings:
     """How trials run: `trials` per energy level, base `seed`, `obstacles` 'hold' or 'script',
-    at most `duration` s of simulated time per trial with steps of `time_step` s; `certify`
+    at most `duration` s of simulated time per trial with steps of at most `time_step` s (the
+    scene's own step where it is shorter); `certify`
     'below' checks the trajectories of escapes below the cross-check's line as escape paths,
     'all' those of every escape (slower; each certified one is a bound of its own)."""
 
@@ -130,6 +132,12 @@ class Trial:
         return f"f{self.frame:05d}-k{self.level:02d}-t{self.trial:04d}"
 
 
+def trial_time_step(settings: PerturbSettings, scene: Scene) -> float:
+    """The trials' time step (s): `settings.time_step`, or the scene's own simulation step where
+    that is shorter (a scene whose light links need short steps for stable springs)."""
+    return min(settings.time_step, scene.simulate.time_step)
+
+
 def trial_seed(base_seed: int, frame: int, level: int, trial: int) -> int:
     """A seed in [1, 2³¹) for one trial."""
     state = np.random.SeedSequence([base_seed, frame, level, trial, 7]).generate_state(1)[0]
@@ -175,14 +183,16 @@ def simulate_trial(
     )
     set_velocity(world, velocity)
     t0 = frame_time if settings.obstacles == "script" else 0.0
-    stepper = Stepper(world, _scripts(world, frame, settings.obstacles), settings.time_step, damping, t0)
+    dt = trial_time_step(settings, problem.world.scene)
+    stepper = Stepper(world, _scripts(world, frame, settings.obstacles), dt, damping, t0)
     weight = world.energy.chain.total_mass * world.energy.gravity
     settle = SETTLE_SHARE * weight * world.object_radius()
     lo, hi = problem.reach_lower, problem.reach_upper
     path = [problem.start]
     escaped = settled = goal_distance(lo, hi, problem.start) == 0.0
-    still = 0.0
-    steps = int(round(settings.duration / settings.time_step))
+    still, gain = 0.0, -math.inf
+    budget = problem.start_energy + trial.energy  # J: what the object has in all after the kick
+    steps = int(round(settings.duration / dt))
     recorded = True
     while not (escaped or settled) and stepper.steps < steps:
         stepper.step()
@@ -192,7 +202,9 @@ def simulate_trial(
         if recorded:
             path.append(config)
         if stepper.steps % CHECK_EVERY == 0:
-            still = still + CHECK_EVERY * settings.time_step if kinetic_energy_now(world) < settle else 0.0
+            kinetic = kinetic_energy_now(world)
+            gain = max(gain, kinetic + world.energy.total_one(config) - budget)
+            still = still + CHECK_EVERY * dt if kinetic < settle else 0.0
             settled = still >= SETTLE_TIME
     if not recorded:
         path.append(config)
@@ -201,8 +213,9 @@ def simulate_trial(
     return {
         "escaped": bool(escaped),
         "settled": bool(settled and not escaped),
-        "time_to_escape": stepper.steps * settings.time_step if escaped else math.nan,
-        "time_simulated": stepper.steps * settings.time_step,
+        "time_to_escape": stepper.steps * dt if escaped else math.nan,
+        "time_simulated": stepper.steps * dt,
+        "energy_gain": gain if math.isfinite(gain) else 0.0,
         "peak_height": float(np.max(_com_heights(world, states))),
         "peak_rise": float(np.max(energies) - problem.start_energy),
         "final": states[-1],
@@ -211,7 +224,7 @@ def simulate_trial(
 
 
 def run_trial(
-    scene: Any,
+    scene: Scene,
     frame: FrameInput,
     frame_time: float,
     trial: Trial,
@@ -243,6 +256,7 @@ def run_trial(
         "start_energy": problem.start_energy,
         "peak_height": outcome["peak_height"],
         "peak_rise": outcome["peak_rise"],
+        "energy_gain": outcome["energy_gain"],
         "certified": certified,
         "certified_rise": rise,
         "certificate": reason,
