@@ -68,6 +68,9 @@ SETTLE_TIME = 0.25
 #: Steps between kinetic-energy checks, and between recorded trajectory states.
 CHECK_EVERY = 10
 RECORD_EVERY = 4
+#: A trial keeps to energy conservation while its energy never rose more than this share of
+#: the kick (plus m g · tolerance) above what the object had after the kick.
+ENERGY_GAIN_SHARE = 0.01
 #: Wall-clock seconds a trial may take per simulated second before the watchdog ends it.
 WALL_PER_SIMULATED = 40.0
 
@@ -329,45 +332,61 @@ def check_levels(values: Sequence[float] | None, option: str) -> None:
 # ----------------------------------------------------------------------------- the cross-check
 
 
+def physical(trials: pd.DataFrame, weight: float, tolerance: float) -> pd.Series:
+    """Per trial: did the simulation keep to energy conservation — kinetic plus potential energy
+    never more than `ENERGY_GAIN_SHARE` of the kick plus m g · tolerance above what the object had
+    after it? (Stiff springs and joint-limit or contact corrections can add energy.)"""
+    if "energy_gain" not in trials.columns:
+        return pd.Series(True, index=trials.index)
+    allowance = ENERGY_GAIN_SHARE * trials["energy"] + weight * tolerance
+    kept: pd.Series = trials["energy_gain"] <= allowance
+    return kept
+
+
 def cross_check(
     trials: pd.DataFrame, bounds: dict[int, float], weight: float, tolerance: float
 ) -> pd.DataFrame:
     """One row per frame of `trials`: the frame's bound B (J; NaN: not analysed), the smallest
-    kick that escaped (J) with its trial and seed, and the `verdict`: 'consistent', 'violation'
-    (it escaped below B − m g · tolerance along a certified path), 'suspect' (below that line,
-    but its trajectory is not a valid escape path), 'no escape' (no kick escaped: proves
-    nothing), 'not analysed' or 'not checked' (obstacles following their script do work)."""
+    kick that escaped (J) in a trial that kept to energy conservation (`physical`), with its
+    trial and seed, how many trials did not (`unphysical`), and the `verdict`: 'violation' (an
+    escape trajectory certified as an escape path rising less than B − m g · tolerance),
+    'suspect' (a kick below that line escaped, but its trajectory is no such path), 'consistent',
+    'no escape' (no kick escaped: proves nothing), 'not analysed' or 'not checked' (obstacles
+    following their script do work)."""
     rows = []
     margin = weight * tolerance
     for number, group in trials.groupby("frame", sort=True):
         frame = int(cast("SupportsInt", number))
         bound = bounds.get(frame, math.nan)
-        escaped = group[group["escaped"].astype(bool)].sort_values(["energy", "trial"])
+        kept = physical(group, weight, tolerance)
+        escaped = group[group["escaped"].astype(bool) & kept].sort_values(["energy", "trial"])
+        escapes = int(group["escaped"].astype(bool).sum())
         row: dict[str, Any] = {"frame": frame, "bound": bound, "margin": margin, "trials": len(group),
-                               "escapes": len(escaped), "certified_rise": math.nan}  # fmt: skip
-        if escaped.empty:
-            rows.append({**row, **_named(None), "verdict": "no escape",
-                         "detail": "no kick escaped (this proves nothing)"})  # fmt: skip
-            continue
-        first: dict[Any, Any] = escaped.iloc[0].to_dict()
-        below = escaped[escaped["energy"] < bound - margin] if not math.isnan(bound) else escaped.iloc[:0]
-        certified = below[below["certified"].fillna(False).astype(bool)]
+                               "escapes": escapes, "unphysical": int((~kept).sum()),
+                               "certified_rise": math.nan}  # fmt: skip
+        line = bound - margin
+        proofs = group[group["certified"].fillna(False).astype(bool)]
+        proofs = proofs[proofs["certified_rise"] < line].sort_values(["certified_rise", "trial"])
+        below = escaped[escaped["energy"] < line] if not math.isnan(bound) else escaped.iloc[:0]
+        first: dict[Any, Any] | None = escaped.iloc[0].to_dict() if len(escaped) else None
         if (group["obstacles"] == "script").any():
             verdict, detail = "not checked", "the obstacles followed their script (they do work)"
         elif math.isnan(bound):
             verdict, detail = "not analysed", "no escape energy stored for this frame"
-        elif len(certified):
-            first = certified.iloc[0].to_dict()
-            row["certified_rise"] = float(first["certified_rise"])
+        elif len(proofs):
+            first = proofs.iloc[0].to_dict()
+            row["certified_rise"] = rise = float(first["certified_rise"])
             verdict = "violation"
-            rise = first["certified_rise"]
             detail = (f"a kick of {first['energy']:.4g} J escaped along a collision-free path with a peak "
                       f"rise of {rise:.4g} J: the bound {bound:.4g} J is not tight")  # fmt: skip
         elif len(below):
             first = below.iloc[0].to_dict()
             verdict = "suspect"
-            detail = (f"a kick of {first['energy']:.4g} J escaped, below {bound - margin:.4g} J, but its "
-                      f"trajectory is no escape path: {first['certificate']}")  # fmt: skip
+            why = first["certificate"] or "it was not checked"
+            detail = (f"a kick of {first['energy']:.4g} J escaped, below {line:.4g} J, but its trajectory "
+                      f"is no escape path below the bound: {why}")  # fmt: skip
+        elif first is None:
+            verdict, detail = "no escape", "no kick escaped (this proves nothing)"
         else:
             verdict = "consistent"
             detail = (f"every escape needed >= {first['energy']:.4g} J (bound {bound:.4g} J, margin "

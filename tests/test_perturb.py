@@ -86,11 +86,27 @@ def test_a_caged_sphere_never_escapes(tmp_path) -> None:
     assert rates["escapes"].sum() == 0
 
 
-def _trials(rows: list[tuple[float, bool, bool | None]]) -> pd.DataFrame:
+def _trials(
+    rows: list[tuple[float, bool, bool | None]], gain: float = -0.001, rise: float = 0.3
+) -> pd.DataFrame:
     return pd.DataFrame(
-        [{"frame": 4, "level": i, "energy": e, "relative": math.nan, "trial": 0, "seed": 10 + i, "escaped": esc,
-          "certified": cert, "certified_rise": 0.3 if cert else math.nan, "certificate": "" if cert else "edge 3",
-          "obstacles": "hold"} for i, (e, esc, cert) in enumerate(rows)]  # fmt: skip
+        [
+            {
+                "frame": 4,
+                "level": i,
+                "energy": e,
+                "relative": math.nan,
+                "trial": 0,
+                "seed": 10 + i,
+                "escaped": esc,
+                "certified": cert,
+                "certified_rise": rise if cert else math.nan,
+                "energy_gain": gain,
+                "certificate": "" if cert else "edge 3",
+                "obstacles": "hold",
+            }
+            for i, (e, esc, cert) in enumerate(rows)
+        ]
     ).astype({"certified": "boolean"})
 
 
@@ -109,7 +125,15 @@ def test_the_cross_check_names_violations_and_suspects() -> None:
     assert caged["verdict"].tolist() == ["violation"]
     nothing = cross_check(_trials([(0.5, False, None)]), {4: 1.0}, weight, tolerance)
     assert nothing["verdict"].tolist() == ["no escape"]
-    assert cross_check(_trials([(0.5, True, None)]), {}, weight, tolerance)["verdict"].tolist() == ["not analysed"]
+    assert cross_check(_trials([(0.5, True, None)]), {}, weight, tolerance)["verdict"].tolist() == [
+        "not analysed"
+    ]
+    # A trial whose simulation gained energy (more than 1 % of its kick) proves nothing ...
+    pumped = cross_check(_trials([(0.5, True, False)], gain=0.2), {4: 1.0}, weight, tolerance).iloc[0]
+    assert pumped["verdict"] == "no escape" and pumped["unphysical"] == 1 and pumped["escapes"] == 1
+    # ... and a certified path is a proof by its own peak rise, not by its kick.
+    high = cross_check(_trials([(0.5, True, True)], gain=0.7, rise=1.1), {4: 1.0}, weight, tolerance)
+    assert high["verdict"].tolist() == ["no escape"]
 
 
 def test_relative_levels_need_a_finite_positive_bound() -> None:
@@ -130,8 +154,19 @@ def test_perturb_command_finds_a_planted_loose_bound(tmp_path) -> None:
     scene = load_scene(CASE["sphere_cup"].config)
     run = simulate_scene(scene, tmp_path / "cup")
     truth = CASE["sphere_cup"].truth(scene)
-    planted = pd.DataFrame([{"frame": 0, "planner": "bitstar", "run": 0, "escape_energy": 8 * truth, "found": True,
-                             "collision_tolerance": 0.001, "time_limit": 1.0}])  # fmt: skip
+    planted = pd.DataFrame(
+        [
+            {
+                "frame": 0,
+                "planner": "bitstar",
+                "run": 0,
+                "escape_energy": 8 * truth,
+                "found": True,
+                "collision_tolerance": 0.001,
+                "time_limit": 1.0,
+            }
+        ]
+    )
     write_table(planted, run.escape, {})
     args = ["perturb", "--run", str(run.path), "--relative", "0.5", "--trials", "20", "--jobs", "2"]
     result = CliRunner().invoke(app, args)
@@ -140,8 +175,12 @@ def test_perturb_command_finds_a_planted_loose_bound(tmp_path) -> None:
     trials = pd.read_parquet(run.path / "perturb.parquet")
     certified = trials[trials["certified"].fillna(False).astype(bool)]
     assert len(certified) >= 1 and bool((certified["certified_rise"] >= truth - 0.2 * 9.81 * 0.001).all())
-    again = CliRunner().invoke(app, [*args, "--energies", "0.1", "--relative", "1"])
-    assert again.exit_code == 1 and "not both" in again.output
+    seen: list[tuple[int, int]] = []
+    resumed = perturb_run(run, relative=[0.5], trials=20, jobs=2, progress=lambda d, n: seen.append((d, n)))
+    assert seen[0] == (20, 20)  # every trial found stored: none run again
+    assert resumed.trials["escaped"].tolist() == trials["escaped"].tolist()
+    both = CliRunner().invoke(app, [*args, "--energies", "0.1", "--relative", "1"])
+    assert both.exit_code == 1 and "not both" in both.output
 
 
 def test_perturb_settings_are_checked() -> None:
