@@ -487,7 +487,9 @@ def perturb(
         bound = f"{row.bound:.4g} J" if math.isfinite(row.bound) else ("not analysed" if math.isnan(row.bound)
                                                                        else "no escape found")  # fmt: skip
         least = f"{row.smallest_escape:.4g} J" if math.isfinite(row.smallest_escape) else "none"
-        typer.echo(f"frame {row.frame}: bound {bound}, smallest kick that escaped {least}: {row.verdict}")
+        broke = f" ({row.unphysical} trial(s) broke energy conservation: left out)" if row.unphysical else ""
+        typer.echo(f"frame {row.frame}: bound {bound}, smallest kick that escaped {least}: {row.verdict}"
+                   + broke)
         if row.verdict in ("violation", "suspect"):
             replay = f"frame {row.frame}, level {row.level}, trial {row.trial}, seed {row.seed}"
             typer.echo(f"softfix: {'error' if row.verdict == 'violation' else 'warning'}: frame {row.frame}: "

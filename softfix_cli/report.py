@@ -326,8 +326,8 @@ def plot_escape_probability(trials: pd.DataFrame, check: pd.DataFrame, path: Pat
 def cross_check_html(check: pd.DataFrame) -> str:
     """The cross-check table as HTML: one row per frame, violations and suspects marked."""
     e = html.escape
-    head = ["frame", "escape energy bound [J]", "kicks", "escapes", "smallest escaping kick [J]", "verdict",
-            "detail (trial, seed)"]  # fmt: skip
+    head = ["frame", "escape energy bound [J]", "kicks", "escapes", "unphysical",
+            "smallest escaping kick [J]", "verdict", "detail (trial, seed)"]  # fmt: skip
     rows = []
     r: Any
     for r in check.itertuples(index=False):
@@ -335,13 +335,15 @@ def cross_check_html(check: pd.DataFrame) -> str:
         named = f" (trial {r.trial}, level {r.level}, seed {r.seed})" if r.trial >= 0 else ""
         rows.append(
             f"<tr{mark}><td>{r.frame}</td><td>{_num(r.bound)}</td><td>{r.trials}</td><td>{r.escapes}</td>"
+            f"<td>{r.unphysical}</td>"
             f"<td>{_num(r.smallest_escape)}</td><td>{e(r.verdict)}</td><td>{e(r.detail + named)}</td></tr>"
         )
     return (
         "<h2>Perturbation cross-check</h2>\n<p>A kick of kinetic energy k that escapes proves the escape "
         "energy is at most k (energy is conserved or dissipated); a kick that does not escape "
         "proves nothing. A violation: a kick below the bound by more than m g × tolerance escaped along a "
-        "path that certifies (collision-free within the tolerance).</p>\n<table>\n<thead><tr>"
+        "path that certifies (collision-free within the tolerance). Unphysical: trials whose energy rose "
+        "above what the kick gave (left out).</p>\n<table>\n<thead><tr>"
         + "".join(f"<th>{e(h)}</th>" for h in head)
         + "</tr></thead>\n<tbody>\n" + "\n".join(rows) + "\n</tbody>\n</table>"
     )
