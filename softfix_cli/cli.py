@@ -130,6 +130,30 @@ class Progress:
             self.bar.__exit__(None, None, None)
 
 
+class LazyProgress:
+    """A `Progress` made on the first report, when the total is known: `bar(done, total)` as the
+    progress callback of `analyze_run` and `perturb_run`; `close()` when done."""
+
+    def __init__(self, label: str, unit: str) -> None:
+        self.label, self.unit = label, unit
+        self.bar: Progress | None = None
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.bar is None:
+            self.bar = Progress(self.label, total, self.unit)
+        self.bar.to(done)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _check_jobs(jobs: int | None) -> None:
+    """Refuse a --jobs value outside 1…4096."""
+    if jobs is not None and not 1 <= jobs <= 4096:
+        _fail(f"--jobs = {jobs}: must be >= 1 and <= 4096")
+
+
 def _fail(message: str, code: int = 1) -> NoReturn:
     typer.echo(f"softfix: error: {message}", err=True)
     raise typer.Exit(code)
@@ -304,16 +328,10 @@ def analyze(
     from .rundir import resolve_run
 
     planners = _planners(planner) if planner is not None else None
-    if jobs is not None and not 1 <= jobs <= 4096:
-        _fail(f"--jobs = {jobs}: must be >= 1 and <= 4096")
+    _check_jobs(jobs)
     rundir = resolve_run(run)
     typer.echo(f"analysing {rundir.path}", err=True)
-    state: dict[str, Progress] = {}
-
-    def progress(done: int, total: int) -> None:
-        if "bar" not in state:
-            state["bar"] = Progress("planning", total, "tasks")
-        state["bar"].to(done)
+    progress = LazyProgress("planning", "tasks")
 
     try:
         escape = analyze_run(
@@ -324,8 +342,7 @@ def analyze(
             name_of=lambda key: ANALYZE_OPTIONS.get(key, key),
         )  # fmt: skip
     finally:
-        if "bar" in state:
-            state["bar"].close()
+        progress.close()
     summary = escape_stats(escape)
     typer.echo(f"wrote {rundir.escape}")
     typer.echo("frame  planner       time limit [s]  escape energy [J]      found")
@@ -452,16 +469,10 @@ def perturb(
     from .perturb import escape_rates, perturb_run
     from .rundir import resolve_run
 
-    if jobs is not None and not 1 <= jobs <= 4096:
-        _fail(f"--jobs = {jobs}: must be >= 1 and <= 4096")
+    _check_jobs(jobs)
     rundir = resolve_run(run)
     typer.echo(f"kicking in {rundir.path}", err=True)
-    state: dict[str, Progress] = {}
-
-    def progress(done: int, total: int) -> None:
-        if "bar" not in state:
-            state["bar"] = Progress("trials", total, "trials")
-        state["bar"].to(done)
+    progress = LazyProgress("trials", "trials")
 
     options = {"trials": "--trials", "seed": "--seed", "obstacles": "--obstacles", "duration": "--duration",
                "time_step": "--time-step", "certify": "--certify"}  # fmt: skip
@@ -474,8 +485,7 @@ def perturb(
             name_of=lambda key: options.get(key, key),
         )  # fmt: skip
     finally:
-        if "bar" in state:
-            state["bar"].close()
+        progress.close()
     typer.echo(f"wrote {rundir.path / 'perturb.parquet'}")
     typer.echo("frame  kick [J]   relative  escaped")
     row: Any
@@ -528,8 +538,7 @@ def validate(
     planners = _planners(planner)
     checked = check_fields(AnalyzeSpec, {"time_limit": time_limit, "runs": runs}, ANALYZE_OPTIONS.__getitem__)
     time_limit, runs = checked["time_limit"], checked["runs"]
-    if jobs is not None and not 1 <= jobs <= 4096:
-        _fail(f"--jobs = {jobs}: must be >= 1 and <= 4096")
+    _check_jobs(jobs)
     descents = {"both": (True, False), "on": (True,), "off": (False,)}.get(descent)
     if descents is None:
         _fail(f"--descent {descent}: choose from on, off, both")
