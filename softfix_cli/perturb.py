@@ -371,6 +371,8 @@ def cross_check(
         first: dict[Any, Any] | None = escaped.iloc[0].to_dict() if len(escaped) else None
         if (group["obstacles"] == "script").any():
             verdict, detail = "not checked", "the obstacles followed their script (they do work)"
+        elif first is None and not len(proofs):
+            verdict, detail = "no escape", "no kick escaped (this proves nothing)"
         elif math.isnan(bound):
             verdict, detail = "not analysed", "no escape energy stored for this frame"
         elif len(proofs):
@@ -386,7 +388,7 @@ def cross_check(
             detail = (f"a kick of {first['energy']:.4g} J escaped, below {line:.4g} J, but its trajectory "
                       f"is no escape path below the bound: {why}")  # fmt: skip
         elif first is None:
-            verdict, detail = "no escape", "no kick escaped (this proves nothing)"
+            verdict, detail = "no escape", "no kick escaped in a trial that kept to energy conservation"
         else:
             verdict = "consistent"
             detail = (f"every escape needed >= {first['energy']:.4g} J (bound {bound:.4g} J, margin "
@@ -571,6 +573,8 @@ def _write(
         "collision_tolerance": analysis.collision_tolerance,
         "weight_n": weight,
         "bounds": {str(k): v for k, v in bounds.items()},
+        # (as of writing; `read_perturb` checks again against the escape table of the moment)
+        "cross_check": check.to_dict("records"),
         "softfix_version": __version__,
     }
     write_table(new, path, meta)

@@ -67,3 +67,36 @@ def test_motion_keyframes_are_validated(tmp_path) -> None:
     path.write_text(base + "    joints: [0.1, 0.2]\n")
     with pytest.raises(ConfigError, match="2 angles given, obstacle 0 has 9 joints"):
         World(load_scene(path))
+
+
+def test_kicks_with_the_fingers_held_or_following_their_script(gripper_run) -> None:
+    """`perturb --obstacles hold` keeps the fingers where the frame recorded them; `script` lets
+    them go on closing (frame 1 at 0.55 s; 0.2 s later the script has them further in)."""
+    from softfix_cli.motion import scene_scripts
+    from softfix_cli.perturb import PerturbSettings, Trial, simulate_trial
+
+    frames, scene, _ = read_frames(gripper_run)
+    frame = frame_inputs(frames, scene)[1]
+    t_frame = float(frames["time"].iloc[1])
+    settings = AnalyzeSettings.from_scene(scene)
+    trial = Trial(1, 0, 0.001, float("nan"), 0, 5, -float("inf"))
+    moved = {}
+    for mode in ("hold", "script"):
+        world, problem = frame_problem(scene, frame, settings)
+        simulate_trial(problem, frame, t_frame, trial, PerturbSettings(obstacles=mode, duration=0.2), 0.0)
+        moved[mode] = world.obstacle_configurations()[0][7:] - frame.obstacles[0][7:]
+    assert np.max(np.abs(moved["hold"])) < 0.01
+    world = World(scene)
+    script = scene_scripts(world, scene)[0]
+    world.close()
+    expected = scripted_angles(script.start, script.keys, t_frame + 0.2) - frame.obstacles[0][7:]
+    assert np.max(np.abs(moved["script"])) > 0.05
+    assert np.allclose(moved["script"], expected, atol=0.05)
+
+
+def test_the_closed_grip_holds_against_every_kick(gripper_run) -> None:
+    from softfix_cli.perturb import perturb_run
+
+    result = perturb_run(gripper_run, frames="last", energies=[0.05, 0.5], trials=3, jobs=2)
+    assert not result.trials["escaped"].any()
+    assert result.check["verdict"].tolist() == ["no escape"]

@@ -188,3 +188,16 @@ def test_perturb_settings_are_checked() -> None:
         PerturbSettings().with_overrides(lambda k: "--" + k, obstacles="wobble")
     with pytest.raises(Exception, match="--trials = 0"):
         PerturbSettings().with_overrides(lambda k: "--" + k, trials=0)
+
+
+def test_trials_run_on_a_dask_cluster(tmp_path) -> None:
+    distributed = pytest.importorskip("distributed")
+    scene = load_scene(CASE["sphere_cup"].config)
+    run = simulate_scene(scene, tmp_path / "cup")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        result = perturb_run(run, frames="0", energies=[0.1, 0.25], trials=3, backend="dask",
+                             scheduler=cluster.scheduler_address)  # fmt: skip
+    assert len(result.trials) == 6 and not result.trials["escaped"].any()  # (both below m g H = 0.294 J)
+    assert len(list((run.path / "perturb_tasks").glob("*.json"))) == 6
