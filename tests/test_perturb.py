@@ -201,3 +201,25 @@ def test_trials_run_on_a_dask_cluster(tmp_path) -> None:
                              scheduler=cluster.scheduler_address)  # fmt: skip
     assert len(result.trials) == 6 and not result.trials["escaped"].any()  # (both below m g H = 0.294 J)
     assert len(list((run.path / "perturb_tasks").glob("*.json"))) == 6
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--energies", "abc"], "--energies abc: expected numbers"),
+        (["--energies", "nan"], "every level must be a number > 0"),
+        (["--relative", "0"], "every level must be a number > 0"),
+        (["--frame", "99"], "frame 99 does not exist"),
+        (["--trials", "0"], "--trials = 0: must be >= 1"),
+        (["--time-step", "1"], "--time-step = 1.0: must be > 0 and <= 0.01 s"),
+        (["--obstacles", "x"], "--obstacles x: choose from hold, script"),
+        (["--frame", "0"], "frame 0 has no escape energy"),
+        ([], "no analysed frames"),
+    ],
+)
+def test_bad_perturb_options_end_in_one_line(tmp_path, args, message) -> None:
+    run = simulate_scene(load_scene(CASE["sphere_cup"].config), tmp_path / "cup")
+    result = CliRunner().invoke(app, ["perturb", "--run", str(run.path), *args])
+    errors = [line for line in result.output.splitlines() if line.startswith("softfix: error:")]
+    assert result.exit_code == 1 and len(errors) == 1 and message in errors[0], result.output
+    assert "Traceback" not in result.output
