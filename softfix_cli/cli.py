@@ -466,7 +466,8 @@ def perturb(
     its trajectory certifies as an escape path). Writes DIR/perturb.parquet; each finished trial
     goes to DIR/perturb_tasks/ at once (resume). Example: softfix perturb --frame 7 --trials 20
     """
-    from .perturb import escape_rates, perturb_run
+    from .crosscheck import escape_rates
+    from .perturb import perturb_run
     from .rundir import resolve_run
 
     _check_jobs(jobs)
@@ -486,7 +487,7 @@ def perturb(
         )  # fmt: skip
     finally:
         progress.close()
-    typer.echo(f"wrote {rundir.path / 'perturb.parquet'}")
+    typer.echo(f"wrote {rundir.perturb}")
     typer.echo("frame  kick [J]   relative  escaped")
     row: Any
     for row in escape_rates(result.trials).itertuples():

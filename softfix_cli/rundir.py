@@ -9,6 +9,8 @@ runs/<scene name>/
   escape.parquet        analyze  → one row per (frame, planner, run), rebuilt from tasks/
   convergence.parquet   analyze  → best upper bound over time per run
   paths.parquet         analyze  → the waypoints of every escape path found
+  perturb_tasks/        perturb  → one file per finished perturbation trial
+  perturb.parquet       perturb  → one row per trial (kick energy, escaped, …), rebuilt from them
   report/               report   → figures, critical-configuration renders, index.html
 ```
 Every table carries JSON metadata under the key `softfix` (scene, settings, versions).
@@ -63,6 +65,10 @@ class RunDir:
     @property
     def paths(self) -> Path:
         return self.path / "paths.parquet"
+
+    @property
+    def perturb(self) -> Path:
+        return self.path / "perturb.parquet"
 
     @property
     def report(self) -> Path:
@@ -124,7 +130,7 @@ def write_frames(run: RunDir, frames: pd.DataFrame, scene: Scene, extra: dict[st
     New frames make the run's tables and report of earlier frames stale: they are removed (the
     per-task results in tasks/ stay: they are keyed by their inputs, so frames recorded again
     unchanged find theirs on the next analysis)."""
-    stale = [p for p in (run.escape, run.convergence, run.paths) if p.is_file()]
+    stale = [p for p in (run.escape, run.convergence, run.paths, run.perturb) if p.is_file()]
     for path in stale:
         path.unlink()
     if run.report.is_dir():

@@ -73,7 +73,7 @@ def test_kicks_with_the_fingers_held_or_following_their_script(gripper_run) -> N
     """`perturb --obstacles hold` keeps the fingers where the frame recorded them; `script` lets
     them go on closing (frame 1 at 0.55 s; 0.2 s later the script has them further in)."""
     from softfix_cli.motion import scene_scripts
-    from softfix_cli.perturb import PerturbSettings, Trial, simulate_trial
+    from softfix_cli.trial import PerturbSettings, Trial, simulate_trial
 
     frames, scene, _ = read_frames(gripper_run)
     frame = frame_inputs(frames, scene)[1]

@@ -1,0 +1,255 @@
+"""One perturbation trial: kick the object out of a frame's configuration, see if it escapes.
+
+The object starts at the frame's start configuration (freed of resting penetrations exactly as
+the analysis frees it), the obstacles where the frame recorded them — either held there
+(`hold`, the default: the situation an escape energy describes) or following their script from
+the frame's time on (`script`: what would happen during the manipulation; the obstacles then do
+work). It gets a random kick of kinetic energy k (`kick`), and the world is stepped as the drop
+simulation steps it (`motion`: springs, stiff obstacle joints) until the object escapes — its
+base leaves the reach box, the planners' goal region: beside, above or below all obstacles —,
+settles (kinetic energy below `SETTLE_SHARE` · m g R for `SETTLE_TIME` s) or `duration` s have
+passed. Its trajectory (the configuration every `RECORD_EVERY` steps) can be checked as an
+escape path (`verify.path_certificate`); its energy gain — how far kinetic plus potential energy
+ever rose above what the object had after the kick — says whether the simulation kept to energy
+conservation.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+
+from .analyze import AnalyzeSettings, FrameInput
+from .checks import check_fields, setting
+from .config import Scene
+from .errors import SoftfixError
+from .frames import BASE_COLUMNS, joint_columns
+from .kick import kinetic_energy_now, mass_matrix, random_velocity, set_velocity
+from .motion import ObstacleScript, Stepper, held_scripts, scene_scripts
+from .planning.problem import EscapeProblem, build_problem, goal_distance
+from .world import World, process_world
+
+#: Obstacle modes: held at the frame's configuration, or following their script.
+OBSTACLE_MODES = ("hold", "script")
+#: Which escapes have their trajectories certified: those the cross-check needs, or all.
+CERTIFY_MODES = ("below", "all")
+#: Settled: kinetic energy below this share of m g R (R the object's reach) for SETTLE_TIME s.
+SETTLE_SHARE = 1e-4
+SETTLE_TIME = 0.25
+#: Steps between kinetic-energy checks, and between recorded trajectory states.
+CHECK_EVERY = 10
+RECORD_EVERY = 4
+#: Wall-clock seconds a trial may take per simulated second before the watchdog ends it.
+WALL_PER_SIMULATED = 40.0
+
+
+@dataclass(frozen=True)
+class PerturbSettings:
+    """How trials run: `trials` per energy level, base `seed`, `obstacles` 'hold' or 'script',
+    at most `duration` s of simulated time per trial with steps of at most `time_step` s (the
+    scene's own step where it is shorter); `certify`
+    'below' checks the trajectories of escapes below the cross-check's line as escape paths,
+    'all' those of every escape (slower; each certified one is a bound of its own)."""
+
+    trials: int = setting(20, "integer", 1, 100_000)
+    seed: int = setting(0, "integer", 0, 2**31 - 1)
+    obstacles: str = "hold"
+    duration: float = setting(3.0, low=0.0, high=600.0, low_open=True, unit="s")
+    time_step: float = setting(0.001, low=0.0, high=0.01, low_open=True, unit="s")
+    certify: str = "below"
+
+    def with_overrides(
+        self, name_of: Callable[[str], str] | None = None, **overrides: Any
+    ) -> PerturbSettings:
+        """These settings with the given (non-None) overrides applied and checked."""
+        names = {f.name for f in fields(PerturbSettings)}
+        unknown = sorted(set(overrides) - names)
+        if unknown:
+            raise SoftfixError(f"unknown perturbation setting(s) {', '.join(unknown)}")
+        given = {k: v for k, v in overrides.items() if v is not None}
+        name = name_of or (lambda key: key)
+        checked = replace(self, **check_fields(PerturbSettings, given, name))
+        if checked.obstacles not in OBSTACLE_MODES:
+            raise SoftfixError(
+                f"{name('obstacles')} {checked.obstacles}: choose from {', '.join(OBSTACLE_MODES)}"
+            )
+        if checked.certify not in CERTIFY_MODES:
+            raise SoftfixError(f"{name('certify')} {checked.certify}: choose from {', '.join(CERTIFY_MODES)}")
+        if checked.time_step > checked.duration:
+            raise SoftfixError(
+                f"{name('time_step')} = {checked.time_step:g} s is longer than the trial "
+                f"duration {checked.duration:g} s"
+            )
+        return checked
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One kick: frame, energy level (index, J, and relative to the frame's bound B, NaN when
+    given in J), trial number, its seed, and `certify_below` (J): an escape with a kick below this
+    is checked as an escape path (B − m g · tolerance; −inf: none is)."""
+
+    frame: int
+    level: int
+    energy: float
+    relative: float
+    trial: int
+    seed: int
+    certify_below: float
+
+    @property
+    def stem(self) -> str:
+        """The start of its task file's name: f00007-k03-t0012."""
+        return f"f{self.frame:05d}-k{self.level:02d}-t{self.trial:04d}"
+
+
+def trial_time_step(settings: PerturbSettings, scene: Scene) -> float:
+    """The trials' time step (s): `settings.time_step`, or the scene's own simulation step where
+    that is shorter (a scene whose light links need short steps for stable springs)."""
+    return min(settings.time_step, scene.simulate.time_step)
+
+
+def trial_seed(base_seed: int, frame: int, level: int, trial: int) -> int:
+    """A seed in [1, 2³¹) for one trial."""
+    state = np.random.SeedSequence([base_seed, frame, level, trial, 7]).generate_state(1)[0]
+    return int(state % (2**31 - 2)) + 1
+
+
+# ----------------------------------------------------------------------------- one trial
+
+def _scripts(world: World, frame: FrameInput, mode: str) -> list[ObstacleScript]:
+    """What drives the articulated obstacles: held at the frame's angles, or (script mode) the
+    scene's scripts for moving obstacles and holding for the others."""
+    recorded = frame.obstacles if frame.obstacles is not None else world.obstacle_configurations()
+    held = held_scripts(world, recorded)
+    if mode == "hold":
+        return held
+    moving = scene_scripts(world, world.scene)
+    bodies = {s.body for s in moving}
+    return moving + [s for s in held if s.body not in bodies]
+
+
+def _com_heights(world: World, configs: np.ndarray) -> np.ndarray:
+    """The object's centre-of-mass height (m) in each configuration: Σ mᵢ g zᵢ / (M g)."""
+    chain = world.energy.chain
+    heights: np.ndarray = world.energy.gravitational(configs) / (chain.total_mass * world.energy.gravity)
+    return heights
+
+
+def simulate_trial(
+    problem: EscapeProblem,
+    frame: FrameInput,
+    frame_time: float,
+    trial: Trial,
+    settings: PerturbSettings,
+    damping: float,
+) -> dict[str, Any]:
+    """Kick the object out of `problem`'s start and simulate; returns the trial's outcome and its
+    recorded trajectory (`path`: configurations every `RECORD_EVERY` steps, the last one where
+    it escaped or stopped)."""
+    world = problem.world
+    world.set_configuration(problem.start)
+    velocity = random_velocity(
+        np.random.default_rng(trial.seed), mass_matrix(world), trial.energy, world.object_radius()
+    )
+    set_velocity(world, velocity)
+    t0 = frame_time if settings.obstacles == "script" else 0.0
+    dt = trial_time_step(settings, problem.world.scene)
+    stepper = Stepper(world, _scripts(world, frame, settings.obstacles), dt, damping, t0)
+    weight = world.energy.chain.total_mass * world.energy.gravity
+    settle = SETTLE_SHARE * weight * world.object_radius()
+    lo, hi = problem.reach_lower, problem.reach_upper
+    path = [problem.start]
+    escaped = settled = goal_distance(lo, hi, problem.start) == 0.0
+    still, gain = 0.0, -math.inf
+    budget = problem.start_energy + trial.energy  # J: what the object has in all after the kick
+    steps = int(round(settings.duration / dt))
+    recorded = True
+    while not (escaped or settled) and stepper.steps < steps:
+        stepper.step()
+        config = world.get_configuration()
+        escaped = goal_distance(lo, hi, config) == 0.0
+        recorded = escaped or stepper.steps % RECORD_EVERY == 0
+        if recorded:
+            path.append(config)
+        if stepper.steps % CHECK_EVERY == 0:
+            kinetic = kinetic_energy_now(world)
+            gain = max(gain, kinetic + world.energy.total_one(config) - budget)
+            still = still + CHECK_EVERY * dt if kinetic < settle else 0.0
+            settled = still >= SETTLE_TIME
+    if not recorded:
+        path.append(config)
+    states = np.asarray(path)
+    energies = world.energy.total(states)
+    return {
+        "escaped": bool(escaped),
+        "settled": bool(settled and not escaped),
+        "time_to_escape": stepper.steps * dt if escaped else math.nan,
+        "time_simulated": stepper.steps * dt,
+        "energy_gain": gain if math.isfinite(gain) else 0.0,
+        "peak_height": float(np.max(_com_heights(world, states))),
+        "peak_rise": float(np.max(energies) - problem.start_energy),
+        "final": states[-1],
+        "path": states,
+    }
+
+
+def run_trial(
+    scene: Scene,
+    frame: FrameInput,
+    frame_time: float,
+    trial: Trial,
+    settings: PerturbSettings,
+    analysis: AnalyzeSettings,
+) -> dict[str, Any]:
+    """Run one trial in this process; returns its row of `perturb.parquet`."""
+    from .verify import path_certificate
+
+    world = process_world(scene, analysis.collision_tolerance)
+    problem = build_problem(
+        world, frame.start, analysis.resolution, analysis.max_start_correction, frame.obstacles
+    )
+    outcome = simulate_trial(problem, frame, frame_time, trial, settings, scene.simulate.joint_damping)
+    certified: bool | None = None
+    reason, rise = "", math.nan
+    if outcome["escaped"] and trial.energy < trial.certify_below and settings.obstacles == "hold":
+        reason, _, rise = path_certificate(problem, outcome["path"])
+        certified = not reason
+    final = outcome["final"]
+    names = BASE_COLUMNS + joint_columns(len(final) - len(BASE_COLUMNS))
+    return {
+        **{k: v for k, v in asdict(trial).items() if k != "certify_below"},
+        "obstacles": settings.obstacles,
+        "escaped": outcome["escaped"],
+        "settled": outcome["settled"],
+        "time_to_escape": outcome["time_to_escape"],
+        "time_simulated": outcome["time_simulated"],
+        "start_energy": problem.start_energy,
+        "peak_height": outcome["peak_height"],
+        "peak_rise": outcome["peak_rise"],
+        "energy_gain": outcome["energy_gain"],
+        "certified": certified,
+        "certified_rise": rise,
+        "certificate": reason,
+        **{f"final_{n}": float(v) for n, v in zip(names, final)},
+    }
+
+
+def trial_damage(trial: Trial, output: Any) -> str | None:
+    """What is wrong with a stored trial row (None: nothing)."""
+    if not isinstance(output, dict) or not {"frame", "level", "trial", "escaped"} <= set(output):
+        return "not a trial result"
+    if (output["frame"], output["level"], output["trial"], output["seed"]) != (
+        trial.frame,
+        trial.level,
+        trial.trial,
+        trial.seed,
+    ):
+        return "the result of another trial"
+    if not isinstance(output["escaped"], bool):
+        return "its escaped flag is not true or false"
+    return None
