@@ -488,6 +488,7 @@ def perturb(
     finally:
         progress.close()
     typer.echo(f"wrote {rundir.perturb}")
+    result = result.now()
     typer.echo("frame  kick [J]   relative  escaped")
     row: Any
     for row in escape_rates(result.trials).itertuples():

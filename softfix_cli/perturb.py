@@ -67,10 +67,19 @@ def check_levels(values: Sequence[float] | None, option: str) -> None:
 
 @dataclass(frozen=True)
 class PerturbResult:
-    """What `perturb_run` wrote: every trial's row, and the cross-check per frame."""
+    """What `perturb_run` wrote: every trial's row and the cross-check per frame (frames
+    perturbed earlier included), and the `frames` perturbed this time."""
 
     trials: pd.DataFrame
     check: pd.DataFrame
+    frames: tuple[int, ...] = ()
+
+    def now(self) -> PerturbResult:
+        """The trials and cross-check of this time's frames only."""
+        keep = list(self.frames)
+        return PerturbResult(self.trials[self.trials["frame"].isin(keep)],
+                             self.check[self.check["frame"].isin(keep)] if len(self.check) else self.check,
+                             self.frames)  # fmt: skip
 
 
 class TrialsFailed(SoftfixError):
@@ -221,7 +230,7 @@ def _write(
         "softfix_version": __version__,
     }
     write_table(new, path, meta)
-    return PerturbResult(new, check)
+    return PerturbResult(new, check, tuple(sorted({t.frame for t in tasks})))
 
 
 
