@@ -57,7 +57,12 @@ COLOUR = {"bitstar": "tab:blue", "incremental": "tab:orange"}
 FRAMES = max(5, round(100 * SCALE))
 RUNS_PER_FRAME = max(2, round(5 * SCALE))
 TIME_LIMIT = 4.0  # s per run: the most a run may take
-STALL = 0.4  # s: a run ends once its bound has not improved (by 0.1 %) for this long
+# s: a run ends once its bound has not improved (by 0.1 %) for this long. BIT* refines its own
+# kept path, so its bound stalls for good sooner; the baseline improves in RRT rounds that start
+# afresh, with longer gaps between improvements. Measured on 30 ring-hook frames x 5 runs: with
+# 0.4 s instead of 1 s BIT* took 39 % less time for the same bounds (+0.05 %); the baseline ended up
+# to 1.5 % above a 60 s reference on the meshed ring-hook with 0.4 s.
+STALL = {"bitstar": 0.4, "incremental": 1.0}
 CONVERGE_RUNS = max(3, round(10 * SCALE))
 CONVERGE_SECONDS = 10.0 * max(SCALE, 0.3)
 REFERENCE_SECONDS = 60.0 * max(SCALE, 0.25)
@@ -82,10 +87,13 @@ def simulate(name: str) -> RunDir:
     return simulate_scene(replace(scene, simulate=sim), RUNS / name)
 
 
-def analyse(run: RunDir, **settings: Any) -> pd.DataFrame:
-    base: dict[str, Any] = {"planners": PLANNERS, "runs": RUNS_PER_FRAME, "time_limit": TIME_LIMIT,
-                            "warm_start": True, "stall": STALL}  # fmt: skip
-    return analyze_run(run, **{**base, **settings})
+def analyse(run: RunDir) -> pd.DataFrame:
+    """Every frame, both planners (each with its own stall), warm-started; the escape table."""
+    escape = pd.DataFrame()
+    for planner in PLANNERS:  # (each analysis keeps the other planner's rows)
+        escape = analyze_run(run, planners=(planner,), runs=RUNS_PER_FRAME, time_limit=TIME_LIMIT,
+                             warm_start=True, stall=STALL[planner])  # fmt: skip
+    return escape
 
 
 def per_frame(escape: pd.DataFrame) -> pd.DataFrame:
@@ -294,7 +302,8 @@ def summary(f: dict[str, Any]) -> str:
         f"{time.strftime('%Y-%m-%d')}: {platform.machine()}, {os.cpu_count()} cores, Python "
         f"{platform.python_version()}. Settings: {RUNS_PER_FRAME} runs per frame and planner, each at "
         f"most {TIME_LIMIT:g} s, warm-started from the same run's previous frame and ended once its "
-        f"bound stalled for {STALL:g} s; convergence: {CONVERGE_RUNS} fresh runs per planner of "
+        f"bound stalled for {STALL['bitstar']:g} s (BIT*) or {STALL['incremental']:g} s (baseline); "
+        f"convergence: {CONVERGE_RUNS} fresh runs per planner of "
         f"{CONVERGE_SECONDS:g} s; references: one run per planner of {REFERENCE_SECONDS:g} s.",
         "",
         "| claim of the paper | softfix measured | agrees |",

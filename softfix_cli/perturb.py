@@ -65,6 +65,25 @@ def check_levels(values: Sequence[float] | None, option: str) -> None:
             raise SoftfixError(f"{option} {v!r}: every level must be a number > 0 and <= 1e9")
 
 
+def plan_trials(
+    frames: list[int], bounds: dict[int, float], energies: Sequence[float] | None,
+    relative: Sequence[float] | None, settings: PerturbSettings, margin: float,
+) -> list[Trial]:  # fmt: skip
+    """Every trial of `frames`: `settings.trials` per energy level, each with its own seed; an
+    escape below the frame's bound minus `margin` (m g · tolerance, J) gets its trajectory
+    certified (every escape with `settings.certify` 'all')."""
+    tasks: list[Trial] = []
+    for frame in frames:
+        bound = bounds.get(frame)
+        certify_below = -math.inf if bound is None else bound - margin
+        if settings.certify == "all":
+            certify_below = math.inf
+        for level, (energy, rel) in enumerate(frame_levels(frame, bound, energies, relative)):
+            seeds = [trial_seed(settings.seed, frame, level, k) for k in range(settings.trials)]
+            tasks += [Trial(frame, level, energy, rel, k, s, certify_below) for k, s in enumerate(seeds)]
+    return tasks
+
+
 @dataclass(frozen=True)
 class PerturbResult:
     """What `perturb_run` wrote: every trial's row and the cross-check per frame (frames
@@ -133,17 +152,7 @@ def perturb_run(
     margin = weight * analysis.collision_tolerance
     inputs = frame_inputs(table, scene)
     times = dict(zip(available, table["time"].astype(float)))
-    tasks: list[Trial] = []
-    for frame in chosen:
-        bound = bounds.get(frame)
-        certify_below = -math.inf if bound is None else bound - margin
-        if settings.certify == "all":
-            certify_below = math.inf
-        for level, (energy, rel) in enumerate(frame_levels(frame, bound, energies, relative)):
-            tasks += [
-                Trial(frame, level, energy, rel, k, trial_seed(settings.seed, frame, level, k), certify_below)
-                for k in range(settings.trials)
-            ]
+    tasks = plan_trials(chosen, bounds, energies, relative, settings, margin)
     files = world.geometry_digest()
     analysis_part = {
         k: asdict(analysis)[k] for k in ("collision_tolerance", "resolution", "max_start_correction")
