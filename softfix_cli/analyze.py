@@ -23,11 +23,11 @@ import pandas as pd
 from . import __version__
 from .checks import check_fields
 from .config import AnalyzeSpec, Scene
-from .errors import RunDirError, SoftfixError
+from .errors import SoftfixError
 from .execution import TaskCall, TaskFailure, run_tasks
 from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns, select_frames
 from .planners import PLANNERS
-from .rundir import RunDir, read_frames, read_table, write_table
+from .rundir import RunDir, earlier_rows, read_frames, write_table
 from .taskstore import TaskStore, task_key
 from .world import World, process_world
 
@@ -251,26 +251,19 @@ def _merge(run: RunDir, path_attr: str, new: pd.DataFrame, done: set[tuple[int, 
     earlier table is said and left out (the stored tasks still hold its results); replacing rows
     of another time limit (`time_limit`, s) is said too, so a shorter analysis never silently
     hides a longer one's results."""
-    path = getattr(run, path_attr)
-    if not path.is_file():
+    split = earlier_rows(getattr(run, path_attr), ["frame", "planner"], set(done), "this analysis's tasks")
+    if split is None:
         return new
-    try:
-        old, _ = read_table(path, "")
-    except RunDirError as exc:
-        log.warning("%s; writing it again from this analysis's tasks", exc)
-        return new
-    if old.empty or not {"frame", "planner"} <= set(old.columns):
-        return new
-    keep = ~pd.Series([(f, p) in done for f, p in zip(old["frame"], old["planner"])], index=old.index)
-    if time_limit is not None and "time_limit" in old.columns:
-        other = old[~keep & (old["time_limit"] != time_limit)]
+    kept, replaced = split
+    if time_limit is not None and "time_limit" in replaced.columns:
+        other = replaced[replaced["time_limit"] != time_limit]
         if len(other):
             limits = ", ".join(f"{t:g} s" for t in sorted(set(other["time_limit"])))
             log.warning(
                 "replacing %d earlier results of the same frames and planners analysed with a time limit "
                 "of %s by these of %g s (their task files stay in tasks/)", len(other), limits, time_limit,
             )  # fmt: skip
-    return pd.concat([old[keep], new], ignore_index=True) if not new.empty else old[keep]
+    return pd.concat([kept, new], ignore_index=True) if not new.empty else kept
 
 
 class AnalysisInterrupted(SoftfixError):

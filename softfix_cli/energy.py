@@ -45,6 +45,11 @@ class EnergyModel:
         )
 
     @property
+    def weight(self) -> float:
+        """The object's weight M g in N."""
+        return float(self.chain.total_mass) * self.gravity
+
+    @property
     def is_rigid(self) -> bool:
         """True for one link: then E = m g z of the base, affine along every edge."""
         return self.chain.link_count == 1

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from .bullet import pb
+from .configuration import quat_to_matrix
 from .world import World
 
 
@@ -67,8 +68,6 @@ def link_velocities(world: World) -> tuple[np.ndarray, np.ndarray]:
 
 def _inertias(world: World) -> tuple[np.ndarray, np.ndarray]:
     """Masses (kg) and world-frame inertia tensors (kg·m², (links, 3, 3)) of every link now."""
-    from .configuration import quat_to_matrix
-
     client, body = world.client, world.body
     links = list(range(-1, pb.getNumJoints(body, physicsClientId=client)))
     orientations = [pb.getBasePositionAndOrientation(body, physicsClientId=client)[1]]

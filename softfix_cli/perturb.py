@@ -23,7 +23,7 @@ from .crosscheck import cross_check, frame_bounds
 from .errors import RunDirError, SoftfixError
 from .execution import TaskCall, TaskFailure, run_tasks
 from .frames import select_frames
-from .rundir import RunDir, read_frames, read_table, write_table
+from .rundir import RunDir, earlier_rows, read_frames, read_table, write_table
 from .taskstore import TaskStore, inputs_key
 from .trial import WALL_PER_SIMULATED, PerturbSettings, Trial, run_trial, trial_damage, trial_seed
 from .world import process_world
@@ -148,7 +148,7 @@ def perturb_run(
     if escape is not None and "collision_tolerance" in escape.columns and len(escape):
         analysis = analysis.with_overrides(collision_tolerance=float(escape["collision_tolerance"].iloc[0]))
     world = process_world(scene, analysis.collision_tolerance)
-    weight = world.energy.chain.total_mass * world.energy.gravity
+    weight = world.energy.weight
     margin = weight * analysis.collision_tolerance
     inputs = frame_inputs(table, scene)
     times = dict(zip(available, table["time"].astype(float)))
@@ -214,15 +214,9 @@ def _write(
 ) -> PerturbResult:
     """Write perturb.parquet: this run's trials plus earlier rows of frames not perturbed now."""
     new = pd.DataFrame([rows[t] for t in tasks if t in rows])
-    path = run.perturb
-    if path.is_file():
-        try:
-            old, _ = read_table(path, "")
-        except RunDirError:
-            old = None
-        if old is not None and len(old) and "frame" in old.columns:
-            redone = {t.frame for t in tasks}
-            new = pd.concat([old[~old["frame"].isin(redone)], new], ignore_index=True)
+    split = earlier_rows(run.perturb, ["frame"], {(t.frame,) for t in tasks}, "this run's trials")
+    if split is not None:
+        new = pd.concat([split[0], new], ignore_index=True)
     if not new.empty:
         new = new.sort_values(["frame", "level", "trial"], ignore_index=True)
         new["certified"] = new["certified"].astype("boolean")
@@ -238,7 +232,7 @@ def _write(
         "cross_check": check.to_dict("records"),
         "softfix_version": __version__,
     }
-    write_table(new, path, meta)
+    write_table(new, run.perturb, meta)
     return PerturbResult(new, check, tuple(sorted({t.frame for t in tasks})))
 
 

@@ -124,6 +124,26 @@ def read_table(path: Path, what: str) -> tuple[pd.DataFrame, dict[str, Any]]:
     return table.to_pandas(), meta
 
 
+def earlier_rows(
+    path: Path, columns: list[str], redone: set[tuple[Any, ...]], source: str
+) -> tuple[pd.DataFrame, pd.DataFrame] | None:
+    """The rows of the table at `path` that a stage rewriting the keys `redone` (values of
+    `columns`) keeps, and those it replaces; None when there is no such table (an unreadable one
+    is said: it is written again from `source`)."""
+    if not path.is_file():
+        return None
+    try:
+        old, _ = read_table(path, "")
+    except RunDirError as exc:
+        log.warning("%s; writing it again from %s", exc, source)
+        return None
+    if old.empty or not set(columns) <= set(old.columns):
+        return None
+    keys = zip(*(old[c] for c in columns))
+    replaced = pd.Series([key in redone for key in keys], index=old.index, dtype=bool)
+    return old[~replaced], old[replaced]
+
+
 def write_frames(run: RunDir, frames: pd.DataFrame, scene: Scene, extra: dict[str, Any]) -> None:
     """Store the frames table with the scene inside it, plus a readable scene.yaml.
 

@@ -133,13 +133,6 @@ def _scripts(world: World, frame: FrameInput, mode: str) -> list[ObstacleScript]
     return moving + [s for s in held if s.body not in bodies]
 
 
-def _com_heights(world: World, configs: np.ndarray) -> np.ndarray:
-    """The object's centre-of-mass height (m) in each configuration: Σ mᵢ g zᵢ / (M g)."""
-    chain = world.energy.chain
-    heights: np.ndarray = world.energy.gravitational(configs) / (chain.total_mass * world.energy.gravity)
-    return heights
-
-
 def simulate_trial(
     problem: EscapeProblem,
     frame: FrameInput,
@@ -147,10 +140,11 @@ def simulate_trial(
     trial: Trial,
     settings: PerturbSettings,
     damping: float,
-) -> dict[str, Any]:
-    """Kick the object out of `problem`'s start and simulate; returns the trial's outcome and its
-    recorded trajectory (`path`: configurations every `RECORD_EVERY` steps, the last one where
-    it escaped or stopped)."""
+) -> tuple[dict[str, Any], np.ndarray]:
+    """Kick the object out of `problem`'s start and simulate; returns the trial's outcome
+    (`escaped`, `settled`, `time_to_escape` and `time_simulated` in s, `energy_gain`, `peak_rise`
+    in J, `peak_height` of the centre of mass in m) and its recorded trajectory (configurations
+    every `RECORD_EVERY` steps, the last one where it escaped or stopped)."""
     world = problem.world
     world.set_configuration(problem.start)
     velocity = random_velocity(
@@ -158,10 +152,9 @@ def simulate_trial(
     )
     set_velocity(world, velocity)
     t0 = frame_time if settings.obstacles == "script" else 0.0
-    dt = trial_time_step(settings, problem.world.scene)
+    dt = trial_time_step(settings, world.scene)
     stepper = Stepper(world, _scripts(world, frame, settings.obstacles), dt, damping, t0)
-    weight = world.energy.chain.total_mass * world.energy.gravity
-    settle = SETTLE_SHARE * weight * world.object_radius()
+    settle = SETTLE_SHARE * world.energy.weight * world.object_radius()
     lo, hi = problem.reach_lower, problem.reach_upper
     path = [problem.start]
     escaped = settled = goal_distance(lo, hi, problem.start) == 0.0
@@ -184,18 +177,17 @@ def simulate_trial(
     if not recorded:
         path.append(config)
     states = np.asarray(path)
-    energies = world.energy.total(states)
-    return {
+    outcome = {
         "escaped": bool(escaped),
         "settled": bool(settled and not escaped),
         "time_to_escape": stepper.steps * dt if escaped else math.nan,
         "time_simulated": stepper.steps * dt,
         "energy_gain": gain if math.isfinite(gain) else 0.0,
-        "peak_height": float(np.max(_com_heights(world, states))),
-        "peak_rise": float(np.max(energies) - problem.start_energy),
-        "final": states[-1],
-        "path": states,
+        # Σ mᵢ g zᵢ / (M g): the centre of mass's height
+        "peak_height": float(np.max(world.energy.gravitational(states)) / world.energy.weight),
+        "peak_rise": float(np.max(world.energy.total(states)) - problem.start_energy),
     }
+    return outcome, states
 
 
 def run_trial(
@@ -213,35 +205,28 @@ def run_trial(
     problem = build_problem(
         world, frame.start, analysis.resolution, analysis.max_start_correction, frame.obstacles
     )
-    outcome = simulate_trial(problem, frame, frame_time, trial, settings, scene.simulate.joint_damping)
+    outcome, path = simulate_trial(problem, frame, frame_time, trial, settings, scene.simulate.joint_damping)
     certified: bool | None = None
     reason, rise = "", math.nan
     if outcome["escaped"] and trial.energy < trial.certify_below and settings.obstacles == "hold":
-        reason, _, rise = path_certificate(problem, outcome["path"])
+        reason, _, rise = path_certificate(problem, path)
         certified = not reason
-    final = outcome["final"]
-    names = BASE_COLUMNS + joint_columns(len(final) - len(BASE_COLUMNS))
+    names = BASE_COLUMNS + joint_columns(path.shape[1] - len(BASE_COLUMNS))
     return {
         **{k: v for k, v in asdict(trial).items() if k != "certify_below"},
         "obstacles": settings.obstacles,
-        "escaped": outcome["escaped"],
-        "settled": outcome["settled"],
-        "time_to_escape": outcome["time_to_escape"],
-        "time_simulated": outcome["time_simulated"],
+        **outcome,
         "start_energy": problem.start_energy,
-        "peak_height": outcome["peak_height"],
-        "peak_rise": outcome["peak_rise"],
-        "energy_gain": outcome["energy_gain"],
         "certified": certified,
         "certified_rise": rise,
         "certificate": reason,
-        **{f"final_{n}": float(v) for n, v in zip(names, final)},
+        **{f"final_{n}": float(v) for n, v in zip(names, path[-1])},
     }
 
 
 def trial_damage(trial: Trial, output: Any) -> str | None:
     """What is wrong with a stored trial row (None: nothing)."""
-    if not isinstance(output, dict) or not {"frame", "level", "trial", "escaped"} <= set(output):
+    if not isinstance(output, dict) or not {"frame", "level", "trial", "seed", "escaped"} <= set(output):
         return "not a trial result"
     if (output["frame"], output["level"], output["trial"], output["seed"]) != (
         trial.frame,

@@ -148,7 +148,7 @@ def build_problem(
         reach_upper=reach_upper,
         goal_position=goal,
         resolution=resolution,
-        energy_epsilon=ZERO_LIFT * energy.chain.total_mass * energy.gravity,
+        energy_epsilon=ZERO_LIFT * energy.weight,
     )
 
 
