@@ -65,7 +65,10 @@ TIME_LIMIT = 4.0  # s per run: the most a run may take
 STALL = {"bitstar": 0.4, "incremental": 1.0}
 CONVERGE_RUNS = max(3, round(10 * SCALE))
 CONVERGE_SECONDS = 10.0 * max(SCALE, 0.3)
-REFERENCE_SECONDS = 60.0 * max(SCALE, 0.25)
+# s per reference run: 30 s at the checked frames (7.5 times a task's limit; each reference is
+# also the lowest of every run at its frame), 60 s for the convergence figure's terminal value.
+REFERENCE_SECONDS = 30.0 * max(SCALE, 0.5)
+CONVERGE_REFERENCE_SECONDS = 60.0 * max(SCALE, 0.25)
 CHECKED_FRAMES = 3  # hanging frames of each ring-hook checked against a long reference
 
 SCENES = {
@@ -88,12 +91,11 @@ def simulate(name: str) -> RunDir:
 
 
 def analyse(run: RunDir) -> pd.DataFrame:
-    """Every frame, both planners (each with its own stall), warm-started; the escape table."""
-    escape = pd.DataFrame()
-    for planner in PLANNERS:  # (each analysis keeps the other planner's rows)
-        escape = analyze_run(run, planners=(planner,), runs=RUNS_PER_FRAME, time_limit=TIME_LIMIT,
-                             warm_start=True, stall=STALL[planner])  # fmt: skip
-    return escape
+    """Every frame, both planners (each with its own stall), warm-started; the escape table.
+    One analysis for both, so that each frame's wave holds all 2 × runs tasks and no worker
+    idles at the end of a wave (as it did with one analysis per planner: 5 tasks on 2 workers)."""
+    return analyze_run(run, planners=PLANNERS, runs=RUNS_PER_FRAME, time_limit=TIME_LIMIT, warm_start=True,
+                       stall=0.0, planner_stall=STALL)  # fmt: skip
 
 
 def per_frame(escape: pd.DataFrame) -> pd.DataFrame:
@@ -133,15 +135,19 @@ def convergence_runs(source: RunDir, frame: int, name: str) -> tuple[pd.DataFram
     return conv, escape
 
 
-def reference_bound(source: RunDir, frames: list[int], name: str) -> pd.DataFrame:
-    """The best of one long run per planner (descent on) at each of `frames`."""
+def reference_bound(source: RunDir, frames: list[int], name: str, seconds: float,
+                    also: pd.DataFrame | None = None) -> pd.Series:  # fmt: skip
+    """The best bound known at each of `frames` (J): one run of `seconds` s per planner (descent
+    on), and every run of the escape table `also` at that frame — so no run is below its reference."""
     run = RunDir(RUNS / f"{name}_reference")
     if run.path.exists():
         shutil.rmtree(run.path)
     run.path.mkdir(parents=True)
     shutil.copy2(source.frames, run.frames)
     spec = ",".join(str(f) for f in frames)
-    escape = analyze_run(run, frames=spec, planners=PLANNERS, runs=1, time_limit=REFERENCE_SECONDS, seed=7)
+    escape = analyze_run(run, frames=spec, planners=PLANNERS, runs=1, time_limit=seconds, seed=7)
+    if also is not None:
+        escape = pd.concat([escape, also[also["frame"].isin(frames)]], ignore_index=True)
     return escape.groupby("frame")["escape_energy"].min()
 
 
@@ -229,7 +235,7 @@ def main() -> None:
             t0 = time.perf_counter()
             checked = hanging_frames(stats, CHECKED_FRAMES)
             log(f"{name}: reference runs of {REFERENCE_SECONDS:g} s at frames {checked}")
-            ref = reference_bound(run, checked, name)
+            ref = reference_bound(run, checked, name, REFERENCE_SECONDS, also=escape)
             facts[name]["accuracy"] = accuracy(stats, ref)
             wall[f"{name} references"] = time.perf_counter() - t0
         if name == "ring_hook":
@@ -237,8 +243,8 @@ def main() -> None:
             frame = caught_frame(stats, frames)
             log(f"{name}: convergence at frame {frame}, {CONVERGE_RUNS} runs of {CONVERGE_SECONDS:g} s")
             conv, conv_escape = convergence_runs(run, frame, name)
-            reference = float(min(reference_bound(run, [frame], f"{name}_convergence").min(),
-                                  conv_escape["escape_energy"].min()))  # fmt: skip
+            reference = float(reference_bound(run, [frame], f"{name}_convergence", CONVERGE_REFERENCE_SECONDS,
+                                              also=pd.concat([escape, conv_escape])).min())  # fmt: skip
             title = f"ring_hook frame {frame}: {CONVERGE_RUNS} runs per planner"
             figure = OUT / "ring_hook_convergence.png"
             times = plot_convergence_band(conv, conv_escape, reference, figure, title)
@@ -304,7 +310,9 @@ def summary(f: dict[str, Any]) -> str:
         f"most {TIME_LIMIT:g} s, warm-started from the same run's previous frame and ended once its "
         f"bound stalled for {STALL['bitstar']:g} s (BIT*) or {STALL['incremental']:g} s (baseline); "
         f"convergence: {CONVERGE_RUNS} fresh runs per planner of "
-        f"{CONVERGE_SECONDS:g} s; references: one run per planner of {REFERENCE_SECONDS:g} s.",
+        f"{CONVERGE_SECONDS:g} s; reference at a frame: the lowest bound known there — one run per "
+        f"planner of {REFERENCE_SECONDS:g} s ({CONVERGE_REFERENCE_SECONDS:g} s for the convergence "
+        "figure) and every other run at that frame (so no error is below 0).",
         "",
         "| claim of the paper | softfix measured | agrees |",
         "|---|---|:---:|",

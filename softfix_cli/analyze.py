@@ -22,7 +22,7 @@ import pandas as pd
 
 from . import __version__
 from .checks import check_fields
-from .config import AnalyzeSpec, Scene
+from .config import AnalyzeSpec, Scene, planner_seconds
 from .errors import SoftfixError
 from .execution import TaskCall, TaskFailure, run_tasks
 from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns, select_frames
@@ -59,7 +59,10 @@ class AnalyzeSettings(AnalyzeSpec):
         if unknown:
             raise SoftfixError(f"unknown analysis setting(s) {', '.join(unknown)}")
         given = {k: v for k, v in overrides.items() if v is not None}
-        checked = check_fields(AnalyzeSpec, given, name_of or (lambda key: key))
+        name = name_of or (lambda key: key)
+        if "planner_stall" in given:
+            given["planner_stall"] = planner_seconds(given["planner_stall"], name("planner_stall"))
+        checked = check_fields(AnalyzeSpec, given, name)
         settings = replace(self, **checked)
         for p in settings.planners:
             if p not in PLANNERS:
@@ -138,7 +141,7 @@ def run_task(
     world, problem = frame_problem(scene, frame, settings)
     result = run_planner(
         problem, task.planner, task.seed, settings.time_limit, probe=settings.probe, descent=settings.descent,
-        stall=settings.stall, hints=() if hint is None else (hint,),
+        stall=settings.stall_of(task.planner), hints=() if hint is None else (hint,),
     )  # fmt: skip
     key = {"frame": task.frame, "planner": task.planner, "run": task.run}
     escape = {

@@ -67,7 +67,7 @@ RUN_HELP = "Run directory [default: the most recently simulated under runs/]."
 ANALYZE_OPTIONS = {
     "planners": "--planner", "runs": "--runs", "time_limit": "--time-limit", "seed": "--seed",
     "probe": "--probe", "descent": "--descent", "collision_tolerance": "--tolerance",
-    "warm_start": "--warm-start", "stall": "--stall",
+    "warm_start": "--warm-start", "stall": "--stall", "planner_stall": "--planner-stall",
 }  # fmt: skip
 
 
@@ -304,6 +304,10 @@ def analyze(
         None, "--stall", help="End a run once its bound has not improved for this many s; 0: use the whole "
         "time limit [default: analyze.stall].",
     ),
+    planner_stall: str = typer.Option(
+        None, "--planner-stall", help="The stall of some planners, in s, e.g. bitstar=0.4,incremental=1 "
+        "(the others take --stall) [default: analyze.planner_stall].",
+    ),
     verify: bool = typer.Option(
         False, "--verify", help="Verify every escape path found afterwards (see `softfix verify`)."
     ),
@@ -337,8 +341,8 @@ def analyze(
         escape = analyze_run(
             rundir, frames=frames, jobs=jobs, progress=progress, planners=planners, runs=runs,
             time_limit=time_limit, seed=seed, probe=probe, descent=descent,
-            collision_tolerance=tolerance, warm_start=warm_start, stall=stall, force=force, backend=backend,
-            scheduler=scheduler,
+            collision_tolerance=tolerance, warm_start=warm_start, stall=stall, planner_stall=planner_stall,
+            force=force, backend=backend, scheduler=scheduler,
             name_of=lambda key: ANALYZE_OPTIONS.get(key, key),
         )  # fmt: skip
     finally:

@@ -141,7 +141,8 @@ class AnalyzeSpec:
     trivial escapes first and `descent` polishes every new best path by peak descent.
     `warm_start` offers each run the escape path the same run found for the previous frame
     (frames are then analysed in order, a wave of tasks per frame); `stall` ends a run once its
-    bound has not improved for that many s (0: every run uses its whole time limit).
+    bound has not improved for that many s (0: every run uses its whole time limit), and
+    `planner_stall` sets it per planner ((name, s) pairs; the others take `stall`).
     """
 
     # The planner that converged faster in `make bench` (benchmarks/RESULTS.md) when a scene
@@ -157,6 +158,41 @@ class AnalyzeSpec:
     descent: bool = setting(True, "flag")
     warm_start: bool = setting(False, "flag")
     stall: float = setting(0.0, low=0.0, high=MAX_SECONDS, unit="s")
+    planner_stall: tuple[tuple[str, float], ...] = ()
+
+    def stall_of(self, planner: str) -> float:
+        """The stall (s) of `planner`'s runs."""
+        return dict(self.planner_stall).get(planner, self.stall)
+
+
+def planner_seconds(value: Any, name: str) -> tuple[tuple[str, float], ...]:
+    """Per-planner seconds from a mapping {planner: s}, a string 'bitstar=0.4,incremental=1' or
+    (planner, s) pairs, checked like `stall` and sorted by planner; SettingError naming `name`."""
+    if isinstance(value, str):
+        pairs: list[Any] = []
+        for item in filter(None, (part.strip() for part in value.split(","))):
+            planner, sep, seconds = item.partition("=")
+            if not sep:
+                raise SettingError(f"{name} = {value!r}: expected planner=seconds, e.g. incremental=1.0")
+            try:
+                pairs.append((planner.strip(), float(seconds)))
+            except ValueError:
+                why = f"{seconds.strip()!r} is not a number of seconds"
+                raise SettingError(f"{name} = {value!r}: {why}") from None
+    elif isinstance(value, dict):
+        pairs = list(value.items())
+    elif isinstance(value, (list, tuple)) and all(isinstance(p, (list, tuple)) and len(p) == 2
+                                                  for p in value):  # fmt: skip
+        pairs = [tuple(p) for p in value]
+    else:
+        raise SettingError(f"{name} = {value!r}: expected a mapping of planner names to seconds")
+    seconds_range = ranges(AnalyzeSpec)["stall"]
+    out: dict[str, float] = {}
+    for planner, seconds in pairs:
+        if planner not in PLANNERS:
+            raise SettingError(f"{name}: unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
+        out[planner] = check(seconds, seconds_range, f"{name}.{planner}")
+    return tuple(sorted(out.items()))
 
 
 @dataclass(frozen=True)
@@ -506,7 +542,7 @@ class _Reader:
         data = self.mapping(value, "analyze")
         fields = {
             "planners", "runs", "time_limit", "seed", "collision_tolerance",
-            "max_start_correction", "resolution", "probe", "descent", "warm_start", "stall",
+            "max_start_correction", "resolution", "probe", "descent", "warm_start", "stall", "planner_stall",
         }  # fmt: skip
         self.known(data, "analyze.", fields)
         planners = data.get("planners", list(AnalyzeSpec().planners))
@@ -518,4 +554,9 @@ class _Reader:
             if p not in PLANNERS:
                 self.fail("analyze.planners", p, f"unknown planner (choose from {', '.join(PLANNERS)})")
         values = self.settings(AnalyzeSpec, {k: v for k, v in data.items() if k != "planners"}, "analyze.")
+        if "planner_stall" in values:
+            try:
+                values["planner_stall"] = planner_seconds(values["planner_stall"], "analyze.planner_stall")
+            except SettingError as exc:
+                raise ConfigError(f"{self.source}: {exc}") from None
         return AnalyzeSpec(planners=tuple(planners), **values)

@@ -64,6 +64,9 @@ def task_key(task: Task, settings: AnalyzeSettings, frame: FrameInput, scene: Sc
     """A hex digest identifying `task` run with `settings` on `frame`'s inputs in `scene` (see
     `inputs_key`), and with `hint`, the warm-start path it was offered."""
     relevant = {k: v for k, v in asdict(settings).items() if k not in NOT_IN_KEY}
+    # Only this task's planner's stall changes its result.
+    relevant["stall"] = settings.stall_of(task.planner)
+    del relevant["planner_stall"]
     parts: list[Any] = [asdict(task), relevant]
     if hint is not None:
         parts.append(hashlib.sha256(np.ascontiguousarray(hint, dtype=float).tobytes()).hexdigest())

@@ -157,3 +157,22 @@ def test_check_order_visits_every_interior_state_once(n) -> None:
     assert sorted(np.round(fractions * n).astype(int).tolist()) == list(range(1, n))
     if n > 2:
         assert round(fractions[0] * n) == n // 2  # the middle first
+
+
+def test_the_lifted_probe_skips_lifts_no_better_than_a_known_bound() -> None:
+    """Sphere (0.2 kg) in the cup: the lowest lifted probe clears the 0.15 m wall, so its bound is
+    m g h for the first listed lift h above 0.15 m (+ tolerance); told of a bound at or below that,
+    the probe tries no lift that high and finds nothing."""
+    from softfix_cli.planning.probe import lift_heights
+
+    case = next(c for c in CASES if c.name == "sphere_cup")
+    scene = load_scene(case.config)
+    world = World(scene, tolerance=scene.analyze.collision_tolerance)
+    ctx = PlanningContext.build(build_problem(world, world.start_configuration()))
+    heights = lift_heights(ctx)
+    bound, path = trivial_escape(ctx)
+    assert path is not None
+    lift = heights[np.searchsorted(heights, 0.15 - 0.001)]  # the first lift that clears the wall
+    assert math.isclose(bound, 0.2 * G * lift, rel_tol=1e-6)
+    assert trivial_escape(ctx, below=0.2 * G * lift) == (math.inf, None)
+    assert trivial_escape(ctx, below=0.2 * G * lift * 1.001)[0] == bound

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -27,6 +28,10 @@ def test_round_trip_through_dict() -> None:
     scene = load_scene(ROOT / "configs" / "ring_hook.yaml")
     again = scene_from_dict(scene.to_dict())
     assert again == scene
+    staller = replace(scene, analyze=replace(scene.analyze, planner_stall=(("incremental", 1.0),)))
+    again = scene_from_dict(staller.to_dict())
+    assert again == staller and again.analyze.stall_of("incremental") == 1.0
+    assert again.analyze.stall_of("bitstar") == scene.analyze.stall
 
 
 def test_relative_urdf_resolves_against_the_config_folder() -> None:

@@ -82,6 +82,8 @@ ANALYZE_OPTIONS = [
     (["--backend", "mpi"], "--backend mpi: choose from loky, dask"),
     (["--bogus"], "No such option: --bogus"),
     (["--runs", "abc"], "Invalid value for '--runs'"),
+    (["--planner-stall", "rrt=1"], "--planner-stall: unknown planner 'rrt'"),
+    (["--planner-stall", "incremental=inf"], "--planner-stall.incremental = inf: expected a finite number"),
 ]
 
 
@@ -147,6 +149,8 @@ CONFIGS = [
     (SPHERE, "analyze: {time_limit: .inf}\n", "analyze.time_limit = inf: expected a finite number"),
     (SPHERE, "analyze: {runs: 2.5}\n", "analyze.runs = 2.5: expected an integer"),
     (SPHERE, "analyze: {probe: 1}\n", "analyze.probe = 1: expected true or false"),
+    (SPHERE, "analyze: {planner_stall: {rrt: 1}}\n", "analyze.planner_stall: unknown planner 'rrt'"),
+    (SPHERE, "analyze: {planner_stall: 2}\n", "analyze.planner_stall = 2: expected a mapping"),
     (SPHERE, "simulate: {frames: 1e9}\n", "simulate.frames = 1e+09: must be >= 1 and <= 1000000"),
     (SPHERE, "simulate: {frames: 1000000000}\n", "simulate.frames = 1000000000: must be >= 1 and <= 1000000"),
     (SPHERE, "simulate: {duration: 0.001, time_step: 0.01}\n", "simulate.time_step = 0.01: longer than"),

@@ -44,6 +44,24 @@ def test_descent_lowers_the_lifted_probe_path_to_the_rim(sphere_in_cup) -> None:
     world.close()
 
 
+def test_a_descent_with_a_stall_stops_when_its_peak_stops_dropping(sphere_in_cup) -> None:
+    world = World(sphere_in_cup, tolerance=0.001)
+    ctx = PlanningContext.build(build_problem(world, world.start_configuration()))
+    path = next(p for p in probe_paths(ctx, lift=0.16) if all(
+        ctx.space.si.checkMotion(ctx.space.state(a), ctx.space.state(b)) for a, b in zip(p, p[1:])))
+    bound, _ = ctx.evaluate(path)
+    # Asked to drop the peak by 100 % (impossible) within a stall of 0 s (already over at the
+    # first check): it stops before trying anything and returns the path as it was.
+    idle = PeakDescent(ctx, seed=3)
+    same = idle.descend(path, time.perf_counter() + 5.0, stall=1e-12, gain=1.0)
+    assert idle.checks == 0 and ctx.evaluate(same)[0] == pytest.approx(bound)
+    # A stall it can meet: the same descent as without one, down to the rim.
+    busy = PeakDescent(ctx, seed=3)
+    lowered, _ = ctx.evaluate(busy.descend(path, time.perf_counter() + 5.0, stall=1.0, gain=1e-3))
+    assert busy.checks > 0 and FLOOR <= lowered <= 1.01 * TRUTH
+    world.close()
+
+
 def test_certification_pushes_sunken_states_out(sphere_in_cup) -> None:
     world = World(sphere_in_cup, tolerance=0.001)
     ctx = PlanningContext.build(build_problem(world, world.start_configuration()))

@@ -116,3 +116,49 @@ def test_an_analysis_with_warm_starts_offers_each_run_its_previous_frame(tmp_pat
     assert offered == {0: False, 1: True, 2: True, 3: True}
     # Resting frames: m g H up to the tolerance and descent (the carried path is certified).
     assert np.all(resting["escape_energy"] < MASS * G * WALL * 1.05)
+
+
+def test_a_stall_per_planner_reaches_each_planners_runs_and_only_their_task_keys(tmp_path) -> None:
+    import pytest
+
+    from softfix_cli.analyze import AnalyzeSettings, Task
+    from softfix_cli.checks import SettingError
+    from softfix_cli.config import planner_seconds
+    from softfix_cli.frames import frame_configurations
+    from softfix_cli.taskstore import task_key
+
+    scene = make_scene(
+        {"asset": "sphere", "params": {"radius": RADIUS, "mass": MASS}, "position": [0.0, 0.0, RADIUS]},
+        [{"asset": "cup", "params": {"inner_width": 0.3, "wall_height": WALL}}],
+        simulate={"duration": 0.0, "frames": 1},
+    )  # fmt: skip
+    run = simulate_scene(scene, tmp_path / "run")
+    seen: dict[str, float] = {}
+
+    def recording(scene, frame, task, settings, hint=None):
+        seen[task.planner] = settings.stall_of(task.planner)
+        return run_task(scene, frame, task, settings, hint)
+
+    analyze_run(run, jobs=1, planners=("bitstar", "incremental"), runs=1, time_limit=0.3, stall=0.25,
+                planner_stall="incremental=0.5", task_runner=recording)  # fmt: skip
+    assert seen == {"bitstar": 0.25, "incremental": 0.5}
+
+    base = AnalyzeSettings(planners=("bitstar", "incremental"), stall=0.25)
+    other = base.with_overrides(planner_stall={"incremental": 2.0})
+    from softfix_cli.analyze import frame_inputs
+    from softfix_cli.rundir import read_frames
+
+    table, scene_read, _ = read_frames(run)
+    frame = frame_inputs(table, scene_read)[0]
+    assert len(frame_configurations(table)) == 1
+    for planner, changed in (("bitstar", False), ("incremental", True)):
+        task = Task(0, planner, 0, 1)
+        keys = task_key(task, base, frame, scene_read), task_key(task, other, frame, scene_read)
+        assert (keys[0] != keys[1]) is changed
+
+    assert planner_seconds("incremental=1, bitstar=0.4", "s") == (("bitstar", 0.4), ("incremental", 1.0))
+    for bad, said in (("incremental", "planner=seconds"), ("rrt=1", "unknown planner 'rrt'"),
+                      ("incremental=-1", "s.incremental = -1"), ("incremental=x", "'x' is not a number"),
+                      (3, "expected a mapping")):  # fmt: skip
+        with pytest.raises(SettingError, match=said):
+            planner_seconds(bad, "s")

@@ -63,11 +63,18 @@ def lift_heights(ctx: PlanningContext) -> np.ndarray:
     return np.concatenate([[0.0], room * (np.arange(1, LIFT_LEVELS + 1) / LIFT_LEVELS) ** 2])
 
 
-def trivial_escape(ctx: PlanningContext) -> tuple[float, np.ndarray | None]:
+def trivial_escape(
+    ctx: PlanningContext, heights: np.ndarray | None = None, below: float = math.inf
+) -> tuple[float, np.ndarray | None]:
     """The lowest escape bound (J) among collision-free trivial paths at the lowest lift that has
-    one, with its waypoints; (+inf, None) when every one collides."""
+    one, with its waypoints; (+inf, None) when every one collides. `heights`: the lifts to try (m,
+    ascending; default `lift_heights`); lifts whose rise M g h is `below` (J) or more — no better
+    than a bound already known — are not tried."""
     si = ctx.space.si
-    for lift in lift_heights(ctx):
+    weight = ctx.problem.world.energy.weight
+    for lift in lift_heights(ctx) if heights is None else heights:
+        if weight * lift >= below:
+            break
         best: tuple[float, np.ndarray | None] = (math.inf, None)
         for waypoints in probe_paths(ctx, lift):
             states = [ctx.space.state(w) for w in waypoints]

@@ -111,14 +111,24 @@ class PeakDescent:
                     return None
         return energies
 
-    def descend(self, waypoints: np.ndarray, deadline: float) -> np.ndarray:
+    def descend(self, waypoints: np.ndarray, deadline: float, stall: float = 0.0,
+                gain: float = 0.0) -> np.ndarray:  # fmt: skip
         """A path (array of states) from `waypoints` whose peak energy is no higher, improved
-        until `deadline` (a `time.perf_counter()` value) or convergence."""
+        until `deadline` (a `time.perf_counter()` value) or convergence — or, with `stall` > 0,
+        once its peak rise has not dropped by the fraction `gain` for `stall` s."""
         states = self.densify(np.asarray(waypoints, dtype=float))
         energies = self.ctx.problem.world.energy.total(states)
         step, failures = self.max_step, 0
         rng = self.rng
+        e_start = self.ctx.problem.start_energy
+        last_rise, last_gain = float(np.max(energies)) - e_start, time.perf_counter()
         while failures < STALL and time.perf_counter() < deadline:
+            if stall > 0:
+                rise = float(np.max(energies)) - e_start
+                if rise < last_rise * (1.0 - gain):
+                    last_rise, last_gain = rise, time.perf_counter()
+                elif time.perf_counter() - last_gain > stall:
+                    break
             c = int(np.argmax(energies))
             if c == 0 or c == len(states) - 1:
                 break  # the peak is an endpoint: nothing left to lower

@@ -17,7 +17,7 @@ from ..planners import REGISTRY, make_planner
 from .clock import Budget
 from .context import PlanningContext
 from .planner import Incumbent
-from .probe import trivial_escape
+from .probe import lift_heights, trivial_escape
 from .problem import EscapeProblem, in_goal
 from .refine import PeakDescent, certify
 from .result import RunResult
@@ -33,6 +33,10 @@ DESCENT_SHARE = 0.1
 DESCENT_FLOOR = 0.05
 #: An improvement of the bound smaller than this fraction does not restart the stall clock.
 STALL_GAIN = 0.001
+#: In a run with a stall stop, one peak descent also ends once the peak has not dropped by
+#: `STALL_GAIN` for this share of the stall (a warm-started path polished on the previous frame
+#: rarely gains much, and the polish was up to 40 % of such a run).
+DESCENT_STALL_SHARE = 0.25
 
 
 class PathFound:
@@ -73,7 +77,8 @@ class PathFound:
             return
         started = time.perf_counter()
         if self.result.escape_energy > self.ctx.problem.energy_epsilon and deadline > started:
-            self._keep(descent.descend(path, deadline))
+            stall = DESCENT_STALL_SHARE * self.budget.stall
+            self._keep(descent.descend(path, deadline, stall, STALL_GAIN))
         self.descent_time += time.perf_counter() - started
 
     def incumbent(self) -> Incumbent:
@@ -108,7 +113,8 @@ def run_planner(
 
     OMPL's generator is reseeded with `seed` (≥ 1) first, so a run is reproducible when it is
     stopped by the same number of iterations. With `probe`, the trivial escapes are tried first
-    and their bound starts the trace; a bound of ≈ 0 is exact and ends the run there. With
+    (the lifted ones after the warm starts, and only lifts that could beat the bound so far) and
+    their bound starts the trace; a bound of ≈ 0 is exact and ends the run there. With
     `descent`, paths are polished by peak descent (seeded with `seed` too): every new best one as
     it is found (each for at most `DESCENT_SHARE` of the budget, and in all no longer than the
     planner has searched so far, `DESCENT_FLOOR` of the budget at least), or — for planners that
@@ -116,8 +122,9 @@ def run_planner(
     `DESCENT_SHARE`.
 
     `hints` are escape paths of neighbouring frames: each that is an escape path here too
-    (`warm_start.carried_path`) is proposed after the probe's. With `stall` > 0 (s) the search
-    ends once the bound has not improved by `STALL_GAIN` for that long.
+    (`warm_start.carried_path`) is proposed after the unlifted probe's. With `stall` > 0 (s) the
+    search ends once the bound has not improved by `STALL_GAIN` for that long, and each peak
+    descent once its peak has not for `DESCENT_STALL_SHARE` of that.
     """
     search, each = make_planner(planner), REGISTRY[planner].descend_each
     budget = Budget(time_limit, stall)
@@ -128,9 +135,9 @@ def run_planner(
     result = RunResult(planner=planner, seed=seed, start_energy=problem.start_energy)
     descender = PeakDescent(ctx, seed) if descent else None
     found = PathFound(ctx, result, budget, descender if each else None)
-    if probe:
-        bound, path = trivial_escape(ctx)
-        result.probe_energy = bound
+    heights = lift_heights(ctx)
+    if probe:  # the unlifted trivial escapes first: free objects end here at 0 J
+        result.probe_energy, path = trivial_escape(ctx, heights[:1])
         if path is not None:
             found(path, from_planner=False)
     for hint in hints:
@@ -138,6 +145,11 @@ def run_planner(
         if carried is not None:
             result.warm_start_energy = min(result.warm_start_energy, ctx.evaluate(carried)[0])
             found(carried, from_planner=False)
+    if probe and result.escape_energy > problem.energy_epsilon:  # lifts below the bound so far
+        bound, path = trivial_escape(ctx, heights[1:], below=result.escape_energy)
+        result.probe_energy = min(result.probe_energy, bound)
+        if path is not None:
+            found(path, from_planner=False)
     final = not each and descender is not None
     if final:  # the last share of the budget polishes the best path, if there is one by then
         budget.reserve(DESCENT_SHARE * budget.seconds, when=lambda: result.path is not None)
