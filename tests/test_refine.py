@@ -18,12 +18,18 @@ TRUTH = 0.2 * 9.81 * 0.15  # m g H
 FLOOR = TRUTH - 0.2 * 9.81 * 0.001  # the sphere may sink 1 mm (the tolerance) into the rim
 
 
-def test_descent_lowers_the_lifted_probe_path_to_the_rim(sphere_in_cup) -> None:
-    world = World(sphere_in_cup, tolerance=0.001)
+def lifted_escape(scene, lift: float) -> tuple[World, PlanningContext, np.ndarray]:
+    """The sphere's world, planning context and a free trivial escape lifted by `lift` m."""
+    world = World(scene, tolerance=0.001)
     ctx = PlanningContext.build(build_problem(world, world.start_configuration()))
-    # A trivial escape lifted 0.16 m (the centre passes 1 cm above the wall): m g · 0.16 m.
-    path = next(p for p in probe_paths(ctx, lift=0.16) if all(
+    path = next(p for p in probe_paths(ctx, lift=lift) if all(
         ctx.space.si.checkMotion(ctx.space.state(a), ctx.space.state(b)) for a, b in zip(p, p[1:])))
+    return world, ctx, path
+
+
+def test_descent_lowers_the_lifted_probe_path_to_the_rim(sphere_in_cup) -> None:
+    # A trivial escape lifted 0.16 m (the centre passes 1 cm above the wall): m g · 0.16 m.
+    world, ctx, path = lifted_escape(sphere_in_cup, 0.16)
     bound, _ = ctx.evaluate(path)
     assert bound == pytest.approx(0.2 * 9.81 * 0.16) and bound > 1.05 * TRUTH
     descended = PeakDescent(ctx, seed=3).descend(path, time.perf_counter() + 5.0)
@@ -45,10 +51,7 @@ def test_descent_lowers_the_lifted_probe_path_to_the_rim(sphere_in_cup) -> None:
 
 
 def test_a_descent_with_a_stall_stops_when_its_peak_stops_dropping(sphere_in_cup) -> None:
-    world = World(sphere_in_cup, tolerance=0.001)
-    ctx = PlanningContext.build(build_problem(world, world.start_configuration()))
-    path = next(p for p in probe_paths(ctx, lift=0.16) if all(
-        ctx.space.si.checkMotion(ctx.space.state(a), ctx.space.state(b)) for a, b in zip(p, p[1:])))
+    world, ctx, path = lifted_escape(sphere_in_cup, 0.16)
     bound, _ = ctx.evaluate(path)
     # Asked to drop the peak by 100 % (impossible) within a stall of 0 s (already over at the
     # first check): it stops before trying anything and returns the path as it was.

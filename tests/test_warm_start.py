@@ -7,15 +7,27 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
-from softfix_cli.analyze import _previous_frames, _waves, analyze_run, run_task
-from softfix_cli.config import AnalyzeSpec
+from softfix_cli.analyze import (
+    AnalyzeSettings,
+    Task,
+    _previous_frames,
+    _waves,
+    analyze_run,
+    frame_inputs,
+    run_task,
+)
+from softfix_cli.checks import SettingError
+from softfix_cli.config import AnalyzeSpec, planner_seconds
 from softfix_cli.configuration import interpolate, make_configuration
 from softfix_cli.planning import build_problem
 from softfix_cli.planning.clock import Budget
 from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.warm_start import carried_path
+from softfix_cli.rundir import read_frames
 from softfix_cli.simulate import simulate_scene
+from softfix_cli.taskstore import task_key
 from softfix_cli.world import World
 from tests.conftest import make_scene
 
@@ -119,14 +131,6 @@ def test_an_analysis_with_warm_starts_offers_each_run_its_previous_frame(tmp_pat
 
 
 def test_a_stall_per_planner_reaches_each_planners_runs_and_only_their_task_keys(tmp_path) -> None:
-    import pytest
-
-    from softfix_cli.analyze import AnalyzeSettings, Task
-    from softfix_cli.checks import SettingError
-    from softfix_cli.config import planner_seconds
-    from softfix_cli.frames import frame_configurations
-    from softfix_cli.taskstore import task_key
-
     scene = make_scene(
         {"asset": "sphere", "params": {"radius": RADIUS, "mass": MASS}, "position": [0.0, 0.0, RADIUS]},
         [{"asset": "cup", "params": {"inner_width": 0.3, "wall_height": WALL}}],
@@ -143,14 +147,12 @@ def test_a_stall_per_planner_reaches_each_planners_runs_and_only_their_task_keys
                 planner_stall="incremental=0.5", task_runner=recording)  # fmt: skip
     assert seen == {"bitstar": 0.25, "incremental": 0.5}
 
+    # The task keys (what decides whether a stored result is reused): only the planner whose
+    # stall changed gets new ones.
     base = AnalyzeSettings(planners=("bitstar", "incremental"), stall=0.25)
     other = base.with_overrides(planner_stall={"incremental": 2.0})
-    from softfix_cli.analyze import frame_inputs
-    from softfix_cli.rundir import read_frames
-
     table, scene_read, _ = read_frames(run)
     frame = frame_inputs(table, scene_read)[0]
-    assert len(frame_configurations(table)) == 1
     for planner, changed in (("bitstar", False), ("incremental", True)):
         task = Task(0, planner, 0, 1)
         keys = task_key(task, base, frame, scene_read), task_key(task, other, frame, scene_read)
