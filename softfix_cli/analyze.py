@@ -211,6 +211,21 @@ def _waves(chosen: list[int], previous: dict[int, int | None]) -> list[list[int]
     return [[f for f in chosen if depth[f] == k] for k in range(max(depth.values(), default=-1) + 1)]
 
 
+def _task_settings(
+    settings: AnalyzeSettings, previous: dict[int, int | None]
+) -> Callable[[Task], AnalyzeSettings]:
+    """The settings each task runs with. With warm starts, the runs of the first frame of each
+    segment (offered no earlier path) search their whole budget without a stall: a cold run
+    stopped on a poor route would hand that route on frame after frame (measured: a BIT* run on a
+    hanging ring-hook frame stalled at 1.32 J, 50 % above the others, and kept it for several
+    frames)."""
+    if not settings.warm_start:
+        return lambda task: settings
+    cold = {f for f, before in previous.items() if before is None}
+    unstalled = replace(settings, stall=0.0, planner_stall=())
+    return lambda task: unstalled if task.frame in cold else settings
+
+
 #: Task outputs by (frame, planner, run).
 Done = dict[tuple[int, str, int], dict[str, Any]]
 
@@ -321,6 +336,7 @@ def analyze_run(
     files = process_world(scene, settings.collision_tolerance).geometry_digest()
     previous = _previous_frames(chosen, settings, n_jobs)
     waves = _waves(chosen, previous) if settings.warm_start else [chosen]
+    settings_of = _task_settings(settings, previous)
     with store.lock():
         outputs: dict[Task, dict[str, Any]] = {}
         failures: dict[Task, str] = {}
@@ -330,7 +346,7 @@ def analyze_run(
                 members = set(wave)
                 batch = [t for t in tasks if t.frame in members]
                 hints = {t: _hint(by_key, t, previous) for t in batch} if settings.warm_start else {}
-                keys = {t: task_key(t, settings, frames_in[t.frame], scene, files, hints.get(t))
+                keys = {t: task_key(t, settings_of(t), frames_in[t.frame], scene, files, hints.get(t))
                         for t in batch}  # fmt: skip
                 if not force:
                     for t in batch:
@@ -345,7 +361,7 @@ def analyze_run(
                     progress(len(outputs) + len(failures), len(tasks))  # stored by an earlier analysis
 
                 def call(t: Task, hints: dict[Task, np.ndarray | None] = hints) -> TaskCall:
-                    args = (scene, frames_in[t.frame], t, settings)
+                    args = (scene, frames_in[t.frame], t, settings_of(t))
                     return runner, (*args, hints[t]) if settings.warm_start else args
 
                 for task, out in run_tasks(todo, call, settings.time_limit, min(n_jobs, max(len(todo), 1)),

@@ -302,7 +302,7 @@ def analyze(
     ),
     stall: float = typer.Option(
         None, "--stall", help="End a run once its bound has not improved for this many s; 0: use the whole "
-        "time limit [default: analyze.stall].",
+        "time limit (so do the first frame's runs with --warm-start) [default: analyze.stall].",
     ),
     planner_stall: str = typer.Option(
         None, "--planner-stall", help="The stall of some planners, in s, e.g. bitstar=0.4,incremental=1 "

@@ -141,7 +141,8 @@ class AnalyzeSpec:
     trivial escapes first and `descent` polishes every new best path by peak descent.
     `warm_start` offers each run the escape path the same run found for the previous frame
     (frames are then analysed in order, a wave of tasks per frame); `stall` ends a run once its
-    bound has not improved for that many s (0: every run uses its whole time limit), and
+    bound has not improved for that many s (0: every run uses its whole time limit; with warm
+    starts the runs of a segment's first frame, offered no path, never stall), and
     `planner_stall` sets it per planner ((name, s) pairs; the others take `stall`).
     """
 

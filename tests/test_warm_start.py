@@ -114,18 +114,22 @@ def test_an_analysis_with_warm_starts_offers_each_run_its_previous_frame(tmp_pat
     )  # fmt: skip
     run = simulate_scene(scene, tmp_path / "run")
     offered: dict[int, bool] = {}
+    stalls: dict[int, float] = {}
 
     def recording(scene, frame, task, settings, hint=None):
         offered[task.frame] = hint is not None
+        stalls[task.frame] = settings.stall_of(task.planner)
         return run_task(scene, frame, task, settings, hint)
 
     escape = analyze_run(run, jobs=1, planners=("incremental",), runs=1, time_limit=0.5, warm_start=True,
-                         task_runner=recording)  # fmt: skip
+                         stall=0.2, task_runner=recording)  # fmt: skip
     resting = escape[escape["frame"] > 0]
     assert resting["found"].all()
     # Frame 0 (in the air) escapes at 0 J by the probe; every later frame is offered the path the
     # run found for the frame before (found there, so a hint exists).
     assert offered == {0: False, 1: True, 2: True, 3: True}
+    # The first frame, offered nothing, searches without a stall; the others stop on theirs.
+    assert stalls == {0: 0.0, 1: 0.2, 2: 0.2, 3: 0.2}
     # Resting frames: m g H up to the tolerance and descent (the carried path is certified).
     assert np.all(resting["escape_energy"] < MASS * G * WALL * 1.05)
 
