@@ -409,7 +409,8 @@ def _consolidate(
     )
     pairs = {(t.frame, t.planner) for t in tasks}
     meta = {
-        "settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(settings).items()},
+        "settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(settings).items()}
+        | {"planner_stall": dict(settings.planner_stall)},
         "softfix_version": __version__,
         "versions": _versions(),
     }
