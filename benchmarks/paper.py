@@ -122,13 +122,19 @@ def plot_bitstar_vs_baseline(stats: pd.DataFrame, path: Path, title: str) -> Non
     plt.close(fig)
 
 
-def convergence_runs(source: RunDir, frame: int, name: str) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Fresh runs (no warm start, no stall) at one frame: the convergence table and the escape table."""
-    run = RunDir(RUNS / f"{name}_convergence")
+def frames_copy(source: RunDir, name: str) -> RunDir:
+    """A fresh run directory `RUNS/name` holding only `source`'s frames (for extra analyses)."""
+    run = RunDir(RUNS / name)
     if run.path.exists():
         shutil.rmtree(run.path)
     run.path.mkdir(parents=True)
     shutil.copy2(source.frames, run.frames)
+    return run
+
+
+def convergence_runs(source: RunDir, frame: int, name: str) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Fresh runs (no warm start, no stall) at one frame: the convergence table and the escape table."""
+    run = frames_copy(source, f"{name}_convergence")
     escape = analyze_run(run, frames=str(frame), planners=PLANNERS, runs=CONVERGE_RUNS,
                          time_limit=CONVERGE_SECONDS)  # fmt: skip
     conv, _ = read_table(run.convergence, "")
@@ -139,11 +145,7 @@ def reference_bound(source: RunDir, frames: list[int], name: str, seconds: float
                     also: pd.DataFrame | None = None) -> pd.Series:  # fmt: skip
     """The best bound known at each of `frames` (J): one run of `seconds` s per planner (descent
     on), and every run of the escape table `also` at that frame — so no run is below its reference."""
-    run = RunDir(RUNS / f"{name}_reference")
-    if run.path.exists():
-        shutil.rmtree(run.path)
-    run.path.mkdir(parents=True)
-    shutil.copy2(source.frames, run.frames)
+    run = frames_copy(source, f"{name}_reference")
     spec = ",".join(str(f) for f in frames)
     escape = analyze_run(run, frames=spec, planners=PLANNERS, runs=1, time_limit=seconds, seed=7)
     if also is not None:

@@ -11,7 +11,6 @@ again loses nothing. Parallelism, crashed workers and the watchdog: see `executi
 from __future__ import annotations
 
 import logging
-import os
 import resource
 from collections.abc import Callable
 from dataclasses import asdict, astuple, dataclass, replace
@@ -24,7 +23,7 @@ from . import __version__
 from .checks import check_fields
 from .config import AnalyzeSpec, Scene, planner_seconds
 from .errors import SoftfixError
-from .execution import TaskCall, TaskFailure, run_tasks
+from .execution import TaskCall, TaskFailure, run_tasks, worker_count
 from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns, select_frames
 from .planners import PLANNERS
 from .rundir import RunDir, earlier_rows, read_frames, write_table
@@ -328,9 +327,7 @@ def analyze_run(
     frames_in = {f: inputs[f] for f in chosen}
     check_starts(scene, frames_in, settings)
     tasks = make_tasks(chosen, settings)
-    n_jobs = jobs if jobs is not None else (os.cpu_count() or 1)
-    if n_jobs < 1:
-        raise SoftfixError(f"--jobs {jobs}: must be >= 1")
+    n_jobs = worker_count(jobs)
     runner = task_runner or run_task
     store = TaskStore(run)
     files = process_world(scene, settings.collision_tolerance).geometry_digest()

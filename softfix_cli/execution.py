@@ -19,6 +19,7 @@ interpreter, so no task overruns its budget by more than the grace.
 from __future__ import annotations
 
 import logging
+import os
 import signal
 import threading
 import traceback
@@ -35,6 +36,14 @@ BACKENDS = ("loky", "dask")
 
 #: What a task is run as: a function and its positional arguments.
 TaskCall = tuple[Callable[..., Any], tuple[Any, ...]]
+
+
+def worker_count(jobs: int | None) -> int:
+    """The number of worker processes for `--jobs` (None: all cores); SoftfixError below 1."""
+    count = jobs if jobs is not None else (os.cpu_count() or 1)
+    if count < 1:
+        raise SoftfixError(f"--jobs {jobs}: must be >= 1")
+    return count
 
 
 @dataclass(frozen=True)

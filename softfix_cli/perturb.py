@@ -10,7 +10,6 @@ stored escape energy.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -21,7 +20,7 @@ from . import __version__
 from .analyze import AnalyzeSettings, frame_inputs
 from .crosscheck import cross_check, frame_bounds
 from .errors import RunDirError, SoftfixError
-from .execution import TaskCall, TaskFailure, run_tasks
+from .execution import TaskCall, TaskFailure, run_tasks, worker_count
 from .frames import select_frames
 from .rundir import RunDir, earlier_rows, read_frames, read_table, write_table
 from .taskstore import TaskStore, inputs_key
@@ -162,9 +161,7 @@ def perturb_run(
         for t in tasks
     }
     store = TaskStore(run, "perturb_tasks", trial_damage)
-    n_jobs = jobs if jobs is not None else (os.cpu_count() or 1)
-    if n_jobs < 1:
-        raise SoftfixError(f"--jobs {jobs}: must be >= 1")
+    n_jobs = worker_count(jobs)
     rows: dict[Trial, dict[str, Any]] = {}
     failures: dict[Trial, str] = {}
     with store.lock():

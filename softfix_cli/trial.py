@@ -23,15 +23,15 @@ from typing import Any
 
 import numpy as np
 
-from .analyze import AnalyzeSettings, FrameInput
+from .analyze import AnalyzeSettings, FrameInput, frame_problem
 from .checks import check_fields, setting
 from .config import Scene
 from .errors import SoftfixError
 from .frames import BASE_COLUMNS, joint_columns
 from .kick import kinetic_energy_now, mass_matrix, random_velocity, set_velocity
 from .motion import ObstacleScript, Stepper, held_scripts, scene_scripts
-from .planning.problem import EscapeProblem, build_problem, goal_distance
-from .world import World, process_world
+from .planning.problem import EscapeProblem, goal_distance
+from .world import World
 
 #: Obstacle modes: held at the frame's configuration, or following their script.
 OBSTACLE_MODES = ("hold", "script")
@@ -201,10 +201,7 @@ def run_trial(
     """Run one trial in this process; returns its row of `perturb.parquet`."""
     from .verify import path_certificate
 
-    world = process_world(scene, analysis.collision_tolerance)
-    problem = build_problem(
-        world, frame.start, analysis.resolution, analysis.max_start_correction, frame.obstacles
-    )
+    _, problem = frame_problem(scene, frame, analysis)
     outcome, path = simulate_trial(problem, frame, frame_time, trial, settings, scene.simulate.joint_damping)
     certified: bool | None = None
     reason, rise = "", math.nan

@@ -123,13 +123,13 @@ class PeakDescent:
         e_start = self.ctx.problem.start_energy
         last_rise, last_gain = float(np.max(energies)) - e_start, time.perf_counter()
         while failures < STALL and time.perf_counter() < deadline:
+            c = int(np.argmax(energies))
             if stall > 0:
-                rise = float(np.max(energies)) - e_start
+                rise = float(energies[c]) - e_start
                 if rise < last_rise * (1.0 - gain):
                     last_rise, last_gain = rise, time.perf_counter()
                 elif time.perf_counter() - last_gain > stall:
                     break
-            c = int(np.argmax(energies))
             if c == 0 or c == len(states) - 1:
                 break  # the peak is an endpoint: nothing left to lower
             i = max(c - int(rng.integers(1, WINDOW + 1)), 0)
