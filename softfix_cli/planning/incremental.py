@@ -3,12 +3,19 @@
 Round i runs OMPL's RRT inside U(ξ_s, uᵢ) = {E < E(ξ_s) + uᵢ} (collision-free), in the same
 search bounds as every planner; a path found there has peak energy V(pᵢ) and sets the bound
 u = V(pᵢ) − E(ξ_s) (or the lower bound kept after peak descent). The next round searches the set
-below u·(1 − s). The paper shrinks by a hair; softfix adapts s as a bisection would (the paper's
-baseline is "in spirit similar to the bisection method"): s doubles after a round that succeeds
-and halves after one that finds nothing within its time cap (`CAP_FACTOR` × the time the last
-successful round took, `CAP_FLOOR` of the budget at least); at the smallest s a round may use the
-whole remaining budget, as in the paper. The loop ends when u ≈ 0 or when a round at the smallest
-s finds nothing before the budget ends.
+below u·(1 − s). The paper shrinks by a hair (s = `SHRINK`), so each round gains little; softfix
+also tries bigger steps, as a bisection would (the paper's baseline is "in spirit similar to the
+bisection method"): after a successful round s doubles (from `SHRINK_START` up to `SHRINK_MAX`),
+and such a round gives up after `CAP_FACTOR` × the time the last successful round took
+(`CAP_FLOOR` of the budget at least), which halves s; the paper's round by a hair may use the whole
+remaining budget. The loop ends when u ≈ 0 or when a round by a hair finds nothing before the
+budget ends.
+
+Measured (planner alone, 10 s; `softfix validate`, 3 seeds, and 5 seeds of the ring-hooks' last
+frame), the paper's hair → this schedule: notched cup +20 % → +14 %, box_slot +41 % → +31 %,
+ring_peg +2.9 % → +1.8 %, ring-hook 0.861 → 0.855 J, meshed ring-hook 0.932 → 0.910 J; the cups
+−0.1 % / +0.8 % → +1.2 % / +1.1 % (within the seed spread); the fish with peak descent 0.1254 →
+0.1265 J (10 seeds, spread 0.115–0.132 J).
 """
 
 from __future__ import annotations
@@ -25,7 +32,7 @@ from .planner import Incumbent, Propose
 
 #: The smallest shrink of the bound from one round to the next (the paper's "hair").
 SHRINK = 1e-3
-#: The shrink after the first successful round, and the largest.
+#: The shrink after a successful round by a hair (at least), and the largest.
 SHRINK_START = 0.02
 SHRINK_MAX = 0.25
 #: A round with s > SHRINK gives up after this many times the last successful round's time …
