@@ -60,6 +60,16 @@ FOCUS_SHARE = 0.5
 GROW_SHARE = 0.5
 GROW_STEP = 0.05
 GROW_AFTER = 4
+#: After `FINE_AFTER` batches still without an escape, the passages out are narrower than that step
+#: can thread: `FINE_SHARE` of a batch grows by `FINE_STEP` instead. (Measured on the starfish at
+#: the closed roof, frame 22, 5 seeds of 10 s, planner alone: escapes found in 0/5 runs before,
+#: 5/5 with it (0.015–0.018 J, the first at 2.0–3.4 s; the baseline finds 4/5); frame 19: 1/5 → 3/5.
+#: Growing finely from the 4th batch on found those too but delayed the first solution of the
+#: ring-hook from 0.66 to 1.1–2.1 s and of box_slot from 0.8 to 2.2–4.1 s; from the 17th batch on,
+#: those and the fish's are unchanged.)
+FINE_AFTER = 16
+FINE_SHARE = 0.9
+FINE_STEP = 0.02
 
 
 @lru_cache(maxsize=256)
@@ -254,13 +264,15 @@ class MaxEnergyBITstar:
                 break
             focus = int(FOCUS_SHARE * SAMPLES_PER_BATCH) if best else 0
             batches += 1
-            grow = 0 if best or batches <= GROW_AFTER else int(GROW_SHARE * SAMPLES_PER_BATCH)
+            fine = batches > FINE_AFTER
+            share = 0.0 if best or batches <= GROW_AFTER else FINE_SHARE if fine else GROW_SHARE
+            grow = int(share * SAMPLES_PER_BATCH)
             batch = [sampler.sample(SAMPLES_PER_BATCH - focus - grow, u)]
             if focus:
                 batch.append(sampler.near(best[0], focus, u, reach))
             if grow:
                 reached = np.fromiter(search.g, dtype=int)
-                step = GROW_STEP * ctx.space.si.getMaximumExtent()
+                step = (FINE_STEP if fine else GROW_STEP) * ctx.space.si.getMaximumExtent()
                 batch.append(sampler.toward(graph.configs[reached], grow, u, step))
             if not sum(len(b) for b in batch):
                 break  # the informed set is (nearly) empty: nothing left to improve
