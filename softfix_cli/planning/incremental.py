@@ -13,9 +13,10 @@ budget ends.
 
 Measured (planner alone, 10 s; `softfix validate`, 3 seeds, and 5 seeds of the ring-hooks' last
 frame), the paper's hair → this schedule: notched cup +20 % → +14 %, box_slot +41 % → +31 %,
-ring_peg +2.9 % → +1.8 %, ring-hook 0.861 → 0.855 J, meshed ring-hook 0.932 → 0.910 J; the cups
-−0.1 % / +0.8 % → +1.2 % / +1.1 % (within the seed spread); the fish with peak descent 0.1254 →
-0.1265 J (10 seeds, spread 0.115–0.132 J).
+ring_peg +2.9 % → +1.8 %, ring-hook 0.861 → 0.855 J, meshed ring-hook 0.932 → 0.910 J; the fish
+with peak descent 0.1254 → 0.1265 J (10 seeds, spread 0.115–0.132 J); but the cups −0.1 % /
++0.8 % → +1.2 % / +1.1 %: a round near their truth takes 2–3 s, so one bigger step that gives up
+costs most of what is left of the budget.
 """
 
 from __future__ import annotations
