@@ -264,16 +264,15 @@ class MaxEnergyBITstar:
                 break
             focus = int(FOCUS_SHARE * SAMPLES_PER_BATCH) if best else 0
             batches += 1
-            fine = batches > FINE_AFTER
-            share = 0.0 if best or batches <= GROW_AFTER else FINE_SHARE if fine else GROW_SHARE
-            grow = int(share * SAMPLES_PER_BATCH)
+            share, step = (FINE_SHARE, FINE_STEP) if batches > FINE_AFTER else (GROW_SHARE, GROW_STEP)
+            grow = 0 if best or batches <= GROW_AFTER else int(share * SAMPLES_PER_BATCH)
             batch = [sampler.sample(SAMPLES_PER_BATCH - focus - grow, u)]
             if focus:
                 batch.append(sampler.near(best[0], focus, u, reach))
             if grow:
                 reached = np.fromiter(search.g, dtype=int)
-                step = (FINE_STEP if fine else GROW_STEP) * ctx.space.si.getMaximumExtent()
-                batch.append(sampler.toward(graph.configs[reached], grow, u, step))
+                extent = ctx.space.si.getMaximumExtent()
+                batch.append(sampler.toward(graph.configs[reached], grow, u, step * extent))
             if not sum(len(b) for b in batch):
                 break  # the informed set is (nearly) empty: nothing left to improve
             for samples in batch:

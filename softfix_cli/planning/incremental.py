@@ -57,7 +57,7 @@ class IncrementalRRT:
         shrink, last_round = SHRINK, 0.0  # (the first round is the paper's: uncapped, by a hair)
         while budget.remaining() > 0 and u > epsilon:
             level = u * (1.0 - shrink)
-            capped = math.isfinite(u) and shrink > SHRINK
+            capped = shrink > SHRINK  # (only ever after a success at a finite bound)
             started = time.perf_counter()
             cap = max(CAP_FACTOR * last_round, CAP_FLOOR * budget.seconds)
             path = self._round(ctx, budget, e_start + level, started + cap if capped else None)
