@@ -32,6 +32,7 @@ from .world import World, process_world
 
 if TYPE_CHECKING:
     from .planning import EscapeProblem
+    from .planning.warm_start import Hint
 
 log = logging.getLogger("softfix")
 
@@ -131,7 +132,7 @@ def frame_problem(scene: Scene, frame: FrameInput, settings: AnalyzeSettings) ->
 
 
 def run_task(
-    scene: Scene, frame: FrameInput, task: Task, settings: AnalyzeSettings, hint: np.ndarray | None = None
+    scene: Scene, frame: FrameInput, task: Task, settings: AnalyzeSettings, hint: Hint | None = None
 ) -> dict[str, Any]:
     """Run one task in this process; returns its escape row, convergence rows and path rows.
     `hint`: an escape path of the previous frame offered as a warm start."""
@@ -157,6 +158,7 @@ def run_task(
         "probe_energy": result.probe_energy,
         "planner_energy": result.planner_energy,
         "warm_start_energy": result.warm_start_energy,
+        "certified": result.certified,
         "start_shift": problem.start_shift,
         # The worker's peak resident memory so far (ru_maxrss is in KiB on Linux).
         "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
@@ -241,8 +243,11 @@ def _took(done: Done, task: Task, previous: dict[int, int | None]) -> float:
     return float(output["escape"].get("time_used", 0.0)) if output is not None else 0.0
 
 
-def _hint(done: Done, task: Task, previous: dict[int, int | None]) -> np.ndarray | None:
-    """The escape path (waypoints) the same planner's same run found for the previous frame."""
+def _hint(
+    done: Done, task: Task, previous: dict[int, int | None], frames: dict[int, FrameInput]
+) -> Hint | None:
+    """The escape path (waypoints) the same planner's same run found for the previous frame;
+    `certified` where that path passed certification and the obstacles have not moved since."""
     output = _before(done, task, previous)
     if output is None or not output["escape"].get("found"):
         return None
@@ -250,7 +255,26 @@ def _hint(done: Done, task: Task, previous: dict[int, int | None]) -> np.ndarray
     if len(rows) < 2:
         return None
     columns = BASE_COLUMNS + joint_columns(sum(c.startswith("joint_") for c in rows[0]))
-    return np.array([[float(r[c]) for c in columns] for r in rows])
+    path = np.array([[float(r[c]) for c in columns] for r in rows])
+    from .planning.warm_start import Hint
+
+    before = frames[previous[task.frame]]  # type: ignore[index]  # (_before found it)
+    still = same_obstacles(before, frames[task.frame])
+    return Hint(path, certified=bool(output["escape"].get("certified")) and still)
+
+
+def _path_of(hint: Hint | None) -> np.ndarray | None:
+    return None if hint is None else hint.path
+
+
+def same_obstacles(a: FrameInput, b: FrameInput) -> bool:
+    """Whether every obstacle stands exactly where it stood (True for scenes whose obstacles are
+    fixed: no recorded poses)."""
+    if a.obstacles is None or b.obstacles is None:
+        return a.obstacles is None and b.obstacles is None
+    return len(a.obstacles) == len(b.obstacles) and all(
+        np.array_equal(x, y) for x, y in zip(a.obstacles, b.obstacles)
+    )
 
 
 def check_starts(scene: Scene, frames: dict[int, FrameInput], settings: AnalyzeSettings) -> None:
@@ -342,9 +366,10 @@ def analyze_run(
             for wave in waves:
                 members = set(wave)
                 batch = [t for t in tasks if t.frame in members]
-                hints = {t: _hint(by_key, t, previous) for t in batch} if settings.warm_start else {}
-                keys = {t: task_key(t, settings_of(t), frames_in[t.frame], scene, files, hints.get(t))
-                        for t in batch}  # fmt: skip
+                warm = settings.warm_start
+                hints = {t: _hint(by_key, t, previous, frames_in) for t in batch} if warm else {}
+                keys = {t: task_key(t, settings_of(t), frames_in[t.frame], scene, files,
+                                    _path_of(hints.get(t))) for t in batch}  # fmt: skip
                 if not force:
                     for t in batch:
                         stored = store.load(t, keys[t])
@@ -357,7 +382,7 @@ def analyze_run(
                 if progress and len(todo) < len(batch):
                     progress(len(outputs) + len(failures), len(tasks))  # stored by an earlier analysis
 
-                def call(t: Task, hints: dict[Task, np.ndarray | None] = hints) -> TaskCall:
+                def call(t: Task, hints: dict[Task, Hint | None] = hints) -> TaskCall:
                     args = (scene, frames_in[t.frame], t, settings_of(t))
                     return runner, (*args, hints[t]) if settings.warm_start else args
 

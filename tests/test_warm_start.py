@@ -11,12 +11,14 @@ import pytest
 
 from softfix_cli.analyze import (
     AnalyzeSettings,
+    FrameInput,
     Task,
     _previous_frames,
     _waves,
     analyze_run,
     frame_inputs,
     run_task,
+    same_obstacles,
 )
 from softfix_cli.checks import SettingError
 from softfix_cli.config import AnalyzeSpec, planner_seconds
@@ -24,7 +26,8 @@ from softfix_cli.configuration import interpolate, make_configuration
 from softfix_cli.planning import build_problem
 from softfix_cli.planning.clock import Budget
 from softfix_cli.planning.context import PlanningContext
-from softfix_cli.planning.warm_start import carried_path
+from softfix_cli.planning.refine import certify
+from softfix_cli.planning.warm_start import CARRY_MOVE, Hint, carried_path
 from softfix_cli.rundir import read_frames
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.taskstore import task_key
@@ -35,12 +38,12 @@ G = 9.81
 MASS, RADIUS, WALL = 0.2, 0.05, 0.15
 
 
-def cup_context(start_xy=(0.0, 0.0)) -> PlanningContext:
-    """The sphere (r 0.05 m, 0.2 kg) resting in the 0.3 m cup with 0.15 m walls, at `start_xy`."""
+def cup_context(start_xy=(0.0, 0.0), wall: float = WALL) -> PlanningContext:
+    """The sphere (r 0.05 m, 0.2 kg) resting in the 0.3 m cup with `wall` m walls, at `start_xy`."""
     scene = make_scene(
         {"asset": "sphere", "params": {"radius": RADIUS, "mass": MASS},
          "position": [start_xy[0], start_xy[1], RADIUS]},
-        [{"asset": "cup", "params": {"inner_width": 0.3, "wall_height": WALL}}],
+        [{"asset": "cup", "params": {"inner_width": 0.3, "wall_height": wall}}],
     )  # fmt: skip
     world = World(scene, tolerance=0.001)
     return PlanningContext.build(build_problem(world, world.start_configuration()))
@@ -84,6 +87,46 @@ def test_a_path_that_is_no_escape_here_is_refused() -> None:
     assert carried_path(ctx, bad) is None
 
 
+def test_a_path_an_obstacle_moved_into_is_pushed_clear_as_far_as_an_obstacle_moves() -> None:
+    before = cup_context()
+    hint = lift_and_out(before.problem.start, WALL + RADIUS + 0.01)  # 1 cm over the old rim
+    # This frame's walls stand 2 cm higher: the route crosses them 1 cm deep and is pushed up.
+    higher = cup_context(wall=WALL + 0.02)
+    path = carried_path(higher, hint)
+    assert path is not None
+    assert not any(higher.problem.world.in_collision(q) for q in path)
+    bound, _ = higher.evaluate(path)
+    # Over the new rim, no higher than the old route plus the push: m g (H + 0.02 m) up to the
+    # tolerance, and below m g (H + 0.03 m).
+    assert MASS * G * (WALL + 0.02 - 0.002) <= bound <= MASS * G * (WALL + 0.03)
+    # Walls grown by more than an obstacle moves in a frame: refused.
+    assert carried_path(cup_context(wall=WALL + CARRY_MOVE + 0.05), hint) is None
+
+
+def test_a_certified_path_among_unmoved_obstacles_is_checked_only_on_its_new_edge() -> None:
+    before, here = cup_context(), cup_context((0.01, 0.0))
+    old = certify(before, lift_and_out(before.problem.start, WALL + RADIUS + 0.01))
+    assert old is not None
+    counts, paths = [], []
+    for trusted in (False, True):
+        world, calls = here.problem.world, []
+        check = world.in_collision
+        world.in_collision = lambda q, check=check, calls=calls: calls.append(1) or check(q)  # type: ignore[method-assign]
+        paths.append(carried_path(here, Hint(old, certified=trusted)))
+        del world.in_collision
+        counts.append(len(calls))
+    assert paths[0] is not None and paths[1] is not None
+    np.testing.assert_array_equal(paths[0], paths[1])  # the same path either way
+    # Checked in full: every state and every edge at the certificate resolution; trusted: the
+    # states and only the edge from this frame's start onto the old path.
+    assert counts[1] < counts[0] / 10
+    # A trusted path whose new first edge collides is still refused: offered only the old path's
+    # part outside the cup, a start at the cup's other side would cross the wall to reach it.
+    other_side = cup_context((-0.09, 0.0))
+    outside = old[old[:, 0] > 0.3]
+    assert carried_path(other_side, Hint(outside, certified=True)) is None
+
+
 def test_the_stall_clock_ends_the_budget_after_the_last_improvement() -> None:
     budget = Budget(100.0, stall=2.0)
     assert budget.end() == budget.t0 + 100.0  # no bound yet: the whole budget
@@ -114,10 +157,12 @@ def test_an_analysis_with_warm_starts_offers_each_run_its_previous_frame(tmp_pat
     )  # fmt: skip
     run = simulate_scene(scene, tmp_path / "run")
     offered: dict[int, bool] = {}
+    trusted: dict[int, bool] = {}
     stalls: dict[int, float] = {}
 
     def recording(scene, frame, task, settings, hint=None):
         offered[task.frame] = hint is not None
+        trusted[task.frame] = hint is not None and hint.certified
         stalls[task.frame] = settings.stall_of(task.planner)
         return run_task(scene, frame, task, settings, hint)
 
@@ -128,10 +173,24 @@ def test_an_analysis_with_warm_starts_offers_each_run_its_previous_frame(tmp_pat
     # Frame 0 (in the air) escapes at 0 J by the probe; every later frame is offered the path the
     # run found for the frame before (found there, so a hint exists).
     assert offered == {0: False, 1: True, 2: True, 3: True}
+    # The cup never moves and every resting frame's path was certified, so their hints keep their
+    # certificates; frame 0's "path" is its start alone (already out of reach), never certified.
+    assert resting["certified"].all() and not escape["certified"].iloc[0]
+    assert trusted == {0: False, 1: False, 2: True, 3: True}
     # The first frame, offered nothing, searches without a stall; the others stop on theirs.
     assert stalls == {0: 0.0, 1: 0.2, 2: 0.2, 3: 0.2}
     # Resting frames: m g H up to the tolerance and descent (the carried path is certified).
     assert np.all(resting["escape_energy"] < MASS * G * WALL * 1.05)
+
+
+def test_obstacles_stand_the_same_only_if_every_pose_is_equal() -> None:
+    start = np.zeros(7)
+    pose = [np.array([0.0, 0.0, 0.1, 0, 0, 0, 1.0])]
+    moved = [pose[0] + np.array([0, 0, 1e-9, 0, 0, 0, 0])]
+    assert same_obstacles(FrameInput(start, None), FrameInput(start, None))
+    assert same_obstacles(FrameInput(start, pose), FrameInput(start, [pose[0].copy()]))
+    assert not same_obstacles(FrameInput(start, pose), FrameInput(start, moved))
+    assert not same_obstacles(FrameInput(start, None), FrameInput(start, pose))
 
 
 def test_a_stall_per_planner_reaches_each_planners_runs_and_only_their_task_keys(tmp_path) -> None:

@@ -18,7 +18,8 @@ class RunResult:
     (elapsed s, best bound J) pairs; times are in s. `probe_energy` is the trivial escapes'
     bound and `planner_energy` the best bound of the planner's own paths, both before peak
     descent (J, +inf if none); `warm_start_energy` the bound of the previous frame's path carried
-    over (J, +inf if none was offered or it is no escape here).
+    over (J, +inf if none was offered or it is no escape here). `certified`: every edge of `path`
+    passed `refine.certify` (collision-free at the certificate resolution).
     """
 
     planner: str
@@ -36,6 +37,7 @@ class RunResult:
     probe_energy: float = math.inf
     planner_energy: float = math.inf
     warm_start_energy: float = math.inf
+    certified: bool = False
 
     @property
     def found(self) -> bool:
@@ -53,13 +55,15 @@ class RunResult:
         self.improvements += 1
         return True
 
-    def accept_path(self, elapsed: float, bound: float, path: np.ndarray, critical: np.ndarray) -> bool:
+    def accept_path(self, elapsed: float, bound: float, path: np.ndarray, critical: np.ndarray,
+                    certified: bool = False) -> bool:  # fmt: skip
         """Keep an escape path whose re-evaluated bound (J) is the best so far (up to rounding);
-        True if it was kept."""
+        True if it was kept. `certified`: the path passed `refine.certify`."""
         self.improve(elapsed, bound)
         if bound > self.escape_energy + 1e-9 * max(1.0, abs(self.start_energy)):
             return False
         self.escape_energy = max(min(self.escape_energy, bound), 0.0)
         self.path = path
         self.critical = critical
+        self.certified = certified
         return True

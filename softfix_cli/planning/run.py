@@ -21,7 +21,7 @@ from .probe import lift_heights, trivial_escape
 from .problem import EscapeProblem, in_goal
 from .refine import PeakDescent, certify
 from .result import RunResult
-from .warm_start import carried_path
+from .warm_start import Hint, carried_path
 
 ou.setLogLevel(ou.LOG_NONE)
 
@@ -92,7 +92,7 @@ class PathFound:
             path = certified
         bound, critical = self.ctx.evaluate(path)
         before = self.result.escape_energy
-        kept = self.result.accept_path(self.budget.elapsed(), bound, path, critical)
+        kept = self.result.accept_path(self.budget.elapsed(), bound, path, critical, certified is not None)
         if kept and bound < before * (1.0 - STALL_GAIN):
             self.budget.improved()
         return kept
@@ -106,7 +106,7 @@ def run_planner(
     probe: bool = True,
     descent: bool = True,
     stall: float = 0.0,
-    hints: Sequence[np.ndarray] = (),
+    hints: Sequence[Hint | np.ndarray] = (),
 ) -> RunResult:
     """Estimate an escape-energy upper bound for `problem` with `planner` (a name in
     `softfix_cli.planners.REGISTRY`) in at most `time_limit` s.
@@ -121,8 +121,9 @@ def run_planner(
     refine their own paths (`PlannerInfo.descend_each` False) — the best one in the budget's last
     `DESCENT_SHARE`.
 
-    `hints` are escape paths of neighbouring frames: each that is an escape path here too
-    (`warm_start.carried_path`) is proposed after the unlifted probe's. With `stall` > 0 (s) the
+    `hints` are escape paths of neighbouring frames (`warm_start.Hint`s or plain waypoint
+    arrays): each that is an escape path here too (`warm_start.carried_path`) is proposed after
+    the unlifted probe's. With `stall` > 0 (s) the
     search ends once the bound has not improved by `STALL_GAIN` for that long, and each peak
     descent once its peak has not for `DESCENT_STALL_SHARE` of that.
     """
@@ -141,7 +142,7 @@ def run_planner(
         if path is not None:
             found(path, from_planner=False)
     for hint in hints:
-        carried = carried_path(ctx, np.asarray(hint, dtype=float), found.certified)
+        carried = carried_path(ctx, hint, found.certified)
         if carried is not None:
             result.warm_start_energy = min(result.warm_start_energy, ctx.evaluate(carried)[0])
             found(carried, from_planner=False)

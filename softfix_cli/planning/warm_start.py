@@ -3,39 +3,84 @@
 Along a manipulation, frame i + 1's configuration is close to frame i's and its obstacles are
 where they were or a little further on, so the route by which the object escaped frame i often
 escapes frame i + 1 too. `carried_path` makes that route one of this frame's paths: from this
-frame's start straight to the nearest state of the old path, then along it. The candidate is
-used only if it is an escape path here — every state and edge collision-free at the certificate
-resolution against this frame's obstacles, and its end in this frame's goal region — so a warm
-start can lower a run's bound but never make it unsound. It enters a run like the trivial
-escapes do: as the bound the planner starts from.
+frame's start straight to the nearest state of the old path, then along it. Where an obstacle
+has moved into that route (a closing finger), the states it now overlaps are pushed out of it
+along the contact normals, as far as an obstacle moves in a frame (`CARRY_MOVE`), so the route
+follows the finger. The candidate is used only if it is an escape path here — every state and
+edge collision-free at the certificate resolution against this frame's obstacles, and its end in
+this frame's goal region — so a warm start can lower a run's bound but never make it unsound.
+Where the obstacles stand as they stood in the path's own frame and its edges were certified
+there (`Hint.certified`), that certificate holds here too: only its waypoints and the new first
+edge are checked. A carried path enters a run like the trivial escapes do: as the bound the planner
+starts from.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from ..configuration import distance
+from ..configuration import distance, interpolate_path
+from ..start import push_out
 from .context import PlanningContext
 from .problem import in_goal
 from .refine import certify
 
+#: How far (m) a carried path's state may be pushed out of an obstacle that moved into it since
+#: the path's frame: the starfish gripper's closing thumb sweeps up to 5 cm per frame at its tip
+#: (0.17 rad at 0.27 m).
+CARRY_MOVE = 0.06
+
+
+@dataclass(frozen=True)
+class Hint:
+    """Another frame's escape path (waypoints (K, 7 + nj)) offered as a warm start.
+    `certified`: every edge of it passed `refine.certify` against the obstacles placed exactly as
+    in this frame (and the same collision tolerance), so its certificate holds here."""
+
+    path: np.ndarray
+    certified: bool = False
+
 
 def carried_path(
-    ctx: PlanningContext, hint: np.ndarray, memo: dict[bytes, list[np.ndarray] | None] | None = None
+    ctx: PlanningContext, hint: Hint | np.ndarray, memo: dict[bytes, list[np.ndarray] | None] | None = None
 ) -> np.ndarray | None:
     """Waypoints (K, 7 + nj) of `hint` (another frame's escape path) re-anchored at this
     frame's start, or None when that is not an escape path here. `memo` is the run's edge
     certificate memo (the path's edges are certified into it, so keeping it costs nothing)."""
+    hint = hint if isinstance(hint, Hint) else Hint(np.asarray(hint, dtype=float))
+    old = hint.path
     problem, world = ctx.problem, ctx.problem.world
     start = problem.start
-    if hint.ndim != 2 or len(hint) < 2 or hint.shape[1] != start.shape[0] or not np.isfinite(hint).all():
+    if old.ndim != 2 or len(old) < 2 or old.shape[1] != start.shape[0] or not np.isfinite(old).all():
         return None
-    if not in_goal(problem, hint[-1]):
+    if not in_goal(problem, old[-1]):
         return None
-    nearest = max(int(np.argmin(distance(start[None], hint))), 1)
-    path = np.vstack([start[None], hint[nearest:]])
+    nearest = max(int(np.argmin(distance(start[None], old))), 1)
+    path = np.vstack([start[None], old[nearest:]])
+    memo = {} if memo is None else memo
+    if hint.certified:  # the old edges keep their certificate: of them only the states are checked
+        memo.update({a.tobytes() + b.tobytes(): [b] for a, b in zip(path[1:], path[2:])})
     if any(world.in_collision(state) for state in path[1:]):
-        return None
+        repaired = pushed_clear(ctx, path)
+        if repaired is None:
+            return None
+        path = repaired
     if certify(ctx, path, memo) is None:
         return None
     return path
+
+
+def pushed_clear(ctx: PlanningContext, path: np.ndarray) -> np.ndarray | None:
+    """`path` split into its checking segments, each state in collision pushed out of the
+    obstacles by at most `CARRY_MOVE` m (`start.push_out`); None where that does not free one."""
+    world = ctx.problem.world
+    dense = interpolate_path(path, ctx.space.segment_counts(path))
+    for i in range(1, len(dense)):
+        if world.in_collision(dense[i]):
+            fixed, contacts = push_out(world, dense[i], CARRY_MOVE)
+            if contacts or world.in_collision(fixed):  # (in_collision also checks self-contact)
+                return None
+            dense[i] = fixed
+    return dense
