@@ -69,7 +69,11 @@ CONVERGE_SECONDS = 10.0 * max(SCALE, 0.3)
 # also the lowest of every run at its frame), 60 s for the convergence figure's terminal value.
 REFERENCE_SECONDS = 30.0 * max(SCALE, 0.5)
 CONVERGE_REFERENCE_SECONDS = 60.0 * max(SCALE, 0.25)
-CHECKED_FRAMES = 3  # hanging frames of each ring-hook checked against a long reference
+CHECKED_FRAMES = 4  # hanging frames of each ring-hook checked against a long reference
+# The checked frames' long runs are BIT*'s alone, the planner that converges sooner and lower
+# (Fig. 2 right); each reference is also the lowest of every run of both planners at its frame.
+# Four frames on two cores take as long as three would.
+REFERENCE_PLANNERS = ("bitstar",)
 
 SCENES = {
     "ring_hook": ("configs/ring_hook.yaml", FRAMES, None),
@@ -142,12 +146,14 @@ def convergence_runs(source: RunDir, frame: int, name: str) -> tuple[pd.DataFram
 
 
 def reference_bound(source: RunDir, frames: list[int], name: str, seconds: float,
-                    also: pd.DataFrame | None = None) -> pd.Series:  # fmt: skip
-    """The best bound known at each of `frames` (J): one run of `seconds` s per planner (descent
-    on), and every run of the escape table `also` at that frame — so no run is below its reference."""
+                    also: pd.DataFrame | None = None,
+                    planners: tuple[str, ...] = PLANNERS) -> pd.Series:  # fmt: skip
+    """The best bound known at each of `frames` (J): one run of `seconds` s per planner of
+    `planners` (descent on), and every run of the escape table `also` at that frame — so no run is
+    below its reference."""
     run = frames_copy(source, f"{name}_reference")
     spec = ",".join(str(f) for f in frames)
-    escape = analyze_run(run, frames=spec, planners=PLANNERS, runs=1, time_limit=seconds, seed=7)
+    escape = analyze_run(run, frames=spec, planners=planners, runs=1, time_limit=seconds, seed=7)
     if also is not None:
         escape = pd.concat([escape, also[also["frame"].isin(frames)]], ignore_index=True)
     return escape.groupby("frame")["escape_energy"].min()
@@ -237,7 +243,8 @@ def main() -> None:
             t0 = time.perf_counter()
             checked = hanging_frames(stats, CHECKED_FRAMES)
             log(f"{name}: reference runs of {REFERENCE_SECONDS:g} s at frames {checked}")
-            ref = reference_bound(run, checked, name, REFERENCE_SECONDS, also=escape)
+            ref = reference_bound(run, checked, name, REFERENCE_SECONDS, also=escape,
+                                  planners=REFERENCE_PLANNERS)  # fmt: skip
             facts[name]["accuracy"] = accuracy(stats, ref)
             wall[f"{name} references"] = time.perf_counter() - t0
         if name == "ring_hook":
@@ -312,9 +319,9 @@ def summary(f: dict[str, Any]) -> str:
         f"most {TIME_LIMIT:g} s, warm-started from the same run's previous frame and ended once its "
         f"bound stalled for {STALL['bitstar']:g} s (BIT*) or {STALL['incremental']:g} s (baseline); "
         f"convergence: {CONVERGE_RUNS} fresh runs per planner of "
-        f"{CONVERGE_SECONDS:g} s; reference at a frame: the lowest bound known there — one run per "
-        f"planner of {REFERENCE_SECONDS:g} s ({CONVERGE_REFERENCE_SECONDS:g} s for the convergence "
-        "figure) and every other run at that frame (so no error is below 0).",
+        f"{CONVERGE_SECONDS:g} s; reference at a frame: the lowest bound known there — one BIT* run "
+        f"of {REFERENCE_SECONDS:g} s (one per planner of {CONVERGE_REFERENCE_SECONDS:g} s for the "
+        "convergence figure) and every other run at that frame (so no error is below 0).",
         "",
         "| claim of the paper | softfix measured | agrees |",
         "|---|---|:---:|",

@@ -159,6 +159,7 @@ def run_task(
         "planner_energy": result.planner_energy,
         "warm_start_energy": result.warm_start_energy,
         "certified": result.certified,
+        "stall": result.stall,
         "start_shift": problem.start_shift,
         # The worker's peak resident memory so far (ru_maxrss is in KiB on Linux).
         "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
@@ -246,8 +247,8 @@ def _took(done: Done, task: Task, previous: dict[int, int | None]) -> float:
 def _hint(
     done: Done, task: Task, previous: dict[int, int | None], frames: dict[int, FrameInput]
 ) -> Hint | None:
-    """The escape path (waypoints) the same planner's same run found for the previous frame;
-    `certified` where that path passed certification and the obstacles have not moved since."""
+    """The escape path (waypoints) the same planner's same run found for the previous frame, with
+    its bound there, whether it was certified and whether the obstacles have moved since."""
     output = _before(done, task, previous)
     if output is None or not output["escape"].get("found"):
         return None
@@ -259,8 +260,9 @@ def _hint(
     from .planning.warm_start import Hint
 
     before = frames[previous[task.frame]]  # type: ignore[index]  # (_before found it)
-    still = same_obstacles(before, frames[task.frame])
-    return Hint(path, certified=bool(output["escape"].get("certified")) and still)
+    escape = output["escape"]
+    return Hint(path, bound=float(escape["escape_energy"]), certified=bool(escape.get("certified")),
+                unmoved=same_obstacles(before, frames[task.frame]))  # fmt: skip
 
 
 def _path_of(hint: Hint | None) -> np.ndarray | None:

@@ -27,7 +27,8 @@ from softfix_cli.planning import build_problem
 from softfix_cli.planning.clock import Budget
 from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.refine import certify
-from softfix_cli.planning.warm_start import CARRY_MOVE, Hint, carried_path
+from softfix_cli.planning.run import STEADY_STALL_SHARE, run_planner
+from softfix_cli.planning.warm_start import CARRY_MOVE, STEADY_TOLERANCE, Hint, carried_path, steady
 from softfix_cli.rundir import read_frames
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.taskstore import task_key
@@ -112,7 +113,7 @@ def test_a_certified_path_among_unmoved_obstacles_is_checked_only_on_its_new_edg
         world, calls = here.problem.world, []
         check = world.in_collision
         world.in_collision = lambda q, check=check, calls=calls: calls.append(1) or check(q)  # type: ignore[method-assign]
-        paths.append(carried_path(here, Hint(old, certified=trusted)))
+        paths.append(carried_path(here, Hint(old, certified=True, unmoved=trusted)))
         del world.in_collision
         counts.append(len(calls))
     assert paths[0] is not None and paths[1] is not None
@@ -124,7 +125,25 @@ def test_a_certified_path_among_unmoved_obstacles_is_checked_only_on_its_new_edg
     # part outside the cup, a start at the cup's other side would cross the wall to reach it.
     other_side = cup_context((-0.09, 0.0))
     outside = old[old[:, 0] > 0.3]
-    assert carried_path(other_side, Hint(outside, certified=True)) is None
+    assert carried_path(other_side, Hint(outside, certified=True, unmoved=True)) is None
+
+
+def test_a_steady_warm_start_halves_the_stall_and_only_a_steady_one() -> None:
+    assert steady(Hint(np.zeros((2, 7)), bound=1.0, unmoved=True), 1.0 + STEADY_TOLERANCE * 0.99)
+    assert not steady(Hint(np.zeros((2, 7)), bound=1.0, unmoved=True), 1.0 - STEADY_TOLERANCE * 1.01)
+    assert not steady(Hint(np.zeros((2, 7)), bound=1.0, unmoved=False), 1.0)  # obstacles moved
+    assert not steady(Hint(np.zeros((2, 7)), unmoved=True), 1.0)  # its old bound unknown
+    here = cup_context((0.01, 0.0))
+    path = lift_and_out(here.problem.start, WALL + RADIUS + 0.01)
+    carried = here.evaluate(carried_path(here, path))[0]  # ≈ m g (H + 0.01 m)
+    stalls = {}
+    for name, old_bound, unmoved in (("steady", carried * 1.01, True), ("jumped", carried * 2, True),
+                                     ("moved", carried, False)):  # fmt: skip
+        hint = Hint(path, bound=old_bound, unmoved=unmoved)
+        result = run_planner(here.problem, "incremental", 3, 0.3, stall=0.2, hints=[hint])
+        assert math.isclose(result.warm_start_energy, carried, rel_tol=1e-6)
+        stalls[name] = result.stall
+    assert stalls == {"steady": 0.2 * STEADY_STALL_SHARE, "jumped": 0.2, "moved": 0.2}
 
 
 def test_the_stall_clock_ends_the_budget_after_the_last_improvement() -> None:
@@ -162,7 +181,7 @@ def test_an_analysis_with_warm_starts_offers_each_run_its_previous_frame(tmp_pat
 
     def recording(scene, frame, task, settings, hint=None):
         offered[task.frame] = hint is not None
-        trusted[task.frame] = hint is not None and hint.certified
+        trusted[task.frame] = hint is not None and hint.certified and hint.unmoved
         stalls[task.frame] = settings.stall_of(task.planner)
         return run_task(scene, frame, task, settings, hint)
 

@@ -21,7 +21,7 @@ from .probe import lift_heights, trivial_escape
 from .problem import EscapeProblem, in_goal
 from .refine import PeakDescent, certify
 from .result import RunResult
-from .warm_start import Hint, carried_path
+from .warm_start import Hint, carried_path, steady
 
 ou.setLogLevel(ou.LOG_NONE)
 
@@ -37,6 +37,15 @@ STALL_GAIN = 0.001
 #: `STALL_GAIN` for this share of the stall (a warm-started path polished on the previous frame
 #: rarely gains much, and the polish was up to 40 % of such a run).
 DESCENT_STALL_SHARE = 0.25
+#: A run whose warm start is steady (`warm_start.steady`: the obstacles unmoved, the carried
+#: bound within 5 % of the previous frame's) stalls after this share of its stall. Measured from
+#: the convergence traces of full-stall analyses of the paper's ring-hooks (capsules, meshes) and
+#: fish, 5 runs x 2 planners per frame: every late improvement of more than 1 % (found more than
+#: 0.3 of a stall after the one before; up to 2.6x on a meshed-ring baseline run) fell on a frame
+#: where the bound had jumped from the frame before (the object being caught); on the steady
+#: frames 0.4 of the stall (0.16 s BIT*, 0.4 s baseline) would have left every baseline bound as
+#: it was and no BIT* bound more than 0.6 % higher.
+STEADY_STALL_SHARE = 0.4
 
 
 class PathFound:
@@ -124,8 +133,9 @@ def run_planner(
     `hints` are escape paths of neighbouring frames (`warm_start.Hint`s or plain waypoint
     arrays): each that is an escape path here too (`warm_start.carried_path`) is proposed after
     the unlifted probe's. With `stall` > 0 (s) the
-    search ends once the bound has not improved by `STALL_GAIN` for that long, and each peak
-    descent once its peak has not for `DESCENT_STALL_SHARE` of that.
+    search ends once the bound has not improved by `STALL_GAIN` for that long (`STEADY_STALL_SHARE`
+    of it after a steady warm start), and each peak descent once its peak has not for
+    `DESCENT_STALL_SHARE` of that.
     """
     search, each = make_planner(planner), REGISTRY[planner].descend_each
     budget = Budget(time_limit, stall)
@@ -144,8 +154,11 @@ def run_planner(
     for hint in hints:
         carried = carried_path(ctx, hint, found.certified)
         if carried is not None:
-            result.warm_start_energy = min(result.warm_start_energy, ctx.evaluate(carried)[0])
+            bound = ctx.evaluate(carried)[0]
+            result.warm_start_energy = min(result.warm_start_energy, bound)
             found(carried, from_planner=False)
+            if isinstance(hint, Hint) and steady(hint, bound) and budget.stall == stall:
+                budget.stall = STEADY_STALL_SHARE * stall
     if probe and result.escape_energy > problem.energy_epsilon:  # lifts below the bound so far
         bound, path = trivial_escape(ctx, heights[1:], below=result.escape_energy)
         result.probe_energy = min(result.probe_energy, bound)
@@ -161,6 +174,7 @@ def run_planner(
         found.polish(descender, min(budget.t0 + budget.seconds,
                                     time.perf_counter() + DESCENT_SHARE * budget.seconds))  # fmt: skip
     result.time_used = budget.elapsed()
+    result.stall = budget.stall
     result.iterations = budget.iterations
     result.validity_checks = ctx.checks.count + (descender.checks if descender else 0)
     return result

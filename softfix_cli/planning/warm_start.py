@@ -10,13 +10,14 @@ follows the finger. The candidate is used only if it is an escape path here — 
 edge collision-free at the certificate resolution against this frame's obstacles, and its end in
 this frame's goal region — so a warm start can lower a run's bound but never make it unsound.
 Where the obstacles stand as they stood in the path's own frame and its edges were certified
-there (`Hint.certified`), that certificate holds here too: only its waypoints and the new first
-edge are checked. A carried path enters a run like the trivial escapes do: as the bound the planner
-starts from.
+there, that certificate holds here too: only its waypoints and the new first edge are checked.
+A carried path enters a run like the trivial escapes do: as the bound the planner starts from;
+a `steady` one (the landscape barely changed) also shortens the run's stall (`run`).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,14 +34,32 @@ from .refine import certify
 CARRY_MOVE = 0.06
 
 
+#: A carried path is a steady warm start when its bound here is within this fraction of its
+#: bound in its own frame (and the obstacles have not moved): see `steady`.
+STEADY_TOLERANCE = 0.05
+
+
 @dataclass(frozen=True)
 class Hint:
-    """Another frame's escape path (waypoints (K, 7 + nj)) offered as a warm start.
-    `certified`: every edge of it passed `refine.certify` against the obstacles placed exactly as
-    in this frame (and the same collision tolerance), so its certificate holds here."""
+    """Another frame's escape path (waypoints (K, 7 + nj)) offered as a warm start: `bound`, the
+    escape energy (J) it gave in its own frame (+inf: not known); `certified`, whether it passed
+    `refine.certify` there; `unmoved`, whether every obstacle stands here exactly as it stood there
+    (same collision tolerance) — with `certified`, its certificate then holds here too."""
 
     path: np.ndarray
+    bound: float = math.inf
     certified: bool = False
+    unmoved: bool = False
+
+
+def steady(hint: Hint, bound: float) -> bool:
+    """Whether the landscape has barely changed since `hint`'s frame: the obstacles stand as they
+    stood and the carried path's bound here (J) is within `STEADY_TOLERANCE` of its bound there.
+    Measured on the paper's ring-hooks and fish: the frames where this fails are those where the
+    object is being caught (its escape energy jumps from frame to frame), and only there did a
+    run improve on its carried bound after a long pause."""
+    known = math.isfinite(hint.bound) and hint.bound > 0
+    return hint.unmoved and known and abs(bound / hint.bound - 1.0) <= STEADY_TOLERANCE
 
 
 def carried_path(
@@ -60,7 +79,7 @@ def carried_path(
     nearest = max(int(np.argmin(distance(start[None], old))), 1)
     path = np.vstack([start[None], old[nearest:]])
     memo = {} if memo is None else memo
-    if hint.certified:  # the old edges keep their certificate: of them only the states are checked
+    if hint.certified and hint.unmoved:  # the old edges keep their certificate: check the states
         memo.update({a.tobytes() + b.tobytes(): [b] for a, b in zip(path[1:], path[2:])})
     if any(world.in_collision(state) for state in path[1:]):
         repaired = pushed_clear(ctx, path)
