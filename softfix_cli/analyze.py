@@ -23,7 +23,7 @@ from . import __version__
 from .checks import check_fields
 from .config import AnalyzeSpec, Scene, planner_seconds
 from .errors import SoftfixError
-from .execution import TaskCall, TaskFailure, run_tasks, worker_count
+from .execution import Known, TaskCall, TaskFailure, run_chained, worker_count
 from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns, select_frames
 from .planners import PLANNERS
 from .rundir import RunDir, earlier_rows, read_frames, write_table
@@ -203,16 +203,6 @@ def _previous_frames(chosen: list[int], settings: AnalyzeSettings, jobs: int) ->
     return previous
 
 
-def _waves(chosen: list[int], previous: dict[int, int | None]) -> list[list[int]]:
-    """Frames in waves: wave k holds the k-th frame of every segment, so a frame runs after the
-    frame it is warm-started from."""
-    depth: dict[int, int] = {}
-    for frame in chosen:
-        before = previous[frame]
-        depth[frame] = 0 if before is None else depth[before] + 1
-    return [[f for f in chosen if depth[f] == k] for k in range(max(depth.values(), default=-1) + 1)]
-
-
 def _task_settings(
     settings: AnalyzeSettings, previous: dict[int, int | None]
 ) -> Callable[[Task], AnalyzeSettings]:
@@ -358,46 +348,49 @@ def analyze_run(
     store = TaskStore(run)
     files = process_world(scene, settings.collision_tolerance).geometry_digest()
     previous = _previous_frames(chosen, settings, n_jobs)
-    waves = _waves(chosen, previous) if settings.warm_start else [chosen]
     settings_of = _task_settings(settings, previous)
+    warm = settings.warm_start
     with store.lock():
         outputs: dict[Task, dict[str, Any]] = {}
         failures: dict[Task, str] = {}
         by_key: Done = {}
+        keys: dict[Task, str] = {}
+        loaded: set[Task] = set()
+
+        def call(t: Task) -> TaskCall | Known:
+            """The task's warm start (the same run's output for the previous frame is in by now),
+            its key, and its stored output or what to run."""
+            hint = _hint(by_key, t, previous, frames_in) if warm else None
+            keys[t] = task_key(t, settings_of(t), frames_in[t.frame], scene, files, _path_of(hint))
+            stored = None if force else store.load(t, keys[t])
+            if stored is not None:
+                loaded.add(t)
+                return Known(stored)
+            args = (scene, frames_in[t.frame], t, settings_of(t))
+            return runner, (*args, hint) if warm else args
+
+        # With warm starts a task waits only for the same run's previous frame. Of the tasks ready,
+        # the earliest frame goes first, and of a frame the longest (as long as the same run took
+        # on the previous frame), so that no worker is left with a long one at the end.
+        by_id = {(t.frame, t.planner, t.run): t for t in tasks}
+        after = {t: by_id.get((before, t.planner, t.run)) for t in tasks
+                 if (before := previous[t.frame]) is not None} if warm else {}  # fmt: skip
+
+        def first(t: Task) -> tuple[int, float]:
+            return t.frame, -_took(by_key, t, previous)
+
         try:
-            for wave in waves:
-                members = set(wave)
-                batch = [t for t in tasks if t.frame in members]
-                warm = settings.warm_start
-                hints = {t: _hint(by_key, t, previous, frames_in) for t in batch} if warm else {}
-                keys = {t: task_key(t, settings_of(t), frames_in[t.frame], scene, files,
-                                    _path_of(hints.get(t))) for t in batch}  # fmt: skip
-                if not force:
-                    for t in batch:
-                        stored = store.load(t, keys[t])
-                        if stored is not None:
-                            outputs[t] = by_key[(t.frame, t.planner, t.run)] = stored
-                # Long tasks first (as long as the same run took on the previous frame), so that no
-                # worker is left with a long one at the end of a wave.
-                todo = sorted((t for t in batch if t not in outputs),
-                              key=lambda t: -_took(by_key, t, previous))  # fmt: skip
-                if progress and len(todo) < len(batch):
-                    progress(len(outputs) + len(failures), len(tasks))  # stored by an earlier analysis
-
-                def call(t: Task, hints: dict[Task, Hint | None] = hints) -> TaskCall:
-                    args = (scene, frames_in[t.frame], t, settings_of(t))
-                    return runner, (*args, hints[t]) if settings.warm_start else args
-
-                for task, out in run_tasks(todo, call, settings.time_limit, min(n_jobs, max(len(todo), 1)),
-                                           backend, scheduler):  # fmt: skip
-                    if isinstance(out, TaskFailure):
-                        failures[task] = out.error
-                        store.save_failure(task, keys[task], out.error)
-                    else:
-                        outputs[task] = by_key[(task.frame, task.planner, task.run)] = out
+            for task, out in run_chained(tasks, call, after, settings.time_limit, min(n_jobs, len(tasks)),
+                                         backend, scheduler, first):  # fmt: skip
+                if isinstance(out, TaskFailure):
+                    failures[task] = out.error
+                    store.save_failure(task, keys[task], out.error)
+                else:
+                    outputs[task] = by_key[(task.frame, task.planner, task.run)] = out
+                    if task not in loaded:
                         store.save(task, keys[task], out)
-                    if progress:
-                        progress(len(outputs) + len(failures), len(tasks))
+                if progress:
+                    progress(len(outputs) + len(failures), len(tasks))
         except KeyboardInterrupt:
             if outputs:
                 _consolidate(run, tasks, outputs, settings)
@@ -408,10 +401,10 @@ def analyze_run(
         escape = _consolidate(run, tasks, outputs, settings)
     if failures:
         names = ", ".join(f"frame {t.frame} {t.planner} run {t.run}" for t in sorted(failures, key=astuple))
-        first = next(iter(failures.values()))
+        error = next(iter(failures.values()))
         raise TasksFailed(
             f"{len(failures)} of {len(tasks)} tasks failed ({names}); the others are written. "
-            f"First error: {first}"
+            f"First error: {error}"
         )
     return escape
 

@@ -3,7 +3,9 @@
 `run_tasks` yields each task's output as soon as it finishes, in whatever order tasks finish,
 so the caller can store it at once. Backends: local loky processes (default) or a Dask
 distributed cluster through joblib's Dask backend. With one job on the local backend tasks run
-in this process.
+in this process. `run_chained` does the same for tasks that need another task's output (a warm
+start needs the previous frame's path): each starts as soon as the one it needs is done, so no
+worker waits for unrelated tasks to finish.
 
 Failures. A Python exception inside a task becomes that task's `TaskFailure`; the others go on.
 A worker process that dies (a segfault in PyBullet or OMPL, out of memory, or the watchdog below)
@@ -24,11 +26,13 @@ import signal
 import threading
 import traceback
 import warnings
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass
 from typing import Any
 
 from joblib import Parallel, delayed, parallel_config
+from joblib.externals.loky.process_executor import ProcessPoolExecutor
 
 from .errors import GeometryWarning, SoftfixError
 
@@ -51,6 +55,14 @@ class TaskFailure:
     """A task that did not produce an output: what went wrong, in one line."""
 
     error: str
+
+
+@dataclass(frozen=True)
+class Known:
+    """What `run_chained`'s `call` gives for a task whose output is known without running it
+    (stored by an earlier analysis)."""
+
+    output: Any
 
 
 def grace(time_limit: float) -> float:
@@ -136,14 +148,131 @@ def _run_parallel(
         # joblib dispatches in order, at most 2 × jobs ahead: the culprit is among these.
         suspects, pending = pending[: 2 * jobs], pending[2 * jobs :]
         for i in suspects:
-            yield tasks[i], _isolated(i, tasks[i], call, watchdog)
+            yield tasks[i], _isolated(call(tasks[i]), watchdog)
 
 
-def _isolated(index: int, task: Any, call: Callable[[Any], TaskCall], watchdog: float) -> Any:
-    """Run one task alone in a worker process; a TaskFailure if the worker dies again."""
+def run_chained(
+    tasks: Sequence[Any],
+    call: Callable[[Any], TaskCall | Known],
+    after: Mapping[Any, Any],
+    time_limit: float,
+    jobs: int,
+    backend: str = "loky",
+    scheduler: str | None = None,
+    first: Callable[[Any], Any] | None = None,
+) -> Iterator[tuple[Any, Any]]:
+    """Yield (task, output or TaskFailure) for every task, where a task starts only once the task
+    `after[task]` (None or missing: none) has been yielded — so `call(task)`, made just before it
+    starts, can use what the caller made of that output. `call` gives (fn, args), or `Known` for
+    a task whose output is known already (yielded at once). Of the tasks ready to start, the one
+    with the smallest `first(task)` starts first (default: `tasks` order). On the local backend
+    with several jobs a task starts as soon as a worker is free; otherwise the tasks run in
+    levels (those that need nothing, then those that need only these, ...) through `run_tasks`."""
+    if backend == "loky" and jobs > 1:
+        yield from _run_as_ready(tasks, call, after, time_limit, jobs, first)
+        return
+    level = {t: 0 for t in tasks}
+    for t in tasks:  # (`after` points to earlier tasks: a chain's levels count up in `tasks` order)
+        if after.get(t) is not None:
+            level[t] = level[after[t]] + 1
+    for k in range(max(level.values(), default=-1) + 1):
+        calls: dict[Any, TaskCall] = {}
+        members = [t for t in tasks if level[t] == k]
+        for t in sorted(members, key=first) if first else members:
+            made = call(t)
+            if isinstance(made, Known):
+                yield t, made.output
+            else:
+                calls[t] = made
+        yield from run_tasks(list(calls), calls.__getitem__, time_limit, min(jobs, max(len(calls), 1)),
+                             backend, scheduler)  # fmt: skip
+
+
+#: This process's pool of workers for `run_chained`, by worker count: kept between analyses so
+#: the workers keep their worlds (`world.process_world`); its own, not joblib's shared one, whose
+#: bookkeeping joblib expects to have made itself.
+_POOLS: dict[int, ProcessPoolExecutor] = {}
+
+
+def _pool(jobs: int) -> ProcessPoolExecutor:
+    if jobs not in _POOLS:
+        _POOLS[jobs] = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_setup)
+    return _POOLS[jobs]
+
+
+def _drop_pool(jobs: int, kill: bool) -> None:
+    pool = _POOLS.pop(jobs, None)
+    if pool is not None:
+        pool.shutdown(wait=False, kill_workers=kill)
+
+
+def _run_as_ready(
+    tasks: Sequence[Any],
+    call: Callable[[Any], TaskCall | Known],
+    after: Mapping[Any, Any],
+    time_limit: float,
+    jobs: int,
+    first: Callable[[Any], Any] | None,
+) -> Iterator[tuple[Any, Any]]:
+    """`run_chained` on local worker processes: up to 2 × `jobs` tasks in flight (queued ones
+    reach a free worker without waiting for this process), the next ready one sent whenever one
+    finishes. A worker that dies breaks the pool: the tasks then in flight are run again one at a
+    time (`_isolated`), the rest go on in a fresh pool."""
+    watchdog = time_limit + grace(time_limit)
+    order = {t: i for i, t in enumerate(tasks)}
+    rank = first or order.__getitem__
+    waiting: dict[Any, list[Any]] = {}
+    ready: list[Any] = []
+    for t in tasks:
+        before = after.get(t)
+        (waiting.setdefault(before, []) if before is not None else ready).append(t)
+    flying: dict[Future[Any], tuple[Any, TaskCall]] = {}
+    try:
+        while ready or flying:
+            while ready and len(flying) < 2 * jobs:
+                ready.sort(key=rank)
+                task = ready.pop(0)
+                made = call(task)
+                if isinstance(made, Known):
+                    yield task, made.output
+                    ready += waiting.pop(task, [])
+                    continue
+                flying[_pool(jobs).submit(_guarded, order[task], made[0], made[1], watchdog)] = (task, made)
+            if not flying:
+                continue
+            finished, _ = wait(list(flying), return_when=FIRST_COMPLETED)
+            broken = False
+            for future in finished:
+                task, made = flying.pop(future)
+                try:
+                    _, out = future.result()
+                except Exception as exc:
+                    if not _worker_died(exc):
+                        raise
+                    flying[future] = (task, made)
+                    broken = True
+                    continue
+                yield task, out
+                ready += waiting.pop(task, [])
+            if broken:  # every task in flight may have been the culprit
+                suspects = list(flying.values())
+                flying.clear()
+                _drop_pool(jobs, kill=True)
+                for task, made in suspects:
+                    yield task, _isolated(made, watchdog)
+                    ready += waiting.pop(task, [])
+    except BaseException:
+        if flying:  # (Ctrl-C or the caller's error: do not wait for the tasks in flight)
+            _drop_pool(jobs, kill=True)
+        raise
+
+
+def _isolated(made: TaskCall, watchdog: float) -> Any:
+    """Run one task (fn, args) alone in a worker process; a TaskFailure if the worker dies again."""
+    fn, args = made
     try:
         parallel = Parallel(n_jobs=2, initializer=_worker_setup)
-        (_, out), *_ = parallel([delayed(_guarded)(index, *call(task), watchdog)])
+        (_, out), *_ = parallel([delayed(_guarded)(0, fn, args, watchdog)])
         return out
     except Exception as exc:
         if not _worker_died(exc):

@@ -1,6 +1,6 @@
 """Warm starts and the stall stop: a neighbouring frame's escape path offered to a run is used
-only where it is an escape path of this frame; frames run in waves so each gets its previous
-frame's paths; a run whose bound stalls ends early. No timing is asserted."""
+only where it is an escape path of this frame; each run's frames are chained so each gets its
+previous frame's path; a run whose bound stalls ends early. No timing is asserted."""
 
 from __future__ import annotations
 
@@ -14,7 +14,6 @@ from softfix_cli.analyze import (
     FrameInput,
     Task,
     _previous_frames,
-    _waves,
     analyze_run,
     frame_inputs,
     run_task,
@@ -23,6 +22,7 @@ from softfix_cli.analyze import (
 from softfix_cli.checks import SettingError
 from softfix_cli.config import AnalyzeSpec, planner_seconds
 from softfix_cli.configuration import interpolate, make_configuration
+from softfix_cli.execution import Known, run_chained
 from softfix_cli.planning import build_problem
 from softfix_cli.planning.clock import Budget
 from softfix_cli.planning.context import PlanningContext
@@ -157,15 +157,40 @@ def test_the_stall_clock_ends_the_budget_after_the_last_improvement() -> None:
     assert plain.end() == plain.t0 + 100.0
 
 
-def test_frames_run_in_waves_each_after_the_frame_it_is_offered() -> None:
+def test_frames_are_chained_per_run_and_split_into_segments_for_idle_workers() -> None:
     settings = AnalyzeSpec(planners=("bitstar", "incremental"), runs=5)
     previous = _previous_frames(list(range(10)), settings, jobs=2)  # 10 tasks per frame: one segment
     assert previous == {0: None, **{f: f - 1 for f in range(1, 10)}}
-    assert _waves(list(range(10)), previous) == [[f] for f in range(10)]
     few = AnalyzeSpec(planners=("bitstar",), runs=1)
     previous = _previous_frames(list(range(8)), few, jobs=2)  # 1 task per frame: 2 segments
-    assert [f for f, p in previous.items() if p is None] == [0, 4]
-    assert _waves(list(range(8)), previous) == [[0, 4], [1, 5], [2, 6], [3, 7]]
+    assert previous == {0: None, 1: 0, 2: 1, 3: 2, 4: None, 5: 4, 6: 5, 7: 6}
+
+
+def _plus_one(x: int) -> int:
+    return x + 1
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_chained_task_starts_only_after_the_one_it_needs_is_done(jobs) -> None:
+    # Three chains of four links: task (c, k) needs (c, k - 1) and adds one to its output.
+    tasks = [(c, k) for k in range(4) for c in range(3)]
+    after = {(c, k): (c, k - 1) for c, k in tasks if k}
+    results: dict[tuple[int, int], int] = {}
+    started: list[tuple[int, int]] = []
+
+    def call(task):
+        started.append(task)
+        c, k = task
+        if (c, k) == (1, 2):
+            return Known(100)  # known already: not run
+        return _plus_one, (results[(c, k - 1)] if k else 10 * c,)
+
+    for task, out in run_chained(tasks, call, after, time_limit=5.0, jobs=jobs, first=lambda t: t[1]):
+        assert after.get(task) is None or after[task] in results  # its predecessor came first
+        results[task] = out
+    assert sorted(started) == sorted(tasks)  # each started once
+    assert results == {(0, 0): 1, (0, 1): 2, (0, 2): 3, (0, 3): 4, (1, 0): 11, (1, 1): 12, (1, 2): 100,
+                       (1, 3): 101, (2, 0): 21, (2, 1): 22, (2, 2): 23, (2, 3): 24}  # fmt: skip
 
 
 def test_an_analysis_with_warm_starts_offers_each_run_its_previous_frame(tmp_path) -> None:
