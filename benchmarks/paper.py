@@ -42,6 +42,7 @@ from softfix_cli import __version__  # noqa: E402
 from softfix_cli.analyze import analyze_run  # noqa: E402
 from softfix_cli.config import load_scene  # noqa: E402
 from softfix_cli.escape import escape_stats  # noqa: E402
+from softfix_cli.planning.run import STEADY_STALL_SHARE  # noqa: E402
 from softfix_cli.report import plot_energy_curves  # noqa: E402
 from softfix_cli.rundir import RunDir, read_frames, read_table  # noqa: E402
 from softfix_cli.simulate import simulate_scene  # noqa: E402
@@ -317,7 +318,9 @@ def summary(f: dict[str, Any]) -> str:
         f"{time.strftime('%Y-%m-%d')}: {platform.machine()}, {os.cpu_count()} cores, Python "
         f"{platform.python_version()}. Settings: {RUNS_PER_FRAME} runs per frame and planner, each at "
         f"most {TIME_LIMIT:g} s, warm-started from the same run's previous frame and ended once its "
-        f"bound stalled for {STALL['bitstar']:g} s (BIT*) or {STALL['incremental']:g} s (baseline); "
+        f"bound stalled for {STALL['bitstar']:g} s (BIT*) or {STALL['incremental']:g} s (baseline), "
+        f"{STEADY_STALL_SHARE:g} of that after a steady warm start (obstacles unmoved, the carried "
+        "bound within 5 % of the previous frame's); "
         f"convergence: {CONVERGE_RUNS} fresh runs per planner of "
         f"{CONVERGE_SECONDS:g} s; reference at a frame: the lowest bound known there — one BIT* run "
         f"of {REFERENCE_SECONDS:g} s (one per planner of {CONVERGE_REFERENCE_SECONDS:g} s for the "
