@@ -65,6 +65,10 @@ def assert_same_rows(table: pd.DataFrame, reference: pd.DataFrame) -> None:
     assert np.allclose(a["escape_energy"], b["escape_energy"], rtol=0.03, atol=0.2 * 9.81 * 0.002)
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def interrupt_midway(run: RunDir, sig: int, log) -> subprocess.CompletedProcess:
     """Start `softfix analyze` in its own process group and, once two tasks are stored, send `sig`
     to the whole group — as Ctrl-C in a terminal does, or as losing the machine does."""
@@ -72,7 +76,10 @@ def interrupt_midway(run: RunDir, sig: int, log) -> subprocess.CompletedProcess:
             "--planner", "all", "--runs", str(SETTINGS["runs"]),
             "--time-limit", str(SETTINGS["time_limit"])]  # fmt: skip
     with open(log, "w") as err:
-        proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=err, cwd=ROOT, start_new_session=True)
+        # (SIGINT back to its default in the child: a shell starts background jobs with it ignored,
+        # which a child inherits, and Python then never raises KeyboardInterrupt)
+        proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=err, cwd=ROOT, start_new_session=True,
+                                preexec_fn=_default_sigint)  # fmt: skip
         deadline = time.monotonic() + 120
         while file_count(run.path / "tasks") < 2 and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
