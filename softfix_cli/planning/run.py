@@ -21,7 +21,7 @@ from .probe import lift_heights, trivial_escape
 from .problem import EscapeProblem, in_goal
 from .refine import PeakDescent, certify
 from .result import RunResult
-from .warm_start import Hint, carried_path, steady
+from .warm_start import Hint, as_hint, carried_path, steady
 
 ou.setLogLevel(ou.LOG_NONE)
 
@@ -132,10 +132,9 @@ def run_planner(
 
     `hints` are escape paths of neighbouring frames (`warm_start.Hint`s or plain waypoint
     arrays): each that is an escape path here too (`warm_start.carried_path`) is proposed after
-    the unlifted probe's. With `stall` > 0 (s) the
-    search ends once the bound has not improved by `STALL_GAIN` for that long (`STEADY_STALL_SHARE`
-    of it after a steady warm start), and each peak descent once its peak has not for
-    `DESCENT_STALL_SHARE` of that.
+    the unlifted probe's. With `stall` > 0 (s) the search ends once the bound has not improved by
+    `STALL_GAIN` for that long (`STEADY_STALL_SHARE` of it after a steady warm start), and each
+    peak descent once its peak has not for `DESCENT_STALL_SHARE` of that.
     """
     search, each = make_planner(planner), REGISTRY[planner].descend_each
     budget = Budget(time_limit, stall)
@@ -151,13 +150,13 @@ def run_planner(
         result.probe_energy, path = trivial_escape(ctx, heights[:1])
         if path is not None:
             found(path, from_planner=False)
-    for hint in hints:
+    for hint in map(as_hint, hints):
         carried = carried_path(ctx, hint, found.certified)
         if carried is not None:
             bound = ctx.evaluate(carried)[0]
             result.warm_start_energy = min(result.warm_start_energy, bound)
             found(carried, from_planner=False)
-            if isinstance(hint, Hint) and steady(hint, bound) and budget.stall == stall:
+            if steady(hint, bound):
                 budget.stall = STEADY_STALL_SHARE * stall
     if probe and result.escape_energy > problem.energy_epsilon:  # lifts below the bound so far
         bound, path = trivial_escape(ctx, heights[1:], below=result.escape_energy)

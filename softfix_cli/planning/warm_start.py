@@ -52,6 +52,11 @@ class Hint:
     unmoved: bool = False
 
 
+def as_hint(hint: Hint | np.ndarray) -> Hint:
+    """`hint` as a `Hint` (plain waypoints: nothing known of their own frame)."""
+    return hint if isinstance(hint, Hint) else Hint(np.asarray(hint, dtype=float))
+
+
 def steady(hint: Hint, bound: float) -> bool:
     """Whether the landscape has barely changed since `hint`'s frame: the obstacles stand as they
     stood and the carried path's bound here (J) is within `STEADY_TOLERANCE` of its bound there.
@@ -68,7 +73,7 @@ def carried_path(
     """Waypoints (K, 7 + nj) of `hint` (another frame's escape path) re-anchored at this
     frame's start, or None when that is not an escape path here. `memo` is the run's edge
     certificate memo (the path's edges are certified into it, so keeping it costs nothing)."""
-    hint = hint if isinstance(hint, Hint) else Hint(np.asarray(hint, dtype=float))
+    hint = as_hint(hint)
     old = hint.path
     problem, world = ctx.problem, ctx.problem.world
     start = problem.start
