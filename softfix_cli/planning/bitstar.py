@@ -61,15 +61,24 @@ GROW_SHARE = 0.5
 GROW_STEP = 0.05
 GROW_AFTER = 4
 #: After `FINE_AFTER` batches still without an escape, the passages out are narrower than that step
-#: can thread: `FINE_SHARE` of a batch grows by `FINE_STEP` instead. (Measured on the starfish at
-#: the closed roof, frame 22, 5 seeds of 10 s, planner alone: escapes found in 0/5 runs before,
-#: 5/5 with it (0.015–0.018 J, the first at 2.0–3.4 s; the baseline finds 4/5); frame 19: 1/5 → 3/5.
-#: Growing finely from the 4th batch on found those too but delayed the first solution of the
-#: ring-hook from 0.66 to 1.1–2.1 s and of box_slot from 0.8 to 2.2–4.1 s; from the 17th batch on,
-#: those and the fish's are unchanged.)
+#: can thread: `FINE_SHARE` of a batch grows by `FINE_STEP` instead. (Measured on softfix 0.3.2's
+#: starfish gripper, whose closed roof left a gap of the 1 mm collision tolerance, at frame 22,
+#: 5 seeds of 10 s, planner alone: escapes found in 0/5 runs before, 5/5 with it (0.015–0.018 J,
+#: the first at 2.0–3.4 s; the baseline finds 4/5); frame 19: 1/5 → 3/5. Growing finely from the
+#: 4th batch on found those too but delayed the first solution of the ring-hook from 0.66 to
+#: 1.1–2.1 s and of box_slot from 0.8 to 2.2–4.1 s; from the 17th batch on, those and the fish's
+#: are unchanged.)
 FINE_AFTER = 16
 FINE_SHARE = 0.9
 FINE_STEP = 0.02
+#: Once an escape is known, this share of each batch after the `GROW_AFTER`th still grows the
+#: searched region (by `GROW_STEP`, after `FINE_AFTER` batches by `FINE_STEP`), so that BIT* does
+#: not stay in the first escape's route — often the probe's, which fixes where the focused samples
+#: go. (Measured, 10 seeds of 10 s, planner alone: the starfish with thumb C lying open, frame 3,
+#: median 0.0101 → 0.0039 J — the probe's route over C, refined, against a lower one; fish
+#: 0.1239 → 0.1247 J and ring-hook 0.8423 → 0.8420 J, time to 5 % 1.46 s both: within the
+#: seed spread.)
+KNOWN_GROW_SHARE = 0.25
 
 
 @lru_cache(maxsize=256)
@@ -265,7 +274,8 @@ class MaxEnergyBITstar:
             focus = int(FOCUS_SHARE * SAMPLES_PER_BATCH) if best else 0
             batches += 1
             share, step = (FINE_SHARE, FINE_STEP) if batches > FINE_AFTER else (GROW_SHARE, GROW_STEP)
-            grow = 0 if best or batches <= GROW_AFTER else int(share * SAMPLES_PER_BATCH)
+            share = KNOWN_GROW_SHARE if best else share
+            grow = 0 if batches <= GROW_AFTER else int(share * SAMPLES_PER_BATCH)
             batch = [sampler.sample(SAMPLES_PER_BATCH - focus - grow, u)]
             if focus:
                 batch.append(sampler.near(best[0], focus, u, reach))
