@@ -56,7 +56,8 @@ def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     u = q[..., :3]
     w = q[..., 3:4]
     t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    rotated: np.ndarray = v + w * t + np.cross(u, t)
+    return rotated
 
 
 def quat_from_axis_angle(axis: np.ndarray, angle: np.ndarray | float) -> np.ndarray:
@@ -88,9 +89,9 @@ def rotation_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """OMPL's distance in SE(3) × Rⁿ with unit weights: |Δr| (m) + SO(3) angle + |Δα| (rad)."""
     d: np.ndarray = np.linalg.norm(b[..., POSITION] - a[..., POSITION], axis=-1)
-    d = d + rotation_angle(a[..., QUATERNION], b[..., QUATERNION])
+    d += rotation_angle(a[..., QUATERNION], b[..., QUATERNION])
     if joint_count(a):
-        d = d + np.linalg.norm(b[..., JOINTS] - a[..., JOINTS], axis=-1)
+        d += np.linalg.norm(b[..., JOINTS] - a[..., JOINTS], axis=-1)
     return d
 
 

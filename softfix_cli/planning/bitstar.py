@@ -71,14 +71,17 @@ GROW_AFTER = 4
 FINE_AFTER = 16
 FINE_SHARE = 0.9
 FINE_STEP = 0.02
-#: Once an escape is known, this share of each batch after the `GROW_AFTER`th still grows the
-#: searched region (by `GROW_STEP`, after `FINE_AFTER` batches by `FINE_STEP`), so that BIT* does
-#: not stay in the first escape's route — often the probe's, which fixes where the focused samples
-#: go. (Measured, 10 seeds of 10 s, planner alone: the starfish with thumb C lying open, frame 3,
-#: median 0.0101 → 0.0039 J — the probe's route over C, refined, against a lower one; fish
-#: 0.1239 → 0.1247 J and ring-hook 0.8423 → 0.8420 J, time to 5 % 1.46 s both: within the
-#: seed spread.)
+#: Once an escape is known but the bound has not fallen by `PROPOSE_GAIN` for `KNOWN_GROW_STALL`
+#: batches, this share of each batch (after the `GROW_AFTER`th) grows the searched region again (by
+#: `GROW_STEP`, after `FINE_AFTER` batches by `FINE_STEP`), so that BIT* does not stay in the first
+#: escape's route — often the probe's, which fixes where the focused samples go. (Measured, planner
+#: alone, 10 s runs with the benchmark's seeds, medians: the starfish with thumb C lying open,
+#: frame 3, 10 seeds: 0.0101 J without growth, 0.0033 J growing whenever an escape is known,
+#: 0.0030 J after a stall of 8 batches, 0.0049 J after 20. Growing whenever one is known slowed the
+#: ring-hook to 5 % from 0.74 to 1.77 s (5 seeds); after a stall of 8 batches: 0.83 s; meshed
+#: ring-hook 1.74 / 2.06 / 1.66 s, fish 6.1 / 6.2 / 5.6 s, box_slot 2.7 s / – / 2.5 s.)
 KNOWN_GROW_SHARE = 0.25
+KNOWN_GROW_STALL = 8
 
 
 @lru_cache(maxsize=256)
@@ -95,7 +98,8 @@ def check_order(n: int) -> np.ndarray:
             seen.add(mid)
             order.append(mid)
         queue += [(lo, mid - 1), (mid + 1, hi)]
-    return np.asarray(order, dtype=float) / n
+    fractions: np.ndarray = np.asarray(order, dtype=float) / n
+    return fractions
 
 
 class _Graph:
@@ -263,6 +267,7 @@ class MaxEnergyBITstar:
 
         u = keep(incumbent)
         batches = 0
+        mark, stalled = u, 0  # the bound when it last fell by PROPOSE_GAIN; batches since
 
         def found(path: np.ndarray) -> float:
             return keep(propose(path))
@@ -274,7 +279,8 @@ class MaxEnergyBITstar:
             focus = int(FOCUS_SHARE * SAMPLES_PER_BATCH) if best else 0
             batches += 1
             share, step = (FINE_SHARE, FINE_STEP) if batches > FINE_AFTER else (GROW_SHARE, GROW_STEP)
-            share = KNOWN_GROW_SHARE if best else share
+            if best:
+                share = KNOWN_GROW_SHARE if stalled >= KNOWN_GROW_STALL else 0.0
             grow = 0 if batches <= GROW_AFTER else int(share * SAMPLES_PER_BATCH)
             batch = [sampler.sample(SAMPLES_PER_BATCH - focus - grow, u)]
             if focus:
@@ -292,5 +298,6 @@ class MaxEnergyBITstar:
             new = np.arange(before, len(graph.rise))
             search.neighbours(Neighbourhoods(graph.points[alive], alive), k, new, u)
             u = search.run(u, budget, found)
+            mark, stalled = (u, 0) if u < (1.0 - PROPOSE_GAIN) * mark else (mark, stalled + 1)
         if search.best is not None and search.g[search.best] < search.proposed:
             search.propose(found)

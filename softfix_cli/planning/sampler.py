@@ -104,7 +104,8 @@ class InformedSampler:
         inside = np.all((base[:, POSITION] >= p.lower) & (base[:, POSITION] <= p.upper), axis=1)
         base = base[inside]
         self.draws += 2 * n
-        return base[(p.world.energy.total(base) - p.start_energy) < bound][:n]
+        informed: np.ndarray = base[(p.world.energy.total(base) - p.start_energy) < bound][:n]
+        return informed
 
     def toward(self, reached: np.ndarray, n: int, bound: float, step: float) -> np.ndarray:
         """Up to n informed configurations that grow the searched region as RRT grows its tree:
@@ -120,7 +121,8 @@ class InformedSampler:
         gap = distance(origins, targets)
         out = np.array([interpolate(a, b, np.array([min(1.0, step / d) if d > 0 else 1.0]))[0]
                         for a, b, d in zip(origins, targets, gap)])  # fmt: skip
-        return out[(self.problem.world.energy.total(out) - self.problem.start_energy) < bound]
+        grown: np.ndarray = out[(self.problem.world.energy.total(out) - self.problem.start_energy) < bound]
+        return grown
 
     def sample(self, n: int, bound: float) -> np.ndarray:
         """Up to n configurations (n', 7 + nj) with E − E(ξ_s) < bound (J), uniform in the
