@@ -9,12 +9,14 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
 import pandas as pd
 import pytest
 
+from softfix_cli import execution
 from softfix_cli.analyze import TasksFailed, analyze_run, run_task
 from softfix_cli.errors import RunDirError
 from softfix_cli.execution import _guarded
@@ -150,6 +152,31 @@ def test_watchdog_ends_a_task_that_overruns() -> None:
     proc.join(20)
     assert proc.exitcode == -signal.SIGALRM
     assert time.monotonic() - start < 10
+
+
+def _raise_key_error() -> None:
+    raise KeyError(5)
+
+
+def test_a_killed_pool_is_dropped_without_a_traceback(monkeypatch) -> None:
+    """loky's manager thread of a pool killed at Ctrl-C may raise (a race in loky); that must not
+    reach the user's terminal, while any other thread's error still does."""
+    hook, reported = threading.excepthook, []
+    monkeypatch.setattr(execution, "_PREVIOUS_HOOK", lambda args: reported.append(args.thread))
+    try:
+        pool = execution._pool(1)
+        pool.submit(int, "1").result(timeout=60)
+        manager = pool._executor_manager_thread
+        execution._drop_pool(1, kill=True)
+        assert manager in execution._KILLED and threading.excepthook is execution._quiet_killed_pools
+        quiet, loud = threading.Thread(target=_raise_key_error), threading.Thread(target=_raise_key_error)
+        execution._KILLED.add(quiet)
+        for thread in (quiet, loud):
+            thread.start()
+            thread.join()
+    finally:
+        threading.excepthook = hook
+    assert reported == [loud]
 
 
 def test_a_second_analysis_of_the_same_run_is_refused(dropped, tmp_path) -> None:
