@@ -202,28 +202,28 @@ def _pool(jobs: int) -> ProcessPoolExecutor:
 
 #: The manager threads of pools dropped with their workers killed (see `_quiet_killed_pools`).
 _KILLED: set[threading.Thread] = set()
+#: The `threading.excepthook` that `_quiet_killed_pools` replaced, for every other thread.
+_PREVIOUS_HOOK = threading.excepthook
 
 
 def _quiet_killed_pools(args: threading.ExceptHookArgs) -> None:
     """A `threading.excepthook` that drops what the manager thread of a killed pool raises: loky
     empties a killed pool's pending work while that thread may still be taking ids from its queue
-    (a `KeyError` printed with a traceback after Ctrl-C: 2 of some 45 interrupted test runs). Such a pool is
-    abandoned; everything else goes to the hook that was there before."""
+    (a `KeyError` printed with a traceback after Ctrl-C: 2 of some 45 interrupted test runs).
+    Such a pool is abandoned; everything else goes to the hook that was there before."""
     if args.thread not in _KILLED:
         _PREVIOUS_HOOK(args)
 
 
-_PREVIOUS_HOOK = threading.excepthook
-
-
 def _drop_pool(jobs: int, kill: bool) -> None:
+    global _PREVIOUS_HOOK
     pool = _POOLS.pop(jobs, None)
     if pool is not None:
-        if kill:
-            manager = getattr(pool, "_executor_manager_thread", None)
-            if manager is not None:
-                _KILLED.add(manager)
-                threading.excepthook = _quiet_killed_pools
+        manager = getattr(pool, "_executor_manager_thread", None)
+        if kill and manager is not None:
+            _KILLED.add(manager)
+            if threading.excepthook is not _quiet_killed_pools:  # (the hook in place now, not at import)
+                _PREVIOUS_HOOK, threading.excepthook = threading.excepthook, _quiet_killed_pools
         pool.shutdown(wait=False, kill_workers=kill)
 
 

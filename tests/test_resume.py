@@ -161,21 +161,19 @@ def _raise_key_error() -> None:
 def test_a_killed_pool_is_dropped_without_a_traceback(monkeypatch) -> None:
     """loky's manager thread of a pool killed at Ctrl-C may raise (a race in loky); that must not
     reach the user's terminal, while any other thread's error still does."""
-    hook, reported = threading.excepthook, []
-    monkeypatch.setattr(execution, "_PREVIOUS_HOOK", lambda args: reported.append(args.thread))
-    try:
-        pool = execution._pool(1)
-        pool.submit(int, "1").result(timeout=60)
-        manager = pool._executor_manager_thread
-        execution._drop_pool(1, kill=True)
-        assert manager in execution._KILLED and threading.excepthook is execution._quiet_killed_pools
-        quiet, loud = threading.Thread(target=_raise_key_error), threading.Thread(target=_raise_key_error)
-        execution._KILLED.add(quiet)
-        for thread in (quiet, loud):
-            thread.start()
-            thread.join()
-    finally:
-        threading.excepthook = hook
+    reported: list[threading.Thread] = []
+    monkeypatch.setattr(threading, "excepthook", lambda args: reported.append(args.thread))
+    monkeypatch.setattr(execution, "_PREVIOUS_HOOK", execution._PREVIOUS_HOOK)
+    pool = execution._pool(1)
+    pool.submit(int, "1").result(timeout=60)
+    manager = pool._executor_manager_thread
+    execution._drop_pool(1, kill=True)
+    assert manager in execution._KILLED and threading.excepthook is execution._quiet_killed_pools
+    quiet, loud = threading.Thread(target=_raise_key_error), threading.Thread(target=_raise_key_error)
+    execution._KILLED.add(quiet)
+    for thread in (quiet, loud):
+        thread.start()
+        thread.join()
     assert reported == [loud]
 
 
