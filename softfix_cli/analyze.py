@@ -159,6 +159,7 @@ def run_task(
         "planner_energy": result.planner_energy,
         "warm_start_energy": result.warm_start_energy,
         "certified": result.certified,
+        "uncertified_paths": result.uncertified,
         "stall": result.stall,
         "start_shift": problem.start_shift,
         # The worker's peak resident memory so far (ru_maxrss is in KiB on Linux).

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -83,4 +84,26 @@ def test_certification_pushes_sunken_states_out(sphere_in_cup) -> None:
             assert not world.penetrations(state, include_self=True)
     # Pushed up to half the tolerance deep: 1 mm higher than the sunken pass.
     assert abs(certified[:, 2].max() - (0.20 - 0.0005)) < 2e-4
+    world.close()
+
+
+def test_a_path_that_fails_its_certificate_is_never_kept(sphere_in_cup) -> None:
+    from softfix_cli.planning.clock import Budget
+    from softfix_cli.planning.result import RunResult
+    from softfix_cli.planning.run import PathFound
+
+    world, ctx, lifted = lifted_escape(sphere_in_cup, 0.16)
+    result = RunResult(planner="bitstar", seed=1, start_energy=ctx.problem.start_energy)
+    found = PathFound(ctx, result, Budget(10.0), descent=None)
+    # Straight through the +x wall (0.15 m <= x <= 0.17 m) at rest height: it rises 0 J, but no
+    # push-out can free a sphere whose centre is inside the wall, so it has no certificate.
+    start = lifted[0]
+    through = np.array([start, start + [0.5, 0, 0, 0, 0, 0, 0]])
+    assert ctx.evaluate(through)[0] == pytest.approx(0.0, abs=1e-12)
+    assert certify(ctx, through) is None
+    kept = found(through)
+    assert math.isinf(kept.bound) and result.path is None and result.uncertified == 1
+    assert result.planner_energy == pytest.approx(0.0, abs=1e-12)  # (counted as the planner's own)
+    # A free path is kept, with its own bound m g · 0.16 m.
+    assert found(lifted).bound == pytest.approx(0.2 * 9.81 * 0.16) and result.certified
     world.close()

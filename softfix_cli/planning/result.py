@@ -19,7 +19,8 @@ class RunResult:
     bound and `planner_energy` the best bound of the planner's own paths, both before peak
     descent (J, +inf if none); `warm_start_energy` the bound of the previous frame's path carried
     over (J, +inf if none was offered or it is no escape here). `certified`: every edge of `path`
-    passed `refine.certify` (collision-free at the certificate resolution). `stall`: the stall (s)
+    passed `refine.certify` (collision-free at the certificate resolution); `uncertified` counts the
+escape paths proposed that failed it and were not kept. `stall`: the stall (s)
     the run ended its search on (0: none; shortened after a steady warm start).
     """
 
@@ -39,6 +40,7 @@ class RunResult:
     planner_energy: float = math.inf
     warm_start_energy: float = math.inf
     certified: bool = False
+    uncertified: int = 0
     stall: float = 0.0
 
     @property
