@@ -6,15 +6,23 @@ STAMP  := $(VENV)/.installed
 RUN    := runs/ring_hook
 LINTED := softfix_cli tests benchmarks scenes
 
-.PHONY: install demo test fuzz bench crosscheck paper lint clean
+.PHONY: install lock demo test fuzz bench crosscheck paper lint clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[dev]"
 	touch $(STAMP)
 
 install: $(STAMP)
+
+## Re-pin constraints.txt to the newest versions pyproject.toml allows (then run `make test`).
+lock:
+	rm -rf $(VENV).lock && $(PYTHON) -m venv $(VENV).lock
+	$(VENV).lock/bin/python -m pip install --quiet -e ".[dev]"
+	head -4 constraints.txt > constraints.new
+	$(VENV).lock/bin/python -m pip freeze --exclude-editable >> constraints.new
+	mv constraints.new constraints.txt && rm -rf $(VENV).lock
 
 ## The main job on the ring-hook scene with a small budget (about 2-3 minutes on 2 cores).
 demo: $(STAMP)
