@@ -38,6 +38,15 @@ PEAK_TEMPERATURE = 0.1
 STEP_REACH = 0.5
 #: Draws per wanted sample before giving up on a (nearly) empty informed set.
 MAX_DRAWS_PER_SAMPLE = 50
+#: Share of near-path samples turned by an angle log-uniform from 1 mrad to π (about a random axis)
+#: instead of by the step: a crossing in another orientation — the slot's box flat rather than on
+#: its side, 90° about its long axis — lies beside the kept one but out of the step's reach, and the
+#: bound stays in the first route found. (Measured, planner alone, 10 s, benchmark seeds, 0 → 0.5
+#: → 0.75: box_slot 10 seeds, median time to within 1 % 8.2 → 3.7 → 2.9 s, runs stuck 5 % high
+#: 2 → 1 → 1; ring-hook 6 seeds 6.3 → 2.4 → 2.4 s; meshed ring-hook 7.3 → 2.7 → 4.3 s; the fish,
+#: 10 seeds, to 5 % of 0.1199 J 7.3 → 5.4 s (0.75, 6 seeds: 10.1 s); ring_peg 0.23 → 0.19 → 0.24 s;
+#: the open starfish (frame 3, 6 seeds) 0.0029 → 0.0049 J median, its one loss.)
+WIDE_TURNS = 0.5
 
 
 def random_quaternions(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -85,7 +94,7 @@ class InformedSampler:
         states along the best path: where a slightly lower crossing is likeliest. Each is one of
         `states` drawn with weight exp(−(u − rise) / (0.1 u)) and moved by a random step whose
         size is log-uniform from 0.5 mm to half the object's `reach` (m) — rotations by that step
-        over the reach (rad)."""
+        over the reach (rad), or for a `WIDE_TURNS` share by up to π."""
         p = self.problem
         rise = p.world.energy.total(states) - p.start_energy
         weights = np.exp(-(bound - rise) / max(PEAK_TEMPERATURE * bound, 1e-12))
@@ -95,7 +104,10 @@ class InformedSampler:
         base[:, POSITION] += self.rng.normal(size=(2 * n, 3)) * step[:, None] / math.sqrt(3)
         axes = self.rng.normal(size=(2 * n, 3))
         axes /= np.linalg.norm(axes, axis=1, keepdims=True)
-        turn = quat_from_axis_angle(axes, self.rng.normal(size=2 * n) * step / max(reach, 1e-3))
+        angle = self.rng.normal(size=2 * n) * step / max(reach, 1e-3)
+        wide = self.rng.random(2 * n) < WIDE_TURNS
+        angle[wide] = np.exp(self.rng.uniform(math.log(1e-3), math.log(math.pi), int(wide.sum())))
+        turn = quat_from_axis_angle(axes, angle)
         base[:, QUATERNION] = quat_multiply(turn, base[:, QUATERNION])
         base[:, QUATERNION] /= np.linalg.norm(base[:, QUATERNION], axis=1, keepdims=True)
         if base.shape[1] > 7:
