@@ -31,7 +31,7 @@ demo: $(STAMP)
 	$(BIN)/softfix report --run $(RUN)
 	@echo "demo report: $(RUN)/report/index.html"
 
-## The linters (ruff; mypy --strict on softfix_cli, configured in pyproject.toml), then the suite.
+## The linters (ruff check and format --check; mypy --strict on softfix_cli, configured in pyproject.toml), then the suite.
 test: lint
 	$(BIN)/pytest -q
 
@@ -53,6 +53,7 @@ paper: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check $(LINTED)
+	$(BIN)/ruff format --check $(LINTED)
 	$(BIN)/mypy
 
 clean:

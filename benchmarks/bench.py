@@ -233,8 +233,9 @@ def bench_dof(tmp: Path) -> list[dict]:
     rows = []
     for links in CHAIN_LINKS:
         start = prepare(chain_scene(links), "last", tmp)
-        row = bench_convergence(f"chain{links}", start, [(p, False) for p in PLANNERS], CONVERGE_SECONDS,
-                                CHAIN_REFERENCE_SECONDS)
+        row = bench_convergence(
+            f"chain{links}", start, [(p, False) for p in PLANNERS], CONVERGE_SECONDS, CHAIN_REFERENCE_SECONDS
+        )
         row["dof"] = 6 + links - 1
         rows.append(row)
     return rows
@@ -306,32 +307,43 @@ def markdown(data: dict) -> str:
                 f"{s['final_J']:.4f} / {s['worst_J']:.4f} | {s['iterations_per_s']:,.0f} | "
                 f"{s['checks_per_s']:,.0f} |"
             )
-    out += ["", "**BIT* against the baseline** (how many times sooner BIT* is within 5 %; ∞: only BIT* got "
-            "there; final bounds as median BIT* / median baseline):\n",
-            "| scene | descent | baseline / BIT* time to 5 % | final BIT* / baseline |",
-            "|---|---|---:|---:|"]
+    out += [
+        "",
+        "**BIT* against the baseline** (how many times sooner BIT* is within 5 %; ∞: only BIT* got "
+        "there; final bounds as median BIT* / median baseline):\n",
+        "| scene | descent | baseline / BIT* time to 5 % | final BIT* / baseline |",
+        "|---|---|---:|---:|",
+    ]
     for r in convergence:
         for d in ("off", "on"):
             b, i = r["settings"].get(f"bitstar|{d}"), r["settings"].get(f"incremental|{d}")
             if b and i:
                 ratio = _ratio(i["to_5pct_s"], b["to_5pct_s"])
                 out.append(f"| {r['scene']} | {d} | {ratio:.2f} | {b['final_J'] / i['final_J']:.3f} |")
-    out += ["", f"## The starfish in the closing gripper (planner alone, {SEEDS} runs of "
-            f"{CONVERGE_SECONDS:g} s)\n",
-            "| frame | time [s] | BIT* found | BIT* median [J] | baseline found | baseline median [J] |",
-            "|---:|---:|---:|---:|---:|---:|"]
+    out += [
+        "",
+        f"## The starfish in the closing gripper (planner alone, {SEEDS} runs of {CONVERGE_SECONDS:g} s)\n",
+        "| frame | time [s] | BIT* found | BIT* median [J] | baseline found | baseline median [J] |",
+        "|---:|---:|---:|---:|---:|---:|",
+    ]
     for r in starfish:
         out.append(f"| {r['frame']} | {r['time_s']:.2f} | {r['bitstar_found']}/{SEEDS} | "
                    f"{_t(r['bitstar_median_J'])} | {r['incremental_found']}/{SEEDS} | "
                    f"{_t(r['incremental_median_J'])} |")  # fmt: skip
-    out += ["", f"## Degrees of freedom: chains resting in the bowl (planner alone, {SEEDS} seeds)\n",
-            "| links | dof | reference [J] | BIT* within 5 % [s] | baseline within 5 % [s] | "
-            "BIT* final [J] | "
-            "baseline final [J] |", "|---:|---:|---:|---:|---:|---:|---:|"]
+    out += [
+        "",
+        f"## Degrees of freedom: chains resting in the bowl (planner alone, {SEEDS} seeds)\n",
+        "| links | dof | reference [J] | BIT* within 5 % [s] | baseline within 5 % [s] | "
+        "BIT* final [J] | "
+        "baseline final [J] |",
+        "|---:|---:|---:|---:|---:|---:|---:|",
+    ]
     for r in dof:
         b, i = r["settings"]["bitstar|off"], r["settings"]["incremental|off"]
-        out.append(f"| {r['dof'] - 5} | {r['dof']} | {r['reference_J']:.4f} | {_t(b['to_5pct_s'])} | "
-                   f"{_t(i['to_5pct_s'])} | {b['final_J']:.4f} | {i['final_J']:.4f} |")
+        out.append(
+            f"| {r['dof'] - 5} | {r['dof']} | {r['reference_J']:.4f} | {_t(b['to_5pct_s'])} | "
+            f"{_t(i['to_5pct_s'])} | {b['final_J']:.4f} | {i['final_J']:.4f} |"
+        )
     s = scaling
     out += [
         "",
@@ -364,8 +376,11 @@ def targets(data: dict) -> str:
         for d in ("off", "on"):
             b, i = r["settings"].get(f"bitstar|{d}"), r["settings"].get(f"incremental|{d}")
             if b and i:
-                add(f"{scene} ({d}): BIT*'s bound ≤ the baseline's (medians)",
-                    f"{b['final_J']:.4f} vs {i['final_J']:.4f} J", b["final_J"] <= i["final_J"] * (1 + 1e-3))
+                add(
+                    f"{scene} ({d}): BIT*'s bound ≤ the baseline's (medians)",
+                    f"{b['final_J']:.4f} vs {i['final_J']:.4f} J",
+                    b["final_J"] <= i["final_J"] * (1 + 1e-3),
+                )
     if "ring_hook_mesh" in conv:
         b = conv["ring_hook_mesh"]["settings"]["bitstar|off"]
         add("ring_hook_mesh: BIT*'s first solution ≤ 1 s", _s(b["first_s"]), b["first_s"] <= 1.0)

@@ -70,7 +70,7 @@ def main() -> None:
                 "certified paths": len(certified),
                 "their rise ≥ truth − m g t": bool((certified["certified_rise"] >= truth - margin).all()),
                 "largest energy gain [J]": float(trials["energy_gain"].max()),
-            "verdict": check["verdict"],
+                "verdict": check["verdict"],
                 "escape probability per level": ", ".join(
                     f"{e:.3g} J: {k}/{n}"
                     for e, k, n in zip(rates["energy"], rates["escapes"], rates["trials"])

@@ -203,7 +203,7 @@ def plot_convergence_band(conv: pd.DataFrame, escape: pd.DataFrame, reference: f
 def hanging_frames(stats: pd.DataFrame, count: int) -> list[int]:
     """`count` frames spread over the second half of the drop (the ring caught on the hook)."""
     frames = stats.index.to_numpy(int)
-    late = frames[len(frames) // 2:]
+    late = frames[len(frames) // 2 :]
     return sorted({int(f) for f in late[np.linspace(0, len(late) - 1, count).round().astype(int)]})
 
 
@@ -272,7 +272,7 @@ def scene_facts(escape: pd.DataFrame, frames: pd.DataFrame, stats: pd.DataFrame)
     mean = stats["escape_energy_mean"]
     found = stats["runs_found"]
     zero = [int(f) for f in mean.index if (mean.loc[f].fillna(np.inf) < 1e-3).all()]
-    last = mean.iloc[len(mean) // 2:]
+    last = mean.iloc[len(mean) // 2 :]
     ratio = (mean["bitstar"] / mean["incremental"]).replace([np.inf, -np.inf], np.nan)
     return {
         "frames": int(len(frames)),
@@ -328,30 +328,43 @@ def summary(f: dict[str, Any]) -> str:
         "",
         "| claim of the paper | softfix measured | agrees |",
         "|---|---|:---:|",
-        _claim("Ring-hook: escape energy 0 before the ring is caught",
-               f"0 J at frames {_span(rh['zero_frames'])} (capsules), {_span(rm['zero_frames'])} (meshes)",
-               bool(rh["zero_frames"]) and rh["zero_frames"][0] == 0),
-        _claim("Ring-hook: ≈ 1 J plateau of the 1 N ring once caught",
-               f"median over the second half: BIT* {rh['plateau_J']['bitstar']:.3f} J, baseline "
-               f"{rh['plateau_J']['incremental']:.3f} J (meshes: {rm['plateau_J']['bitstar']:.3f} / "
-               f"{rm['plateau_J']['incremental']:.3f} J)",
-               0.6 < rh["plateau_J"]["bitstar"] < 1.2),
-        _claim("BIT* ≈ baseline per frame",
-               f"BIT*/baseline median {rh['bitstar_over_baseline_median']:.3f} (capsules), "
-               f"{rm['bitstar_over_baseline_median']:.3f} (meshes); BIT* lower on "
-               f"{rh['bitstar_lower_frames']} of {rh['compared_frames']} frames",
-               abs(rh["bitstar_over_baseline_median"] - 1) < 0.1),
-        _claim("BIT* converges faster than the baseline",
-               f"frame {conv['frame']}: median time to within 5 % of {conv['reference_J']:.4f} J: BIT* "
-               f"{_s(b5)}, baseline {_s(i5)}", b5 < i5 or (math.isfinite(b5) and not math.isfinite(i5))),
-        _claim("Fish: the escape energy rises as the fish reaches the rim and settles in the bowl",
-               f"0 J at frames {_span(fish['zero_frames'])}; plateau BIT* "
-               f"{fish['plateau_J']['bitstar']:.3f} J, baseline {fish['plateau_J']['incremental']:.3f} J",
-               fish["plateau_J"]["bitstar"] > 0.05),
-        _claim("Starfish: a soft fixture whose escape energy rises as the gripper closes, then a cage",
-               f"frames without any path: BIT* {_span(star['no_path_frames']['bitstar'])}, baseline "
-               f"{_span(star['no_path_frames']['incremental'])}",
-               bool(set(star["no_path_frames"]["bitstar"]) & set(star["no_path_frames"]["incremental"]))),
+        _claim(
+            "Ring-hook: escape energy 0 before the ring is caught",
+            f"0 J at frames {_span(rh['zero_frames'])} (capsules), {_span(rm['zero_frames'])} (meshes)",
+            bool(rh["zero_frames"]) and rh["zero_frames"][0] == 0,
+        ),
+        _claim(
+            "Ring-hook: ≈ 1 J plateau of the 1 N ring once caught",
+            f"median over the second half: BIT* {rh['plateau_J']['bitstar']:.3f} J, baseline "
+            f"{rh['plateau_J']['incremental']:.3f} J (meshes: {rm['plateau_J']['bitstar']:.3f} / "
+            f"{rm['plateau_J']['incremental']:.3f} J)",
+            0.6 < rh["plateau_J"]["bitstar"] < 1.2,
+        ),
+        _claim(
+            "BIT* ≈ baseline per frame",
+            f"BIT*/baseline median {rh['bitstar_over_baseline_median']:.3f} (capsules), "
+            f"{rm['bitstar_over_baseline_median']:.3f} (meshes); BIT* lower on "
+            f"{rh['bitstar_lower_frames']} of {rh['compared_frames']} frames",
+            abs(rh["bitstar_over_baseline_median"] - 1) < 0.1,
+        ),
+        _claim(
+            "BIT* converges faster than the baseline",
+            f"frame {conv['frame']}: median time to within 5 % of {conv['reference_J']:.4f} J: BIT* "
+            f"{_s(b5)}, baseline {_s(i5)}",
+            b5 < i5 or (math.isfinite(b5) and not math.isfinite(i5)),
+        ),
+        _claim(
+            "Fish: the escape energy rises as the fish reaches the rim and settles in the bowl",
+            f"0 J at frames {_span(fish['zero_frames'])}; plateau BIT* "
+            f"{fish['plateau_J']['bitstar']:.3f} J, baseline {fish['plateau_J']['incremental']:.3f} J",
+            fish["plateau_J"]["bitstar"] > 0.05,
+        ),
+        _claim(
+            "Starfish: a soft fixture whose escape energy rises as the gripper closes, then a cage",
+            f"frames without any path: BIT* {_span(star['no_path_frames']['bitstar'])}, baseline "
+            f"{_span(star['no_path_frames']['incremental'])}",
+            bool(set(star["no_path_frames"]["bitstar"]) & set(star["no_path_frames"]["incremental"])),
+        ),
         "",
         "## Accuracy against long reference runs",
         "",

@@ -227,13 +227,16 @@ def simulate(
 def replay(
     scene: Path = typer.Argument(..., help="Scene config (YAML): the object and the obstacles."),
     poses: Path = typer.Argument(
-        ..., help="CSV or Parquet table of poses in frames.parquet's columns (x, y, z in m, qx … qw, "
-        "joint_0 … in rad, optional time in s and obstacle_K_* columns)."
+        ...,
+        help="CSV or Parquet table of poses in frames.parquet's columns (x, y, z in m, qx … qw, "
+        "joint_0 … in rad, optional time in s and obstacle_K_* columns).",
     ),
     out: Path = typer.Option(None, "--out", help="Run directory to write [default: runs/<scene name>]."),
     origin: str = typer.Option(
-        "com", "--origin", help="What x, y, z and the quaternion locate: com (the base link's centre of "
-        "mass, as in frames.parquet) or link (the URDF base link frame, as most recorders give)."
+        "com",
+        "--origin",
+        help="What x, y, z and the quaternion locate: com (the base link's centre of "
+        "mass, as in frames.parquet) or link (the URDF base link frame, as most recorders give).",
     ),
     preview: bool = typer.Option(
         True, "--preview/--no-preview", help="Render DIR/preview/frames.png and drop.gif (headless)."
@@ -266,8 +269,10 @@ def _preview(run: Any) -> None:
 def analyze(
     run: Path = typer.Option(None, "--run", help=RUN_HELP),
     planner: str = typer.Option(
-        None, "--planner", help="bitstar, incremental, bitstar-ompl or all (bitstar and incremental) "
-        "[default: the scene's analyze.planners]."
+        None,
+        "--planner",
+        help="bitstar, incremental, bitstar-ompl or all (bitstar and incremental) "
+        "[default: the scene's analyze.planners].",
     ),
     runs: int = typer.Option(
         None, "--runs", help="Independent seeded runs per frame and planner [default: analyze.runs]."
@@ -296,16 +301,21 @@ def analyze(
         None, "--tolerance", help="Collision tolerance: penetration depth in m that still counts as free."
     ),
     warm_start: bool = typer.Option(
-        None, "--warm-start/--no-warm-start",
+        None,
+        "--warm-start/--no-warm-start",
         help="Offer each run the escape path the same run found for the previous frame (frames then "
         "run in order, one wave of tasks per frame) [default: analyze.warm_start].",
     ),
     stall: float = typer.Option(
-        None, "--stall", help="End a run once its bound has not improved for this many s; 0: use the whole "
+        None,
+        "--stall",
+        help="End a run once its bound has not improved for this many s; 0: use the whole "
         "time limit (so do the first frame's runs with --warm-start) [default: analyze.stall].",
     ),
     planner_stall: str = typer.Option(
-        None, "--planner-stall", help="The stall of some planners, in s, e.g. bitstar=0.4,incremental=1 "
+        None,
+        "--planner-stall",
+        help="The stall of some planners, in s, e.g. bitstar=0.4,incremental=1 "
         "(the others take --stall) [default: analyze.planner_stall].",
     ),
     verify: bool = typer.Option(
@@ -381,7 +391,8 @@ def _verify(rundir: Any, tolerance: float | None = None) -> None:
 def verify_command(
     run: Path = typer.Option(None, "--run", help=RUN_HELP),
     tolerance: float = typer.Option(
-        None, "--tolerance",
+        None,
+        "--tolerance",
         help="Collision tolerance in m to check with [default: the scene's analyze.collision_tolerance].",
     ),
 ) -> None:
@@ -439,18 +450,24 @@ def perturb(
     trials: int = typer.Option(20, "--trials", help="Trials per frame and energy level."),
     energies: str = typer.Option(None, "--energies", help="Kick energies in J, e.g. 0.2,0.5,1."),
     relative: str = typer.Option(
-        None, "--relative", help="Kick energies as multiples of each frame's best escape energy "
+        None,
+        "--relative",
+        help="Kick energies as multiples of each frame's best escape energy "
         "[default: 0.25,0.5,0.75,0.9,1.1,1.5,2,3,4,6,8].",
     ),
     seed: int = typer.Option(0, "--seed", help="Base seed; each trial derives its own."),
     obstacles: str = typer.Option(
-        "hold", "--obstacles", help="hold (articulated obstacles held where the frame recorded them: the "
+        "hold",
+        "--obstacles",
+        help="hold (articulated obstacles held where the frame recorded them: the "
         "situation the escape energy describes) or script (they go on following their motion script).",
     ),
     duration: float = typer.Option(3.0, "--duration", help="Longest simulated time per trial in s."),
     time_step: float = typer.Option(0.001, "--time-step", help="Simulation time step of the trials in s."),
     certify: str = typer.Option(
-        "below", "--certify", help="below (check the trajectories of escapes below the bound as escape "
+        "below",
+        "--certify",
+        help="below (check the trajectories of escapes below the bound as escape "
         "paths) or all (every escape's: each certified one is a bound of its own; slower).",
     ),
     jobs: int = typer.Option(None, "--jobs", help="Worker processes [default: all cores]."),
@@ -504,8 +521,9 @@ def perturb(
                                                                        else "no escape found")  # fmt: skip
         least = f"{row.smallest_escape:.4g} J" if math.isfinite(row.smallest_escape) else "none"
         broke = f" ({row.unphysical} trial(s) broke energy conservation: left out)" if row.unphysical else ""
-        typer.echo(f"frame {row.frame}: bound {bound}, smallest kick that escaped {least}: {row.verdict}"
-                   + broke)
+        typer.echo(
+            f"frame {row.frame}: bound {bound}, smallest kick that escaped {least}: {row.verdict}" + broke
+        )
         if row.verdict in ("violation", "suspect"):
             replay = f"frame {row.frame}, level {row.level}, trial {row.trial}, seed {row.seed}"
             typer.echo(f"softfix: {'error' if row.verdict == 'violation' else 'warning'}: frame {row.frame}: "

@@ -23,6 +23,7 @@ import pandas as pd
 #: the kick (plus m g · tolerance) above what the object had after the kick.
 ENERGY_GAIN_SHARE = 0.01
 
+
 def frame_bounds(escape: pd.DataFrame | None) -> dict[int, float]:
     """Each analysed frame's best escape-energy bound (J): the least over planners and runs
     (+inf: no run found a path)."""

@@ -30,6 +30,7 @@ from .world import process_world
 #: Default kick energies as multiples of the frame's best escape energy.
 RELATIVE_LEVELS = (0.25, 0.5, 0.75, 0.9, 1.1, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0)
 
+
 def frame_levels(
     frame: int, bound: float | None, energies: Sequence[float] | None, relative: Sequence[float] | None
 ) -> list[tuple[float, float]]:
@@ -231,7 +232,6 @@ def _write(
     }
     write_table(new, run.perturb, meta)
     return PerturbResult(new, check, tuple(sorted({t.frame for t in tasks})))
-
 
 
 def read_perturb(run: RunDir) -> tuple[pd.DataFrame, pd.DataFrame] | None:

@@ -124,8 +124,11 @@ def replay_poses(
     ignored = sorted(set(table.columns) - set(frames.columns) - set(ENERGY_COLUMNS))
     if ignored:
         log.info("%s: ignored column(s) %s", source, ", ".join(map(str, ignored)))
-    meta = {"softfix_version": __version__, "replayed_from": str(Path(poses).resolve()),
-            "pose_origin": origin}
+    meta = {
+        "softfix_version": __version__,
+        "replayed_from": str(Path(poses).resolve()),
+        "pose_origin": origin,
+    }
     write_frames(run, frames, scene, meta)
     return run
 

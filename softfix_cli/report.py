@@ -346,7 +346,9 @@ def cross_check_html(check: pd.DataFrame) -> str:
         "path that certifies (collision-free within the tolerance). Unphysical: trials whose energy rose "
         "above what the kick gave (left out).</p>\n<table>\n<thead><tr>"
         + "".join(f"<th>{e(h)}</th>" for h in head)
-        + "</tr></thead>\n<tbody>\n" + "\n".join(rows) + "\n</tbody>\n</table>"
+        + "</tr></thead>\n<tbody>\n"
+        + "\n".join(rows)
+        + "\n</tbody>\n</table>"
     )
 
 

@@ -121,6 +121,7 @@ def trial_seed(base_seed: int, frame: int, level: int, trial: int) -> int:
 
 # ----------------------------------------------------------------------------- one trial
 
+
 def _scripts(world: World, frame: FrameInput, mode: str) -> list[ObstacleScript]:
     """What drives the articulated obstacles: held at the frame's angles, or (script mode) the
     scene's scripts for moving obstacles and holding for the others."""

@@ -23,8 +23,11 @@ def lifted_escape(scene, lift: float) -> tuple[World, PlanningContext, np.ndarra
     """The sphere's world, planning context and a free trivial escape lifted by `lift` m."""
     world = World(scene, tolerance=0.001)
     ctx = PlanningContext.build(build_problem(world, world.start_configuration()))
-    path = next(p for p in probe_paths(ctx, lift=lift) if all(
-        ctx.space.si.checkMotion(ctx.space.state(a), ctx.space.state(b)) for a, b in zip(p, p[1:])))
+    path = next(
+        p
+        for p in probe_paths(ctx, lift=lift)
+        if all(ctx.space.si.checkMotion(ctx.space.state(a), ctx.space.state(b)) for a, b in zip(p, p[1:]))
+    )
     return world, ctx, path
 
 

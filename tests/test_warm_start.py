@@ -52,6 +52,7 @@ def cup_context(start_xy=(0.0, 0.0), wall: float = WALL) -> PlanningContext:
 
 def lift_and_out(start: np.ndarray, height: float, to_x: float = 2.0) -> np.ndarray:
     """Waypoints: up to `height` (m, the sphere's centre), sideways to x = `to_x`, then down."""
+
     def at(x: float, z: float) -> np.ndarray:
         return make_configuration((x, start[1], z), start[3:7], [])
 

@@ -149,9 +149,9 @@ def resolve_mesh(name: str, folder: Path, key: str) -> Path:
     if not name:
         raise ConfigError(f"{key}: a <mesh> element without a filename")
     if name.startswith("file://"):
-        name = name[len("file://"):]
+        name = name[len("file://") :]
     if name.startswith("package://"):
-        package, _, rest = name[len("package://"):].partition("/")
+        package, _, rest = name[len("package://") :].partition("/")
         for ancestor in [folder, *folder.parents]:
             if ancestor.name == package and (ancestor / rest).is_file():
                 return (ancestor / rest).resolve()

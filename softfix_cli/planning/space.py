@@ -53,7 +53,6 @@ class EscapeSpace:
         self.si = ob.SpaceInformation(self.space)
         self.si.setStateValidityCheckingResolution(problem.resolution)
 
-
     def information(self, checker: Callable[[ob.State], bool]) -> ob.SpaceInformation:
         """Another SpaceInformation on this space with its own validity checker, set up."""
         si = ob.SpaceInformation(self.space)
