@@ -10,6 +10,7 @@ No PyBullet here: `world.chain_from_body` extracts a Chain from a loaded body.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -124,6 +125,16 @@ class PlanarChain:
     com: np.ndarray
     tail_mass: np.ndarray
 
+    @cached_property
+    def origin_terms(self) -> np.ndarray:
+        """`rodrigues_terms` of the joint origins (3, nj, 3)."""
+        return rodrigues_terms(self.axis, self.origin)
+
+    @cached_property
+    def com_terms(self) -> np.ndarray:
+        """`rodrigues_terms` of the centres of mass (3, nj, 3)."""
+        return rodrigues_terms(self.axis, self.com)
+
 
 def planar_form(chain: Chain) -> PlanarChain | None:
     """The chain as a PlanarChain, or None when it is not one."""
@@ -140,10 +151,16 @@ def planar_form(chain: Chain) -> PlanarChain | None:
                        com=chain.com_position.copy(), tail_mass=tail)  # fmt: skip
 
 
-def _rotate_about(axis: np.ndarray, v: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
-    """Rodrigues: v (nj, 3) turned about unit `axis` by angles given as cos, sin (N, nj)."""
-    cross = np.cross(axis, v)
-    along = np.outer(v @ axis, axis)
+def rodrigues_terms(axis: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """v (nj, 3), a × v and (v · a) a for unit `axis` a, stacked (3, nj, 3): the parts of Rodrigues'
+    formula that do not depend on the angle (computed once per chain, not once per call)."""
+    return np.stack([v, np.cross(axis, v), np.outer(v @ axis, axis)])
+
+
+def _rotate_about(terms: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
+    """Rodrigues: v (nj, 3) turned about a unit axis by angles given as cos, sin (N, nj), from
+    the axis's `rodrigues_terms` of v."""
+    v, cross, along = terms
     turned: np.ndarray = v * cos[..., None] + cross * sin[..., None] + along * (1.0 - cos)[..., None]
     return turned
 
@@ -157,7 +174,7 @@ def planar_weighted_offset(planar: PlanarChain, angles: np.ndarray) -> np.ndarra
     """
     theta = np.cumsum(np.atleast_2d(angles), axis=1)
     before = np.concatenate([np.zeros((theta.shape[0], 1)), theta[:, :-1]], axis=1)
-    steps = _rotate_about(planar.axis, planar.origin, np.cos(before), np.sin(before))
-    steps += _rotate_about(planar.axis, planar.com, np.cos(theta), np.sin(theta))
+    steps = _rotate_about(planar.origin_terms, np.cos(before), np.sin(before))
+    steps += _rotate_about(planar.com_terms, np.cos(theta), np.sin(theta))
     offset: np.ndarray = np.einsum("nj,njk->nk", np.broadcast_to(planar.tail_mass, theta.shape), steps)
     return offset
