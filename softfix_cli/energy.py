@@ -108,12 +108,13 @@ def _planar_terms(p: PlanarChain, stiffness: np.ndarray) -> tuple[PlanarTerm, ..
     beyond it; this returns, per joint, (k, tail mass, v, a × v, a·v) for both vectors.
     """
 
-    def vector_terms(v: np.ndarray) -> PlanarVectorTerm:
-        return tuple(map(float, v)), tuple(map(float, np.cross(p.axis, v))), float(v @ p.axis)
+    def vector_terms(rodrigues: np.ndarray, j: int) -> PlanarVectorTerm:
+        v, cross = rodrigues[0, j], rodrigues[1, j]  # (`kinematics.rodrigues_terms`)
+        return tuple(map(float, v)), tuple(map(float, cross)), float(v @ p.axis)
 
     terms = []
     for j in range(len(p.tail_mass)):
-        origin, com = vector_terms(p.origin[j]), vector_terms(p.com[j])
+        origin, com = vector_terms(p.origin_terms, j), vector_terms(p.com_terms, j)
         terms.append((float(stiffness[j]), float(p.tail_mass[j]), origin, com))
     return tuple(terms)
 

@@ -10,9 +10,12 @@ import pytest
 
 from softfix_cli.configuration import interpolate
 from softfix_cli.planning import build_problem
+from softfix_cli.planning.clock import Budget
 from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.probe import probe_paths
 from softfix_cli.planning.refine import CERTIFICATE_REFINE, PeakDescent, certify
+from softfix_cli.planning.result import RunResult
+from softfix_cli.planning.run import PathFound
 from softfix_cli.world import World
 
 TRUTH = 0.2 * 9.81 * 0.15  # m g H
@@ -91,10 +94,6 @@ def test_certification_pushes_sunken_states_out(sphere_in_cup) -> None:
 
 
 def test_a_path_that_fails_its_certificate_is_never_kept(sphere_in_cup) -> None:
-    from softfix_cli.planning.clock import Budget
-    from softfix_cli.planning.result import RunResult
-    from softfix_cli.planning.run import PathFound
-
     world, ctx, lifted = lifted_escape(sphere_in_cup, 0.16)
     result = RunResult(planner="bitstar", seed=1, start_energy=ctx.problem.start_energy)
     found = PathFound(ctx, result, Budget(10.0), descent=None)

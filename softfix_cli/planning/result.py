@@ -12,16 +12,16 @@ import numpy as np
 class RunResult:
     """The outcome of one (frame, planner, seed) run.
 
-        `escape_energy` is the best upper bound in J (+inf when no escape path was found within the
-        budget); `path` holds the waypoints (K, 7 + nj) of the escape path achieving it and
-        `critical` its maximum-energy configuration; `trace` is the convergence trace as
-        (elapsed s, best bound J) pairs; times are in s. `probe_energy` is the trivial escapes'
-        bound and `planner_energy` the best bound of the planner's own paths, both before peak
-        descent (J, +inf if none); `warm_start_energy` the bound of the previous frame's path carried
-        over (J, +inf if none was offered or it is no escape here). `certified`: every edge of `path`
-        passed `refine.certify` (collision-free at the certificate resolution); `uncertified` counts the
-    escape paths proposed that failed it and were not kept. `stall`: the stall (s)
-        the run ended its search on (0: none; shortened after a steady warm start).
+    `escape_energy` is the best upper bound in J (+inf when no escape path was found within the
+    budget); `path` holds the waypoints (K, 7 + nj) of the escape path achieving it and
+    `critical` its maximum-energy configuration; `trace` is the convergence trace as
+    (elapsed s, best bound J) pairs; times are in s. `probe_energy` is the trivial escapes'
+    bound and `planner_energy` the best bound of the planner's own paths, both before peak
+    descent (J, +inf if none); `warm_start_energy` the bound of the previous frame's path carried
+    over (J, +inf if none was offered or it is no escape here). `certified`: every edge of `path`
+    passed `refine.certify` (collision-free at the certificate resolution); `uncertified` counts
+    the escape paths proposed that failed it and were not kept. `stall`: the stall (s) the run
+    ended its search on (0: none; shortened after a steady warm start).
     """
 
     planner: str
