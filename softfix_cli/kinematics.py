@@ -108,6 +108,26 @@ def link_com_positions(chain: Chain, configs: np.ndarray) -> np.ndarray:
     return link_com_frames(chain, configs)[0]
 
 
+def hold_link(
+    chain: Chain, configs: np.ndarray, link: np.ndarray, position: np.ndarray, orientation: np.ndarray
+) -> np.ndarray:
+    """`configs` (N, 7 + nj) with their base pose moved so that link `link[i]`'s centre-of-mass
+    frame is at `position[i]` (m) with `orientation[i]` (quaternion xyzw), the joints unchanged:
+    the configurations that bend the chain about that link instead of about the base."""
+    n = len(configs)
+    relative = configs.copy()
+    relative[:, POSITION] = 0.0
+    relative[:, QUATERNION] = (0.0, 0.0, 0.0, 1.0)
+    offsets, turns = link_com_frames(chain, relative)  # (the link's frame in the base's)
+    rows = np.arange(n)
+    inverse = turns[rows, link] * np.array([-1.0, -1.0, -1.0, 1.0])
+    base = quat_multiply(orientation, inverse)
+    held = configs.copy()
+    held[:, QUATERNION] = base
+    held[:, POSITION] = position - quat_rotate(base, offsets[rows, link])
+    return held
+
+
 @dataclass(frozen=True)
 class PlanarChain:
     """A serial chain whose joints all turn about one fixed axis: each link hangs from the

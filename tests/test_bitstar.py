@@ -24,10 +24,10 @@ from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.neighbours import embed
 from softfix_cli.planning.planner import Incumbent
 from softfix_cli.planning.probe import trivial_escape
-from softfix_cli.planning.sampler import InformedSampler, random_quaternions
+from softfix_cli.planning.sampler import InformedSampler, drape, random_quaternions
 from softfix_cli.validation import CASES
 from softfix_cli.world import World
-from tests.conftest import ROOT
+from tests.conftest import ROOT, make_scene
 
 G = 9.81
 
@@ -118,6 +118,24 @@ def test_informed_samples_stay_below_the_bound_and_the_height_cap() -> None:
         below = configs[rise < u]
         assert len(below) > 100 and np.all(below[:, 2] < sampler.height_cap(u))
     fish.close()
+    world.close()
+
+
+def test_draping_a_level_chain_bends_it_down_about_its_base() -> None:
+    # Four 0.1 m links of 0.05 kg lying level along x, joints about +y (bending by α tilts the
+    # links beyond a joint down by α). All links are equally high, so the first — the base — is
+    # held. At α = 0 the springs pull nothing and ∂E/∂α_j = −m g Σ (distance of each link beyond
+    # joint j from it): −m g (0.05 + 0.15 + 0.25), −m g (0.05 + 0.15), −m g 0.05. Draping by s
+    # moves α by s along (0.45, 0.2, 0.05) / |(0.45, 0.2, 0.05)| and leaves the base alone.
+    world = World(make_scene({"asset": "chain", "params": {"links": 4, "link_length": 0.1, "mass": 0.2},
+                              "stiffness": 0.3}, []))  # fmt: skip
+    level = make_configuration([0.0, 0.0, 0.5], [0, 0, 0, 1], [0.0, 0.0, 0.0])
+    s = np.array([0.01, 0.3])
+    draped = drape(world.energy, np.array([level, level]), s, world.chain.lower, world.chain.upper)
+    direction = np.array([0.45, 0.2, 0.05]) / np.linalg.norm([0.45, 0.2, 0.05])
+    assert np.allclose(draped[:, 7:], s[:, None] * direction, atol=1e-6)
+    assert np.allclose(draped[:, :7], level[:7], atol=1e-12)
+    assert np.all(world.energy.total(draped) < world.energy.total(level[None])[0])
     world.close()
 
 

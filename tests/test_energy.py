@@ -9,7 +9,7 @@ import pybullet as pb
 import pytest
 
 from softfix_cli.configuration import make_configuration, quat_from_axis_angle
-from softfix_cli.kinematics import link_com_positions
+from softfix_cli.kinematics import hold_link, link_com_frames, link_com_positions
 from softfix_cli.world import World
 from tests.conftest import make_scene
 
@@ -119,3 +119,29 @@ def test_batched_energy_equals_one_by_one(chain_world) -> None:
     batch = chain_world.energy.total(configs)
     single = [chain_world.energy.total_one(c) for c in configs]
     assert np.allclose(batch, single, atol=1e-12)
+
+
+def test_holding_a_link_moves_only_the_base(chain_world) -> None:
+    # New joint angles with link k held: link k's centre-of-mass frame is where it was, the joints
+    # are the new ones, and with unchanged joints nothing moves.
+    rng = np.random.default_rng(3)
+    chain = chain_world.chain
+    n = 20
+    configs = np.array(
+        [
+            make_configuration(rng.uniform(-1, 1, 3), rng.normal(size=4), rng.uniform(-0.5, 0.5, 3))
+            for _ in range(n)
+        ]
+    )
+    link = rng.integers(0, chain.link_count, n)
+    positions, orientations = link_com_frames(chain, configs)
+    at, turned = positions[np.arange(n), link], orientations[np.arange(n), link]
+    assert np.allclose(hold_link(chain, configs, link, at, turned), configs, atol=1e-12)
+    bent = configs.copy()
+    bent[:, 7:] = rng.uniform(-0.5, 0.5, (n, 3))
+    held = hold_link(chain, bent, link, at, turned)
+    assert np.array_equal(held[:, 7:], bent[:, 7:])
+    new_positions, new_orientations = link_com_frames(chain, held)
+    assert np.allclose(new_positions[np.arange(n), link], at, atol=1e-12)
+    same = np.abs(np.sum(new_orientations[np.arange(n), link] * turned, axis=1))  # |q·q'| = 1
+    assert np.allclose(same, 1.0, atol=1e-12)

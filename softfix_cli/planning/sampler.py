@@ -9,6 +9,11 @@ uniformly in the search bounds cut at that height — not by rejection from the 
 then kept only if their exact energy is in the set (which also bounds the joints through the
 springs). As u drops the slab shrinks and the samples crowd towards the critical region.
 Orientations are uniform on SO(3) (Shoemake's method), joints uniform within their limits.
+
+Near the kept path, an articulated object's samples are also *draped* (`drape`): a chain that
+crosses an edge (the bowl's rim) lowest hangs down on both sides of it, a posture whose joints
+bend together — random joint noise almost never makes one, so the search kept crossing with the
+body stiff and its centre of mass over the rim.
 """
 
 from __future__ import annotations
@@ -27,7 +32,8 @@ from ..configuration import (
     quat_from_axis_angle,
     quat_multiply,
 )
-from ..kinematics import link_com_positions
+from ..energy import EnergyModel
+from ..kinematics import hold_link, link_com_frames, link_com_positions
 from .neighbours import embed
 from .problem import EscapeProblem
 
@@ -47,6 +53,18 @@ MAX_DRAWS_PER_SAMPLE = 50
 #: 10 seeds, to 5 % of 0.1199 J 7.3 → 5.4 s (0.75, 6 seeds: 10.1 s); ring_peg 0.23 → 0.19 → 0.24 s;
 #: the open starfish (frame 3, 6 seeds) 0.0029 → 0.0049 J median, its one loss.)
 WIDE_TURNS = 0.5
+#: Share of an articulated object's near-path samples that are draped: their joints moved by an
+#: angle log-uniform from `DRAPE_MIN` to `DRAPE_MAX` (rad, the joint vector's length) down the
+#: energy's gradient, the highest link held in place. (Measured, planner alone, 10 s, benchmark
+#: seeds, 0 → 0.5: the fish, 10 seeds, median bound 0.1211 → 0.1164 J, mean 0.1200 → 0.1136 J,
+#: best 0.1120 → 0.0971 J (below the 0.1063 J of the benchmark's 60 s reference run); chains in
+#: the bowl, 6 seeds: 4 links 0.1233 → 0.1111 J, 8 links 0.1249 → 0.1039 J. Shares of 0.35 and
+#: 0.75 and a largest step of 0.25 or 1 rad were no better.)
+DRAPE_SHARE = 0.5
+DRAPE_MIN = 1e-3
+DRAPE_MAX = 0.5
+#: The joint step (rad) of the central differences of the draping gradient.
+DRAPE_DIFFERENCE = 1e-5
 
 
 def random_quaternions(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -55,6 +73,33 @@ def random_quaternions(rng: np.random.Generator, n: int) -> np.ndarray:
     a, b = np.sqrt(1.0 - u1), np.sqrt(u1)
     return np.stack([a * np.sin(2 * np.pi * u2), a * np.cos(2 * np.pi * u2),
                      b * np.sin(2 * np.pi * u3), b * np.cos(2 * np.pi * u3)], axis=1)  # fmt: skip
+
+
+def drape(energy: EnergyModel, configs: np.ndarray, angle: np.ndarray, lower: np.ndarray,
+          upper: np.ndarray) -> np.ndarray:  # fmt: skip
+    """Each of `configs` (N, 7 + nj) bent about its highest link (by centre of mass): its joints
+    moved `angle[i]` rad (the length of the joint step) down the gradient of the energy with that
+    link held in place, clipped to the limits [`lower`, `upper`] (rad), and the base moved so the
+    link stays where it was. Collisions are left to the planner's checks."""
+    chain = energy.chain
+    n, nj = configs.shape[0], configs.shape[1] - 7
+    positions, orientations = link_com_frames(chain, configs)
+    link = np.argmax(positions[:, :, 2], axis=1)
+    rows = np.arange(n)
+    held_at, held_as = positions[rows, link], orientations[rows, link]
+    # ∂E/∂α by central differences, each probe re-based on the held link.
+    probes = np.repeat(configs[:, None, :], 2 * nj, axis=1)
+    joints = np.arange(nj)
+    probes[:, joints, 7 + joints] += DRAPE_DIFFERENCE
+    probes[:, nj + joints, 7 + joints] -= DRAPE_DIFFERENCE
+    each = np.repeat(rows, 2 * nj)
+    probes = hold_link(chain, probes.reshape(n * 2 * nj, -1), link[each], held_at[each], held_as[each])
+    values = energy.total(probes).reshape(n, 2 * nj)
+    gradient = (values[:, :nj] - values[:, nj:]) / (2 * DRAPE_DIFFERENCE)
+    gradient /= np.maximum(np.linalg.norm(gradient, axis=1, keepdims=True), 1e-12)
+    bent = configs.copy()
+    bent[:, JOINTS] = np.clip(bent[:, JOINTS] - gradient * angle[:, None], lower, upper)
+    return hold_link(chain, bent, link, held_at, held_as)
 
 
 def link_offset_bound(problem: EscapeProblem, samples: int = 300) -> float:
@@ -94,7 +139,8 @@ class InformedSampler:
         states along the best path: where a slightly lower crossing is likeliest. Each is one of
         `states` drawn with weight exp(−(u − rise) / (0.1 u)) and moved by a random step whose
         size is log-uniform from 0.5 mm to half the object's `reach` (m) — rotations by that step
-        over the reach (rad), or for a `WIDE_TURNS` share by up to π."""
+        over the reach (rad), or for a `WIDE_TURNS` share by up to π; a `DRAPE_SHARE` of an
+        articulated object's samples are then draped (`drape`)."""
         p = self.problem
         rise = p.world.energy.total(states) - p.start_energy
         weights = np.exp(-(bound - rise) / max(PEAK_TEMPERATURE * bound, 1e-12))
@@ -113,6 +159,10 @@ class InformedSampler:
         if base.shape[1] > 7:
             base[:, JOINTS] += self.rng.normal(size=base[:, JOINTS].shape) * step[:, None] / max(reach, 1e-3)
             base[:, JOINTS] = np.clip(base[:, JOINTS], p.joint_lower, p.joint_upper)
+            draped = self.rng.random(2 * n) < DRAPE_SHARE
+            if draped.any():
+                angle = np.exp(self.rng.uniform(math.log(DRAPE_MIN), math.log(DRAPE_MAX), int(draped.sum())))
+                base[draped] = drape(p.world.energy, base[draped], angle, p.joint_lower, p.joint_upper)
         inside = np.all((base[:, POSITION] >= p.lower) & (base[:, POSITION] <= p.upper), axis=1)
         base = base[inside]
         self.draws += 2 * n
