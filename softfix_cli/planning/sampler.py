@@ -56,8 +56,9 @@ WIDE_TURNS = 0.5
 #: Share of an articulated object's near-path samples that are draped: their joints moved by an
 #: angle log-uniform from `DRAPE_MIN` to `DRAPE_MAX` (rad, the joint vector's length) down the
 #: energy's gradient, the highest link held in place. (Measured, planner alone, 10 s, benchmark
-#: seeds, 0 → 0.5: the fish, 10 seeds, median bound 0.1211 → 0.1164 J, mean 0.1200 → 0.1136 J,
-#: best 0.1120 → 0.0971 J (below the 0.1063 J of the benchmark's 60 s reference run); chains in
+#: seeds, 0 → 0.5: the fish, 10 seeds (two sets with), median bound 0.1211 → 0.1164 / 0.1178 J,
+#: mean 0.1200 → 0.1136 / 0.1162 J, best 0.1120 → 0.0971 / 0.1035 J (0.3.5's 60 s reference run:
+#: 0.1063 J); chains in
 #: the bowl, 6 seeds: 4 links 0.1233 → 0.1111 J, 8 links 0.1249 → 0.1039 J. Shares of 0.35 and
 #: 0.75 and a largest step of 0.25 or 1 rad were no better.)
 DRAPE_SHARE = 0.5
