@@ -13,7 +13,7 @@ Orientations are uniform on SO(3) (Shoemake's method), joints uniform within the
 Near the kept path, an articulated object's samples are also *draped* (`drape`): a chain that
 crosses an edge (the bowl's rim) lowest hangs down on both sides of it, a posture whose joints
 bend together — random joint noise almost never makes one, so the search kept crossing with the
-body stiff and its centre of mass over the rim.
+joints at scattered angles and the centre of mass at or above the rim.
 """
 
 from __future__ import annotations
@@ -58,9 +58,8 @@ WIDE_TURNS = 0.5
 #: energy's gradient, the highest link held in place. (Measured, planner alone, 10 s, benchmark
 #: seeds, 0 → 0.5: the fish, 10 seeds (two sets with), median bound 0.1211 → 0.1164 / 0.1178 J,
 #: mean 0.1200 → 0.1136 / 0.1162 J, best 0.1120 → 0.0971 / 0.1035 J (0.3.5's 60 s reference run:
-#: 0.1063 J); chains in
-#: the bowl, 6 seeds: 4 links 0.1233 → 0.1111 J, 8 links 0.1249 → 0.1039 J. Shares of 0.35 and
-#: 0.75 and a largest step of 0.25 or 1 rad were no better.)
+#: 0.1063 J); chains in the bowl, 6 seeds: 4 links 0.1233 → 0.1111 J, 8 links 0.1249 → 0.1039 J.
+#: Shares of 0.35 and 0.75 and a largest step of 0.25 or 1 rad were no better.)
 DRAPE_SHARE = 0.5
 DRAPE_MIN = 1e-3
 DRAPE_MAX = 0.5
