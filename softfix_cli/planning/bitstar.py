@@ -79,9 +79,15 @@ FINE_STEP = 0.02
 #: frame 3, 10 seeds: 0.0101 J without growth, 0.0033 J growing whenever an escape is known,
 #: 0.0030 J after a stall of 8 batches, 0.0049 J after 20. Growing whenever one is known slowed the
 #: ring-hook to 5 % from 0.74 to 1.77 s (5 seeds); after a stall of 8 batches: 0.83 s; meshed
-#: ring-hook 1.74 / 2.06 / 1.66 s, fish 6.1 / 6.2 / 5.6 s, box_slot 2.7 s / – / 2.5 s.)
-KNOWN_GROW_SHARE = 0.25
-KNOWN_GROW_STALL = 8
+#: ring-hook 1.74 / 2.06 / 1.66 s, fish 6.1 / 6.2 / 5.6 s, box_slot 2.7 s / – / 2.5 s. Softfix
+#: 0.3.7 grows sooner and more, after 4 stalled batches by half of each batch, against the 8 and
+#: 0.25 before: the starfish at frame 13, 10 seeds, median 0.0420 → 0.0349 J and worst run 0.189 →
+#: 0.093 J, one run no longer trapped over the fingertips; frame 3 0.0051 → 0.0040 J (6 seeds);
+#: to within 5 % / 1 %, 6 seeds: ring-hook 1.10 → 0.79 / 2.27 → 1.57 s, meshed ring-hook 1.99 →
+#: 1.65 / 3.74 → 2.85 s, box_slot to 5 % 2.00 → 1.81 s; unchanged within noise: the fish (10 seeds,
+#: median 0.1178 → 0.1188 J), chains of 4 and 8 links, starfish frame 16.)
+KNOWN_GROW_SHARE = 0.5
+KNOWN_GROW_STALL = 4
 
 
 @lru_cache(maxsize=256)
