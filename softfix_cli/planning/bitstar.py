@@ -84,8 +84,9 @@ FINE_STEP = 0.02
 #: 0.25 before: the starfish at frame 13, 10 seeds, median 0.0420 → 0.0349 J and worst run 0.189 →
 #: 0.093 J, one run no longer trapped over the fingertips; frame 3 0.0051 → 0.0040 J (6 seeds);
 #: to within 5 % / 1 %, 6 seeds: ring-hook 1.10 → 0.79 / 2.27 → 1.57 s, meshed ring-hook 1.99 →
-#: 1.65 / 3.74 → 2.85 s, box_slot to 5 % 2.00 → 1.81 s; unchanged within noise: the fish (10 seeds,
-#: median 0.1178 → 0.1188 J), chains of 4 and 8 links, starfish frame 16.)
+#: 1.65 / 3.74 → 2.85 s, box_slot to 5 % 2.00 → 1.81 s; unchanged within noise, side by side: the
+#: fish (10 seeds, median 0.1181 → 0.1185 J), the 12-link chain (6 seeds, 0.1233 → 0.1200 J),
+#: starfish frame 16. With the focused half, a stalled batch has no uniform samples left.)
 KNOWN_GROW_SHARE = 0.5
 KNOWN_GROW_STALL = 4
 
