@@ -161,8 +161,8 @@ class InformedSampler:
             base[:, JOINTS] = np.clip(base[:, JOINTS], p.joint_lower, p.joint_upper)
             draped = self.rng.random(2 * n) < DRAPE_SHARE
             if draped.any():
-                angle = np.exp(self.rng.uniform(math.log(DRAPE_MIN), math.log(DRAPE_MAX), int(draped.sum())))
-                base[draped] = drape(p.world.energy, base[draped], angle, p.joint_lower, p.joint_upper)
+                bend = np.exp(self.rng.uniform(math.log(DRAPE_MIN), math.log(DRAPE_MAX), int(draped.sum())))
+                base[draped] = drape(p.world.energy, base[draped], bend, p.joint_lower, p.joint_upper)
         inside = np.all((base[:, POSITION] >= p.lower) & (base[:, POSITION] <= p.upper), axis=1)
         base = base[inside]
         self.draws += 2 * n
