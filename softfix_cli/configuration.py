@@ -55,9 +55,19 @@ def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate (…, 3) vectors v by (…, 4) unit quaternions q."""
     u = q[..., :3]
     w = q[..., 3:4]
-    t = 2.0 * np.cross(u, v)
-    rotated: np.ndarray = v + w * t + np.cross(u, t)
+    t = 2.0 * _cross(u, v)
+    rotated: np.ndarray = v + w * t + _cross(u, t)
     return rotated
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b of broadcastable (…, 3) vectors (np.cross costs more than the products here)."""
+    a, b = np.broadcast_arrays(a, b)
+    out = np.empty(a.shape)
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
 
 
 def quat_from_axis_angle(axis: np.ndarray, angle: np.ndarray | float) -> np.ndarray:

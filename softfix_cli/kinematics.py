@@ -14,7 +14,15 @@ from functools import cached_property
 
 import numpy as np
 
-from .configuration import JOINTS, POSITION, QUATERNION, quat_from_axis_angle, quat_multiply, quat_rotate
+from .configuration import (
+    JOINTS,
+    POSITION,
+    QUATERNION,
+    quat_from_axis_angle,
+    quat_multiply,
+    quat_rotate,
+    rotation_angle,
+)
 
 
 @dataclass(frozen=True)
@@ -54,6 +62,11 @@ class Chain:
     def total_mass(self) -> float:
         return float(np.sum(self.masses))
 
+    @cached_property
+    def planar(self) -> PlanarChain | None:
+        """The chain as a `PlanarChain` (one joint axis, no frame rotations), or None."""
+        return planar_form(self)
+
     @staticmethod
     def rigid(mass: float) -> Chain:
         """A single rigid link of `mass` kg (no joints)."""
@@ -80,6 +93,13 @@ def link_com_frames(chain: Chain, configs: np.ndarray) -> tuple[np.ndarray, np.n
     (N, n_links, 4) as quaternions (x, y, z, w).
     """
     configs = np.atleast_2d(configs)
+    if chain.planar is not None:
+        return planar_link_frames(chain.planar, configs)
+    return tree_link_frames(chain, configs)
+
+
+def tree_link_frames(chain: Chain, configs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`link_com_frames` of any tree of links, walking it joint by joint ((N, 7 + nj) configs)."""
     n = configs.shape[0]
     positions = np.empty((n, chain.link_count, 3))
     orientations = np.empty((n, chain.link_count, 4))
@@ -106,6 +126,23 @@ def link_com_positions(chain: Chain, configs: np.ndarray) -> np.ndarray:
     if chain.link_count == 1:
         return np.atleast_2d(configs)[:, None, POSITION]
     return link_com_frames(chain, configs)[0]
+
+
+Frames = tuple[np.ndarray, np.ndarray]
+
+
+def displacement_bounds(radii: np.ndarray, a: Frames, b: Frames) -> np.ndarray:
+    """Upper bounds (m) on how far any point of the object moves between two configurations, one
+    per pair of rows of their `link_com_frames` a and b ((N, n_links, 3) positions and
+    (N, n_links, 4) orientations).
+
+    A point of link l sits within `radii[l]` (m) of the link's centre of mass c, so it moves by at
+    most |Δc| + 2 r sin(φ), with φ the half-angle (`rotation_angle`) the link turns by: the chord
+    of its turn about c. The bound is the largest over the links.
+    """
+    moved = np.linalg.norm(b[0] - a[0], axis=-1) + 2.0 * radii * np.sin(rotation_angle(a[1], b[1]))
+    bounds: np.ndarray = np.max(moved, axis=-1)
+    return bounds
 
 
 def hold_link(
@@ -169,6 +206,22 @@ def planar_form(chain: Chain) -> PlanarChain | None:
     tail = np.cumsum(chain.masses[::-1])[::-1][1:]
     return PlanarChain(axis=chain.axis[0].copy(), origin=chain.origin_position.copy(),
                        com=chain.com_position.copy(), tail_mass=tail)  # fmt: skip
+
+
+def planar_link_frames(planar: PlanarChain, configs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`link_com_frames` of a planar chain, without walking it: link j + 1's centre is the base's
+    plus the rotated sum of the steps of `planar_weighted_offset`, and its frame is the base's
+    turned about the joint axis by the cumulative angle θ_j."""
+    base, turn = configs[:, POSITION], configs[:, QUATERNION]
+    theta = np.cumsum(configs[:, JOINTS], axis=1)
+    before = np.concatenate([np.zeros((len(configs), 1)), theta[:, :-1]], axis=1)
+    steps = _rotate_about(planar.origin_terms, np.cos(before), np.sin(before))
+    steps += _rotate_about(planar.com_terms, np.cos(theta), np.sin(theta))
+    turns = np.broadcast_to(turn[:, None], (*theta.shape, 4))
+    beyond = base[:, None] + quat_rotate(turns, np.cumsum(steps, axis=1))
+    positions = np.concatenate([base[:, None], beyond], axis=1)
+    frames = quat_multiply(turns, quat_from_axis_angle(planar.axis, theta))
+    return positions, np.concatenate([turn[:, None], frames], axis=1)
 
 
 def rodrigues_terms(axis: np.ndarray, v: np.ndarray) -> np.ndarray:

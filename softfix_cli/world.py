@@ -29,7 +29,7 @@ from .config import BodySpec, Scene
 from .configuration import JOINTS, POSITION, QUATERNION, make_configuration
 from .energy import EnergyModel
 from .errors import ConfigError
-from .kinematics import Chain
+from .kinematics import Chain, link_com_frames
 
 REVOLUTE, FIXED = pb.JOINT_REVOLUTE, pb.JOINT_FIXED
 #: The heaviest link an object may have (kg), and the largest collision tolerance against its reach.
@@ -89,6 +89,7 @@ class World:
         except ValueError as exc:
             raise ConfigError(f"object.stiffness: {exc}") from None
         self._radius: float | None = None
+        self._link_radii: np.ndarray | None = None
         self._check_physics()
         self.self_pairs = self._non_adjacent_link_pairs()
 
@@ -329,6 +330,21 @@ class World:
                     return True
         return False
 
+    def clearance(self, config: np.ndarray, cap: float) -> float:
+        """How near (m) the object at ξ is to touching, up to `cap`: the smallest true signed
+        distance to an obstacle, or half the smallest between its checked link pairs (two links
+        that each move by d close their gap by at most 2 d) — `cap` if nothing is nearer, negative
+        when ξ penetrates. No point of the object moving by less than this hits anything."""
+        self.set_configuration(config)
+        nearest = cap
+        for obstacle in self.obstacles:
+            for c in pb.getClosestPoints(self.body, obstacle, cap, physicsClientId=self.client):
+                nearest = min(nearest, self._distance(c, obstacle))
+        for a, b in self.self_pairs:
+            for c in pb.getClosestPoints(self.body, self.body, 2 * cap, a, b, physicsClientId=self.client):
+                nearest = min(nearest, 0.5 * self._distance(c, self.body))
+        return nearest
+
     def penetrations(self, config: np.ndarray, include_self: bool = False) -> list[Contact]:
         """All contacts deeper than the tolerance between the object at ξ and the obstacles
         (and, with `include_self`, between its non-adjacent links, named 'itself')."""
@@ -367,6 +383,21 @@ class World:
                     reach = max(reach, float(np.linalg.norm(corners.max(axis=0))))
             self._radius = reach
         return self._radius
+
+    def link_radii(self) -> np.ndarray:
+        """Per link (base first), the radius (m) of a ball about its centre of mass that holds its
+        collision geometry: the farthest corner of its bounding box. Computed once."""
+        if self._link_radii is None:
+            zero = make_configuration([0.0, 0.0, 0.0], [0, 0, 0, 1], np.zeros(self.chain.dof_count))
+            self.set_configuration(zero)
+            centres = link_com_frames(self.chain, zero[None])[0][0]
+            radii = []
+            for link, centre in zip(range(-1, self.chain.link_count - 1), centres):
+                lo, hi = np.asarray(pb.getAABB(self.body, link, physicsClientId=self.client))
+                corners = np.stack(np.meshgrid(*zip(lo, hi), indexing="ij"), axis=-1).reshape(-1, 3)
+                radii.append(float(np.max(np.linalg.norm(corners - centre, axis=1))))
+            self._link_radii = np.array(radii)
+        return self._link_radii
 
 
 _PROCESS_WORLD: dict[str, World] = {}

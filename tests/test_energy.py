@@ -9,7 +9,7 @@ import pybullet as pb
 import pytest
 
 from softfix_cli.configuration import make_configuration, quat_from_axis_angle
-from softfix_cli.kinematics import hold_link, link_com_frames, link_com_positions
+from softfix_cli.kinematics import hold_link, link_com_frames, link_com_positions, tree_link_frames
 from softfix_cli.world import World
 from tests.conftest import make_scene
 
@@ -52,7 +52,18 @@ def test_energy_matches_pybullet_link_states(asset) -> None:
         assert world.energy.total(config[None])[0] == pytest.approx(reference, abs=1e-9)
         assert world.energy.total_one(config) == pytest.approx(reference, abs=1e-9)
         assert np.allclose(link_com_positions(world.chain, config)[0], coms, atol=1e-12)
+        turns = [pb.getBasePositionAndOrientation(world.body, physicsClientId=world.client)[1]]
+        turns += [
+            pb.getLinkState(world.body, j, computeForwardKinematics=True, physicsClientId=world.client)[1]
+            for j in world.dof_joints
+        ]
+        for walk in (link_com_frames, tree_link_frames):  # the planar shortcut and the tree walk
+            positions, orientations = walk(world.chain, config[None])
+            assert np.allclose(positions[0], coms, atol=1e-12)
+            # the same rotation: |q · q'| = 1 (q and −q are one rotation)
+            assert np.allclose(np.abs(np.sum(orientations[0] * turns, axis=1)), 1.0, atol=1e-9)
     assert world.energy.planar is not None
+    assert world.chain.planar is not None
     world.close()
 
 

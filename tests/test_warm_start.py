@@ -105,23 +105,33 @@ def test_a_path_an_obstacle_moved_into_is_pushed_clear_as_far_as_an_obstacle_mov
     assert carried_path(cup_context(wall=WALL + CARRY_MOVE + 0.05), hint) is None
 
 
+def _checks(world, job):
+    """What `job()` returns, and how many collision checks and clearance queries it made."""
+    calls: list[int] = []
+    check, clearance = world.in_collision, world.clearance
+    world.in_collision = lambda q: calls.append(1) or check(q)
+    world.clearance = lambda q, cap: calls.append(1) or clearance(q, cap)
+    try:
+        return job(), len(calls)
+    finally:
+        del world.in_collision, world.clearance
+
+
 def test_a_certified_path_among_unmoved_obstacles_is_checked_only_on_its_new_edge() -> None:
     before, here = cup_context(), cup_context((0.01, 0.0))
     old = certify(before, lift_and_out(before.problem.start, WALL + RADIUS + 0.01))
     assert old is not None
-    counts, paths = [], []
-    for trusted in (False, True):
-        world, calls = here.problem.world, []
-        check = world.in_collision
-        world.in_collision = lambda q, check=check, calls=calls: calls.append(1) or check(q)  # type: ignore[method-assign]
-        paths.append(carried_path(here, Hint(old, certified=True, unmoved=trusted)))
-        del world.in_collision
-        counts.append(len(calls))
-    assert paths[0] is not None and paths[1] is not None
-    np.testing.assert_array_equal(paths[0], paths[1])  # the same path either way
-    # Checked in full: every state and every edge at the certificate resolution; trusted: the
-    # states and only the edge from this frame's start onto the old path.
-    assert counts[1] < counts[0] / 10
+    world = here.problem.world
+    full, trusted = (_checks(world, lambda t=t: carried_path(here, Hint(old, certified=True, unmoved=t)))
+                     for t in (False, True))  # fmt: skip
+    assert full[0] is not None and trusted[0] is not None
+    np.testing.assert_array_equal(full[0], trusted[0])  # the same path either way
+    # Trusted: the path's states, and only the edge from this frame's start onto the old path at
+    # the certificate resolution; in full, every edge.
+    path = trusted[0]
+    first_edge = _checks(world, lambda: certify(here, path[:2]))[1]
+    assert trusted[1] == len(path) - 1 + first_edge
+    assert full[1] > 2 * trusted[1]
     # A trusted path whose new first edge collides is still refused: offered only the old path's
     # part outside the cup, a start at the cup's other side would cross the wall to reach it.
     other_side = cup_context((-0.09, 0.0))

@@ -20,6 +20,7 @@ import time
 import numpy as np
 
 from ..configuration import JOINTS, POSITION, QUATERNION, interpolate, quat_from_axis_angle, quat_multiply
+from ..kinematics import displacement_bounds, link_com_frames
 from ..start import push_out
 from ..world import World
 from .context import PlanningContext
@@ -186,8 +187,10 @@ def _certified_edge(
     ctx: PlanningContext, world: World, a: np.ndarray, b: np.ndarray, depth: int
 ) -> list[np.ndarray] | None:
     """States after a up to b, with repaired states inserted; None if a repair fails."""
-    n = CERTIFICATE_REFINE * ctx.space.segment_count(a, b)
-    for config in interpolate(a, b, np.arange(1, n) / n):
+    m = ctx.space.segment_count(a, b)
+    n = CERTIFICATE_REFINE * m
+    states = interpolate(a, b, np.arange(1, n) / n)
+    for config in states[~cleared(world, a, b, m, states)]:
         if not world.in_collision(config):
             continue
         if depth == 0:
@@ -199,3 +202,32 @@ def _certified_edge(
         right = _certified_edge(ctx, world, fixed, b, depth - 1)
         return None if left is None or right is None else left + right
     return [b]
+
+
+#: Safety (m) between a state's clearance bound and what counts as free.
+CLEARANCE_SLACK = 1e-5
+
+
+def cleared(world: World, a: np.ndarray, b: np.ndarray, m: int, states: np.ndarray) -> np.ndarray:
+    """Which `states` (N, 7 + nj), evenly spaced strictly between a and b, are collision-free by
+    their distance from one of the edge's m + 1 segment states (`World.clearance`): a state whose
+    every point is nearer its own than that one's clearance is free without a check.
+
+    Each state is measured from its nearest segment state, whose clearance is queried only as far
+    as its states have moved (a wider query costs more). Most states of a path lie in free space
+    or a few mm off the obstacles, so certification checks only those near contact.
+    """
+    full = np.concatenate([a[None], states, b[None]])
+    positions, orientations = link_com_frames(world.chain, full)
+    count = len(full) - 1  # states i / count along the edge; segment state k is at i = k count / m
+    nearest = np.rint(np.arange(1, count) * m / count).astype(int)
+    anchor = np.rint(nearest * count / m).astype(int)
+    inner = slice(1, count)
+    moved = displacement_bounds(world.link_radii(), (positions[anchor], orientations[anchor]),
+                                (positions[inner], orientations[inner]))  # fmt: skip
+    free = np.zeros(len(states), dtype=bool)
+    for k, at in zip(*np.unique(nearest, return_index=True)):
+        own = nearest == k
+        reach = float(np.max(moved[own])) + 2 * CLEARANCE_SLACK
+        free[own] = world.clearance(full[anchor[at]], reach) > moved[own] + CLEARANCE_SLACK
+    return free
