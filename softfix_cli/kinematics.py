@@ -128,21 +128,55 @@ def link_com_positions(chain: Chain, configs: np.ndarray) -> np.ndarray:
     return link_com_frames(chain, configs)[0]
 
 
-Frames = tuple[np.ndarray, np.ndarray]
-
-
-def displacement_bounds(radii: np.ndarray, a: Frames, b: Frames) -> np.ndarray:
-    """Upper bounds (m) on how far any point of the object moves between two configurations, one
-    per pair of rows of their `link_com_frames` a and b ((N, n_links, 3) positions and
-    (N, n_links, 4) orientations).
-
-    A point of link l sits within `radii[l]` (m) of the link's centre of mass c, so it moves by at
-    most |Δc| + 2 r sin(φ), with φ the half-angle (`rotation_angle`) the link turns by: the chord
-    of its turn about c. The bound is the largest over the links.
+@dataclass(frozen=True)
+class Reach:
+    """How far the object's points may move when its configuration changes, without forward
+    kinematics: every point lies within `base` (m) of the base's centre of mass, and every point
+    beyond joint j within `joints[j]` (m) of that joint's origin, at any joint angles (bounds by
+    the triangle inequality along the chain). Turning the base by a half-angle φ about its centre,
+    shifting it by Δr and turning each joint by Δα_j in turn moves no point further than
+    |Δr| + 2 base sin φ + Σ joints_j |Δα_j|.
     """
-    moved = np.linalg.norm(b[0] - a[0], axis=-1) + 2.0 * radii * np.sin(rotation_angle(a[1], b[1]))
-    bounds: np.ndarray = np.max(moved, axis=-1)
-    return bounds
+
+    base: float
+    joints: np.ndarray
+
+    @staticmethod
+    def of(chain: Chain, radii: np.ndarray) -> Reach:
+        """The reach of `chain` whose link l's geometry lies within `radii[l]` (m) of its centre."""
+        hop = np.linalg.norm(chain.origin_position, axis=1) + np.linalg.norm(chain.com_position, axis=1)
+        depth = np.zeros(chain.link_count)  # a bound on |c_l − c_0| (m)
+        for j in range(chain.link_count - 1):
+            depth[j + 1] = depth[chain.parent[j]] + hop[j]
+        joints = np.zeros(chain.dof_count)
+        for j in np.flatnonzero(chain.dof >= 0).tolist():
+            beyond = [j + 1, *_descendants(chain, j + 1)]
+            # from joint j's origin to link l's centre: c_{j+1} − origin_j, then the hops below
+            below = depth[beyond] - depth[j + 1] + radii[beyond]
+            joints[chain.dof[j]] = float(np.linalg.norm(chain.com_position[j]) + np.max(below))
+        return Reach(base=float(np.max(depth + radii)), joints=joints)
+
+    def step_bounds(self, a: np.ndarray, b: np.ndarray, n: int, steps: np.ndarray) -> np.ndarray:
+        """Upper bounds (m) on how far any point moves between two states of the edge a → b that are
+        `steps` apart, in states k / n (position and joints change linearly along an edge, the
+        rotation at a constant rate)."""
+        linear = float(np.linalg.norm(b[POSITION] - a[POSITION]))
+        linear += float(self.joints @ np.abs(b[JOINTS] - a[JOINTS]))
+        turn = float(rotation_angle(a[QUATERNION], b[QUATERNION]))
+        fraction = np.asarray(steps, dtype=float) / n
+        chord = 2.0 * self.base * np.sin(np.minimum(fraction * turn, np.pi / 2))
+        bounds: np.ndarray = fraction * linear + chord
+        return bounds
+
+
+def _descendants(chain: Chain, link: int) -> list[int]:
+    """The links below `link` in the tree."""
+    out, frontier = [], [link]
+    while frontier:
+        children = [j + 1 for j in range(chain.link_count - 1) if chain.parent[j] in frontier]
+        out += children
+        frontier = children
+    return out
 
 
 def hold_link(
@@ -163,6 +197,10 @@ def hold_link(
     held[:, QUATERNION] = base
     held[:, POSITION] = position - quat_rotate(base, offsets[rows, link])
     return held
+
+
+#: The matrices (nj, 3) that multiply cos θ and sin θ (N, nj) in a sum over joints.
+CosSin = tuple[np.ndarray, np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -191,6 +229,19 @@ class PlanarChain:
     def com_terms(self) -> np.ndarray:
         """`rodrigues_terms` of the centres of mass (3, nj, 3)."""
         return rodrigues_terms(self.axis, self.com)
+
+    @cached_property
+    def weighted_terms(self) -> tuple[CosSin, CosSin, np.ndarray]:
+        """The joint origins' and centres' terms weighted by the mass beyond each joint, as the
+        matrices (nj, 3) that multiply cos θ and sin θ, and the constant part (3,), in kg·m:
+        m R(θ) v = m (v − (v·a) a) cos θ + m (a × v) sin θ + m (v·a) a."""
+        out = []
+        fixed = np.zeros(3)
+        for v, cross, along in (self.origin_terms, self.com_terms):
+            m = self.tail_mass[:, None]
+            out.append((m * (v - along), m * cross))
+            fixed += np.sum(m * along, axis=0)
+        return out[0], out[1], fixed
 
 
 def planar_form(chain: Chain) -> PlanarChain | None:
@@ -243,11 +294,12 @@ def planar_weighted_offset(planar: PlanarChain, angles: np.ndarray) -> np.ndarra
 
     With θ_j the cumulative angle after joint j, link j+1's centre sits
     R(θ_{j−1}) o_j + R(θ_j) c_j beyond link j's, so each joint's step counts with the mass of
-    every link beyond it.
+    every link beyond it. By Rodrigues' formula the sum is linear in the cosines and sines of the
+    angles: a few (N, nj) × (nj, 3) products with `PlanarChain.weighted_terms`.
     """
     theta = np.cumsum(np.atleast_2d(angles), axis=1)
     before = np.concatenate([np.zeros((theta.shape[0], 1)), theta[:, :-1]], axis=1)
-    steps = _rotate_about(planar.origin_terms, np.cos(before), np.sin(before))
-    steps += _rotate_about(planar.com_terms, np.cos(theta), np.sin(theta))
-    offset: np.ndarray = np.einsum("nj,njk->nk", np.broadcast_to(planar.tail_mass, theta.shape), steps)
+    (o_cos, o_sin), (c_cos, c_sin), fixed = planar.weighted_terms
+    offset: np.ndarray = np.cos(before) @ o_cos + np.sin(before) @ o_sin
+    offset += np.cos(theta) @ c_cos + np.sin(theta) @ c_sin + fixed
     return offset

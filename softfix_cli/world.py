@@ -29,7 +29,7 @@ from .config import BodySpec, Scene
 from .configuration import JOINTS, POSITION, QUATERNION, make_configuration
 from .energy import EnergyModel
 from .errors import ConfigError
-from .kinematics import Chain, link_com_frames
+from .kinematics import Chain, Reach, link_com_frames
 
 REVOLUTE, FIXED = pb.JOINT_REVOLUTE, pb.JOINT_FIXED
 #: The heaviest link an object may have (kg), and the largest collision tolerance against its reach.
@@ -90,8 +90,12 @@ class World:
             raise ConfigError(f"object.stiffness: {exc}") from None
         self._radius: float | None = None
         self._link_radii: np.ndarray | None = None
+        self._reach: Reach | None = None
         self._check_physics()
         self.self_pairs = self._non_adjacent_link_pairs()
+        #: Per obstacle, the least margins (m) a distance between it and the object leaves out.
+        own = self._least_margin(self.body)
+        self._least_margins = {o: own + self._least_margin(o) for o in self.obstacles}
 
     # ---- loading -------------------------------------------------------------------------
     def _load(self, spec: BodySpec, key: str, fixed: bool) -> int:
@@ -133,6 +137,11 @@ class World:
             names[pb.getJointInfo(body, j, physicsClientId=c)[12].decode()] = j
         return {names[n]: pb.getDynamicsInfo(body, names[n], physicsClientId=c)[11]
                 for n in hull_links if n in names}  # fmt: skip
+
+    def _least_margin(self, body: int) -> float:
+        """The smallest collision margin (m) of a body's links (0 if one has none)."""
+        links = range(-1, pb.getNumJoints(body, physicsClientId=self.client))
+        return min(self.margins[body].get(link, 0.0) for link in links)
 
     def _check_physics(self) -> None:
         """ConfigError unless every link of the object has a positive, finite mass (at most
@@ -338,8 +347,10 @@ class World:
         self.set_configuration(config)
         nearest = cap
         for obstacle in self.obstacles:
-            for c in pb.getClosestPoints(self.body, obstacle, cap, physicsClientId=self.client):
-                nearest = min(nearest, self._distance(c, obstacle))
+            contacts = pb.getClosestPoints(self.body, obstacle, cap, physicsClientId=self.client)
+            if contacts:  # (the reported distance plus the margins; the nearest reported first)
+                c = min(contacts, key=lambda c: c[8])
+                nearest = min(nearest, c[8] + self._least_margins[obstacle])
         for a, b in self.self_pairs:
             for c in pb.getClosestPoints(self.body, self.body, 2 * cap, a, b, physicsClientId=self.client):
                 nearest = min(nearest, 0.5 * self._distance(c, self.body))
@@ -398,6 +409,12 @@ class World:
                 radii.append(float(np.max(np.linalg.norm(corners - centre, axis=1))))
             self._link_radii = np.array(radii)
         return self._link_radii
+
+    def reach(self) -> Reach:
+        """How far the object's points may move as its configuration changes (`kinematics.Reach`)."""
+        if self._reach is None:
+            self._reach = Reach.of(self.chain, self.link_radii())
+        return self._reach
 
 
 _PROCESS_WORLD: dict[str, World] = {}

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from softfix_cli.configuration import interpolate, make_configuration, quat_from_axis_angle
-from softfix_cli.kinematics import displacement_bounds, link_com_frames
+from softfix_cli.kinematics import link_com_frames
 from softfix_cli.planning import build_problem, refine
 from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.refine import CERTIFICATE_REFINE, certify, cleared
@@ -29,16 +29,30 @@ def test_clearance_is_the_gap_to_the_cup_floor(sphere_in_cup) -> None:
     world.close()
 
 
-def test_displacement_bound_is_the_chord_of_the_turn() -> None:
-    # A rigid link of radius 0.1 m turned by θ about its centre and moved by 0.03 m: its points
-    # move at most 0.03 + 2 · 0.1 · sin(θ / 2).
+def test_reach_bounds_every_link_move() -> None:
+    # A rigid ball of radius 0.1 m (its box's corner: √3 · 0.1 m) turned by θ and moved by 0.03 m
+    # along an edge of 10 states: k states apart, its points move at most
+    # k / 10 · 0.03 + 2 √3 · 0.1 · sin(k / 10 · θ / 2).
     world = World(make_scene({"asset": "sphere", "params": {"radius": 0.1, "mass": 0.2}}, []))
+    reach = world.reach()
+    assert reach.base == pytest.approx(math.sqrt(3) * 0.1) and reach.joints.size == 0
     a = make_configuration([0, 0, 0], [0, 0, 0, 1], [])
-    for theta in (0.0, 0.3, 2.0):
-        b = make_configuration([0.03, 0, 0], quat_from_axis_angle(np.array([0, 0, 1.0]), theta), [])
-        frames = link_com_frames(world.chain, a), link_com_frames(world.chain, b)
-        bound = displacement_bounds(np.array([0.1]), *frames)
-        assert bound[0] == pytest.approx(0.03 + 0.2 * math.sin(theta / 2), abs=1e-12)
+    b = make_configuration([0.03, 0, 0], quat_from_axis_angle(np.array([0, 0, 1.0]), 0.8), [])
+    k = np.arange(11)
+    expected = k / 10 * 0.03 + 2 * math.sqrt(3) * 0.1 * np.sin(k / 10 * 0.4)
+    assert np.allclose(reach.step_bounds(a, b, 10, k), expected, atol=1e-12)
+    world.close()
+    # The fish: no link's centre of mass moves further than the bound (forward kinematics, the
+    # second method).
+    world = World(make_scene({"asset": "fish"}, []))
+    reach, rng = world.reach(), np.random.default_rng(4)
+    lo, hi = world.chain.lower, world.chain.upper
+    for _ in range(50):
+        a, b = (make_configuration(rng.uniform(-0.1, 0.1, 3), rng.normal(size=4), rng.uniform(lo, hi))
+                for _ in range(2))  # fmt: skip
+        (pa, _), (pb_, _) = link_com_frames(world.chain, a), link_com_frames(world.chain, b)
+        moved = np.max(np.linalg.norm(pb_ - pa, axis=-1))
+        assert moved <= reach.step_bounds(a, b, 1, np.array([1]))[0]
     world.close()
 
 

@@ -20,7 +20,6 @@ import time
 import numpy as np
 
 from ..configuration import JOINTS, POSITION, QUATERNION, interpolate, quat_from_axis_angle, quat_multiply
-from ..kinematics import displacement_bounds, link_com_frames
 from ..start import push_out
 from ..world import World
 from .context import PlanningContext
@@ -204,30 +203,25 @@ def _certified_edge(
     return [b]
 
 
-#: Safety (m) between a state's clearance bound and what counts as free.
+#: Safety (m) between a state's clearance and how far a state it vouches for has moved.
 CLEARANCE_SLACK = 1e-5
 
 
 def cleared(world: World, a: np.ndarray, b: np.ndarray, m: int, states: np.ndarray) -> np.ndarray:
-    """Which `states` (N, 7 + nj), evenly spaced strictly between a and b, are collision-free by
-    their distance from one of the edge's m + 1 segment states (`World.clearance`): a state whose
-    every point is nearer its own than that one's clearance is free without a check.
-
-    Each state is measured from its nearest segment state, whose clearance is queried only as far
-    as its states have moved (a wider query costs more). Most states of a path lie in free space
-    or a few mm off the obstacles, so certification checks only those near contact.
-    """
-    full = np.concatenate([a[None], states, b[None]])
-    positions, orientations = link_com_frames(world.chain, full)
-    count = len(full) - 1  # states i / count along the edge; segment state k is at i = k count / m
-    nearest = np.rint(np.arange(1, count) * m / count).astype(int)
-    anchor = np.rint(nearest * count / m).astype(int)
-    inner = slice(1, count)
-    moved = displacement_bounds(world.link_radii(), (positions[anchor], orientations[anchor]),
-                                (positions[inner], orientations[inner]))  # fmt: skip
-    free = np.zeros(len(states), dtype=bool)
-    for k, at in zip(*np.unique(nearest, return_index=True)):
-        own = nearest == k
-        reach = float(np.max(moved[own])) + 2 * CLEARANCE_SLACK
-        free[own] = world.clearance(full[anchor[at]], reach) > moved[own] + CLEARANCE_SLACK
-    return free
+    """Which `states` — the n − 1 states k / n strictly between a and b, n a multiple of the
+    edge's m segments — are collision-free by the clearance of their nearest segment state: each
+    segment state's clearance (`World.clearance`, queried only as far as the states half a
+    segment away can move, as a wider query costs more) vouches for the states whose every point
+    moves less than it (`kinematics.Reach`). Most states of a path lie in free space or a few mm
+    off the obstacles, so certification checks only those near contact."""
+    n = len(states) + 1
+    per = n // m
+    ends = np.concatenate([a[None], states, b[None]])
+    moved = world.reach().step_bounds(a, b, n, np.arange(per // 2 + 1)) + CLEARANCE_SLACK
+    cap = float(moved[-1]) + CLEARANCE_SLACK
+    free = np.zeros(n + 1, dtype=bool)
+    for k in range(0, n + 1, per):
+        span = int(np.searchsorted(moved, world.clearance(ends[k], cap))) - 1  # (−1: none, not even k)
+        if span >= 0:
+            free[max(k - span, 0) : k + span + 1] = True
+    return free[1:-1]
