@@ -171,10 +171,10 @@ def test_segment_counts_are_ompls(sphere_in_cup) -> None:
 
 @pytest.mark.parametrize("n", [2, 3, 7, 16, 33])
 def test_check_order_visits_every_interior_state_once(n) -> None:
-    fractions = check_order(n)
-    assert sorted(np.round(fractions * n).astype(int).tolist()) == list(range(1, n))
+    order = check_order(n)
+    assert sorted(order.tolist()) == list(range(1, n))
     if n > 2:
-        assert round(fractions[0] * n) == n // 2  # the middle first
+        assert order[0] == n // 2  # the middle first
 
 
 def test_the_lifted_probe_skips_lifts_no_better_than_a_known_bound() -> None:

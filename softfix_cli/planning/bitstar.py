@@ -93,8 +93,8 @@ KNOWN_GROW_STALL = 4
 
 @lru_cache(maxsize=256)
 def check_order(n: int) -> np.ndarray:
-    """The interior fractions k/n (0 < k < n) of an edge in bisection order, so that a blocked
-    edge is found blocked after few checks."""
+    """The interior states k (0 < k < n) of an edge of n segments in bisection order, so that a
+    blocked edge is found blocked after few checks."""
     order, seen, queue = [], set(), [(1, n - 1)]
     while queue:
         lo, hi = queue.pop(0)
@@ -105,8 +105,8 @@ def check_order(n: int) -> np.ndarray:
             seen.add(mid)
             order.append(mid)
         queue += [(lo, mid - 1), (mid + 1, hi)]
-    fractions: np.ndarray = np.asarray(order, dtype=float) / n
-    return fractions
+    indices: np.ndarray = np.asarray(order, dtype=int)
+    return indices
 
 
 class _Graph:
@@ -146,8 +146,10 @@ class _Graph:
             return cost
         a, b = self.configs[i], self.configs[j]
         n = segment_count(a, b, *self.steps)
+        order = check_order(n)
         if self.rigid:  # E = m g z is affine along the edge: its endpoints bound it
             cost = max(self.rise[i], self.rise[j])
+            states = None
         else:
             states = interpolate(a, b, np.arange(n + 1) / n)
             cost = float(np.max(self.world.energy.total(states))) - self.e_start
@@ -156,7 +158,7 @@ class _Graph:
             return math.inf
         if n > 1:
             checker = self.ctx.checker
-            for state in interpolate(a, b, check_order(n)):
+            for state in interpolate(a, b, order / n) if states is None else states[order]:
                 if not checker.valid(state):
                     cost = math.inf
                     break
