@@ -340,10 +340,12 @@ class World:
         return False
 
     def clearance(self, config: np.ndarray, cap: float) -> float:
-        """How near (m) the object at ξ is to touching, up to `cap`: the smallest true signed
-        distance to an obstacle, or half the smallest between its checked link pairs (two links
-        that each move by d close their gap by at most 2 d) — `cap` if nothing is nearer, negative
-        when ξ penetrates. No point of the object moving by less than this hits anything."""
+        """How near (m) the object at ξ is to touching, up to `cap`: a lower bound on its signed
+        distance to the obstacles (the nearest reported distance plus the least convex-mesh
+        margins it can leave out), or half the smallest true distance between its checked link
+        pairs (two links that each move by d close their gap by at most 2 d) — `cap` if nothing
+        is nearer, negative when ξ may penetrate. No point of the object moving by less than this
+        hits anything."""
         self.set_configuration(config)
         nearest = cap
         for obstacle in self.obstacles:
