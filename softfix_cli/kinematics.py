@@ -259,13 +259,20 @@ def planar_form(chain: Chain) -> PlanarChain | None:
                        com=chain.com_position.copy(), tail_mass=tail)  # fmt: skip
 
 
+def cumulative_angles(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A planar chain's cumulative angles (rad, (N, nj) each) before and after each joint:
+    θ_{j−1} (0 for the first) and θ_j = α_0 + … + α_j."""
+    theta = np.cumsum(np.atleast_2d(angles), axis=1)
+    before = np.concatenate([np.zeros((theta.shape[0], 1)), theta[:, :-1]], axis=1)
+    return before, theta
+
+
 def planar_link_frames(planar: PlanarChain, configs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """`link_com_frames` of a planar chain, without walking it: link j + 1's centre is the base's
     plus the rotated sum of the steps of `planar_weighted_offset`, and its frame is the base's
     turned about the joint axis by the cumulative angle θ_j."""
     base, turn = configs[:, POSITION], configs[:, QUATERNION]
-    theta = np.cumsum(configs[:, JOINTS], axis=1)
-    before = np.concatenate([np.zeros((len(configs), 1)), theta[:, :-1]], axis=1)
+    before, theta = cumulative_angles(configs[:, JOINTS])
     steps = _rotate_about(planar.origin_terms, np.cos(before), np.sin(before))
     steps += _rotate_about(planar.com_terms, np.cos(theta), np.sin(theta))
     turns = np.broadcast_to(turn[:, None], (*theta.shape, 4))
@@ -297,8 +304,7 @@ def planar_weighted_offset(planar: PlanarChain, angles: np.ndarray) -> np.ndarra
     every link beyond it. By Rodrigues' formula the sum is linear in the cosines and sines of the
     angles: a few (N, nj) × (nj, 3) products with `PlanarChain.weighted_terms`.
     """
-    theta = np.cumsum(np.atleast_2d(angles), axis=1)
-    before = np.concatenate([np.zeros((theta.shape[0], 1)), theta[:, :-1]], axis=1)
+    before, theta = cumulative_angles(angles)
     (o_cos, o_sin), (c_cos, c_sin), fixed = planar.weighted_terms
     offset: np.ndarray = np.cos(before) @ o_cos + np.sin(before) @ o_sin
     offset += np.cos(theta) @ c_cos + np.sin(theta) @ c_sin + fixed

@@ -391,9 +391,8 @@ class World:
             reach = 0.0
             for joints in [np.zeros(self.chain.dof_count), *self.joint_samples()]:
                 self.set_configuration(make_configuration([0.0, 0.0, 0.0], [0, 0, 0, 1], joints))
-                for link in range(-1, pb.getNumJoints(self.body, physicsClientId=self.client)):
-                    corners = np.abs(pb.getAABB(self.body, link, physicsClientId=self.client))
-                    reach = max(reach, float(np.linalg.norm(corners.max(axis=0))))
+                for box in self._link_boxes():
+                    reach = max(reach, float(np.linalg.norm(np.abs(box).max(axis=0))))
             self._radius = reach
         return self._radius
 
@@ -405,12 +404,17 @@ class World:
             self.set_configuration(zero)
             centres = link_com_frames(self.chain, zero[None])[0][0]
             radii = []
-            for link, centre in zip(range(-1, self.chain.link_count - 1), centres):
-                lo, hi = np.asarray(pb.getAABB(self.body, link, physicsClientId=self.client))
+            for (lo, hi), centre in zip(self._link_boxes(), centres):
                 corners = np.stack(np.meshgrid(*zip(lo, hi), indexing="ij"), axis=-1).reshape(-1, 3)
                 radii.append(float(np.max(np.linalg.norm(corners - centre, axis=1))))
             self._link_radii = np.array(radii)
         return self._link_radii
+
+    def _link_boxes(self) -> list[np.ndarray]:
+        """Each link's axis-aligned bounding box where the object is now (base first), as its
+        lower and upper corner (2, 3) in m."""
+        links = range(-1, pb.getNumJoints(self.body, physicsClientId=self.client))
+        return [np.asarray(pb.getAABB(self.body, link, physicsClientId=self.client)) for link in links]
 
     def reach(self) -> Reach:
         """How far the object's points may move as its configuration changes (`kinematics.Reach`)."""

@@ -146,7 +146,6 @@ class _Graph:
             return cost
         a, b = self.configs[i], self.configs[j]
         n = segment_count(a, b, *self.steps)
-        order = check_order(n)
         if self.rigid:  # E = m g z is affine along the edge: its endpoints bound it
             cost = max(self.rise[i], self.rise[j])
             states = None
@@ -157,7 +156,7 @@ class _Graph:
             self.edges[key] = math.inf
             return math.inf
         if n > 1:
-            checker = self.ctx.checker
+            checker, order = self.ctx.checker, check_order(n)
             for state in interpolate(a, b, order / n) if states is None else states[order]:
                 if not checker.valid(state):
                     cost = math.inf
