@@ -64,6 +64,12 @@ TIME_LIMIT = 4.0  # s per run: the most a run may take
 # 0.4 s instead of 1 s BIT* took 39 % less time for the same bounds (+0.05 %); the baseline ended up
 # to 1.5 % above a 60 s reference on the meshed ring-hook with 0.4 s.
 STALL = {"bitstar": 0.4, "incremental": 1.0}
+# Scenes analysed without a stall: every run of both planners has its whole time limit. In the
+# closing gripper the landscape changes from frame to frame, so a warm start rarely holds and the
+# stall only cuts runs short — unequally: cold runs at the paper's frame 3 (10 seeds) ended at
+# 0.0101 J with BIT*'s 0.4 s stall and at 0.0029 J (median) without it, the baseline's at
+# 0.0083 J with its 1 s stall and 0.0059 J without.
+FULL_BUDGET = ("starfish_gripper",)
 CONVERGE_RUNS = max(3, round(10 * SCALE))
 CONVERGE_SECONDS = 10.0 * max(SCALE, 0.3)
 # s per reference run: 30 s at the checked frames (7.5 times a task's limit; each reference is
@@ -95,12 +101,14 @@ def simulate(name: str) -> RunDir:
     return simulate_scene(replace(scene, simulate=sim), RUNS / name)
 
 
-def analyse(run: RunDir) -> pd.DataFrame:
-    """Every frame, both planners (each with its own stall), warm-started; the escape table.
-    One analysis for both, so that each frame's wave holds all 2 × runs tasks and no worker
-    idles at the end of a wave (as it did with one analysis per planner: 5 tasks on 2 workers)."""
+def analyse(name: str, run: RunDir) -> pd.DataFrame:
+    """Every frame, both planners (each with its own stall, none in `FULL_BUDGET`'s scenes),
+    warm-started; the escape table. One analysis for both, so that each frame's wave holds all
+    2 × runs tasks and no worker idles at the end of a wave (as it did with one analysis per
+    planner: 5 tasks on 2 workers)."""
+    stall = {p: 0.0 for p in STALL} if name in FULL_BUDGET else STALL
     return analyze_run(run, planners=PLANNERS, runs=RUNS_PER_FRAME, time_limit=TIME_LIMIT, warm_start=True,
-                       stall=0.0, planner_stall=STALL)  # fmt: skip
+                       stall=0.0, planner_stall=stall)  # fmt: skip
 
 
 def per_frame(escape: pd.DataFrame) -> pd.DataFrame:
@@ -230,7 +238,7 @@ def main() -> None:
         log(f"{name}: simulating {SCENES[name][1]} frames")
         run = simulate(name)
         log(f"{name}: analysing ({RUNS_PER_FRAME} runs per frame and planner, ≤ {TIME_LIMIT:g} s each)")
-        escape = analyse(run)
+        escape = analyse(name, run)
         frames, _, _ = read_frames(run)
         stats = per_frame(escape)
         title = f"{name} (softfix {__version__})"
@@ -320,7 +328,8 @@ def summary(f: dict[str, Any]) -> str:
         f"most {TIME_LIMIT:g} s, warm-started from the same run's previous frame and ended once its "
         f"bound stalled for {STALL['bitstar']:g} s (BIT*) or {STALL['incremental']:g} s (baseline), "
         f"{STEADY_STALL_SHARE:g} of that after a steady warm start (obstacles unmoved, the carried "
-        "bound within 5 % of the previous frame's); "
+        "bound within 5 % of the previous frame's) — except in "
+        f"{', '.join(FULL_BUDGET)}, where every run has its whole {TIME_LIMIT:g} s; "
         f"convergence: {CONVERGE_RUNS} fresh runs per planner of "
         f"{CONVERGE_SECONDS:g} s; reference at a frame: the lowest bound known there — one BIT* run "
         f"of {REFERENCE_SECONDS:g} s (one per planner of {CONVERGE_REFERENCE_SECONDS:g} s for the "

@@ -11,6 +11,7 @@ from ompl import util as ou
 
 from softfix_cli.config import load_scene
 from softfix_cli.configuration import (
+    interpolate_path,
     make_configuration,
     quat_multiply,
     rotation_angle,
@@ -18,7 +19,7 @@ from softfix_cli.configuration import (
     segment_counts,
 )
 from softfix_cli.planning import build_problem
-from softfix_cli.planning.bitstar import MaxEnergyBITstar, check_order
+from softfix_cli.planning.bitstar import MaxEnergyBITstar, _Graph, _Search, check_order
 from softfix_cli.planning.clock import Budget
 from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.neighbours import embed
@@ -194,3 +195,74 @@ def test_the_lifted_probe_skips_lifts_no_better_than_a_known_bound() -> None:
     assert math.isclose(bound, 0.2 * G * lift, rel_tol=1e-6)
     assert trivial_escape(ctx, below=0.2 * G * lift) == (math.inf, None)
     assert trivial_escape(ctx, below=0.2 * G * lift * 1.001)[0] == bound
+
+
+def _lift_out_of_the_cup(ctx: PlanningContext, lift: float, drop: float) -> np.ndarray:
+    """An escape of the cup's sphere: straight up by `lift` (m), sideways out of the obstacles'
+    reach, then down by `drop` (m); densified as the planners check it."""
+    problem = ctx.problem
+    start = problem.start
+    up, out, down = start.copy(), start.copy(), start.copy()
+    up[2] += lift
+    out[2] = up[2]
+    out[0] = problem.reach_upper[0] + 0.05
+    down[:] = out
+    down[2] -= drop
+    path = np.array([start, up, out, down])
+    return interpolate_path(path, segment_counts(path[:-1], path[1:], *ctx.space.steps))
+
+
+def _cup() -> PlanningContext:
+    case = next(c for c in CASES if c.name == "sphere_cup")
+    scene = load_scene(case.config)
+    world = World(scene, tolerance=scene.analyze.collision_tolerance)
+    ou.RNG.setSeed(2)
+    return PlanningContext.build(build_problem(world, world.start_configuration()))
+
+
+def test_a_kept_path_enters_the_graph_reached_at_its_rise_so_far() -> None:
+    """A kept escape found outside the graph (a probe's lift, a warm start, a descended path) is
+    added as vertices reached at the path's rise so far — m g Δz, the running maximum, computed
+    here by hand — each the parent of the next, its edges known, and none of it checked again."""
+    ctx = _cup()
+    dense = _lift_out_of_the_cup(ctx, lift=0.4, drop=0.2)
+    graph = _Graph(ctx)
+    search = _Search(graph)
+    checks = ctx.checks.count
+    chain = graph.add_path(dense)
+    search.seed(chain)
+    assert ctx.checks.count == checks
+    rise = 0.2 * G * (dense[:, 2] - dense[0, 2])
+    np.testing.assert_allclose(graph.rise[chain], rise[1:], atol=1e-9)
+    np.testing.assert_allclose([search.g[v] for v in chain], np.maximum.accumulate(rise)[1:], atol=1e-9)
+    vertices = [0, *chain.tolist()]  # the start, then the path's states in order
+    assert [search.parent[v] for v in vertices[1:]] == vertices[:-1]
+    for i in range(1, len(vertices)):
+        edge = graph.edges[(vertices[i - 1], vertices[i])]
+        assert edge == pytest.approx(max(rise[i - 1], rise[i]), abs=1e-9)
+    assert search.g[int(chain[-1])] == pytest.approx(0.2 * G * 0.4)  # the peak, not the end
+    # Only vertices reached below a bound can lead to a better escape: the start and the states
+    # of the path's rise below 0.1234 m.
+    u = 0.2 * G * 0.1234
+    assert sorted(search.below(u).tolist()) == [0, *chain[np.maximum.accumulate(rise)[1:] < u].tolist()]
+
+
+def test_bitstar_leaves_a_high_kept_path_for_the_cups_rim() -> None:
+    """Told of an escape 0.4 m up (0.78 J, 2.7 × the truth m g h = 0.294 J), BIT* searches from
+    it and from the start and ends within 2 % of m g h in 3,000 samples."""
+    ctx = _cup()
+    dense = _lift_out_of_the_cup(ctx, lift=0.4, drop=0.0)
+    high = ctx.evaluate(dense)[0]
+    assert high == pytest.approx(0.2 * G * 0.4, rel=1e-3)
+    kept = Incumbent(high, dense)
+
+    def propose(path: np.ndarray) -> Incumbent:
+        nonlocal kept
+        bound, _ = ctx.evaluate(path)
+        if bound < kept.bound:
+            kept = Incumbent(bound, path)
+        return kept
+
+    MaxEnergyBITstar(max_samples=3000).solve(ctx, Budget(600.0), propose, kept)
+    truth = 0.2 * G * 0.15
+    assert truth - 0.2 * G * 0.001 - 1e-9 <= kept.bound <= 1.02 * truth

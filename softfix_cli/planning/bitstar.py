@@ -18,6 +18,10 @@ structure becomes simple and exact:
   still beat u; results are cached across batches. Sample states are checked when drawn.
 - **Rewiring.** Each batch searches the grown graph again from the start (edge results cached),
   so every vertex gets its best parent in the new graph.
+- **Kept paths.** An escape kept from outside the graph — the probe's, a warm start, a path
+  lowered by peak descent — joins it as vertices along the path (its edges certified already), so
+  the bound it sets prunes no route the graph can still improve on, and the samples drawn near
+  its peak connect to it; the region is grown only from vertices reached below the bound.
 - **Goal.** Every sample outside the reach box is in the goal region (the search bounds reach a
   shell around it); among edges of equal bound, those nearer the box's faces go first.
 - **Asymptotic optimality** as for BIT*: k = rewire factor · e (1 + 1/d) log n nearest
@@ -129,13 +133,29 @@ class _Graph:
         """Add the collision-free ones of new sample configurations; returns how many."""
         checker = self.ctx.checker
         new = configs[np.array([checker.valid(c) for c in configs], dtype=bool).reshape(-1)]
+        self.add_unchecked(new)
+        return len(new)
+
+    def add_unchecked(self, new: np.ndarray) -> None:
+        """Add configurations known to be collision-free as vertices."""
         if len(new):
             p = self.ctx.problem
             self.configs = np.concatenate([self.configs, new])
             self.rise = np.concatenate([self.rise, self.world.energy.total(new) - self.e_start])
             self.points = np.concatenate([self.points, embed(new)])
             self.depth = np.concatenate([self.depth, goal_distances(p.reach_lower, p.reach_upper, new)])
-        return len(new)
+
+    def add_path(self, states: np.ndarray) -> np.ndarray:
+        """Add the densified states (K, 7 + nj) of a certified escape path from the start (its
+        first state), not checked again, with its edges known: each consecutive pair is one
+        checking segment of a certified edge, its rise that of its higher end. Returns the new
+        vertices' indices (the start excluded)."""
+        before = len(self.rise)
+        self.add_unchecked(states[1:])
+        chain = np.concatenate([[0], np.arange(before, len(self.rise))])
+        for a, b in zip(chain[:-1].tolist(), chain[1:].tolist()):
+            self.edges[(a, b)] = max(float(self.rise[a]), float(self.rise[b]))
+        return chain[1:]
 
     def edge(self, i: int, j: int, bound: float) -> float:
         """The energy rise (J) of edge i–j, +inf if it collides or cannot beat `bound` (u only
@@ -185,13 +205,18 @@ class _Search:
         self.queue: list[tuple[float, float, int, int]] = []
         self.near: Neighbourhoods | None = None
         self.k = 1
+        self.seeded: np.ndarray = np.empty(0, dtype=int)  # vertices of a kept path, to expand
 
     def neighbours(self, near: Neighbourhoods, k: int, new: np.ndarray, u: float) -> None:
         """Use the neighbourhoods of a new batch: queue the edges from reached vertices to the new
         samples `new` (the start's edges on the first batch)."""
-        self.near, self.k = near, k
-        if len(self.g) == 1:
+        first, self.near, self.k = self.near is None, near, k
+        if first:
             self.expand(0, u)
+        for v in self.seeded.tolist():
+            if self.g[v] < u:
+                self.expand(v, u)
+        self.seeded = np.empty(0, dtype=int)
         if not len(new):
             return
         rise, depth, g = self.graph.rise, self.graph.depth, self.g
@@ -202,6 +227,30 @@ class _Search:
                     key = max(gv, rise[x])
                     if key < u:
                         heapq.heappush(self.queue, (key, depth[x], v, x))
+
+    def seed(self, chain: np.ndarray) -> None:
+        """Take the vertices `chain` of a kept escape path (in order from the start, their edges
+        known: `_Graph.add_path`) into the search: each is reached at the path's rise so far, and
+        those below the bound are expanded with the next batch's neighbourhoods. (A kept path
+        found outside the graph — the probe's, a warm start, a descended one — is lower than any
+        of the graph's: without it, the bound cuts off every vertex the graph reached, and the
+        samples drawn near that path's peak have nothing to connect to.)"""
+        g, rise, previous = self.g, self.graph.rise, 0
+        for v in chain.tolist():
+            cost = max(g[previous], float(rise[v]))
+            if cost < g.get(v, math.inf):
+                g[v], self.parent[v] = cost, previous
+            previous = v
+        self.seeded = np.concatenate([self.seeded, chain])
+
+    def below(self, u: float) -> np.ndarray:
+        """The vertices reached at a cost below u (J): the only ones a better escape can pass
+        through, so the only ones to grow from. (Growing from every vertex ever reached left the
+        starfish's runs at 0.15–0.2 J in the closing gripper, against 0.024 J: once a descended
+        path lowered u below every cost the graph had reached but the start's, all growth went
+        from vertices no edge could extend.)"""
+        alive: np.ndarray = np.fromiter((v for v, gv in self.g.items() if gv < u), dtype=int)
+        return alive
 
     def expand(self, v: int, u: float) -> None:
         """Queue the edges from v to its nearest neighbours that could improve them."""
@@ -267,10 +316,15 @@ class MaxEnergyBITstar:
         reach = ctx.problem.world.object_radius()
         best: list[np.ndarray] = []  # the densified states of the kept escape path
 
+        pending: list[np.ndarray] = []  # the densified kept path, when the graph lacks it
+
         def keep(kept: Incumbent) -> float:
             if kept.path is not None:
                 path = kept.path
                 best[:] = [interpolate_path(path, segment_counts(path[:-1], path[1:], *graph.steps))]
+                own = search.g[search.best] if search.best is not None else math.inf
+                if kept.bound < (1.0 - PROPOSE_GAIN) * own:  # (not the graph's own path)
+                    pending[:] = best
             return kept.bound
 
         u = keep(incumbent)
@@ -294,11 +348,12 @@ class MaxEnergyBITstar:
             if focus:
                 batch.append(sampler.near(best[0], focus, u, reach))
             if grow:
-                reached = np.fromiter(search.g, dtype=int)
                 extent = ctx.space.si.getMaximumExtent()
-                batch.append(sampler.toward(graph.configs[reached], grow, u, step * extent))
+                batch.append(sampler.toward(graph.configs[search.below(u)], grow, u, step * extent))
             if not sum(len(b) for b in batch):
                 break  # the informed set is (nearly) empty: nothing left to improve
+            if pending:
+                search.seed(graph.add_path(pending.pop()))
             for samples in batch:
                 graph.add(samples)
             alive = np.flatnonzero(graph.rise < u)
