@@ -247,14 +247,24 @@ def test_a_kept_path_enters_the_graph_reached_at_its_rise_so_far() -> None:
     assert sorted(search.below(u).tolist()) == [0, *chain[np.maximum.accumulate(rise)[1:] < u].tolist()]
 
 
-def test_bitstar_leaves_a_high_kept_path_for_the_cups_rim() -> None:
+@pytest.mark.parametrize("carried", [False, True])
+def test_bitstar_leaves_a_high_kept_path_for_the_cups_rim(carried: bool, monkeypatch) -> None:
     """Told of an escape 0.4 m up (0.78 J, 2.7 × the truth m g h = 0.294 J), BIT* searches from
-    it and from the start and ends within 2 % of m g h in 3,000 samples."""
+    it and from the start and ends within 2 % of m g h in 3,000 samples. The path joins BIT*'s
+    graph, as its states, unless it is a warm start carried from another frame."""
     ctx = _cup()
     dense = _lift_out_of_the_cup(ctx, lift=0.4, drop=0.0)
     high = ctx.evaluate(dense)[0]
     assert high == pytest.approx(0.2 * G * 0.4, rel=1e-3)
-    kept = Incumbent(high, dense)
+    kept = Incumbent(high, dense, carried=carried)
+    taken: list[int] = []
+    add_path = _Graph.add_path
+
+    def spy(self: _Graph, states: np.ndarray) -> np.ndarray:
+        taken.append(len(states))
+        return add_path(self, states)
+
+    monkeypatch.setattr(_Graph, "add_path", spy)
 
     def propose(path: np.ndarray) -> Incumbent:
         nonlocal kept
@@ -266,3 +276,4 @@ def test_bitstar_leaves_a_high_kept_path_for_the_cups_rim() -> None:
     MaxEnergyBITstar(max_samples=3000).solve(ctx, Budget(600.0), propose, kept)
     truth = 0.2 * G * 0.15
     assert truth - 0.2 * G * 0.001 - 1e-9 <= kept.bound <= 1.02 * truth
+    assert taken == [] if carried else taken[:1] == [len(dense)]

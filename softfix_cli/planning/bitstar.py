@@ -18,8 +18,8 @@ structure becomes simple and exact:
   still beat u; results are cached across batches. Sample states are checked when drawn.
 - **Rewiring.** Each batch searches the grown graph again from the start (edge results cached),
   so every vertex gets its best parent in the new graph.
-- **Kept paths.** An escape kept from outside the graph — the probe's, a warm start, a path
-  lowered by peak descent — joins it as vertices along the path (its edges certified already), so
+- **Kept paths.** An escape kept from outside the graph — the probe's, a path lowered by peak
+  descent, not a warm start — joins it as vertices along the path (its edges certified already), so
   the bound it sets prunes no route the graph can still improve on, and the samples drawn near
   its peak connect to it; the region is grown only from vertices reached below the bound.
 - **Goal.** Every sample outside the reach box is in the goal region (the search bounds reach a
@@ -323,7 +323,11 @@ class MaxEnergyBITstar:
                 path = kept.path
                 best[:] = [interpolate_path(path, segment_counts(path[:-1], path[1:], *graph.steps))]
                 own = search.g[search.best] if search.best is not None else math.inf
-                if kept.bound < (1.0 - PROPOSE_GAIN) * own:  # (not the graph's own path)
+                # A path from outside the graph joins it — not a warm start: on the paper's
+                # warm-started fish frames (0.4 s stall) a carried path of ~440 states made the
+                # first batch slow, and the runs ended at the carried bound (frame 5, 5 runs:
+                # median 0.103–0.113 J taken in, 0.096 J not; 0.094–0.098 J with no path taken in).
+                if kept.bound < (1.0 - PROPOSE_GAIN) * own and not kept.carried:
                     pending[:] = best
             return kept.bound
 

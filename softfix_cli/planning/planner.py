@@ -21,10 +21,12 @@ from .context import PlanningContext
 
 @dataclass(frozen=True)
 class Incumbent:
-    """The escape kept so far: its bound (J; +inf before any) and its waypoints (K, 7 + nj)."""
+    """The escape kept so far: its bound (J; +inf before any) and its waypoints (K, 7 + nj);
+    `carried`: the path is a warm start carried over from another frame (or polished from one)."""
 
     bound: float
     path: np.ndarray | None
+    carried: bool = False
 
 
 #: waypoints (K, 7 + nj) of an escape path → the escape kept after it (certified, polished).

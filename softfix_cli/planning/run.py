@@ -59,9 +59,11 @@ class PathFound:
         self.ctx, self.result, self.budget, self.descent = ctx, result, budget, descent
         self.certified: dict[bytes, list[np.ndarray] | None] = {}  # edges certified so far
         self.descent_time = 0.0  # s spent in peak descent so far
+        self.carried = False  # whether the kept path is a warm start (or polished from one)
 
-    def __call__(self, waypoints: np.ndarray, from_planner: bool = True) -> Incumbent:
-        """Take an escape path; returns the escape kept so far."""
+    def __call__(self, waypoints: np.ndarray, from_planner: bool = True, carried: bool = False) -> Incumbent:
+        """Take an escape path (`carried`: a warm start from another frame); returns the escape
+        kept so far."""
         ctx, result, budget = self.ctx, self.result, self.budget
         bound, _ = ctx.evaluate(waypoints)  # the planner's own bound, before certification
         if from_planner:
@@ -70,31 +72,32 @@ class PathFound:
             return self.incumbent()
         # Keep the path as found (certified) at once, so the trace shows when it was found;
         # then polish it and keep the result if it is better.
-        if self._keep(waypoints) and self.descent is not None:
+        if self._keep(waypoints, carried) and self.descent is not None:
             searched = budget.elapsed() - self.descent_time
             allowance = max(searched, DESCENT_FLOOR * budget.seconds) - self.descent_time
             seconds = min(DESCENT_SHARE * budget.seconds, allowance)
             if seconds > 0:
-                self.polish(self.descent, min(budget.t0 + budget.seconds, time.perf_counter() + seconds))
+                deadline = min(budget.t0 + budget.seconds, time.perf_counter() + seconds)
+                self.polish(self.descent, deadline, carried)
         return self.incumbent()
 
-    def polish(self, descent: PeakDescent, deadline: float) -> None:
+    def polish(self, descent: PeakDescent, deadline: float, carried: bool = False) -> None:
         """Peak descent on the kept path until `deadline` (a `time.perf_counter()` value); the
-        polished path is kept if it is better."""
+        polished path is kept if it is better (`carried`: the kept path is a warm start)."""
         path = self.result.path
         if path is None:  # (nothing kept yet: nothing to polish)
             return
         started = time.perf_counter()
         if self.result.escape_energy > self.ctx.problem.energy_epsilon and deadline > started:
             stall = DESCENT_STALL_SHARE * self.budget.stall
-            self._keep(descent.descend(path, deadline, stall, STALL_GAIN))
+            self._keep(descent.descend(path, deadline, stall, STALL_GAIN), carried)
         self.descent_time += time.perf_counter() - started
 
     def incumbent(self) -> Incumbent:
         """The escape kept so far."""
-        return Incumbent(self.result.escape_energy, self.result.path)
+        return Incumbent(self.result.escape_energy, self.result.path, self.carried)
 
-    def _keep(self, path: np.ndarray) -> bool:
+    def _keep(self, path: np.ndarray, carried: bool = False) -> bool:
         """Certify `path`, score it and keep it if it is the best so far. A path that fails its
         certificate is never kept: every bound a run reports has a path `softfix verify` accepts
         (the planner's own bound still counts in `planner_energy`). (Measured over 60 runs of 5 s
@@ -106,6 +109,8 @@ class PathFound:
         bound, critical = self.ctx.evaluate(certified)
         before = self.result.escape_energy
         kept = self.result.accept_path(self.budget.elapsed(), bound, certified, critical, True)
+        if kept:
+            self.carried = carried
         if kept and bound < before * (1.0 - STALL_GAIN):
             self.budget.improved()
         return kept
@@ -159,7 +164,7 @@ def run_planner(
         if carried is not None:
             bound = ctx.evaluate(carried)[0]
             result.warm_start_energy = min(result.warm_start_energy, bound)
-            found(carried, from_planner=False)
+            found(carried, from_planner=False, carried=True)
             if steady(hint, bound):
                 budget.stall = STEADY_STALL_SHARE * stall
     if probe and result.escape_energy > problem.energy_epsilon:  # lifts below the bound so far
