@@ -232,7 +232,7 @@ class _Search:
         """Take the vertices `chain` of a kept escape path (in order from the start, their edges
         known: `_Graph.add_path`) into the search: each is reached at the path's rise so far, and
         those below the bound are expanded with the next batch's neighbourhoods. (A kept path
-        found outside the graph — the probe's, a warm start, a descended one — is lower than any
+        found outside the graph — the probe's, a descended one — is lower than any
         of the graph's: without it, the bound cuts off every vertex the graph reached, and the
         samples drawn near that path's peak have nothing to connect to.)"""
         g, rise, previous = self.g, self.graph.rise, 0

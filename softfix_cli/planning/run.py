@@ -78,19 +78,19 @@ class PathFound:
             seconds = min(DESCENT_SHARE * budget.seconds, allowance)
             if seconds > 0:
                 deadline = min(budget.t0 + budget.seconds, time.perf_counter() + seconds)
-                self.polish(self.descent, deadline, carried)
+                self.polish(self.descent, deadline)
         return self.incumbent()
 
-    def polish(self, descent: PeakDescent, deadline: float, carried: bool = False) -> None:
+    def polish(self, descent: PeakDescent, deadline: float) -> None:
         """Peak descent on the kept path until `deadline` (a `time.perf_counter()` value); the
-        polished path is kept if it is better (`carried`: the kept path is a warm start)."""
+        polished path is kept if it is better (a warm start still, if the kept path was one)."""
         path = self.result.path
         if path is None:  # (nothing kept yet: nothing to polish)
             return
         started = time.perf_counter()
         if self.result.escape_energy > self.ctx.problem.energy_epsilon and deadline > started:
             stall = DESCENT_STALL_SHARE * self.budget.stall
-            self._keep(descent.descend(path, deadline, stall, STALL_GAIN), carried)
+            self._keep(descent.descend(path, deadline, stall, STALL_GAIN), self.carried)
         self.descent_time += time.perf_counter() - started
 
     def incumbent(self) -> Incumbent:
