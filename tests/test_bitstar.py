@@ -18,6 +18,7 @@ from softfix_cli.configuration import (
     segment_count,
     segment_counts,
 )
+from softfix_cli.kinematics import link_com_positions
 from softfix_cli.planning import build_problem
 from softfix_cli.planning.bitstar import MaxEnergyBITstar, _Graph, _Search, check_order
 from softfix_cli.planning.clock import Budget
@@ -122,20 +123,25 @@ def test_informed_samples_stay_below_the_bound_and_the_height_cap() -> None:
     world.close()
 
 
-def test_draping_a_level_chain_bends_it_down_about_its_base() -> None:
+@pytest.mark.parametrize("held", [0, 3])
+def test_draping_a_level_chain_bends_it_down_about_the_held_link(held: int) -> None:
     # Four 0.1 m links of 0.05 kg lying level along x, joints about +y (bending by α tilts the
-    # links beyond a joint down by α). All links are equally high, so the first — the base — is
-    # held. At α = 0 the springs pull nothing and ∂E/∂α_j = −m g Σ (distance of each link beyond
-    # joint j from it): −m g (0.05 + 0.15 + 0.25), −m g (0.05 + 0.15), −m g 0.05. Draping by s
-    # moves α by s along (0.45, 0.2, 0.05) / |(0.45, 0.2, 0.05)| and leaves the base alone.
+    # links beyond a joint down by α, with the base held). At α = 0 the springs pull nothing.
+    # Base held: ∂E/∂α_j = −m g Σ (distance of each link beyond joint j from it) = −m g (0.05 +
+    # 0.15 + 0.25), −m g (0.05 + 0.15), −m g 0.05, so draping by s moves α by s along
+    # (0.45, 0.2, 0.05) / |…|. Last link held: a bend is the same Λ, so the links before joint j
+    # tilt down by α: ∂E/∂α_j = −m g (0.05), −m g (0.05 + 0.15), −m g (0.05 + 0.15 + 0.25) and α
+    # moves by s along (0.05, 0.2, 0.45) / |…|. Either way the held link's centre of mass stays.
     world = World(make_scene({"asset": "chain", "params": {"links": 4, "link_length": 0.1, "mass": 0.2},
                               "stiffness": 0.3}, []))  # fmt: skip
     level = make_configuration([0.0, 0.0, 0.5], [0, 0, 0, 1], [0.0, 0.0, 0.0])
     s = np.array([0.01, 0.3])
-    draped = drape(world.energy, np.array([level, level]), s, world.chain.lower, world.chain.upper)
-    direction = np.array([0.45, 0.2, 0.05]) / np.linalg.norm([0.45, 0.2, 0.05])
-    assert np.allclose(draped[:, 7:], s[:, None] * direction, atol=1e-6)
-    assert np.allclose(draped[:, :7], level[:7], atol=1e-12)
+    draped = drape(world.energy, np.array([level, level]), s, world.chain.lower, world.chain.upper,
+                   np.array([held, held]))  # fmt: skip
+    direction = np.array([0.45, 0.2, 0.05]) if held == 0 else np.array([0.05, 0.2, 0.45])
+    assert np.allclose(draped[:, 7:], s[:, None] * direction / np.linalg.norm(direction), atol=1e-6)
+    before = link_com_positions(world.chain, level[None])[0, held]
+    assert np.allclose(link_com_positions(world.chain, draped)[:, held], before, atol=1e-9)
     assert np.all(world.energy.total(draped) < world.energy.total(level[None])[0])
     world.close()
 

@@ -55,8 +55,14 @@ MAX_DRAWS_PER_SAMPLE = 50
 WIDE_TURNS = 0.5
 #: Share of an articulated object's near-path samples that are draped: their joints moved by an
 #: angle log-uniform from `DRAPE_MIN` to `DRAPE_MAX` (rad, the joint vector's length) down the
-#: energy's gradient, the highest link held in place. (Measured, planner alone, 10 s, benchmark
-#: seeds, 0 → 0.5: the fish, 10 seeds (two sets with), median bound 0.1211 → 0.1164 / 0.1178 J,
+#: energy's gradient, a uniformly random link held in place. (Holding the highest link, as softfix
+#: 0.3.6–0.3.10 did, fails where the kept crossing is level: its links are about equally high, the
+#: one held is seldom the one over the edge, and a third of the fish's runs stayed in the level
+#: crossing at 0.12–0.13 J. Measured in 0.3.11, planner alone, 10 s, highest → random: the fish,
+#: seeds 1–8 and 9–24, median bound 0.1215 / 0.1192 → 0.1124 (seeds 1–16) / 0.1102 J, runs within
+#: 5 % of 0.1059 J 8 of 24 → 16 of 32; the 12-link chain in the bowl, 8 seeds, 0.1065 → 0.1005 J.
+#: A largest bend of 1 rad or a draped share of 0.75 then were no better: 0.1121 / 0.1124 J.)
+#: (Measured in 0.3.6, planner alone, 10 s, benchmark seeds, 0 → 0.5: the fish, 10 seeds (two sets with), median bound 0.1211 → 0.1164 / 0.1178 J,
 #: mean 0.1200 → 0.1136 / 0.1162 J, best 0.1120 → 0.0971 / 0.1035 J (0.3.5's 60 s reference run:
 #: 0.1063 J); chains in the bowl, 6 seeds: 4 links 0.1233 → 0.1111 J, 8 links 0.1249 → 0.1039 J.
 #: Shares of 0.35 and 0.75 and a largest step of 0.25 or 1 rad were no better.)
@@ -76,15 +82,14 @@ def random_quaternions(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def drape(energy: EnergyModel, configs: np.ndarray, angle: np.ndarray, lower: np.ndarray,
-          upper: np.ndarray) -> np.ndarray:  # fmt: skip
-    """Each of `configs` (N, 7 + nj) bent about its highest link (by centre of mass): its joints
+          upper: np.ndarray, link: np.ndarray) -> np.ndarray:  # fmt: skip
+    """Each of `configs` (N, 7 + nj) bent about its link `link[i]` (0 = the base): its joints
     moved `angle[i]` rad (the length of the joint step) down the gradient of the energy with that
     link held in place, clipped to the limits [`lower`, `upper`] (rad), and the base moved so the
     link stays where it was. Collisions are left to the planner's checks."""
     chain = energy.chain
     n, nj = configs.shape[0], configs.shape[1] - 7
     positions, orientations = link_com_frames(chain, configs)
-    link = np.argmax(positions[:, :, 2], axis=1)
     rows = np.arange(n)
     held_at, held_as = positions[rows, link], orientations[rows, link]
     # ∂E/∂α by central differences, each probe re-based on the held link.
@@ -161,8 +166,10 @@ class InformedSampler:
             base[:, JOINTS] = np.clip(base[:, JOINTS], p.joint_lower, p.joint_upper)
             draped = self.rng.random(2 * n) < DRAPE_SHARE
             if draped.any():
-                bend = np.exp(self.rng.uniform(math.log(DRAPE_MIN), math.log(DRAPE_MAX), int(draped.sum())))
-                base[draped] = drape(p.world.energy, base[draped], bend, p.joint_lower, p.joint_upper)
+                count = int(draped.sum())
+                bend = np.exp(self.rng.uniform(math.log(DRAPE_MIN), math.log(DRAPE_MAX), count))
+                held = self.rng.integers(0, p.world.chain.link_count, count)
+                base[draped] = drape(p.world.energy, base[draped], bend, p.joint_lower, p.joint_upper, held)
         inside = np.all((base[:, POSITION] >= p.lower) & (base[:, POSITION] <= p.upper), axis=1)
         base = base[inside]
         self.draws += 2 * n
