@@ -62,10 +62,11 @@ WIDE_TURNS = 0.5
 #: seeds 1–8 and 9–24, median bound 0.1215 / 0.1192 → 0.1124 (seeds 1–16) / 0.1102 J, runs within
 #: 5 % of 0.1059 J 8 of 24 → 16 of 32; the 12-link chain in the bowl, 8 seeds, 0.1065 → 0.1005 J.
 #: A largest bend of 1 rad or a draped share of 0.75 then were no better: 0.1121 / 0.1124 J.)
-#: (Measured in 0.3.6, planner alone, 10 s, benchmark seeds, 0 → 0.5: the fish, 10 seeds (two sets with), median bound 0.1211 → 0.1164 / 0.1178 J,
-#: mean 0.1200 → 0.1136 / 0.1162 J, best 0.1120 → 0.0971 / 0.1035 J (0.3.5's 60 s reference run:
-#: 0.1063 J); chains in the bowl, 6 seeds: 4 links 0.1233 → 0.1111 J, 8 links 0.1249 → 0.1039 J.
-#: Shares of 0.35 and 0.75 and a largest step of 0.25 or 1 rad were no better.)
+#: (Measured in 0.3.6, planner alone, 10 s, benchmark seeds, 0 → 0.5: the fish, 10 seeds (two
+#: sets with), median bound 0.1211 → 0.1164 / 0.1178 J, mean 0.1200 → 0.1136 / 0.1162 J, best
+#: 0.1120 → 0.0971 / 0.1035 J (0.3.5's 60 s reference run: 0.1063 J); chains in the bowl, 6 seeds:
+#: 4 links 0.1233 → 0.1111 J, 8 links 0.1249 → 0.1039 J. Shares of 0.35 and 0.75 and a largest
+#: step of 0.25 or 1 rad were no better.)
 DRAPE_SHARE = 0.5
 DRAPE_MIN = 1e-3
 DRAPE_MAX = 0.5
