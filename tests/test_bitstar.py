@@ -140,6 +140,8 @@ def test_draping_a_level_chain_bends_it_down_about_the_held_link(held: int) -> N
                    np.array([held, held]))  # fmt: skip
     direction = np.array([0.45, 0.2, 0.05]) if held == 0 else np.array([0.05, 0.2, 0.45])
     assert np.allclose(draped[:, 7:], s[:, None] * direction / np.linalg.norm(direction), atol=1e-6)
+    if held == 0:
+        assert np.allclose(draped[:, :7], level[:7], atol=1e-12)
     before = link_com_positions(world.chain, level[None])[0, held]
     assert np.allclose(link_com_positions(world.chain, draped)[:, held], before, atol=1e-9)
     assert np.all(world.energy.total(draped) < world.energy.total(level[None])[0])

@@ -57,8 +57,8 @@ WIDE_TURNS = 0.5
 #: angle log-uniform from `DRAPE_MIN` to `DRAPE_MAX` (rad, the joint vector's length) down the
 #: energy's gradient, a uniformly random link held in place. (Holding the highest link, as softfix
 #: 0.3.6–0.3.10 did, fails where the kept crossing is level: its links are about equally high, the
-#: one held is seldom the one over the edge, and a third of the fish's runs stayed in the level
-#: crossing at 0.12–0.13 J. Measured in 0.3.11, planner alone, 10 s, highest → random: the fish,
+#: one held is seldom the one over the edge, and half the fish's runs ended at 0.12–0.13 J (the
+#: three looked at crossing level). Measured in 0.3.11, planner alone, 10 s, highest → random: the fish,
 #: seeds 1–8 and 9–24, median bound 0.1215 / 0.1192 → 0.1124 (seeds 1–16) / 0.1102 J, runs within
 #: 5 % of 0.1059 J 8 of 24 → 16 of 32; the 12-link chain in the bowl, 8 seeds, 0.1065 → 0.1005 J.
 #: A largest bend of 1 rad or a draped share of 0.75 then were no better: 0.1121 / 0.1124 J.)
