@@ -284,4 +284,7 @@ def test_bitstar_leaves_a_high_kept_path_for_the_cups_rim(carried: bool, monkeyp
     MaxEnergyBITstar(max_samples=3000).solve(ctx, Budget(600.0), propose, kept)
     truth = 0.2 * G * 0.15
     assert truth - 0.2 * G * 0.001 - 1e-9 <= kept.bound <= 1.02 * truth
-    assert taken == [] if carried else taken[:1] == [len(dense)]
+    if carried:
+        assert taken == []
+    else:
+        assert taken[:1] == [len(dense)]

@@ -97,8 +97,9 @@ class PathFound:
         """The escape kept so far."""
         return Incumbent(self.result.escape_energy, self.result.path, self.carried)
 
-    def _keep(self, path: np.ndarray, carried: bool = False) -> bool:
-        """Certify `path`, score it and keep it if it is the best so far. A path that fails its
+    def _keep(self, path: np.ndarray, carried: bool) -> bool:
+        """Certify `path`, score it and keep it if it is the best so far (`carried`: it is a warm
+        start, or polished from one). A path that fails its
         certificate is never kept: every bound a run reports has a path `softfix verify` accepts
         (the planner's own bound still counts in `planner_energy`). (Measured over 60 runs of 5 s
         on five scenes, capsules and meshes: 2 of some 1,000 proposed paths failed.)"""
