@@ -46,8 +46,19 @@ class AnalyzeSettings(AnalyzeSpec):
     def from_scene(
         scene: Scene, name_of: Callable[[str], str] | None = None, **overrides: Any
     ) -> AnalyzeSettings:
-        """The scene's `analyze:` defaults with the given (non-None) overrides applied."""
-        return AnalyzeSettings(**asdict(scene.analyze)).with_overrides(name_of, **overrides)
+        """The scene's `analyze:` defaults with the given (non-None) overrides applied; an
+        automatic collision tolerance is resolved for the scene's object (`World`)."""
+        settings = AnalyzeSettings(**asdict(scene.analyze)).with_overrides(name_of, **overrides)
+        if settings.collision_tolerance is None:
+            settings = replace(settings, collision_tolerance=process_world(scene, None).tolerance)
+        return settings
+
+    @property
+    def tolerance(self) -> float:
+        """The collision tolerance (m), resolved (see `from_scene`)."""
+        if self.collision_tolerance is None:
+            raise ValueError("an automatic collision tolerance is resolved by AnalyzeSettings.from_scene")
+        return self.collision_tolerance
 
     def with_overrides(
         self, name_of: Callable[[str], str] | None = None, **overrides: Any
@@ -125,7 +136,7 @@ def frame_problem(scene: Scene, frame: FrameInput, settings: AnalyzeSettings) ->
     problem."""
     from .planning import build_problem
 
-    world = process_world(scene, settings.collision_tolerance)
+    world = process_world(scene, settings.tolerance)
     problem = build_problem(world, frame.start, settings.resolution, settings.max_start_correction,
                             frame.obstacles)  # fmt: skip
     return world, problem
@@ -347,7 +358,7 @@ def analyze_run(
     n_jobs = worker_count(jobs)
     runner = task_runner or run_task
     store = TaskStore(run)
-    files = process_world(scene, settings.collision_tolerance).geometry_digest()
+    files = process_world(scene, settings.tolerance).geometry_digest()
     previous = _previous_frames(chosen, settings, n_jobs)
     settings_of = _task_settings(settings, previous)
     warm = settings.warm_start

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -51,8 +51,9 @@ class BodySpec:
     """Where a body's geometry comes from and where it starts.
 
     Exactly one of `asset` (a built-in procedural asset, see `softfix_cli.assets`), `urdf` (an
-    absolute path to a user URDF) and `mesh` (an absolute path to one OBJ or STL mesh, scaled by
-    `scale`; an object's mesh weighs `mass` kg, spread uniformly over its volume) is set.
+    absolute path to a user URDF, or to a `.xacro` file expanded with the arguments `xacro_args`)
+    and `mesh` (an absolute path to one OBJ or STL mesh, scaled by `scale`; an object's mesh
+    weighs `mass` kg, spread uniformly over its volume) is set.
     `position` is the base link's centre of mass in m for the object and the URDF base frame
     (the mesh's own origin) for an obstacle, `orientation` a unit quaternion (x, y, z, w).
     `collision` says how collision meshes are turned into shapes.
@@ -67,6 +68,7 @@ class BodySpec:
     mass: float | None = setting(None, low=0.0, high=1e4, low_open=True, unit="kg")
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     collision: CollisionSpec = CollisionSpec()
+    xacro_args: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -84,24 +86,32 @@ class ObjectSpec(BodySpec):
     joint_limit: float | None = setting(None, low=0.0, high=math.pi - 1e-6, low_open=True, unit="rad")
 
 
+#: Joint values of an obstacle as a scene gives them (rad for revolute joints, m for prismatic):
+#: one number for every joint, one per joint in order, or a mapping from joint names (or PyBullet
+#: joint indices, as strings) to values.
+JointValues = tuple[float, ...] | dict[str, float]
+
+
 @dataclass(frozen=True)
 class Keyframe:
-    """A scripted obstacle joint target: angles in rad (one for all joints, or one per joint)
-    reached at `time` s."""
+    """A scripted obstacle joint target reached at `time` s (`JointValues`; a mapping moves the
+    joints it names, the others keep their previous target)."""
 
     time: float
-    joints: tuple[float, ...]
+    joints: JointValues
 
 
 @dataclass(frozen=True)
 class ObstacleSpec(BodySpec):
     """An obstacle with a fixed base. `name` labels it in messages. An articulated obstacle starts
-    at `joints` (rad; one value for all joints, or one per joint) and follows `motion`: joint
-    targets interpolated linearly between keyframes, held after the last; it moves under position
-    control, stiff enough that the object cannot push it."""
+    at `joints` (`JointValues` of its revolute and prismatic joints, rad and m; joints not given
+    start at 0, or at the limit nearest 0 when 0 is outside their limits; a joint with a URDF
+    `<mimic>` that is not named follows its leader) and follows `motion`: joint targets
+    interpolated linearly between keyframes, held after the last; it moves under position control,
+    stiff enough that the object cannot push it."""
 
     name: str = ""
-    joints: tuple[float, ...] = ()
+    joints: JointValues = ()
     motion: tuple[Keyframe, ...] = ()
 
 
@@ -135,7 +145,9 @@ class AnalyzeSpec:
     """Defaults for `softfix analyze` (each can be overridden on the command line).
 
     `time_limit` is the planning budget of one run in s, `collision_tolerance` the penetration
-    depth in m below which a contact does not count as collision, `max_start_correction` the
+    depth in m below which a contact does not count as collision (None: automatic, 1 mm or 2 % of
+    the object's reach if that is less — `world.automatic_tolerance`; `simulate` and `replay`
+    store the value they used in the run directory's scene), `max_start_correction` the
     largest move in m allowed to bring a recorded start within that tolerance, `resolution` the
     edge-checking resolution as a fraction of the search space's extent; `probe` tries the
     trivial escapes first and `descent` polishes every new best path by peak descent.
@@ -152,7 +164,7 @@ class AnalyzeSpec:
     runs: int = setting(5, "integer", 1, 10_000)
     time_limit: float = setting(120.0, low=0.0, high=MAX_SECONDS, low_open=True, unit="s")
     seed: int = setting(0, "integer", 0, 2**31 - 2)
-    collision_tolerance: float = setting(0.001, low=0.0, high=0.05, unit="m")
+    collision_tolerance: float | None = setting(None, low=0.0, high=0.05, unit="m")
     max_start_correction: float = setting(0.02, low=0.0, high=1.0, unit="m")
     resolution: float = setting(0.005, low=0.0, high=0.1, low_open=True, unit="of the space's extent")
     probe: bool = setting(True, "flag")
@@ -198,15 +210,24 @@ def planner_seconds(value: Any, name: str) -> tuple[tuple[str, float], ...]:
 
 @dataclass(frozen=True)
 class Scene:
-    """A whole scene: the object, the obstacles and the settings of each stage."""
+    """A whole scene: the object, the obstacles and the settings of each stage. `search_paths`
+    are the folders (absolute) that relative file names resolve against after the scene file's
+    own folder and before `pybullet_data` (see `assets.search`)."""
 
     name: str
     object: ObjectSpec
     obstacles: tuple[ObstacleSpec, ...]
+    search_paths: tuple[str, ...] = ()
     gravity: float = setting(9.81, low=0.0, high=1000.0, unit="m/s²")
     simulate: SimulateSpec = SimulateSpec()
     analyze: AnalyzeSpec = AnalyzeSpec()
     camera: CameraSpec = CameraSpec()
+
+    def with_tolerance(self, tolerance: float) -> Scene:
+        """This scene with `analyze.collision_tolerance` (m) set where it was automatic (None)."""
+        if self.analyze.collision_tolerance is not None:
+            return self
+        return replace(self, analyze=replace(self.analyze, collision_tolerance=float(tolerance)))
 
     def to_dict(self) -> dict[str, Any]:
         """A plain dict that `scene_from_dict` turns back into an equal Scene."""
@@ -218,6 +239,11 @@ class Scene:
                 del body["scale"]
             if "asset" in body:
                 del body["collision"]
+            if not body.get("xacro_args"):
+                body.pop("xacro_args", None)
+        data["analyze"] = {k: v for k, v in data["analyze"].items() if v is not None}
+        if not data["search_paths"]:
+            del data["search_paths"]
         plain: dict[str, Any] = _plain(data)
         return plain
 
@@ -233,12 +259,17 @@ def _plain(value: Any) -> Any:
 
 class _StrictLoader(yaml.SafeLoader):
     """YAML's safe loader, refusing a key given twice in one mapping (YAML would keep the last),
-    and reading `1e-3` or `2E6` as numbers (YAML 1.1 wants a dot and would make them strings)."""
+    with anchors, aliases and merge keys (`<<: *base`) as YAML defines them (a key written in the
+    mapping overrides a merged one), `1e-3` and `2E6` read as numbers (YAML 1.1 wants a dot and
+    would make them strings), and YAML 1.1's base-60 numbers refused (`time_limit: 1:30` would
+    silently be 90 s)."""
 
 
 def _mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
     seen: set[Any] = set()
     for key_node, _ in node.value:
+        if key_node.tag == "tag:yaml.org,2002:merge":
+            continue  # (`<<`: merged by construct_mapping below)
         key = loader.construct_object(key_node, deep=deep)
         if not isinstance(key, (str, int, float, bool, type(None))):
             continue  # (an unhashable key: construct_mapping reports it)
@@ -251,10 +282,29 @@ def _mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) 
     return loader.construct_mapping(node, deep=deep)
 
 
+def _number(loader: _StrictLoader, node: yaml.ScalarNode) -> Any:
+    """An int or float scalar, refusing YAML 1.1's base-60 form (`1:30` is 90 there)."""
+    construct = (
+        yaml.SafeLoader.construct_yaml_int
+        if node.tag.endswith(":int")
+        else yaml.SafeLoader.construct_yaml_float
+    )
+    value = construct(loader, node)
+    if ":" in str(node.value):
+        why = f"{node.value!r} is a base-60 number in YAML 1.1 (it would read as {value:g}); write the number"
+        raise yaml.constructor.ConstructorError(None, None, why, node.start_mark)
+    return value
+
+
+_StrictLoader.add_constructor("tag:yaml.org,2002:int", _number)
+_StrictLoader.add_constructor("tag:yaml.org,2002:float", _number)
 _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping)
 _StrictLoader.add_implicit_resolver(
     "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"), list("-+0123456789")
 )
+
+#: A scene config is a page of settings; a file larger than this (bytes) is not one.
+MAX_SCENE_BYTES = 1_000_000
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -262,6 +312,10 @@ def load_scene(path: str | Path) -> Scene:
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: scene config not found")
+    size = path.stat().st_size
+    if size > MAX_SCENE_BYTES:
+        why = f"{size / 1e6:.1f} MB is not a scene config (at most {MAX_SCENE_BYTES / 1e6:g} MB)"
+        raise ConfigError(f"{path}: {why}")
     try:
         data = yaml.load(path.read_text(), Loader=_StrictLoader)  # noqa: S506 (a safe loader)
     except yaml.YAMLError as exc:
@@ -278,7 +332,10 @@ def scene_from_dict(data: Any, base_dir: str | Path = ".", source: str = "scene"
     """Validate a scene given as a dict; errors name `source` and the offending key."""
     r = _Reader(source, Path(base_dir))
     top = r.mapping(data, "")
-    r.known(top, "", {"name", "gravity", "object", "obstacles", "simulate", "analyze", "camera"})
+    r.known(
+        top, "", {"name", "gravity", "object", "obstacles", "simulate", "analyze", "camera", "search_paths"}
+    )
+    r.search_paths = r.folders(top.get("search_paths", []), "search_paths")
     name = r.string(r.required(top, "name", ""), "name")
     if not name.replace("_", "").replace("-", "").isalnum():
         r.fail("name", name, "use letters, digits, '_' and '-' only (it names the run directory)")
@@ -290,6 +347,7 @@ def scene_from_dict(data: Any, base_dir: str | Path = ".", source: str = "scene"
     obstacles = tuple(r.obstacle(o, i) for i, o in enumerate(obstacles_raw))
     return Scene(
         name=name,
+        search_paths=tuple(str(p) for p in r.search_paths),
         gravity=gravity,
         object=obj,
         obstacles=obstacles,
@@ -305,6 +363,22 @@ class _Reader:
     def __init__(self, source: str, base_dir: Path) -> None:
         self.source = source
         self.base_dir = base_dir
+        self.search_paths: list[Path] = []
+
+    def folders(self, value: Any, key: str) -> list[Path]:
+        """Existing folders named by a list of strings, relative to the config's folder."""
+        if isinstance(value, str):
+            value = [value]
+        if not isinstance(value, list):
+            self.fail(key, value, "expected a list of folders")
+        out = []
+        for i, item in enumerate(value):
+            path = Path(self.string(item, f"{key}[{i}]")).expanduser()
+            path = (path if path.is_absolute() else self.base_dir / path).resolve()
+            if not path.is_dir():
+                self.fail(f"{key}[{i}]", item, f"not a folder ({path})")
+            out.append(path)
+        return out
 
     def fail(self, key: str, value: Any, why: str) -> NoReturn:
         shown = repr(value)
@@ -404,6 +478,19 @@ class _Reader:
         else:
             if sources == ["urdf"]:
                 out["urdf"] = str(self.file(data["urdf"], f"{prefix}.urdf"))
+            if "xacro_args" in data:
+                if not out.get("urdf", "").endswith(".xacro"):
+                    raise ConfigError(
+                        f"{self.source}: {prefix}.xacro_args only applies to a urdf: given as .xacro"
+                    )
+                args = self.mapping(data["xacro_args"], f"{prefix}.xacro_args")
+                for name, value in args.items():
+                    if not isinstance(value, (str, int, float, bool)):
+                        self.fail(
+                            f"{prefix}.xacro_args.{name}", value, "expected a text, number or true/false"
+                        )
+                out["xacro_args"] = {str(k): str(v).lower() if isinstance(v, bool) else str(v)
+                                     for k, v in args.items()}  # fmt: skip
             if params:
                 raise ConfigError(f"{self.source}: {prefix}.params only applies to built-in assets")
         out["params"] = {k: self.number(v, f"{prefix}.params.{k}") for k, v in params.items()}
@@ -412,14 +499,21 @@ class _Reader:
         return out
 
     def file(self, value: Any, key: str) -> Path:
-        """An existing file named by a config value, relative to the config's folder."""
-        path = Path(self.string(value, key))
-        resolved = path if path.is_absolute() else (self.base_dir / path).resolve()
-        if resolved.is_dir():
-            raise ConfigError(f"{self.source}: {key}: {resolved} is a directory, not a file")
-        if not resolved.is_file():
-            raise ConfigError(f"{self.source}: {key}: file not found: {resolved}")
-        return resolved
+        """An existing file named by a config value: absolute, or relative to the config's folder,
+        then to each of `search_paths`, then to `pybullet_data` (`assets.search`)."""
+        from .assets.search import first_file, looked_in, scene_folders
+
+        path = Path(self.string(value, key)).expanduser()
+        folders = scene_folders(self.base_dir, self.search_paths)
+        found = first_file(path, folders)
+        if found is None:
+            candidates = [path] if path.is_absolute() else [f / path for f in folders]
+            directory = next((c for c in candidates if c.is_dir()), None)
+            if directory is not None:
+                raise ConfigError(f"{self.source}: {key}: {directory.resolve()} is a directory, not a file")
+            where = "" if path.is_absolute() else f" ({looked_in(folders)})"
+            raise ConfigError(f"{self.source}: {key}: file not found: {path}{where}")
+        return found
 
     def mesh_body(self, data: dict[str, Any], prefix: str) -> dict[str, Any]:
         """The `mesh:` short form: one OBJ or STL file, its scale and (objects) its mass."""
@@ -452,7 +546,7 @@ class _Reader:
             data,
             "object.",
             {"asset", "urdf", "mesh", "mass", "scale", "collision", "params", "position", "orientation",
-             "joints", "stiffness", "joint_limit"},
+             "joints", "stiffness", "joint_limit", "xacro_args"},
         )  # fmt: skip
         body = self.body(data, "object")
         if body.get("collision", CollisionSpec()).mode == "concave":
@@ -487,12 +581,12 @@ class _Reader:
             data,
             f"{prefix}.",
             {"asset", "urdf", "mesh", "scale", "collision", "params", "position", "orientation", "name",
-             "joints", "motion"},
+             "joints", "motion", "xacro_args"},
         )  # fmt: skip
         body = self.body(data, prefix)
         default_name = body.get("asset") or Path(body.get("urdf") or body["mesh"]).stem
         name = self.string(data.get("name", default_name), f"{prefix}.name")
-        joints = self.angles(data.get("joints", []), f"{prefix}.joints")
+        joints = self.joint_values(data.get("joints", []), f"{prefix}.joints")
         motion_raw = data.get("motion", [])
         if not isinstance(motion_raw, list):
             self.fail(f"{prefix}.motion", motion_raw, "expected a list of {time, joints} keyframes")
@@ -504,14 +598,22 @@ class _Reader:
             time = self.number(self.required(frame, "time", f"{key}."), f"{key}.time", minimum=0.0)
             if motion and time <= motion[-1].time:
                 self.fail(f"{key}.time", time, "keyframe times must increase")
-            motion.append(Keyframe(time=time, joints=self.angles(self.required(frame, "joints", f"{key}."),
-                                                                 f"{key}.joints")))  # fmt: skip
+            values = self.joint_values(self.required(frame, "joints", f"{key}."), f"{key}.joints")
+            motion.append(Keyframe(time=time, joints=values))
         return ObstacleSpec(**body, name=name, joints=joints, motion=tuple(motion))
 
-    def angles(self, value: Any, key: str) -> tuple[float, ...]:
-        """Joint angles: a number (for every joint) or a list of numbers, rad."""
+    def joint_values(self, value: Any, key: str) -> JointValues:
+        """An obstacle's joint values (rad or m): a number (for every joint), a list of numbers (one
+        per joint) or a mapping from joint names or PyBullet joint indices to numbers."""
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             return (self.number(value, key),)
+        if isinstance(value, dict):
+            out: dict[str, float] = {}
+            for name, number in value.items():
+                if isinstance(name, bool) or not isinstance(name, (str, int)):
+                    self.fail(key, name, "expected joint names or PyBullet joint indices as keys")
+                out[str(name)] = self.number(number, f"{key}.{name}")
+            return out
         return self.vector(value, key, None)
 
     def settings(self, cls: type, data: dict[str, Any], prefix: str) -> dict[str, Any]:

@@ -41,8 +41,8 @@ def scripted_angles(start: np.ndarray, keyframes: list[tuple[float, np.ndarray]]
 
 @dataclass(frozen=True)
 class ObstacleScript:
-    """Joint targets of one articulated obstacle: `start` angles (rad) at t = 0, then `keys`
-    (time s, angles rad); no keys: held at `start`."""
+    """Joint targets of one articulated obstacle: `start` values (rad, or m for a prismatic
+    joint) at t = 0, then `keys` (time s, values); no keys: held at `start`."""
 
     body: int
     joints: list[int]
@@ -50,19 +50,27 @@ class ObstacleScript:
     keys: list[tuple[float, np.ndarray]]
 
 
-def scene_scripts(world: World, scene: Scene) -> list[ObstacleScript]:
-    """The scripts of the scene's moving obstacles (those with a `motion`); ConfigError for a
-    motion on an obstacle without revolute joints."""
+def scene_scripts(world: World, scene: Scene, hold_others: bool = True) -> list[ObstacleScript]:
+    """The scripts of the scene's moving obstacles (those with a `motion`) and, with
+    `hold_others`, scripts holding every other articulated obstacle at its start angles (left to
+    itself a robot sags under gravity: PyBullet's default joint motors are weak or absent);
+    ConfigError for a motion on an obstacle without movable joints. A keyframe that names joints
+    (a mapping) moves those; the others keep their previous target."""
     scripts = []
     for i, obstacle in enumerate(scene.obstacles):
         if obstacle.motion and not world.obstacle_joints[i]:
-            why = f"obstacle '{obstacle.name}' has no revolute joints to move"
+            why = f"obstacle '{obstacle.name}' has no revolute or prismatic joints to move"
             raise ConfigError(f"obstacles[{i}].motion: {why}")
-        if obstacle.motion:
-            start = world.obstacle_targets(i, obstacle.joints, f"obstacles[{i}].joints")
-            keys = [(k.time, world.obstacle_targets(i, k.joints, f"obstacles[{i}].motion[{n}].joints"))
-                    for n, k in enumerate(obstacle.motion)]  # fmt: skip
-            scripts.append(ObstacleScript(world.obstacles[i], world.obstacle_joints[i], start, keys))
+        if not world.obstacle_joints[i] or not (obstacle.motion or hold_others):
+            continue
+        start = world.obstacle_targets(i, obstacle.joints, f"obstacles[{i}].joints")
+        keys: list[tuple[float, np.ndarray]] = []
+        for n, k in enumerate(obstacle.motion):
+            previous = keys[-1][1] if keys else start
+            keys.append(
+                (k.time, world.obstacle_targets(i, k.joints, f"obstacles[{i}].motion[{n}].joints", previous))
+            )
+        scripts.append(ObstacleScript(world.obstacles[i], world.obstacle_joints[i], start, keys))
     return scripts
 
 

@@ -147,9 +147,9 @@ def perturb_run(
     analysis = AnalyzeSettings.from_scene(scene)
     if escape is not None and "collision_tolerance" in escape.columns and len(escape):
         analysis = analysis.with_overrides(collision_tolerance=float(escape["collision_tolerance"].iloc[0]))
-    world = process_world(scene, analysis.collision_tolerance)
+    world = process_world(scene, analysis.tolerance)
     weight = world.energy.weight
-    margin = weight * analysis.collision_tolerance
+    margin = weight * analysis.tolerance
     inputs = frame_inputs(table, scene)
     times = dict(zip(available, table["time"].astype(float)))
     tasks = plan_trials(chosen, bounds, energies, relative, settings, margin)
@@ -218,9 +218,7 @@ def _write(
     if not new.empty:
         new = new.sort_values(["frame", "level", "trial"], ignore_index=True)
         new["certified"] = new["certified"].astype("boolean")
-    check = (
-        cross_check(new, bounds, weight, analysis.collision_tolerance) if not new.empty else pd.DataFrame()
-    )
+    check = cross_check(new, bounds, weight, analysis.tolerance) if not new.empty else pd.DataFrame()
     meta = {
         "settings": asdict(settings),
         "collision_tolerance": analysis.collision_tolerance,

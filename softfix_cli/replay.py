@@ -117,6 +117,7 @@ def replay_poses(
     source = str(poses)
     run = RunDir(Path(out) if out is not None else RUNS_ROOT / scene.name)
     world = World(scene, tolerance=scene.analyze.collision_tolerance)
+    scene = scene.with_tolerance(world.tolerance)
     try:
         frames = _frames(world, _Poses(table, source), origin, scene.analyze.max_start_correction)
     finally:

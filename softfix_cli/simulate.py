@@ -55,6 +55,7 @@ def simulate_scene(
     run = RunDir(Path(out) if out is not None else RUNS_ROOT / scene.name)
     spec = scene.simulate
     world = World(scene, tolerance=scene.analyze.collision_tolerance)
+    scene = scene.with_tolerance(world.tolerance)
     try:
         # A static scene records the pose as given (the analysis frees it and records start_shift,
         # as for every recorded frame); a drop starts from the freed pose.
@@ -65,7 +66,7 @@ def simulate_scene(
         steps = frame_steps(spec.duration, spec.frames, spec.time_step)
         if len(steps) > 1:
             check_stiffness(world, scene)
-        health = Health(world, scene, moving_obstacles=bool(stepper.scripts))
+        health = Health(world, scene, moving_obstacles=any(s.keys for s in stepper.scripts))
         configs: list[np.ndarray] = []
         obstacle_configs: list[list[np.ndarray]] = []
         for number, target in enumerate(steps):

@@ -129,7 +129,7 @@ def _scripts(world: World, frame: FrameInput, mode: str) -> list[ObstacleScript]
     held = held_scripts(world, recorded)
     if mode == "hold":
         return held
-    moving = scene_scripts(world, world.scene)
+    moving = scene_scripts(world, world.scene, hold_others=False)
     bodies = {s.body for s in moving}
     return moving + [s for s in held if s.body not in bodies]
 

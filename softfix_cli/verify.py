@@ -58,7 +58,7 @@ def verify_run(run: RunDir, refine: int = REFINE, tolerance: float | None = None
     stored = {k: v for k, v in _stored_settings(meta).items() if k in ("resolution", "max_start_correction")}
     settings = AnalyzeSettings.from_scene(scene, **stored, collision_tolerance=tolerance)
     inputs = frame_inputs(frames, scene)
-    world = process_world(scene, settings.collision_tolerance)
+    world = process_world(scene, settings.tolerance)
     names = BASE_COLUMNS + joint_columns(world.chain.dof_count)
     verdicts: list[Verdict] = []
     groups = dict(iter(paths.groupby(["frame", "planner", "run"], sort=True))) if len(paths) else {}

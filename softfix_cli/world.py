@@ -23,18 +23,23 @@ from typing import Any
 import numpy as np
 
 from .assets import asset_urdf
+from .assets.search import pybullet_data_folder
+from .assets.urdf_values import Role
 from .assets.user import prepare_body
 from .bullet import captured, pb, reason
-from .config import BodySpec, Scene
+from .config import BodySpec, JointValues, Scene
 from .configuration import JOINTS, POSITION, QUATERNION, make_configuration
 from .energy import EnergyModel
 from .errors import ConfigError
 from .kinematics import Chain, Reach, link_com_frames
 
-REVOLUTE, FIXED = pb.JOINT_REVOLUTE, pb.JOINT_FIXED
+REVOLUTE, PRISMATIC, FIXED = pb.JOINT_REVOLUTE, pb.JOINT_PRISMATIC, pb.JOINT_FIXED
 #: The heaviest link an object may have (kg), and the largest collision tolerance against its reach.
 MAX_MASS = 1e4
 TOLERANCE_SHARE = 0.1
+#: The automatic collision tolerance: 1 mm, or this share of the object's reach if that is less.
+DEFAULT_TOLERANCE = 0.001
+AUTOMATIC_TOLERANCE_SHARE = 0.02
 #: Self-collision pairs closer than this (m) in some sampled joint configuration are checked.
 SELF_MARGIN = 0.005
 SELF_SAMPLES = 300
@@ -52,13 +57,14 @@ class Contact:
 class World:
     """A PyBullet DIRECT client holding one scene's object and obstacles.
 
-    `tolerance` (m) is the penetration depth that still counts as free. Create one World per
-    process and reuse it: loading costs milliseconds, a check microseconds.
+    `tolerance` (m) is the penetration depth that still counts as free (None: automatic, see
+    `automatic_tolerance`). Create one World per process and reuse it: loading costs
+    milliseconds, a check microseconds.
     """
 
-    def __init__(self, scene: Scene, tolerance: float = 0.001) -> None:
+    def __init__(self, scene: Scene, tolerance: float | None = None) -> None:
         self.scene = scene
-        self.tolerance = float(tolerance)
+        self.tolerance = DEFAULT_TOLERANCE if tolerance is None else float(tolerance)
         self.client = pb.connect(pb.DIRECT)
         self._tmp = tempfile.TemporaryDirectory(prefix="softfix-assets-")
         pb.setGravity(0.0, 0.0, -scene.gravity, physicsClientId=self.client)
@@ -67,14 +73,21 @@ class World:
         self.margins: dict[int, dict[int, float]] = {}
         #: The user's URDF and mesh files the bodies were made from.
         self.sources: list[Path] = []
-        self.obstacles = [self._load(o, f"obstacles[{i}]", fixed=True) for i, o in enumerate(scene.obstacles)]
-        self.obstacle_joints = [self._revolute_joints(b) for b in self.obstacles]
+        #: Per obstacle, the URDF `<mimic>` of its joints: follower name → (leader, multiplier, offset).
+        self.mimic: list[dict[str, tuple[str, float, float]]] = []
+        self.obstacles = [
+            self._load(o, f"obstacles[{i}]", role="obstacle") for i, o in enumerate(scene.obstacles)
+        ]
+        #: Per obstacle, its movable joints (revolute and prismatic: rad and m), in joint order.
+        self.obstacle_joints = [self._joints_of(b, (REVOLUTE, PRISMATIC)) for b in self.obstacles]
         for i, spec in enumerate(scene.obstacles):
             self._set_joints(self.obstacles[i], self.obstacle_joints[i],
                              self.obstacle_targets(i, spec.joints, f"obstacles[{i}].joints"))  # fmt: skip
-        self.body = self._load(scene.object, "object", fixed=False)
+            if spec.motion:
+                self._check_moving(i)
+        self.body = self._load(scene.object, "object", role="object")
         self.chain = chain_from_body(self.body, self.client, scene.object.joint_limit)
-        self.dof_joints = self._revolute_joints(self.body)
+        self.dof_joints = self._joints_of(self.body, (REVOLUTE,))
         if scene.object.joint_limit is not None:
             for j in self.dof_joints:
                 pb.changeDynamics(
@@ -91,6 +104,8 @@ class World:
         self._radius: float | None = None
         self._link_radii: np.ndarray | None = None
         self._reach: Reach | None = None
+        if tolerance is None:
+            self.tolerance = automatic_tolerance(self.object_radius())
         self._check_physics()
         self.self_pairs = self._non_adjacent_link_pairs()
         #: Per obstacle, the least margins (m) a distance between it and the object leaves out.
@@ -98,16 +113,22 @@ class World:
         self._least_margins = {o: own + self._least_margin(o) for o in self.obstacles}
 
     # ---- loading -------------------------------------------------------------------------
-    def _load(self, spec: BodySpec, key: str, fixed: bool) -> int:
+    def _load(self, spec: BodySpec, key: str, role: Role) -> int:
+        fixed = role == "obstacle"
+        # (a fresh name per body and world: PyBullet caches a URDF by its path within a client)
         path = Path(self._tmp.name) / f"{key.replace('[', '_').replace(']', '')}.urdf"
         hull_links: frozenset[str] = frozenset()
+        mimic: dict[str, tuple[str, float, float]] = {}
         if spec.asset is not None:
             path.write_text(asset_urdf(spec.asset, dict(spec.params)))
         else:
-            prepared = prepare_body(spec, key, fixed)
+            search = [Path(p) for p in self.scene.search_paths] + [pybullet_data_folder()]
+            prepared = prepare_body(spec, key, role, search)
             path.write_text(prepared.urdf)
-            hull_links = prepared.hull_links
+            hull_links, mimic = prepared.hull_links, prepared.mimic
             self.sources += prepared.sources
+        if fixed:
+            self.mimic.append(mimic)
         # Only the object collides with itself; an articulated obstacle follows its script.
         flags = 0 if fixed else pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
         body: int
@@ -145,25 +166,31 @@ class World:
 
     def _check_physics(self) -> None:
         """ConfigError unless every link of the object has a positive, finite mass (at most
-        `MAX_MASS`) and inertia and a collision shape, and the collision tolerance is small
-        against the object."""
-        c = self.client
+        `MAX_MASS`) and inertia, some link has a collision shape, and the collision tolerance is
+        small against the object."""
+        c, spec = self.client, self.scene.object
+        what = f"object ({spec.urdf or spec.mesh or f'asset {spec.asset}'})"
         for link in range(-1, pb.getNumJoints(self.body, physicsClientId=c)):
             name = self.chain.link_names[link + 1]
             mass, _, inertia, *_ = pb.getDynamicsInfo(self.body, link, physicsClientId=c)
             if not (math.isfinite(mass) and 0 < mass <= MAX_MASS):
-                why = f"expected > 0 and <= {MAX_MASS:g} kg"
-                raise ConfigError(f"object: link '{name}' has mass {mass!r} kg ({why})")
+                why = f"expected > 0 and <= {MAX_MASS:g} kg: every link of the object has weight"
+                raise ConfigError(f"{what}: link '{name}' has mass {mass!r} kg ({why})")
             if not all(math.isfinite(i) and i > 0 for i in inertia):
-                raise ConfigError(f"object: link '{name}' has inertia {tuple(inertia)} kg·m² (expected > 0)")
-            if not pb.getCollisionShapeData(self.body, link, physicsClientId=c):
-                why = "it would fall through everything"
-                raise ConfigError(f"object: link '{name}' has no collision geometry ({why})")
+                why = "expected > 0; PyBullet computes it from the link's mass and collision shapes"
+                raise ConfigError(f"{what}: link '{name}' has inertia {tuple(inertia)} kg·m² ({why})")
+        links = range(-1, pb.getNumJoints(self.body, physicsClientId=c))
+        if not any(pb.getCollisionShapeData(self.body, link, physicsClientId=c) for link in links):
+            # (a link without collision geometry is fine in a body that has some: a motor's mass)
+            why = "it would fall through everything; give a link a <collision> element"
+            raise ConfigError(f"{what}: the object has no collision geometry ({why})")
         reach = self.object_radius()
         if self.tolerance > TOLERANCE_SHARE * reach:
             raise ConfigError(
                 f"collision tolerance {self.tolerance:g} m is not small against the object (its reach is "
-                f"{reach:.3g} m; at most {TOLERANCE_SHARE:g} of it)"
+                f"{reach:.3g} m; at most {TOLERANCE_SHARE:g} of it: set analyze.collision_tolerance, or "
+                "leave "
+                "it out for the automatic one)"
             )
 
     def _non_adjacent_link_pairs(self) -> list[tuple[int, int]]:
@@ -203,10 +230,25 @@ class World:
         samples = [lo, hi, np.where(odd, lo, hi), np.where(odd, hi, lo)]
         return samples + list(np.random.default_rng(0).uniform(lo, hi, size=(count, len(lo))))
 
-    def _revolute_joints(self, body: int) -> list[int]:
-        """Indices of a body's revolute joints."""
+    def _joints_of(self, body: int, types: tuple[int, ...]) -> list[int]:
+        """Indices of a body's joints of the given PyBullet types."""
         n = pb.getNumJoints(body, physicsClientId=self.client)
-        return [j for j in range(n) if pb.getJointInfo(body, j, physicsClientId=self.client)[2] == REVOLUTE]
+        return [j for j in range(n) if pb.getJointInfo(body, j, physicsClientId=self.client)[2] in types]
+
+    def _check_moving(self, index: int) -> None:
+        """ConfigError unless every link a scripted obstacle's joints move has a mass > 0 kg: PyBullet
+        does not move a massless link under position control, so the script would silently not run."""
+        body, c = self.obstacles[index], self.client
+        for j in self.obstacle_joints[index]:
+            info = pb.getJointInfo(body, j, physicsClientId=c)
+            mass = pb.getDynamicsInfo(body, j, physicsClientId=c)[0]
+            if not (math.isfinite(mass) and mass > 0):
+                raise ConfigError(
+                    f"obstacles[{index}] (obstacle, moved by motion): joint '{info[1].decode()}' moves link "
+                    f"'{info[12].decode()}' of mass {mass!r} kg; PyBullet does not move a massless link: "
+                    "give it "
+                    "a mass > 0 kg in its URDF (its inertia is computed from its collision shapes)"
+                )
 
     def _set_joints(self, body: int, joints: list[int], angles: np.ndarray) -> None:
         if joints:
@@ -220,16 +262,48 @@ class World:
             digest.update(str(path).encode() + b"\0" + path.read_bytes())
         return digest.hexdigest()[:16]
 
-    def obstacle_targets(self, index: int, angles: tuple[float, ...], key: str) -> np.ndarray:
-        """Joint angles (rad) for obstacle `index` from a config value: one for all, or one each."""
-        n = len(self.obstacle_joints[index])
-        if len(angles) == 0:
-            return np.zeros(n)
-        if len(angles) == 1:
-            return np.full(n, angles[0])
-        if len(angles) != n:
-            raise ConfigError(f"{key}: {len(angles)} angles given, obstacle {index} has {n} joints")
-        return np.asarray(angles, dtype=float)
+    def obstacle_targets(
+        self, index: int, values: JointValues, key: str, previous: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Joint values (rad or m) of obstacle `index`'s movable joints from a config value (see
+        `JointValues`): one number for all, one per joint, or a mapping by joint name or PyBullet
+        joint index. With a mapping, a joint not named keeps its `previous` value or, without one,
+        starts at 0 clipped into its limits; a joint with a URDF `<mimic>` that is not named follows
+        its leader (value = multiplier × leader + offset)."""
+        body, joints = self.obstacles[index], self.obstacle_joints[index]
+        n = len(joints)
+        if isinstance(values, dict):
+            infos = [pb.getJointInfo(body, j, physicsClientId=self.client) for j in joints]
+            names = [info[1].decode() for info in infos]
+            if previous is not None:
+                out = np.array(previous, dtype=float)
+            else:
+                lower = np.array([i[8] if i[8] <= i[9] else -np.inf for i in infos])
+                upper = np.array([i[9] if i[8] <= i[9] else np.inf for i in infos])
+                out = np.clip(np.zeros(n), lower, upper)
+            given: set[str] = set()
+            for name, value in values.items():
+                if name in names:
+                    k = names.index(name)
+                elif name.isdigit() and int(name) in joints:
+                    k = joints.index(int(name))
+                else:
+                    listed = ", ".join(f"{nm} ({j})" for nm, j in zip(names, joints)) or "none"
+                    why = f"obstacle {index} has no movable joint named or numbered {name!r} ({listed})"
+                    raise ConfigError(f"{key}.{name}: {why}")
+                out[k] = value
+                given.add(names[k])
+            for follower, (leader, multiplier, offset) in self.mimic[index].items():
+                if follower in names and follower not in given and leader in names:
+                    out[names.index(follower)] = multiplier * out[names.index(leader)] + offset
+            return out
+        if len(values) == 0:
+            return np.zeros(n) if previous is None else np.array(previous, dtype=float)
+        if len(values) == 1:
+            return np.full(n, values[0])
+        if len(values) != n:
+            raise ConfigError(f"{key}: {len(values)} values given, obstacle {index} has {n} movable joints")
+        return np.asarray(values, dtype=float)
 
     def base_inertial_offset(self, body: int) -> tuple[np.ndarray, np.ndarray]:
         """Where a body's base centre-of-mass frame sits in its URDF base link frame: position (m)
@@ -423,10 +497,17 @@ class World:
         return self._reach
 
 
+def automatic_tolerance(reach: float) -> float:
+    """The collision tolerance (m) softfix uses when a scene sets none: `DEFAULT_TOLERANCE` (1 mm),
+    or `AUTOMATIC_TOLERANCE_SHARE` of the object's reach `reach` (m) if that is less — a 1 cm
+    marble gets 0.17 mm, not a tolerance a fifth of its radius deep."""
+    return min(DEFAULT_TOLERANCE, AUTOMATIC_TOLERANCE_SHARE * reach)
+
+
 _PROCESS_WORLD: dict[str, World] = {}
 
 
-def process_world(scene: Scene, tolerance: float) -> World:
+def process_world(scene: Scene, tolerance: float | None) -> World:
     """This process's world for `scene` and `tolerance`, created on first use and then reused.
 
     Worker processes analyse many frames of one scene; loading it once per process keeps a task's
@@ -445,7 +526,11 @@ def chain_from_body(body: int, client: int, joint_limit: float | None = None) ->
     """Read masses, joint tree and frames of a loaded PyBullet body into a `Chain`.
 
     Revolute joints become degrees of freedom (in joint order), fixed joints rigid links;
-    any other joint type is a ConfigError. `joint_limit` (rad) overrides the URDF limits.
+    any other joint type is a ConfigError (the URDF check names it first). `joint_limit` (rad)
+    overrides the URDF limits; a joint without limits (a URDF `continuous` joint, which PyBullet
+    reads as revolute with lower > upper) turns within [−π, π] — every angle it can take, as an
+    interval: an escape that must wind past ±π is not searched for, so the bound stays an upper
+    bound.
     """
     n = pb.getNumJoints(body, physicsClientId=client)
     masses = [pb.getDynamicsInfo(body, -1, physicsClientId=client)[0]]
@@ -456,7 +541,8 @@ def chain_from_body(body: int, client: int, joint_limit: float | None = None) ->
         info = pb.getJointInfo(body, j, physicsClientId=client)
         dyn = pb.getDynamicsInfo(body, j, physicsClientId=client)
         if info[2] not in (REVOLUTE, FIXED):
-            raise ConfigError(f"object: joint '{info[1].decode()}' is not revolute or fixed (unsupported)")
+            why = "softfix's objects have revolute, continuous and fixed joints"
+            raise ConfigError(f"object: joint '{info[1].decode()}' is not revolute or fixed ({why})")
         masses.append(dyn[0])
         names.append(info[12].decode())
         parent.append(info[16] + 1)
@@ -468,10 +554,13 @@ def chain_from_body(body: int, client: int, joint_limit: float | None = None) ->
         if info[2] == REVOLUTE:
             dof.append(len(lower))
             lo, hi = (info[8], info[9]) if joint_limit is None else (-joint_limit, joint_limit)
-            if not lo < hi:
-                raise ConfigError(
-                    f"object: joint '{info[1].decode()}' has no finite limits; set object.joint_limit"
+            if lo > hi:
+                lo, hi = -math.pi, math.pi
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+                why = (
+                    f"its limits [{lo:g}, {hi:g}] rad leave no range; set object.joint_limit or make it fixed"
                 )
+                raise ConfigError(f"object: joint '{info[1].decode()}': {why}")
             lower.append(lo)
             upper.append(hi)
         else:

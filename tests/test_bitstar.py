@@ -81,7 +81,8 @@ def test_ring_on_a_peg_within_two_percent_and_reproducible() -> None:
     case = next(c for c in CASES if c.name == "ring_peg")
     scene = load_scene(case.config)
     truth = case.truth(scene)
-    floor = truth - scene.object.params["mass"] * G * scene.analyze.collision_tolerance * case.sink(scene)
+    tolerance = World(scene, tolerance=scene.analyze.collision_tolerance).tolerance  # (automatic: 1 mm)
+    floor = truth - scene.object.params["mass"] * G * tolerance * case.sink(scene)
     first, _, _ = solve("ring_peg", samples=8000, seed=5, probe=True)
     again, _, _ = solve("ring_peg", samples=8000, seed=5, probe=True)
     assert first == again  # seeded, and bounded by samples: the same search

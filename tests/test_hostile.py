@@ -199,18 +199,18 @@ def link(name: str = "b", mass: str = "0.2", collision: bool = True) -> str:
 URDFS = [
     (link(mass="0"), "", "link 'b' has mass 0.0 kg"),
     (link(mass="-0.2"), "", "link 'b' has mass -0.2 kg"),
-    (link(mass="1e30"), "", "has mass 1e+30 kg (expected > 0 and <= 10000 kg)"),
-    (link(collision=False), "", "link 'b' has no collision geometry"),
+    (link(mass="1e30"), "", "has mass 1e+30 kg (expected > 0 and <= 10000 kg"),
+    (link(collision=False), "", "the object has no collision geometry"),
     ('<link name="b">', "", "not valid URDF XML"),
     ('<link name="b"><collision><geometry><mesh filename="nope.obj"/></geometry></collision></link>', "",
-     "mesh file not found"),
+     "mesh file nope.obj not found"),
     (link("a") + link("c"), '<joint name="j" type="revolute"><parent link="a"/><child link="c"/></joint>',
      "does not specify limits"),
     (link().replace('radius="0.05"', 'radius="-0.05"'), "",
-     "link 'b' <sphere>: radius = '-0.05': must be > 0"),
+     "link 'b' <sphere>: radius = '-0.05': must be >= 0 and <= 1000 m"),
     (link().replace('<mass value="0.2"/>', '<mass value="heavy"/>'), "",
      "<mass>: value = 'heavy': expected a"),
-    (link().replace('ixx="1e-3"', 'ixx="-1e-3"'), "", "<inertia>: ixx = '-1e-3': must be > 0 kg·m²"),
+    (link().replace('ixx="1e-3"', 'ixx="-1e-3"'), "", "<inertia>: ixx = '-1e-3': must be >= 0 kg·m²"),
     (link().replace("<geometry>", '<origin xyz="nan 0 0"/><geometry>'), "", "<origin>: xyz = 'nan 0 0'"),
     (link("a") + link("c"), '<joint name="j" type="revolute"><parent link="a"/><child link="c"/>'
      '<axis xyz="0 0 0"/><limit lower="-1" upper="1"/></joint>', "joint 'j' <axis>: xyz = '0 0 0'"),
@@ -233,7 +233,9 @@ def test_a_directory_as_urdf_and_a_script_without_joints(tmp_path) -> None:
     one_line_error(run("simulate", path), "is a directory, not a file")
     path.write_text("name: s\nobject: {asset: sphere, position: [0, 0, 0.3]}\n"
                     "obstacles: [{asset: cup, motion: [{time: 0.5, joints: 0.3}]}]\n")  # fmt: skip
-    one_line_error(run("simulate", path, "--out", tmp_path / "r"), "has no revolute joints to move")
+    one_line_error(
+        run("simulate", path, "--out", tmp_path / "r"), "has no revolute or prismatic joints to move"
+    )
 
 
 def test_a_spring_too_stiff_for_the_time_step(tmp_path) -> None:

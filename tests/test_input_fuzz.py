@@ -71,6 +71,8 @@ def test_api_settings_are_in_range_or_refused(overrides) -> None:
         if rng.kind == "flag":
             assert isinstance(value, bool)
             continue
+        if value is None and getattr(AnalyzeSpec(), name) is None:
+            continue  # (an automatic setting left automatic)
         assert math.isfinite(value), (name, value)
         assert rng.low is None or value >= rng.low, (name, value)
         assert rng.high is None or value <= rng.high, (name, value)

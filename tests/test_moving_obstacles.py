@@ -65,7 +65,7 @@ def test_motion_keyframes_are_validated(tmp_path) -> None:
     with pytest.raises(ConfigError, match="keyframe times must increase"):
         load_scene(path)
     path.write_text(base + "    joints: [0.1, 0.2]\n")
-    with pytest.raises(ConfigError, match="2 angles given, obstacle 0 has 9 joints"):
+    with pytest.raises(ConfigError, match="2 values given, obstacle 0 has 9 movable joints"):
         World(load_scene(path))
 
 

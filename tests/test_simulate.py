@@ -22,7 +22,7 @@ def test_sphere_dropped_into_cup_comes_to_rest_on_the_floor(sphere_in_cup, tmp_p
     scene = replace(scene, object=replace(scene.object, position=(0.02, -0.03, 0.4)))
     run = simulate_scene(scene, tmp_path / "run")
     frames, stored, _ = read_frames(run)
-    assert stored == scene
+    assert stored == scene.with_tolerance(0.001)  # (the automatic tolerance, stored)
     assert list(frames["frame"]) == list(range(16))
     assert frames["time"].iloc[-1] == pytest.approx(1.5, abs=1 / 240)
     # At rest the centre is one radius (0.05 m) above the floor's top (z = 0).

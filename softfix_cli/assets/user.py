@@ -2,9 +2,9 @@
 
 A body given as `urdf:` or as the short form `mesh:` is rewritten before loading:
 
-- every mesh file name (visual and collision) becomes an absolute path (relative names resolve
-  against the URDF's folder, `package://pkg/...` against the nearest ancestor folder named pkg),
-  so the rewritten URDF can live anywhere and pictures show the visual meshes as they are;
+- every mesh file name (visual and collision) becomes an absolute path, found as PyBullet finds
+  it and then in the scene's search folders (`search.find_mesh`), so the rewritten URDF can live
+  anywhere and pictures show the visual meshes as they are;
 - every collision mesh follows the body's `collision` spec (`CollisionSpec`): a convex mesh is
   kept (PyBullet's hull of it is exact); a non-convex one is decomposed into convex pieces by
   V-HACD (`decomposition`), kept as PyBullet's single hull ("hull", with a warning when that
@@ -23,6 +23,7 @@ import math
 import re
 import warnings
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,9 +31,10 @@ from ..config import BodySpec
 from ..decomposition import decompose
 from ..errors import ConfigError, GeometryWarning
 from ..meshes import mesh_shape, solid_mass_properties
+from .search import find_mesh
 from .shapes import OBSTACLE_RGBA
 from .urdf import Link, Shape, robot_xml
-from .urdf_values import check_urdf_values
+from .urdf_values import Role, body_name, check_urdf_values
 
 #: A hull asked for explicitly whose volume exceeds the mesh's by more than this factor is warned
 #: about: the body the planner sees is then clearly not the one the user drew.
@@ -43,51 +45,126 @@ COLLISION_MESH_SUFFIXES = (".obj", ".stl")
 @dataclass(frozen=True)
 class PreparedBody:
     """The URDF text to load, the names of its links whose collision shapes are all convex
-    meshes (they carry PyBullet's convex margin) and the user's files it was made from."""
+    meshes (they carry PyBullet's convex margin), the user's files it was made from, and the
+    URDF's `<mimic>` couplings (follower joint → leader joint, multiplier, offset), which PyBullet
+    ignores and softfix applies to the joint values a scene sets."""
 
     urdf: str
     hull_links: frozenset[str]
     sources: tuple[Path, ...]
+    mimic: dict[str, tuple[str, float, float]]
 
 
-def prepare_body(spec: BodySpec, key: str, fixed: bool) -> PreparedBody:
+def prepare_body(spec: BodySpec, key: str, role: Role, search: Sequence[Path] = ()) -> PreparedBody:
     """The URDF of a user body (`spec.urdf` or `spec.mesh`) ready to load; `key` names the body in
-    messages (e.g. 'obstacles[0]'), `fixed` says whether it is a fixed obstacle."""
+    messages (e.g. 'obstacles[0]'), `role` is "object" or "obstacle" (a fixed-base body), `search`
+    the scene's search folders for mesh files (`search.scene_folders`)."""
+    fixed = role == "obstacle"
     if spec.mesh is not None:
         source = spec.mesh
         text, folder = mesh_urdf(spec, fixed), Path(spec.mesh).parent
     elif spec.urdf is not None:
         source = spec.urdf
         folder = Path(spec.urdf).parent
-        text = Path(spec.urdf).read_text(errors="replace")
+        text = urdf_text(spec, key, search)
     else:
         raise ValueError(f"{key}: prepare_body needs a body given as 'urdf' or 'mesh'")
-    try:
-        root = ET.fromstring(text)
+    try:  # (PyBullet's parser takes white space before the XML declaration and a NUL after the end)
+        root = ET.fromstring(text.strip().strip("\x00").strip())
     except ET.ParseError as exc:
         raise ConfigError(f"{key}: {source} is not valid URDF XML ({exc})") from None
-    check_urdf_values(root, f"{key}: {source}")
+    if root.tag != "robot":
+        raise ConfigError(f"{key}: {source}: the top element is <{root.tag}>, not <robot> (not a URDF)")
+    named = f"{body_name(key, role)}: {source}"
+    check_urdf_values(root, named, role)
     hull_links = set()
     sources = [Path(source)]
-    for link in root.iter("link"):
-        for element in link.iter("collision"):
+    for link in root.findall("link"):
+        where = f"{named}: link '{link.get('name', '')}'"
+        for element in link.findall("collision"):
             mesh = element.find("geometry/mesh")
             if mesh is not None:
-                sources.append(resolve_mesh(mesh.get("filename", ""), folder, key))
-        kinds = {_prepare_collision(c, link, spec, key, fixed, folder) for c in link.iter("collision")}
-        for visual in link.iter("visual"):
+                sources.append(find_mesh(mesh.get("filename", ""), folder, search, where))
+        kinds = {
+            _prepare_collision(c, link, spec, key, fixed, folder, search) for c in link.findall("collision")
+        }
+        for visual in link.findall("visual"):
             mesh = visual.find("geometry/mesh")
             if mesh is not None:
-                mesh.set("filename", str(resolve_mesh(mesh.get("filename", ""), folder, key)))
+                mesh.set("filename", str(find_mesh(mesh.get("filename", ""), folder, search, where)))
         link.attrib.pop("concave", None)
         if kinds == {"hull"}:
             hull_links.add(link.get("name", ""))
     return PreparedBody(urdf=ET.tostring(root, encoding="unicode"), hull_links=frozenset(hull_links),
-                        sources=tuple(dict.fromkeys(sources)))  # fmt: skip
+                        sources=tuple(dict.fromkeys(sources)), mimic=mimic_of(root, named))  # fmt: skip
+
+
+def mimic_of(root: ET.Element, source: str) -> dict[str, tuple[str, float, float]]:
+    """The `<mimic joint="…" multiplier="…" offset="…"/>` couplings of a URDF's joints."""
+    out = {}
+    for joint in root.findall("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None and mimic.get("joint"):
+            where = f"{source}: joint '{joint.get('name', '')}' <mimic>"
+            factors = [_number(mimic.get(name, default), where, name) for name, default in
+                       (("multiplier", "1"), ("offset", "0"))]  # fmt: skip
+            out[joint.get("name", "")] = (mimic.get("joint", ""), factors[0], factors[1])
+    return out
+
+
+def _number(text: str, where: str, name: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise ConfigError(f"{where}: {name} = {text!r}: expected a finite number")
+    return value
+
+
+def urdf_text(spec: BodySpec, key: str, search: Sequence[Path] = ()) -> str:
+    """The URDF text of a body given as `urdf:`; a `.xacro` file is expanded with the `xacro`
+    package and the body's `xacro_args`, `$(find pkg)` resolving to the nearest folder named
+    `pkg` above the file, else `pkg` below one of the scene's search folders (no ROS needed)."""
+    if spec.urdf is None:
+        raise ValueError(f"{key}: urdf_text needs a body given as 'urdf'")
+    path = Path(spec.urdf)
+    if path.suffix.lower() != ".xacro":
+        return path.read_text(errors="replace")
+    import xacro  # (imported on first use: only xacro scenes need it)
+    from xacro import substitution_args
+
+    def find(package: str) -> str:
+        candidates = [f for f in path.parents if f.name == package] + [f / package for f in search]
+        found = next((c for c in candidates if c.is_dir()), None)
+        if found is None:
+            raise ConfigError(f"{key}: {path}: $(find {package}): no folder named '{package}' above the file "
+                              f"or in the search folders ({', '.join(str(f) for f in search)})")  # fmt: skip
+        return str(found)
+
+    original = getattr(substitution_args, "_eval_find", None)
+    substitution_args._eval_find = find
+    try:
+        document = xacro.process_file(str(path), mappings=dict(spec.xacro_args))
+    except ConfigError:
+        raise
+    except Exception as exc:  # xacro raises its own and Python's exceptions for a bad file
+        message = " ".join(str(exc).split()) or type(exc).__name__
+        raise ConfigError(f"{key}: xacro could not expand {path}: {message}") from None
+    finally:
+        substitution_args._eval_find = original
+    text: str = document.toxml()
+    return text
 
 
 def _prepare_collision(
-    element: ET.Element, link: ET.Element, spec: BodySpec, key: str, fixed: bool, folder: Path
+    element: ET.Element,
+    link: ET.Element,
+    spec: BodySpec,
+    key: str,
+    fixed: bool,
+    folder: Path,
+    search: Sequence[Path] = (),
 ) -> str:
     """Rewrite one `<collision>` element in place; returns its kind: 'primitive', 'hull' (convex
     meshes, decomposed or not) or 'concave' (an exact triangle surface)."""
@@ -95,7 +172,7 @@ def _prepare_collision(
     if mesh is None:
         return "primitive"
     where = f"{key}: link '{link.get('name', '')}'"
-    path = resolve_mesh(mesh.get("filename", ""), folder, key)
+    path = find_mesh(mesh.get("filename", ""), folder, search, where)
     if path.suffix.lower() not in COLLISION_MESH_SUFFIXES:
         raise ConfigError(f"{where}: collision mesh {path.name}: PyBullet collides OBJ and STL meshes only")
     mesh.set("filename", str(path))
@@ -131,36 +208,16 @@ def _prepare_collision(
 
 
 def _scale(mesh: ET.Element, where: str) -> tuple[float, float, float]:
-    """A `<mesh scale="...">` attribute as three factors (default 1)."""
+    """A `<mesh scale="...">` attribute as three factors, read as PyBullet reads it: one number
+    scales uniformly, of three or more the first three are used (default 1; checked non-zero by
+    `check_urdf_values`; a negative factor mirrors the mesh)."""
     raw = mesh.get("scale", "1 1 1").split()
-    try:
-        values = [float(v) for v in raw]
-    except ValueError:
-        values = []
+    values = [float(v) for v in raw]  # (checked to be numbers before)
     if len(values) == 1:
         values *= 3
-    if len(values) != 3 or not all(math.isfinite(v) and v > 0 for v in values):
-        raise ConfigError(f"{where}: mesh scale {' '.join(raw)!r}: expected one or three factors > 0")
+    if len(values) < 3 or not all(math.isfinite(v) and v != 0 for v in values):
+        raise ConfigError(f"{where}: mesh scale {' '.join(raw)!r}: expected one or three non-zero factors")
     return (values[0], values[1], values[2])
-
-
-def resolve_mesh(name: str, folder: Path, key: str) -> Path:
-    """The absolute path of a URDF mesh file name (relative, absolute, file:// or package://)."""
-    if not name:
-        raise ConfigError(f"{key}: a <mesh> element without a filename")
-    if name.startswith("file://"):
-        name = name[len("file://") :]
-    if name.startswith("package://"):
-        package, _, rest = name[len("package://") :].partition("/")
-        for ancestor in [folder, *folder.parents]:
-            if ancestor.name == package and (ancestor / rest).is_file():
-                return (ancestor / rest).resolve()
-        raise ConfigError(f"{key}: mesh {name}: no folder named '{package}' above {folder} holds {rest}")
-    path = Path(name)
-    path = path if path.is_absolute() else (folder / path)
-    if not path.is_file():
-        raise ConfigError(f"{key}: mesh file not found: {path.resolve()}")
-    return path.resolve()
 
 
 def mesh_urdf(spec: BodySpec, fixed: bool) -> str:
