@@ -75,7 +75,8 @@ class BodySpec:
 class ObjectSpec(BodySpec):
     """The manipulated object: a chain of rigid links with torsion springs at its revolute joints.
 
-    `joints` are the start joint angles in rad (empty: all zero), `stiffness` the spring
+    `joints` are the start joint angles in rad (empty: all zero, or the limit nearest zero where
+    zero is outside a joint's limits; the springs rest at zero all the same), `stiffness` the spring
     constants in N·m/rad (one scalar for all joints, or one per joint), `joint_limit` the bound
     a in rad of every joint angle (None: the URDF's own limits).
     """

@@ -54,7 +54,7 @@ def simulate_scene(
     """
     run = RunDir(Path(out) if out is not None else RUNS_ROOT / scene.name)
     spec = scene.simulate
-    world = World(scene, tolerance=scene.analyze.collision_tolerance)
+    world = World(scene, tolerance=scene.analyze.collision_tolerance, exact_edges=False)
     scene = scene.with_tolerance(world.tolerance)
     try:
         # A static scene records the pose as given (the analysis frees it and records start_shift,

@@ -17,6 +17,7 @@ are derived in their configs (`ring_peg.yaml`, `box_slot.yaml`).
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,7 +38,9 @@ TARGETS = {name: info.validation_target for name, info in REGISTRY.items()}
 
 
 def _weight(scene: Scene) -> float:
-    """m g of the object in N (from its asset parameters)."""
+    """m g of the object in N (from its asset parameters, or its URDF's masses)."""
+    if scene.object.urdf is not None:
+        return urdf_mass(scene.object.urdf) * scene.gravity
     return scene.object.params["mass"] * scene.gravity
 
 
@@ -80,6 +83,36 @@ def slot_truth(scene: Scene) -> float:
     return _weight(scene) * (_wall(scene)["wall_height"] + lid["thickness"])
 
 
+def urdf_mass(path: str) -> float:
+    """The total mass (kg) the `<mass>` elements of a URDF's links give."""
+    root = ET.parse(path).getroot()
+    return sum(float(m.get("value", "0")) for m in root.findall("link/inertial/mass"))
+
+
+def box_top(collision: ET.Element) -> float:
+    """The highest z (m, in the link frame) of a URDF `<collision>` box, turned by its origin's
+    fixed-axis roll, pitch, yaw."""
+    origin = collision.find("origin")
+    box = collision.find("geometry/box")
+    pose = {"xyz": "0 0 0", "rpy": "0 0 0", **(origin.attrib if origin is not None else {})}
+    z = float(pose["xyz"].split()[2])
+    roll, pitch, _ = [float(v) for v in pose["rpy"].split()]
+    size = [float(v) for v in (box.get("size", "0 0 0") if box is not None else "0 0 0").split()]
+    # The third row of R = Rz(yaw) Ry(pitch) Rx(roll): how each local axis rises.
+    rise = (-math.sin(pitch), math.cos(pitch) * math.sin(roll), math.cos(pitch) * math.cos(roll))
+    return z + sum(abs(r) * s / 2 for r, s in zip(rise, size))
+
+
+def tray_truth(scene: Scene) -> float:
+    """m g (z_top − z_floor): a sphere resting on the tray's floor passes over the lowest wall's
+    highest edge with its centre r above it (derived in `sphere_tray.yaml`)."""
+    tray = scene.obstacles[0]
+    collisions = ET.parse(str(tray.urdf)).getroot().findall("link/collision")
+    tops = sorted(box_top(c) for c in collisions)
+    floor, rim = tops[0], min(tops[1:])  # the floor is the lowest box; the walls rise above it
+    return _weight(scene) * (rim - floor)
+
+
 def free_truth(scene: Scene) -> float:
     """0 J: the object slides off sideways at constant height."""
     return 0.0
@@ -107,6 +140,7 @@ CASES: tuple[ValidationCase, ...] = (
     ValidationCase("chain_plate", free_truth),
     ValidationCase("ring_peg", ring_peg_truth, ring_peg_sink),
     ValidationCase("box_slot", slot_truth),
+    ValidationCase("sphere_tray", tray_truth),
 )
 
 

@@ -58,12 +58,15 @@ class World:
     """A PyBullet DIRECT client holding one scene's object and obstacles.
 
     `tolerance` (m) is the penetration depth that still counts as free (None: automatic, see
-    `automatic_tolerance`). Create one World per process and reuse it: loading costs
+    `automatic_tolerance`). `exact_edges` gives boxes and cylinders their sharp edges for checking
+    (`_sharpen`); the drop simulation leaves PyBullet's rounded ones, which its contacts are tuned
+    for. Create one World per process and reuse it: loading costs
     milliseconds, a check microseconds.
     """
 
-    def __init__(self, scene: Scene, tolerance: float | None = None) -> None:
+    def __init__(self, scene: Scene, tolerance: float | None = None, exact_edges: bool = True) -> None:
         self.scene = scene
+        self.exact_edges = exact_edges
         self.tolerance = DEFAULT_TOLERANCE if tolerance is None else float(tolerance)
         self.client = pb.connect(pb.DIRECT)
         self._tmp = tempfile.TemporaryDirectory(prefix="softfix-assets-")
@@ -148,7 +151,22 @@ class World:
             source = spec.urdf or spec.mesh or path
             raise ConfigError(f"{key}: PyBullet could not load {source}: {reason(said)}")
         self.margins[body] = self._hull_margins(body, hull_links)
+        if self.exact_edges:
+            self._sharpen(body)
         return body
+
+    def _sharpen(self, body: int) -> None:
+        """Give every link not made only of convex meshes a collision margin of 0.
+
+        PyBullet keeps a box's (and a cylinder's) faces where they are but rounds its edges and
+        corners with the body's collision margin (1 mm): measured on pybullet_data's tray, a sphere
+        1.4 mm deep into a wall's top edge was reported 1.0 mm deep, and over the edge a path ran
+        0.3 mm lower than the box allows. With margin 0 the distances of boxes are exact (to 1 µm
+        there). Links made only of convex meshes keep their margin, which is taken off every
+        distance instead (`_distance`): it dilates a hull, so the correction is exact."""
+        for link in range(-1, pb.getNumJoints(body, physicsClientId=self.client)):
+            if link not in self.margins[body]:
+                pb.changeDynamics(body, link, collisionMargin=0.0, physicsClientId=self.client)
 
     def _hull_margins(self, body: int, hull_links: frozenset[str]) -> dict[int, float]:
         """PyBullet's collision margin (m) of each link (base −1) whose shapes are all convex meshes."""
@@ -339,9 +357,10 @@ class World:
 
     # ---- placing -------------------------------------------------------------------------
     def start_configuration(self) -> np.ndarray:
-        """The configuration the scene config gives for the object."""
+        """The configuration the scene config gives for the object (joints not given: 0 rad, or the
+        limit nearest 0 where 0 is outside a joint's limits)."""
         spec = self.scene.object
-        joints = np.zeros(self.chain.dof_count)
+        joints = np.clip(np.zeros(self.chain.dof_count), self.chain.lower, self.chain.upper)
         if spec.joints:
             if len(spec.joints) != self.chain.dof_count:
                 raise ConfigError(

@@ -216,7 +216,38 @@ URDFS = [
      '<axis xyz="0 0 0"/><limit lower="-1" upper="1"/></joint>', "joint 'j' <axis>: xyz = '0 0 0'"),
     (link("a") + link("c"), '<joint name="j" type="revolute"><parent link="a"/><child link="c"/>'
      '<limit lower="1" upper="-1"/></joint>', "lower = 1 rad is above upper = -1 rad"),
+    # PyBullet crashes (exit 139) on these rather than refusing them:
+    (link("a") + link("c"), '<joint name="j" type="fixed"><parent link="a"/><child link="c"/></joint>'
+     '<joint name="k" type="fixed"><parent link="c"/><child link="a"/></joint>', "found none (every link"),
+    (link("a") + link("b") + link("c"),
+     '<joint name="j" type="fixed"><parent link="a"/><child link="c"/></joint>'
+     '<joint name="k" type="fixed"><parent link="b"/><child link="c"/></joint>', "link 'c' is the child"),
+    (link("a") + link("c"), "", "exactly one root link (one without a parent joint); found 'a', 'c'"),
+    (link("a"), '<joint name="j" type="fixed"><parent link="a"/><child link="x"/></joint>',
+     "joint 'j' <child> names link 'x', which the URDF lacks"),
+    (link("a") + link("a"), "", "link 'a' is defined twice"),
+    # PyBullet makes a floating joint fixed without a word; the object's model has no prismatic ones:
+    (link("a") + link("c"), '<joint name="j" type="floating"><parent link="a"/><child link="c"/></joint>',
+     "joint 'j' is floating: PyBullet would load it as a fixed joint without a word"),
+    (link("a") + link("c"), '<joint name="j" type="prismatic"><parent link="a"/><child link="c"/>'
+     '<limit lower="0" upper="1"/></joint>', "joint 'j' is prismatic: softfix's object is a tree"),
+    (link("a") + link("c"), '<joint name="j" type="hinge"><parent link="a"/><child link="c"/></joint>',
+     "type = 'hinge': expected one of revolute"),
+    # Text where a number belongs (PyBullet reads 0), an unexpanded xacro expression:
+    (link().replace('radius="0.05"', 'radius="big"'), "", "radius = 'big': expected a finite number"),
+    (link("a") + link("c"), '<joint name="j" type="fixed"><parent link="a"/><child link="c"/>'
+     '<origin xyz="$(arg x) 0 0"/></joint>', "(an unexpanded xacro expression: give softfix the .xacro"),
 ]  # fmt: skip
+
+
+def test_an_obstacle_that_pybullet_would_crash_on_is_refused_too(tmp_path) -> None:
+    body = urdf(tmp_path, link("a") + link("c"))
+    path = tmp_path / "scene.yaml"
+    path.write_text(
+        f"name: s\nobject: {{asset: sphere, position: [0, 0, 0.3]}}\nobstacles: [{{urdf: {body}}}]\n"
+    )
+    line = one_line_error(run("simulate", path, "--out", tmp_path / "r"), "exactly one root link")
+    assert "obstacles[0] (obstacle):" in line  # the role is named
 
 
 @pytest.mark.parametrize(("inside", "joints", "needle"), URDFS, ids=[n for _, _, n in URDFS])

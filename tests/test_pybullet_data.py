@@ -69,6 +69,7 @@ def _object_limit(path: Path) -> str | None:
 
 def _simulate(tmp_path: Path, scene: dict) -> str:
     """`softfix simulate` of a static scene; its output, asserting exit 0 or a one-line error."""
+    tmp_path.mkdir()
     config = tmp_path / "scene.yaml"
     config.write_text(yaml.safe_dump(scene))
     result = runner.invoke(app, ["simulate", str(config), "--out", str(tmp_path / "run"), "--no-preview"])

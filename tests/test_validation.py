@@ -21,6 +21,10 @@ def test_truths_follow_from_the_scene_parameters() -> None:
     assert truths["chain_plate"] == 0.0
     assert truths["ring_peg"] == pytest.approx(0.102 * G * 0.13 / math.cos(math.pi / 16))
     assert truths["box_slot"] == pytest.approx(0.2 * G * 0.17)
+    # pybullet_data's tray: the walls' inner top edge, by hand from traybox.urdf (θ the walls' tilt).
+    theta = 0.575469961
+    z_top = 0.059 + 0.01 * math.sin(theta) + 0.075 * math.cos(theta)
+    assert truths["sphere_tray"] == pytest.approx(0.1 * G * (z_top + 0.03 - 0.045))
 
 
 def test_validate_scores_the_quick_cases(tmp_path) -> None:

@@ -19,7 +19,8 @@ What PyBullet itself accepts and uses in a sensible way is accepted:
   number (PyBullet scales uniformly). Text where a number belongs, which PyBullet silently reads
   as 0, is refused.
 - **Structure (every role):** one root link, every joint naming existing parent and child links,
-  no link the child of two joints and no loop — PyBullet crashes on those (exit 139).
+  no link the child of two joints and no loop — PyBullet crashes on two root links (exit 139)
+  and refuses a loop only with "Cannot load URDF file".
 - **Geometry (every role):** collision sizes (box edges, radii, lengths) finite and ≥ 0 m (a zero
   size is a degenerate shape PyBullet handles; a negative one turns the shape inside out), at
   most `MAX_LENGTH[role]`; mesh scale factors finite and non-zero (a negative factor mirrors).
@@ -204,7 +205,7 @@ class _Checker:
 def check_tree(root: ET.Element, source: str) -> None:
     """ConfigError unless the links and joints of `root` form one tree: unique link names, every
     joint's parent and child an existing link, no link the child of two joints, one root link
-    (no loop). PyBullet crashes on these rather than refusing them."""
+    (no loop). PyBullet crashes on some of these rather than refusing them."""
     links = [link.get("name", "") for link in root.findall("link")]
     if not links:
         raise ConfigError(f"{source}: the URDF has no <link>")
