@@ -11,6 +11,7 @@ again loses nothing. Parallelism, crashed workers and the watchdog: see `executi
 from __future__ import annotations
 
 import logging
+import math
 import resource
 from collections.abc import Callable
 from dataclasses import asdict, astuple, dataclass, replace
@@ -22,15 +23,16 @@ import pandas as pd
 from . import __version__
 from .checks import check_fields
 from .config import AnalyzeSpec, Scene, planner_seconds
-from .errors import SoftfixError
+from .errors import RunDirError, SoftfixError
 from .execution import Known, TaskCall, TaskFailure, run_chained, worker_count
 from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns, select_frames
 from .planners import PLANNERS
 from .rundir import RunDir, earlier_rows, read_frames, write_table
-from .taskstore import TaskStore, task_key
+from .taskstore import TaskStore, result_damage, task_key
 from .world import World, process_world
 
 if TYPE_CHECKING:
+    from .energy import EnergyModel
     from .planning import EscapeProblem
     from .planning.warm_start import Hint
 
@@ -346,8 +348,9 @@ def analyze_run(
     tasks = make_tasks(chosen, settings)
     n_jobs = worker_count(jobs)
     runner = task_runner or run_task
-    store = TaskStore(run)
-    files = process_world(scene, settings.collision_tolerance).geometry_digest()
+    world = process_world(scene, settings.collision_tolerance)
+    store = TaskStore(run, check=result_damage(world.energy))
+    files = world.geometry_digest()
     previous = _previous_frames(chosen, settings, n_jobs)
     settings_of = _task_settings(settings, previous)
     warm = settings.warm_start
@@ -387,6 +390,7 @@ def analyze_run(
                     failures[task] = out.error
                     store.save_failure(task, keys[task], out.error)
                 else:
+                    out["escape"]["task_key"] = keys[task]  # (`report` finds the task file by it)
                     outputs[task] = by_key[(task.frame, task.planner, task.run)] = out
                     if task not in loaded:
                         store.save(task, keys[task], out)
@@ -408,6 +412,55 @@ def analyze_run(
             f"First error: {error}"
         )
     return escape
+
+
+def check_stored_results(run: RunDir, escape: pd.DataFrame, energy: EnergyModel) -> None:
+    """RunDirError when a result in `escape` (the run's escape table) does not stand on its task
+    file in `DIR/tasks/`: the file named by the row's `task_key` is foreign, edited or damaged
+    (`TaskStore.examine`, with `result_damage(energy)`), or the row differs from the file's. The
+    message names the file or row and the remedy: `softfix analyze` computes such a task again
+    and rebuilds the table. A result whose task file is gone (a cleaned `tasks/`) is said once
+    as a warning, as is a table too old to name its task files."""
+    if escape.empty:
+        return
+    if "task_key" not in escape.columns:
+        log.warning("%s does not name its task files (an older softfix wrote it): its results are not "
+                    "checked against %s", run.escape, run.path / "tasks")  # fmt: skip
+        return
+    store = TaskStore(run, check=result_damage(energy))
+    missing = 0
+    row: Any
+    for row in escape.itertuples(index=False):
+        task = Task(int(row.frame), str(row.planner), int(row.run), int(row.seed))
+        key = str(row.task_key)
+        path = store.path(task, key)
+        output, problem = store.examine(task, key)
+        if problem is not None:
+            raise RunDirError(f"{path}: {problem}; run `softfix analyze` again (it computes this task anew)")
+        if output is None:
+            missing += 1
+            continue
+        for column, stored in output["escape"].items():
+            if column in escape.columns and not _same(getattr(row, column), stored):
+                raise RunDirError(
+                    f"{run.escape}: frame {task.frame} {task.planner} run {task.run}: {column} = "
+                    f"{getattr(row, column)!r} differs from its task file {path.name} ({stored!r}); run "
+                    "`softfix analyze` again to rebuild the table"
+                )
+    if missing:
+        log.warning("%d of the %d results in %s have no task file in %s to check them against",
+                    missing, len(escape), run.escape, store.folder)  # fmt: skip
+
+
+def _same(value: Any, stored: Any) -> bool:
+    """Whether a table cell holds what a task file holds (numbers as floats, NaN equal to NaN)."""
+    if isinstance(stored, str) or isinstance(value, str):
+        return str(value) == str(stored)
+    try:
+        a, b = float(value), float(stored)
+    except (TypeError, ValueError):
+        return bool(value == stored)
+    return a == b or (math.isnan(a) and math.isnan(b))
 
 
 def _consolidate(

@@ -3,6 +3,11 @@
 Columns: `frame`, `time` (s), `x`, `y`, `z` (m, base centre of mass), `qx`, `qy`, `qz`, `qw`
 (base orientation), `joint_0` … `joint_{n-1}` (rad) and `energy_gravitational`,
 `energy_elastic`, `energy_total` (J).
+
+A table read back (`check_frames`) must have at least one row, a `frame` column of distinct
+whole numbers ≥ 0 (one pose per frame), and unit quaternions: a quaternion whose norm is within
+`QUATERNION_SLACK` of 1 is normalised, any other (zero, non-finite, a hand-edited 2) is refused
+naming its frame and columns — it is no orientation, and an analysis of it means nothing.
 """
 
 from __future__ import annotations
@@ -11,10 +16,14 @@ import numpy as np
 import pandas as pd
 
 from .energy import EnergyModel
-from .errors import RunDirError
+from .errors import RunDirError, SoftfixError
 
 BASE_COLUMNS = ["x", "y", "z", "qx", "qy", "qz", "qw"]
+QUATERNION_COLUMNS = BASE_COLUMNS[3:]
 ENERGY_COLUMNS = ["energy_gravitational", "energy_elastic", "energy_total"]
+#: How far (relative) a stored or recorded quaternion's norm may be off 1 and still be taken as an
+#: orientation (float32 recorders, a table rounded to a few digits); such a one is normalised.
+QUATERNION_SLACK = 1e-2
 
 
 def joint_columns(n: int) -> list[str]:
@@ -51,6 +60,71 @@ def frames_table(
     return pd.DataFrame(data)
 
 
+def unit_quaternions(values: np.ndarray) -> tuple[np.ndarray, int | None]:
+    """The (N, 4) quaternions `values` scaled to unit length, and the first row that is no
+    orientation (None: every one is): its norm is off 1 by more than `QUATERNION_SLACK` (a zero
+    quaternion included) or not finite."""
+    norms = np.linalg.norm(values, axis=1)
+    bad = np.flatnonzero(~(np.abs(norms - 1.0) <= QUATERNION_SLACK))  # (NaN norms are bad too)
+    if len(bad):
+        return values, int(bad[0])
+    return values / norms[:, None], None
+
+
+def check_frame_numbers(values: pd.Series, source: str, error: type[SoftfixError]) -> np.ndarray:
+    """The frame numbers of a table's `frame` column as int64; `error` naming `source` and the
+    first offending row (1-based) for a number that is not a whole number ≥ 0, and the frame for
+    one that appears twice (two poses under one frame number)."""
+    try:
+        numbers = values.to_numpy(dtype=float)
+    except (TypeError, ValueError):
+        raise error(f"{source}: column frame must hold whole numbers >= 0") from None
+    bad = np.flatnonzero(~(np.isfinite(numbers) & (numbers >= 0) & (numbers == np.round(numbers))))
+    if len(bad):
+        row = int(bad[0])
+        value = values.iloc[row]
+        shown = value.item() if isinstance(value, np.generic) else value
+        raise error(f"{source}: row {row + 1}: frame = {shown!r}: frame numbers must be whole numbers >= 0")
+    frames = numbers.astype(np.int64)
+    unique, counts = np.unique(frames, return_counts=True)
+    if np.any(counts > 1):
+        twice = int(np.argmax(counts > 1))
+        rows = np.flatnonzero(frames == unique[twice])
+        raise error(f"{source}: frame {unique[twice]} appears in {counts[twice]} rows (rows "
+                    f"{', '.join(str(r + 1) for r in rows[:5])}): one pose per frame number")  # fmt: skip
+    return frames
+
+
+def check_frames(frames: pd.DataFrame, source: str) -> pd.DataFrame:
+    """A frames table read back from `source`, checked (see the module docstring): RunDirError
+    naming the file and what is wrong; the table returned has its quaternions normalised and its
+    `frame` column as int64."""
+    if "frame" not in frames.columns:
+        raise RunDirError(f"{source}: no column 'frame' (the frame numbers): not a frames table")
+    if frames.empty:
+        raise RunDirError(f"{source}: the frames table has no rows")
+    checked = frames.copy()
+    checked["frame"] = check_frame_numbers(frames["frame"], source, RunDirError)
+    poses = [c for c in frames.columns if c in BASE_COLUMNS or str(c).startswith(("joint_", "obstacle_"))]
+    _finite(checked, poses, source)
+    prefixes = [""] + sorted({c[: -len("qw")] for c in frames.columns if c.startswith("obstacle_")
+                              and c.endswith("_qw")})  # fmt: skip
+    for prefix in prefixes:
+        cols = [prefix + c for c in QUATERNION_COLUMNS]
+        if not set(cols) <= set(frames.columns):
+            continue  # (said by frame_configurations / frame_obstacles, which need them)
+        values, bad = unit_quaternions(checked[cols].to_numpy(dtype=float))
+        if bad is not None:
+            norm = float(np.linalg.norm(values[bad]))
+            raise RunDirError(
+                f"{source}: frame {checked['frame'].iloc[bad]}: {', '.join(cols)} = "
+                f"{', '.join(f'{v:g}' for v in values[bad])} is not a unit quaternion (norm {norm:.4g}; "
+                f"off 1 by at most {QUATERNION_SLACK:g} is normalised)"
+            )
+        checked[cols] = values
+    return checked
+
+
 def frame_obstacles(frames: pd.DataFrame, count: int) -> list[list[np.ndarray]] | None:
     """Per row, the recorded configuration of each of `count` obstacles (None: not recorded)."""
     if count == 0 or "obstacle_0_x" not in frames.columns:
@@ -77,18 +151,18 @@ def frame_configurations(frames: pd.DataFrame) -> np.ndarray:
     return _finite(frames, cols)
 
 
-def _finite(frames: pd.DataFrame, cols: list[str]) -> np.ndarray:
+def _finite(frames: pd.DataFrame, cols: list[str], source: str = "frames table") -> np.ndarray:
     """The columns as floats (N, len(cols)); RunDirError naming the first frame and column with a
     number that is not finite (a damaged or hand-edited table)."""
     try:
         values = frames[cols].to_numpy(dtype=float)
     except (TypeError, ValueError):
-        raise RunDirError(f"frames table: columns {cols} must hold numbers") from None
+        raise RunDirError(f"{source}: columns {cols} must hold numbers") from None
     bad = np.argwhere(~np.isfinite(values))
     if len(bad):
         row, col = bad[0]
         frame = frames["frame"].iloc[row] if "frame" in frames.columns else row
-        raise RunDirError(f"frames table: frame {frame}, column {cols[col]} = {values[row, col]}: not finite")
+        raise RunDirError(f"{source}: frame {frame}, column {cols[col]} = {values[row, col]}: not finite")
     return values
 
 

@@ -1,4 +1,4 @@
-"""Is this simulation physics? Checks before the drop and at every recorded frame.
+"""Is this simulation physics? Checks before the drop, at every time step and at every recorded frame.
 
 Before: a torsion spring integrated explicitly is stable only while its swing is slow against
 the time step, ω dt ≲ 1 with ω = √(k / I) for the joint's stiffness k and the child link's
@@ -7,6 +7,23 @@ energy (potential + elastic + kinetic) can only fall when nothing but fixed obst
 on it; an object never moves faster than falling from its start height explains; a resting
 contact is millimetres deep, not centimetres; joints stay near their limits (`Health.frame`).
 A failed check stops the simulation with an error naming the frame and the likely cause.
+
+Between frames, every time step: an object never passes through an obstacle (`Health.step`).
+PyBullet moves the object along a straight line in a step (position and joints linear, the
+rotation at a constant rate: what `configuration.interpolate` gives) and looks for contacts only
+at its end, so a step long against the object's speed can carry it through a wall untouched
+(tunnelling: a box dropped onto a bowl at 1000 m/s² falls through it and on for ever). A step
+from a state clear of every obstacle is swept exactly: conservative advancement (no point of the
+object moves further than its clearance, `World.clearance`) finds where along the step it first
+touches an obstacle, if it does; from there on the step is sampled at most `tolerance / 2` apart
+in point displacement. A penetration depth changes by no more than the points move, so the
+sampled deepest is within `tolerance / 4` of the true one; a step whose sampled deepest exceeds
+the depth at its end (or 0) by more than the tolerance went into an obstacle and out again (an
+impact ends inside or on what it hit). The tolerance here is the collision tolerance, at least
+`SWEEP_DEPTH`. A step whose points move at most the tolerance cannot do that and is not swept;
+one that starts in contact is PyBullet's contact handling, whose depth the frame checks watch.
+An object that falls past every obstacle without touching one (off a hook, beside a cup) is
+physics and is not refused.
 """
 
 from __future__ import annotations
@@ -17,6 +34,7 @@ import numpy as np
 
 from .bullet import pb
 from .config import Scene
+from .configuration import JOINTS, POSITION, QUATERNION, interpolate, rotation_angle
 from .errors import SoftfixError
 from .world import World
 
@@ -31,6 +49,12 @@ MAX_SWING = 1.0
 ENERGY_SLACK = 0.05
 #: How far (rad) a joint may overshoot its limit in a simulated frame (PyBullet's limits are soft).
 JOINT_SLACK = 0.2
+#: The least depth (m) into an obstacle and out again within a step that counts as passing
+#: through it: the collision tolerance, but at least this (a tolerance of 0 is allowed).
+SWEEP_DEPTH = 1e-3
+#: Conservative-advancement moves per step before the rest of the step is sampled instead (an
+#: object grazing a surface closes its clearance only slowly).
+MAX_ADVANCES = 100
 
 
 def check_stiffness(world: World, scene: Scene) -> None:
@@ -63,6 +87,23 @@ class Health:
         drop = max(start[2] - lowest, 0.0) + 2 * world.object_radius() + 1.0
         # Falling the whole height, with room for being flung by a moving obstacle.
         self.max_speed = 3.0 * math.sqrt(2 * max(scene.gravity, 1e-9) * drop) + 10.0
+        self.previous = world.get_configuration()
+        self.time_step = scene.simulate.time_step
+        self._probe: World | None = None
+
+    @property
+    def probe(self) -> World:
+        """The world the steps are swept in, loaded on first use: one of its own, as placing the
+        simulated object would reset its velocities."""
+        if self._probe is None:
+            self._probe = World(self.scene, tolerance=self.world.tolerance)
+        return self._probe
+
+    def close(self) -> None:
+        """Disconnect the sweeping world (if one was loaded)."""
+        if self._probe is not None:
+            self._probe.close()
+            self._probe = None
 
     def mechanical(self) -> float:
         """Potential + elastic + (a lower bound on the) kinetic energy of the object now, J."""
@@ -112,4 +153,48 @@ class Health:
                 f"{at}: the object is {deepest:.3g} m inside an obstacle, deeper than a resting contact "
                 f"(analyze.max_start_correction = {self.scene.analyze.max_start_correction:g} m): the "
                 "simulation let it through — use a shorter simulate.time_step or lighter masses"
+            )
+
+    def step(self, number: int, time: float) -> None:
+        """SimulationError if the time step that just ended at `time` s (on the way to recorded
+        frame `number`) carried the object through an obstacle (see the module docstring)."""
+        a, b = self.previous, self.world.get_configuration()
+        self.previous = b
+        tolerance = max(self.world.tolerance, SWEEP_DEPTH)
+        # Per unit of the step's fraction, no point moves further than this (m; sin x <= x).
+        reach = self.probe.reach()
+        rate = float(np.linalg.norm(b[POSITION] - a[POSITION]) + reach.joints @ np.abs(b[JOINTS] - a[JOINTS]))
+        rate += 2.0 * reach.base * float(rotation_angle(a[QUATERNION], b[QUATERNION]))
+        if rate <= tolerance:
+            return
+        probe = self.probe
+        if self.moving:
+            probe.set_obstacles(self.world.obstacle_configurations())
+        fraction, advances = 0.0, 0
+        while fraction < 1.0:
+            clear = probe.clearance(interpolate(a, b, np.array([fraction]))[0], rate * (1.0 - fraction),
+                                    include_self=False)  # fmt: skip
+            advances += 1
+            if clear <= tolerance / 2 or advances > MAX_ADVANCES:  # (touching, or grazing: sampled below)
+                break
+            fraction += clear / rate
+        else:
+            return  # (the whole step is clear of every obstacle)
+        if fraction == 0.0:
+            return  # (it starts in contact)
+        n = math.ceil((1.0 - fraction) * rate / (tolerance / 2))
+        depths = [
+            probe.deepest(c) for c in interpolate(a, b, fraction + (1.0 - fraction) * np.arange(n + 1) / n)
+        ]
+        k = int(np.argmax([d for d, _ in depths]))
+        (deepest, obstacle), end = depths[k], depths[-1][0]
+        if deepest > end + tolerance:
+            at = self.time_step * (fraction + (1.0 - fraction) * k / n)
+            raise SimulationError(
+                f"between frames {number - 1} and {number}, at t = {time - self.time_step + at:.4f} s: the "
+                f"object went {deepest:.3g} m into obstacle '{obstacle}' and out again within one time "
+                f"step: it passed through it (its points moved up to {rate:.3g} m in one step of "
+                f"simulate.time_step = {self.time_step:g} s, at gravity = {self.scene.gravity:g} m/s²) — "
+                "the time step is too long for motion this fast; use one of at most "
+                f"{self.time_step * deepest / rate:.2g} s"
             )

@@ -8,7 +8,8 @@ unchanged. The table is CSV or Parquet with frames.parquet's column names:
 - `joint_0 … joint_{n-1}` (rad), required for an object with n revolute joints;
 - `obstacle_K_x … obstacle_K_qw` and `obstacle_K_joint_*` for obstacles that move (all of them or
   none: absent, every obstacle stays where the scene config puts it);
-- `time` (s) and `frame` (unique integers), optional (default: no times, frames 0, 1, …).
+- `time` (s) and `frame` (distinct whole numbers ≥ 0: one pose per frame), optional (default: no
+  times, frames 0, 1, …).
 
 Other columns (energies, a recorder's timestamps) are ignored. Which point the poses mean:
 `origin="com"` (default, as in frames.parquet: the base link's centre-of-mass frame) or
@@ -31,7 +32,15 @@ from . import __version__
 from .config import Scene
 from .configuration import POSITION, QUATERNION, compose_poses
 from .errors import ConfigError, SoftfixError
-from .frames import BASE_COLUMNS, ENERGY_COLUMNS, frames_table, joint_columns
+from .frames import (
+    BASE_COLUMNS,
+    ENERGY_COLUMNS,
+    QUATERNION_SLACK,
+    check_frame_numbers,
+    frames_table,
+    joint_columns,
+    unit_quaternions,
+)
 from .rundir import RUNS_ROOT, RunDir, write_frames
 from .start import resolve_start
 from .world import World
@@ -39,8 +48,6 @@ from .world import World
 log = logging.getLogger("softfix")
 
 ORIGINS = ("com", "link")
-#: A recorded quaternion may be off unit length by this much (float32 recorders); it is normalised.
-QUATERNION_SLACK = 1e-2
 
 
 def read_poses(path: str | Path) -> pd.DataFrame:
@@ -81,18 +88,17 @@ class _Poses:
         return values
 
     def pose(self, prefix: str) -> np.ndarray:
-        """Base poses (N, 7) of columns `{prefix}x` … `{prefix}qw`, quaternions normalised."""
+        """Base poses (N, 7) of columns `{prefix}x` … `{prefix}qw`, quaternions normalised (a norm
+        off 1 by more than `frames.QUATERNION_SLACK` is an error naming the row)."""
         columns = [prefix + c for c in BASE_COLUMNS]
         values = self.values(columns)
-        norms = np.linalg.norm(values[:, QUATERNION], axis=1)
-        bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_SLACK)
-        if len(bad):
-            row = int(bad[0])
+        values[:, QUATERNION], bad = unit_quaternions(values[:, QUATERNION])
+        if bad is not None:
+            norm = float(np.linalg.norm(values[bad, QUATERNION]))
             raise ConfigError(
-                f"{self.source}: row {row + 1}: {', '.join(columns[3:])} is not a unit quaternion "
-                f"(norm {norms[row]:.4g})"
+                f"{self.source}: row {bad + 1}: {', '.join(columns[3:])} is not a unit quaternion "
+                f"(norm {norm:.4g}; off 1 by at most {QUATERNION_SLACK:g} is normalised)"
             )
-        values[:, QUATERNION] /= norms[:, None]
         return values
 
     def joints(self, prefix: str, count: int, what: str) -> np.ndarray:
@@ -119,6 +125,7 @@ def replay_poses(
     world = World(scene, tolerance=scene.analyze.collision_tolerance)
     try:
         frames = _frames(world, _Poses(table, source), origin, scene.analyze.max_start_correction)
+        sources = world.source_digests()
     finally:
         world.close()
     ignored = sorted(set(table.columns) - set(frames.columns) - set(ENERGY_COLUMNS))
@@ -129,7 +136,7 @@ def replay_poses(
         "replayed_from": str(Path(poses).resolve()),
         "pose_origin": origin,
     }
-    write_frames(run, frames, scene, meta)
+    write_frames(run, frames, scene, meta, sources)
     return run
 
 
@@ -157,10 +164,8 @@ def _frames(world: World, poses: _Poses, origin: str, max_correction: float) -> 
             values = np.repeat(world.obstacle_configurations()[k][None], n, axis=0)
         obstacles.append(values)
     per_frame = [[o[r] for o in obstacles] for r in range(n)]
-    numbers = poses.optional("frame")
-    if numbers is not None and (np.any(numbers != np.round(numbers)) or len(set(numbers)) != n):
-        raise ConfigError(f"{poses.source}: column frame must hold distinct integers")
-    numbers = np.arange(n) if numbers is None else numbers.astype(np.int64)
+    given = poses.table["frame"] if "frame" in poses.table.columns else None
+    numbers = np.arange(n) if given is None else check_frame_numbers(given, poses.source, ConfigError)
     for r in range(n):
         if per_frame[r]:
             world.set_obstacles(per_frame[r])

@@ -37,6 +37,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from . import __version__  # noqa: E402
+from .analyze import AnalyzeSettings, check_stored_results  # noqa: E402
 from .crosscheck import escape_rates  # noqa: E402
 from .errors import RunDirError  # noqa: E402
 from .escape import STD_DDOF, escape_stats  # noqa: E402
@@ -44,6 +45,7 @@ from .perturb import read_perturb  # noqa: E402
 from .planners import PLANNERS, REGISTRY  # noqa: E402
 from .render import png_bytes  # noqa: E402
 from .rundir import RunDir, atomic_write_bytes, read_frames, read_table  # noqa: E402
+from .world import process_world  # noqa: E402
 
 ENERGY_PNG = "energy_curves.png"
 CONVERGENCE_PNG = "convergence.png"
@@ -513,6 +515,8 @@ def write_report(
     _require(frames, FRAMES_COLUMNS, run.frames)
     _require(escape, ESCAPE_COLUMNS, run.escape)
     _require(conv, CONVERGENCE_COLUMNS, run.convergence)
+    tolerance = AnalyzeSettings.from_scene(scene).collision_tolerance
+    check_stored_results(run, escape, process_world(scene, tolerance).energy)
     chosen = default_frame(frames, escape) if frame is None else check_frame(frames, frame)
 
     out = run.report

@@ -14,10 +14,14 @@ runs/<scene name>/
   report/               report   → figures, critical-configuration renders, index.html
 ```
 Every table carries JSON metadata under the key `softfix` (scene, settings, versions).
+frames.parquet's also records the SHA-256 of every user file (URDF, mesh) the bodies were made
+from (`sources`); every stage that reads the frames refuses them once one of those files has
+changed: the frames were simulated with the old geometry.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import os
@@ -34,6 +38,7 @@ import yaml
 
 from .config import Scene, scene_from_dict
 from .errors import ConfigError, RunDirError
+from .frames import check_frames
 
 RUNS_ROOT = Path("runs")
 log = logging.getLogger("softfix")
@@ -120,7 +125,12 @@ def read_table(path: Path, what: str) -> tuple[pd.DataFrame, dict[str, Any]]:
     except (pa.ArrowInvalid, OSError) as exc:
         raise RunDirError(f"{path}: not a readable Parquet file ({exc})") from None
     raw = (table.schema.metadata or {}).get(META_KEY)
-    meta = json.loads(raw) if raw else {}
+    try:
+        meta = json.loads(raw) if raw else {}
+    except ValueError as exc:  # (JSONDecodeError and UnicodeDecodeError both are)
+        raise RunDirError(f"{path}: its softfix metadata is not JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise RunDirError(f"{path}: its softfix metadata is not a JSON object (a {type(meta).__name__})")
     return table.to_pandas(), meta
 
 
@@ -144,8 +154,16 @@ def earlier_rows(
     return old[~replaced], old[replaced]
 
 
-def write_frames(run: RunDir, frames: pd.DataFrame, scene: Scene, extra: dict[str, Any]) -> None:
-    """Store the frames table with the scene inside it, plus a readable scene.yaml.
+def file_digest(path: Path) -> str:
+    """The hex SHA-256 of a file's bytes."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def write_frames(
+    run: RunDir, frames: pd.DataFrame, scene: Scene, extra: dict[str, Any], sources: dict[str, str]
+) -> None:
+    """Store the frames table with the scene inside it and `sources`, the digests of the user
+    files the bodies were made from (`World.source_digests`), plus a readable scene.yaml.
 
     New frames make the run's tables and report of earlier frames stale: they are removed (the
     per-task results in tasks/ stay: they are keyed by their inputs, so frames recorded again
@@ -159,13 +177,14 @@ def write_frames(run: RunDir, frames: pd.DataFrame, scene: Scene, extra: dict[st
     if stale:
         log.info("new frames in %s: removed the analysis of the earlier ones (%s)", run.path,
                  ", ".join(p.name for p in stale))  # fmt: skip
-    meta = {"scene": scene.to_dict(), **extra}
+    meta = {"scene": scene.to_dict(), **extra, "sources": sources}
     atomic_write_bytes(run.scene_yaml, yaml.safe_dump(scene.to_dict(), sort_keys=False).encode())
     write_table(frames, run.frames, meta)
 
 
 def read_frames(run: RunDir) -> tuple[pd.DataFrame, Scene, dict[str, Any]]:
-    """The frames table, the scene it was simulated from, and the table's metadata."""
+    """The frames table (checked: `frames.check_frames`), the scene it was simulated from, and
+    the table's metadata."""
     frames, meta = read_table(run.frames, "run `softfix simulate SCENE.yaml` first")
     if "scene" not in meta:
         raise RunDirError(f"{run.frames}: no scene in its metadata (not written by softfix simulate?)")
@@ -173,7 +192,29 @@ def read_frames(run: RunDir) -> tuple[pd.DataFrame, Scene, dict[str, Any]]:
         scene = scene_from_dict(meta["scene"], run.path, source=str(run.frames))
     except ConfigError as exc:
         raise RunDirError(str(exc)) from None
-    return frames, scene, meta
+    check_sources(run, meta.get("sources"))
+    return check_frames(frames, str(run.frames)), scene, meta
+
+
+def check_sources(run: RunDir, sources: Any) -> None:
+    """RunDirError naming the first user file of the bodies that is gone or no longer has the
+    SHA-256 recorded in frames.parquet (`sources`: path → hex digest; None for a run directory
+    written before softfix recorded them: nothing to check)."""
+    if sources is None:
+        return
+    if not isinstance(sources, dict):
+        raise RunDirError(f"{run.frames}: its metadata's sources is not a mapping of file digests")
+    again = "run `softfix simulate` (or `softfix replay`) again to record frames of the geometry as it is now"
+    for name, digest in sources.items():
+        path = Path(name)
+        try:
+            now = file_digest(path)
+        except OSError as exc:
+            raise RunDirError(f"{path}: {exc.strerror or exc}: the frames in {run.frames} were made from "
+                              f"it; restore it, or {again}") from None  # fmt: skip
+        if now != digest:
+            raise RunDirError(f"{path} has changed since the frames in {run.frames} were recorded from it "
+                              f"(its SHA-256 is not the one recorded); {again}")  # fmt: skip
 
 
 def resolve_run(run: str | Path | None, root: Path = RUNS_ROOT) -> RunDir:

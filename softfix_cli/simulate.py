@@ -55,6 +55,7 @@ def simulate_scene(
     run = RunDir(Path(out) if out is not None else RUNS_ROOT / scene.name)
     spec = scene.simulate
     world = World(scene, tolerance=scene.analyze.collision_tolerance)
+    health: Health | None = None
     try:
         # A static scene records the pose as given (the analysis frees it and records start_shift,
         # as for every recorded frame); a drop starts from the freed pose.
@@ -71,6 +72,7 @@ def simulate_scene(
         for number, target in enumerate(steps):
             while stepper.steps < target:
                 stepper.step()
+                health.step(number, stepper.time)
             if number:
                 health.frame(number, stepper.time)
             configs.append(world.get_configuration())
@@ -78,7 +80,11 @@ def simulate_scene(
             if progress:
                 progress(1)
         table = frames_table(steps * spec.time_step, np.asarray(configs), world.energy, obstacle_configs)
+        sources = world.source_digests()
     finally:
         world.close()
-    write_frames(run, table, scene, {"softfix_version": __version__, "pybullet_time_step": spec.time_step})
+        if health is not None:
+            health.close()
+    meta = {"softfix_version": __version__, "pybullet_time_step": spec.time_step}
+    write_frames(run, table, scene, meta, sources)
     return run

@@ -12,6 +12,15 @@ scene's bodies (geometry, collision settings and the bytes of the user's URDF an
 analysis with other settings (another time limit, say) or another softfix version has other
 keys, so it never picks up results it did not compute. Files are written atomically; the
 directory is consistent at every instant.
+
+Each file also records its own key and a digest (SHA-256) of its contents. A file is used only
+if both match: one copied in from elsewhere under this name (another scene, other settings or
+another frame: its key is not the name's) or edited after it was written (its digest no longer
+matches) is said in one line and computed again. An analysis result must moreover follow from
+its own certificate (`result_damage`): its stored path's energies, re-evaluated with the scene's
+energy model, give its start energy and its escape energy. The digest involves no secret: it
+catches edits and misplaced files, not a forger who recomputes it — `softfix verify` re-checks
+the paths themselves.
 """
 
 from __future__ import annotations
@@ -32,15 +41,23 @@ import numpy as np
 
 from . import __version__
 from .errors import RunDirError
+from .frames import BASE_COLUMNS
 from .rundir import RunDir, atomic_write_bytes
 
 if TYPE_CHECKING:
     from .analyze import AnalyzeSettings, FrameInput, Task
     from .config import Scene
+    from .energy import EnergyModel
 
 log = logging.getLogger("softfix")
 #: The numeric columns of a stored path state (joint columns are checked by prefix too).
 PATH_NUMBERS = {"x", "y", "z", "qx", "qy", "qz", "qw", "energy"}
+QUATERNION = BASE_COLUMNS[3:]
+#: How far a stored path state's quaternion norm may be off 1: rounding only (a planner's states
+#: are unit to ~1e-15; a frame's start was normalised when read).
+STATE_QUATERNION_SLACK = 1e-6
+#: Energies (J) re-evaluated from stored configurations agree with the stored ones to rounding.
+ENERGY_ROUNDING = 1e-9
 
 #: Settings that do not change a task's result (which tasks exist is decided by the task list).
 NOT_IN_KEY = {"planners", "runs"}
@@ -94,26 +111,49 @@ class TaskStore:
     def _stem(self, task: StoredTask, key: str) -> str:
         return f"{task.stem}-{key}"
 
-    def load(self, task: StoredTask, key: str) -> dict[str, Any] | None:
-        """The stored output of a finished task, or None: none stored, or a file that is
-        unreadable, damaged or not this task's (said once, and the task is computed again)."""
-        path = self.folder / f"{self._stem(task, key)}.json"
+    def path(self, task: StoredTask, key: str) -> Path:
+        """The file of a finished task's output."""
+        return self.folder / f"{self._stem(task, key)}.json"
+
+    def examine(self, task: StoredTask, key: str) -> tuple[dict[str, Any] | None, str | None]:
+        """The stored output of a finished task (None: none stored, or one that is not to be
+        used) and what is wrong with its file (None: nothing, or no file): unreadable, not this
+        task's, of other inputs than its name says, edited after it was written, or damaged."""
+        path = self.path(task, key)
         if not path.is_file():
-            return None
+            return None, None
         try:
             output = json.loads(path.read_text())
-            problem = self.check(task, output)
         except (OSError, ValueError) as exc:
-            problem = f"unreadable ({type(exc).__name__})"
-        if problem is None and isinstance(output, dict):  # (damage() said it is one)
-            return output
-        log.warning("%s: %s; computing the task again", path, problem)
-        return None
+            return None, f"unreadable ({type(exc).__name__})"
+        if not isinstance(output, dict):
+            return None, "not a task result"
+        stored_key, digest = output.pop("key", None), output.pop("digest", None)
+        if stored_key is None or digest is None:
+            return None, "without its key and digest (written by hand, or by an older softfix)"
+        if stored_key != key:
+            return None, (f"a foreign file: its key {stored_key} is not {key}, the one its name gives (it "
+                          "was computed for another scene, frame or settings)")  # fmt: skip
+        if digest != _digest({**output, "key": stored_key}):
+            return None, "edited after it was written (its contents no longer match their digest)"
+        problem = self.check(task, output)
+        return (output, None) if problem is None else (None, problem)
+
+    def load(self, task: StoredTask, key: str) -> dict[str, Any] | None:
+        """The stored output of a finished task, or None: none stored, or a file that is
+        unreadable, damaged, foreign or edited (`examine`; said once, and the task is computed
+        again)."""
+        output, problem = self.examine(task, key)
+        if problem is not None:
+            log.warning("%s: %s; computing the task again", self.path(task, key), problem)
+        return output
 
     def save(self, task: StoredTask, key: str, output: dict[str, Any]) -> None:
-        """Store a finished task's output (and clear an earlier failure of it)."""
-        data = json.dumps(output, default=_plain).encode()
-        atomic_write_bytes(self.folder / f"{self._stem(task, key)}.json", data)
+        """Store a finished task's output with its key and digest (and clear an earlier failure
+        of it)."""
+        record = {**output, "key": key}
+        record["digest"] = _digest(record)
+        atomic_write_bytes(self.path(task, key), json.dumps(record, default=_plain).encode())
         (self.folder / f"{self._stem(task, key)}.failed").unlink(missing_ok=True)
 
     def save_failure(self, task: StoredTask, key: str, error: str) -> None:
@@ -156,6 +196,12 @@ def _plain(value: Any) -> Any:
     raise TypeError(f"cannot store {type(value).__name__} in a task file")
 
 
+def _digest(record: dict[str, Any]) -> str:
+    """A hex SHA-256 of a task file's contents, as they read back from JSON (sorted keys)."""
+    plain = json.loads(json.dumps(record, default=_plain))
+    return hashlib.sha256(json.dumps(plain, sort_keys=True).encode()).hexdigest()
+
+
 def file_count(folder: Path) -> int:
     """Finished task files in a tasks folder (for progress and tests)."""
     return len(list(Path(folder).glob("*.json")))
@@ -195,4 +241,52 @@ def damage(task: Task, output: Any) -> str | None:
             numbers = [v for k, v in r.items() if k in PATH_NUMBERS or k.startswith("joint_")]
             if not all(_finite(v) for v in numbers):
                 return "a path state with a number that is not finite"
+            if not abs(math.hypot(*(r.get(c, 0.0) for c in QUATERNION)) - 1.0) <= STATE_QUATERNION_SLACK:
+                return "a path state whose quaternion is not of unit length"
     return None
+
+
+def result_damage(energy: EnergyModel) -> Callable[[Task, Any], str | None]:
+    """A task-file check: `damage`, and then whether the result follows from its own path with the
+    scene's energy model `energy`: each stored state's energy (J) is its configuration's, the
+    start energy is the first waypoint's, and the escape energy is the critical configuration's
+    rise above the start, max(E(ξ_c) − E(ξ_s), 0), within `verify`'s energy slack."""
+    from .verify import ENERGY_RELATIVE_SLACK, ENERGY_SLACK
+
+    def check(task: Task, output: Any) -> str | None:
+        problem = damage(task, output)
+        if problem is not None or not output["escape"]["found"]:
+            return problem
+        rows = sorted(
+            (r for r in output["paths"] if r.get("kind") == "waypoint"), key=lambda r: r.get("index", 0)
+        )
+        critical = [r for r in output["paths"] if r.get("kind") == "critical"]
+        if len(critical) != 1:
+            return "an escape found without its critical configuration"
+        states = rows + critical
+        nj = sum(1 for k in rows[0] if k.startswith("joint_"))
+        columns = BASE_COLUMNS + [f"joint_{i}" for i in range(nj)]
+        try:
+            configs = np.array([[float(r[c]) for c in columns] for r in states])
+            stored = np.array([float(r["energy"]) for r in states])
+        except (KeyError, TypeError, ValueError):
+            return "a path state without its configuration or energy"
+        if nj != energy.chain.dof_count:
+            return f"path states of {nj} joint angles: the object has {energy.chain.dof_count} joints"
+        energies = energy.total(configs)
+        scale = ENERGY_ROUNDING * max(1.0, float(np.max(np.abs(energies))))
+        if not np.all(np.abs(energies - stored) <= scale):
+            worst = int(np.argmax(np.abs(energies - stored)))
+            return (f"a path state's stored energy {stored[worst]:.9g} J is not its configuration's "
+                    f"{energies[worst]:.9g} J")  # fmt: skip
+        row = output["escape"]
+        if not abs(float(row["start_energy"]) - energies[0]) <= scale:
+            start = float(row["start_energy"])
+            return f"its start energy {start:.9g} J is not its path's first state's {energies[0]:.9g} J"
+        rise = max(float(energies[-1]) - float(row["start_energy"]), 0.0)
+        bound = float(row["escape_energy"])
+        if not abs(rise - bound) <= ENERGY_SLACK + ENERGY_RELATIVE_SLACK * abs(bound):
+            return f"its escape energy {bound:.6g} J is not its critical configuration's rise {rise:.6g} J"
+        return None
+
+    return check

@@ -1,10 +1,12 @@
 """Escape-path certificates: re-check every stored escape path independently of the planner.
 
-A path found by a planner is a certificate for its escape-energy bound only if (1) it starts at
-the frame's (resolved) start configuration, (2) it ends in the goal region, (3) every state along
-it is collision-free within the collision tolerance and (4) its peak energy minus E(ξ_s) equals
-the reported escape energy. `verify_run` checks all four with every edge split into `refine`
-times as many states as planning checked.
+A path found by a planner is a certificate for its escape-energy bound only if (1) it starts at the
+frame's (resolved) start configuration, (2) it ends in the goal region, (3) every state along it is
+collision-free within the collision tolerance and (4) its peak energy minus E(ξ_s) equals the
+reported escape energy. Every state must be a configuration: finite numbers, and a unit quaternion
+(to rounding, `taskstore.STATE_QUATERNION_SLACK`). A frame's start is one too: the frames table is
+refused when read if it is not (`frames.check_frames`). `verify_run` checks all four with every edge
+split into `refine` times as many states as planning checked.
 """
 
 from __future__ import annotations
@@ -18,12 +20,13 @@ import pandas as pd
 
 from .analyze import AnalyzeSettings, FrameInput, frame_inputs, frame_problem
 from .config import Scene
-from .configuration import POSITION, interpolate
+from .configuration import POSITION, QUATERNION, interpolate
 from .frames import BASE_COLUMNS, joint_columns
 from .planning.goal import GOAL_THRESHOLD
 from .planning.problem import EscapeProblem, goal_distance
 from .planning.refine import CERTIFICATE_REFINE as REFINE
 from .rundir import RunDir, read_frames, read_table
+from .taskstore import STATE_QUATERNION_SLACK
 from .world import process_world
 
 #: Allowed difference (J) between the re-evaluated peak and the reported bound, beyond rounding:
@@ -131,6 +134,11 @@ def path_certificate(
         return "the path has fewer than two states", 0, nan
     if not np.all(np.isfinite(waypoints)):
         return "the path has a state with a number that is not finite", 0, nan
+    norms = np.linalg.norm(waypoints[:, QUATERNION], axis=1)
+    off = np.flatnonzero(~(np.abs(norms - 1.0) <= STATE_QUATERNION_SLACK))
+    if len(off):
+        k = int(off[0])
+        return f"state {k} of the path has a quaternion of norm {norms[k]:.6g}: no orientation", 0, nan
     if not np.allclose(waypoints[0], problem.start, atol=1e-9):
         moved = float(np.linalg.norm(waypoints[0][POSITION] - problem.start[POSITION]))
         return f"the path does not start at the frame's start ({moved:.4g} m away)", 0, nan

@@ -30,6 +30,7 @@ from .configuration import JOINTS, POSITION, QUATERNION, make_configuration
 from .energy import EnergyModel
 from .errors import ConfigError
 from .kinematics import Chain, Reach, link_com_frames
+from .rundir import file_digest
 
 REVOLUTE, FIXED = pb.JOINT_REVOLUTE, pb.JOINT_FIXED
 #: The heaviest link an object may have (kg), and the largest collision tolerance against its reach.
@@ -220,6 +221,11 @@ class World:
             digest.update(str(path).encode() + b"\0" + path.read_bytes())
         return digest.hexdigest()[:16]
 
+    def source_digests(self) -> dict[str, str]:
+        """The hex SHA-256 of each user file the bodies were made from, by path: what a run
+        directory records so that a file edited after `simulate` is noticed (`rundir`)."""
+        return {str(path): file_digest(path) for path in self.sources}
+
     def obstacle_targets(self, index: int, angles: tuple[float, ...], key: str) -> np.ndarray:
         """Joint angles (rad) for obstacle `index` from a config value: one for all, or one each."""
         n = len(self.obstacle_joints[index])
@@ -339,13 +345,13 @@ class World:
                     return True
         return False
 
-    def clearance(self, config: np.ndarray, cap: float) -> float:
+    def clearance(self, config: np.ndarray, cap: float, include_self: bool = True) -> float:
         """How near (m) the object at ξ is to touching, up to `cap`: a lower bound on its signed
         distance to the obstacles (the nearest reported distance plus the least convex-mesh
-        margins it can leave out), or half the smallest true distance between its checked link
-        pairs (two links that each move by d close their gap by at most 2 d) — `cap` if nothing
-        is nearer, negative when ξ may penetrate. No point of the object moving by less than this
-        hits anything."""
+        margins it can leave out), or (with `include_self`) half the smallest true distance
+        between its checked link pairs (two links that each move by d close their gap by at most
+        2 d) — `cap` if nothing is nearer, negative when ξ may penetrate. No point of the object
+        moving by less than this hits anything."""
         self.set_configuration(config)
         nearest = cap
         for obstacle in self.obstacles:
@@ -353,10 +359,20 @@ class World:
             if contacts:  # (the reported distance plus the margins; the nearest reported first)
                 c = min(contacts, key=lambda c: c[8])
                 nearest = min(nearest, c[8] + self._least_margins[obstacle])
-        for a, b in self.self_pairs:
+        for a, b in self.self_pairs if include_self else ():
             for c in pb.getClosestPoints(self.body, self.body, 2 * cap, a, b, physicsClientId=self.client):
                 nearest = min(nearest, 0.5 * self._distance(c, self.body))
         return nearest
+
+    def deepest(self, config: np.ndarray) -> tuple[float, str]:
+        """How deep (m, ≥ 0; 0 when it touches nothing) the object at ξ is inside an obstacle at
+        its deepest contact, and that obstacle's name ('' if none)."""
+        self.set_configuration(config)
+        contacts = self._contacts(include_self=False)
+        if not contacts:
+            return 0.0, ""
+        name, _, distance = min(contacts, key=lambda contact: contact[2])
+        return max(-distance, 0.0), name
 
     def penetrations(self, config: np.ndarray, include_self: bool = False) -> list[Contact]:
         """All contacts deeper than the tolerance between the object at ξ and the obstacles

@@ -58,7 +58,7 @@ def make_run(tmp_path) -> RunDir:
             "energy_total": grav + elastic,
         }
     )
-    write_frames(run, frames, scene, {})
+    write_frames(run, frames, scene, {}, {})
 
     rows, conv = [], []
     for seed, ((frame, planner, r), energy) in enumerate(ESCAPE.items()):
