@@ -23,8 +23,15 @@ import pandas as pd
 from . import __version__
 from .checks import check_fields
 from .config import AnalyzeSpec, Scene, planner_seconds
-from .errors import RunDirError, SoftfixError
-from .execution import Known, TaskCall, TaskFailure, run_chained, worker_count
+from .errors import RunDirError, SoftfixError, interruption
+from .execution import (
+    Known,
+    TaskCall,
+    TaskFailure,
+    check_backend,
+    run_chained,
+    worker_count,
+)
 from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns, select_frames
 from .planners import PLANNERS
 from .rundir import RunDir, earlier_rows, read_frames, write_table
@@ -303,9 +310,12 @@ def _merge(run: RunDir, path_attr: str, new: pd.DataFrame, done: set[tuple[int, 
 
 
 class AnalysisInterrupted(SoftfixError):
-    """Ctrl-C during an analysis: the finished tasks are stored; rerunning resumes."""
+    """Ctrl-C or SIGTERM during an analysis: the finished tasks are stored; rerunning resumes.
+    `exit_code`: 128 + the signal's number (`execution.interruption`)."""
 
-    exit_code = 130
+    def __init__(self, message: str, exit_code: int = 130) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
 
 
 class TasksFailed(SoftfixError):
@@ -332,6 +342,7 @@ def analyze_run(
     unless `force`; `backend` is 'loky' (local processes) or 'dask' (a cluster at `scheduler`).
     `task_runner` replaces `run_task` (same signature; for tests and instrumentation).
     """
+    check_backend(backend, scheduler)
     table, scene, _ = read_frames(run)
     name_of = overrides.pop("name_of", None)
     if settings is None:
@@ -396,13 +407,14 @@ def analyze_run(
                         store.save(task, keys[task], out)
                 if progress:
                     progress(len(outputs) + len(failures), len(tasks))
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as stop:  # (Ctrl-C, or SIGTERM: `execution.Stopped`)
+            what, code = interruption(stop)
             if outputs:
                 _consolidate(run, tasks, outputs, settings)
             raise AnalysisInterrupted(
-                f"interrupted: {len(outputs)} of {len(tasks)} tasks are done and stored in {store.folder}; "
-                "run the same command again to resume"
-            ) from None
+                f"{what}: {len(outputs)} of {len(tasks)} tasks are done and stored in {store.folder}; "
+                "run the same command again to resume", code,
+            ) from None  # fmt: skip
         escape = _consolidate(run, tasks, outputs, settings)
     if failures:
         names = ", ".join(f"frame {t.frame} {t.planner} run {t.run}" for t in sorted(failures, key=astuple))

@@ -19,7 +19,7 @@ import typer
 from typer.core import TyperGroup
 
 from . import __version__
-from .errors import SoftfixError
+from .errors import SoftfixError, interruption, stop_on_sigterm
 
 
 def one_line(text: str) -> str:
@@ -38,9 +38,10 @@ class _OneLineErrors(TyperGroup):
             sys.exit(code if isinstance(code, int) else 0)
         except typer.Exit as exc:
             sys.exit(exc.exit_code)
-        except typer.Abort:
-            typer.echo("softfix: interrupted", err=True)
-            sys.exit(130)
+        except typer.Abort as exc:  # (Click's word for a KeyboardInterrupt outside a command's body)
+            what, code = interruption(exc.__cause__ or exc.__context__)
+            typer.echo(f"softfix: {what}", err=True)
+            sys.exit(code)
         except typer.TyperException as exc:  # Click's usage errors
             ctx = getattr(exc, "ctx", None)
             if type(exc).__name__ == "NoArgsIsHelpError" and ctx is not None:
@@ -160,8 +161,8 @@ def _fail(message: str, code: int = 1) -> NoReturn:
 
 
 def user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """Turn SoftfixError into a one-line message and exit code 1 (130 for an interruption), no
-    traceback."""
+    """Turn SoftfixError into a one-line message and exit code 1 (128 + the signal for an
+    interruption: 130 for Ctrl-C, 143 for SIGTERM), no traceback."""
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -172,9 +173,10 @@ def user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
         except OSError as exc:  # a read-only run directory, a full disk, a file where a folder goes
             where = f"{exc.filename}: " if exc.filename else ""
             _fail(f"{where}{exc.strerror or exc}")
-        except KeyboardInterrupt:
-            typer.echo("softfix: interrupted", err=True)
-            raise typer.Exit(130) from None
+        except KeyboardInterrupt as exc:  # (Ctrl-C, or SIGTERM: `execution.Stopped`)
+            what, code = interruption(exc)
+            typer.echo(f"softfix: {what}", err=True)
+            raise typer.Exit(code) from None
 
     return wrapper
 
@@ -598,7 +600,9 @@ def version() -> None:
 
 
 def main() -> None:
-    """Entry point of the `softfix` console script."""
+    """Entry point of the `softfix` console script. SIGTERM stops a command as Ctrl-C does
+    (results kept, workers stopped, one line, exit code 143)."""
+    stop_on_sigterm()
     app()
 
 

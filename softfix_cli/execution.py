@@ -23,6 +23,7 @@ from __future__ import annotations
 import logging
 import os
 import signal
+import socket
 import threading
 import traceback
 import warnings
@@ -101,6 +102,51 @@ def _worker_died(exc: BaseException) -> bool:
     """True for the errors joblib and Dask raise when a worker process is lost."""
     names = {type(e).__name__ for e in (exc, exc.__cause__, exc.__context__) if e is not None}
     return bool(names & {"TerminatedWorkerError", "BrokenProcessPool", "KilledWorker", "CommClosedError"})
+
+
+#: How long (s) the address check waits for a Dask scheduler's port to accept a connection.
+CONNECT_TIMEOUT = 3.0
+
+
+def check_backend(backend: str, scheduler: str | None) -> None:
+    """SoftfixError for an unknown `backend` and, for 'dask', a `scheduler` address that cannot
+    work, at once rather than after Dask's connection timeout: missing, malformed (not
+    SCHEME://HOST:PORT with a scheme Dask knows and a port 1-65535), a host name that does not
+    resolve, or a TCP port where nothing accepts a connection within `CONNECT_TIMEOUT` s."""
+    if backend not in BACKENDS:
+        raise SoftfixError(f"--backend {backend}: choose from {', '.join(BACKENDS)}")
+    if backend != "dask":
+        return
+    try:
+        from distributed.comm.addressing import parse_address, parse_host_port
+        from distributed.comm.registry import get_backend
+    except ImportError:
+        raise SoftfixError(
+            "--backend dask needs Dask distributed: pip install -e '.[dask]' in the softfix checkout"
+        ) from None
+    if not scheduler:
+        raise SoftfixError("--backend dask needs --scheduler tcp://HOST:PORT")
+    where = f"--scheduler {scheduler}"
+    try:
+        scheme, location = parse_address(scheduler)
+        get_backend(scheme)
+        if scheme == "inproc":
+            return
+        host, port = parse_host_port(location)
+    except (ValueError, TypeError) as exc:
+        raise SoftfixError(f"{where}: not a scheduler address like tcp://HOST:PORT ({exc})") from None
+    if not 1 <= int(port) <= 65535:
+        raise SoftfixError(f"{where}: port {port} is not in 1-65535")
+    try:
+        socket.getaddrinfo(host, port)
+    except OSError as exc:
+        raise SoftfixError(f"{where}: host {host!r} not found ({exc.strerror or exc})") from None
+    if scheme == "tcp":
+        try:
+            socket.create_connection((host, port), timeout=CONNECT_TIMEOUT).close()
+        except OSError as exc:
+            why = exc.strerror or type(exc).__name__
+            raise SoftfixError(f"{where}: no scheduler answers at {host}:{port} ({why})") from None
 
 
 def run_tasks(
@@ -308,14 +354,9 @@ def _run_dask(
     tasks: Sequence[Any], call: Callable[[Any], TaskCall], time_limit: float, scheduler: str | None
 ) -> Iterator[tuple[Any, Any]]:
     """Tasks on a Dask cluster; Dask itself retries a task whose worker died (KilledWorker)."""
-    try:
-        from dask.distributed import Client
-    except ImportError:
-        raise SoftfixError(
-            "--backend dask needs Dask distributed: pip install -e '.[dask]' in the softfix checkout"
-        ) from None
-    if not scheduler:
-        raise SoftfixError("--backend dask needs --scheduler tcp://HOST:PORT")
+    check_backend("dask", scheduler)
+    from dask.distributed import Client
+
     try:
         client = Client(scheduler, timeout=10)
     except OSError as exc:

@@ -20,7 +20,7 @@ from . import __version__
 from .analyze import AnalyzeSettings, frame_inputs
 from .crosscheck import cross_check, frame_bounds
 from .errors import RunDirError, SoftfixError
-from .execution import TaskCall, TaskFailure, run_tasks, worker_count
+from .execution import TaskCall, TaskFailure, check_backend, run_tasks, worker_count
 from .frames import select_frames
 from .rundir import RunDir, earlier_rows, read_frames, read_table, write_table
 from .taskstore import TaskStore, inputs_key
@@ -127,6 +127,7 @@ def perturb_run(
     Trials already stored in `DIR/perturb_tasks/` with the same inputs are not run again unless
     `force`.
     """
+    check_backend(backend, scheduler)
     table, scene, _ = read_frames(run)
     name_of = overrides.pop("name_of", None)
     settings = (settings or PerturbSettings()).with_overrides(name_of, **overrides)

@@ -11,6 +11,7 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 from typer.testing import CliRunner
@@ -84,7 +85,15 @@ ANALYZE_OPTIONS = [
     (["--runs", "abc"], "Invalid value for '--runs'"),
     (["--planner-stall", "rrt=1"], "--planner-stall: unknown planner 'rrt'"),
     (["--planner-stall", "incremental=inf"], "--planner-stall.incremental = inf: expected a finite number"),
-]
+    (["--backend", "dask"], "--backend dask needs --scheduler tcp://HOST:PORT"),
+    (["--backend", "dask", "--scheduler", "not-an-address"],
+     "--scheduler not-an-address: not a scheduler address like tcp://HOST:PORT (missing port number"),
+    (["--backend", "dask", "--scheduler", "foo://x:1"], "--scheduler foo://x:1: not a scheduler address"),
+    (["--backend", "dask", "--scheduler", "tcp://x:99999"], "--scheduler tcp://x:99999: port 99999 is not"),
+    (["--backend", "dask", "--scheduler", "tcp://no-such-host.invalid:8786"],
+     "host 'no-such-host.invalid' not found"),
+    (["--backend", "dask", "--scheduler", "tcp://127.0.0.1:1"], "no scheduler answers at 127.0.0.1:1"),
+]  # fmt: skip
 
 
 @pytest.mark.parametrize(
@@ -243,6 +252,45 @@ def test_a_spring_too_stiff_for_the_time_step(tmp_path) -> None:
     one_line_error(run("simulate", path, "--out", tmp_path / "r"), "is too stiff for simulate.time_step")
 
 
+def _drop(tmp_path: Path, obj: str, obstacle: str, extra: str = "") -> Path:
+    path = tmp_path / "drop.yaml"
+    path.write_text(f"name: drop\ngravity: 1000\nobject: {obj}\nobstacles: [{obstacle}]\n"
+                    f"simulate: {{duration: 0.3, frames: 6{extra}}}\n")  # fmt: skip
+    return path
+
+
+def test_a_drop_that_tunnels_through_the_bowl_is_refused(tmp_path) -> None:
+    """At 1000 m/s² the box falls 0.19 m per 1/240 s step when it meets the bowl, 1 cm thick: it
+    went through it and on to z = -44.7 m, and read 0 J. Refused before a frame is written; the
+    time step the message suggests lands the box in the bowl."""
+    import re
+
+    box, bowl = "{asset: box, position: [0, 0, 1.0]}", "{asset: bowl}"
+    out = tmp_path / "tunnel"
+    through = "into obstacle 'bowl' and out again within one time step: it passed through it"
+    line = one_line_error(run("simulate", _drop(tmp_path, box, bowl), "--out", out, "--no-preview"), through)
+    assert "between frames 0 and 1" in line and "the time step is too long" in line
+    assert not (out / "frames.parquet").exists()
+    shorter = re.search(r"use one of at most ([0-9.e-]+) s", line).group(1)
+    again = run(
+        "simulate", _drop(tmp_path, box, bowl, f", time_step: {shorter}"), "--out", out, "--no-preview"
+    )
+    assert again.exit_code == 0, again.output
+    frames, _ = read_table(out / "frames.parquet", "")
+    # Resting in the bowl: its centre half the box's 0.04 m height above the bowl's lowest point.
+    assert 0.0 < frames["z"].iloc[-1] < 0.1
+
+
+def test_a_fast_fall_past_every_obstacle_is_physics(tmp_path) -> None:
+    """The same speeds beside the cup, touching nothing: the sphere falls on, and that is recorded."""
+    sphere, cup = "{asset: sphere, position: [0.3, 0, 1.0]}", "{asset: cup}"
+    out = tmp_path / "past"
+    assert run("simulate", _drop(tmp_path, sphere, cup), "--out", out, "--no-preview").exit_code == 0
+    frames, _ = read_table(out / "frames.parquet", "")
+    # Free fall (PyBullet caps speeds at 100 m/s): far below the cup, straight down.
+    assert frames["z"].iloc[-1] < -10 and np.allclose(frames["x"], 0.3)
+
+
 # ---- certificates that do not hold ---------------------------------------------------------
 
 
@@ -277,28 +325,97 @@ def test_verify_checks_with_the_scenes_tolerance(analysed_run, tmp_path) -> None
     assert result.exit_code == 0 and "1 ok" in result.output, result.output
 
 
-@pytest.mark.parametrize("damage", ["empty", "minus", "foreign", "garbage"])
-def test_a_damaged_task_file_is_computed_again(analysed_run, tmp_path, damage) -> None:
-    damaged = _copy(analysed_run, tmp_path / damage)
-    (task,) = (damaged / "tasks").glob("*.json")
+#: Damages of the one task file of `analysed_run`, and what `report` and `analyze` say of each.
+TASK_DAMAGES = {
+    "empty": "without its key and digest",
+    "minus": "edited after it was written",  # (a negative bound)
+    "other frame": "edited after it was written",
+    "garbage": "unreadable (UnicodeDecodeError)",
+    "lowered bound": "edited after it was written",
+    # A forger who recomputes the digest: the bound no longer follows from the stored path.
+    "forged": "its escape energy 0.01 J is not its critical configuration's rise",
+    "forged energies": "a path state's stored energy",
+    "other key": "a foreign file: its key 0123456789abcdef is not",
+}
+
+
+def _damage_task(task: Path, damage: str) -> None:
+    from softfix_cli.taskstore import _digest
+
     data = json.loads(task.read_text())
     if damage == "empty":
         task.write_text("{}")
-    elif damage == "minus":
-        data["escape"]["escape_energy"] = -3.0
-        task.write_text(json.dumps(data))
-    elif damage == "foreign":
-        data["escape"]["frame"] = 7
-        task.write_text(json.dumps(data))
-    else:
+        return
+    if damage == "garbage":
         task.write_bytes(b"\x00\xff not json")
+        return
+    if damage == "minus":
+        data["escape"]["escape_energy"] = -3.0
+    elif damage == "other frame":
+        data["escape"]["frame"] = 7
+    elif damage in ("lowered bound", "forged"):
+        data["escape"]["escape_energy"] = 0.01
+    elif damage == "forged energies":
+        for row in data["paths"]:
+            row["energy"] *= 0.5
+    elif damage == "other key":
+        data["key"] = "0123456789abcdef"
+    if damage.startswith("forged") or damage == "other key":
+        data.pop("digest")
+        data["digest"] = _digest(data)
+    task.write_text(json.dumps(data))
+
+
+@pytest.mark.parametrize("damage", list(TASK_DAMAGES))
+def test_a_damaged_task_file_is_refused_by_report_and_computed_again(analysed_run, tmp_path, damage) -> None:
+    damaged = _copy(analysed_run, tmp_path / damage.replace(" ", "_"))
+    (task,) = (damaged / "tasks").glob("*.json")
+    _damage_task(task, damage)
+    line = one_line_error(run("report", "--run", damaged, "--no-pictures"), TASK_DAMAGES[damage])
+    assert task.name in line and "run `softfix analyze` again" in line
     result = run(
         "analyze", "--run", damaged, "--planner", "incremental", "--runs", 1, "--time-limit", 1, "--jobs", 1
     )
     assert result.exit_code == 0, result.output
-    assert "computing the task again" in result.output
+    assert f"{TASK_DAMAGES[damage]}" in result.output and "computing the task again" in result.output
     escape, _ = read_table(damaged / "escape.parquet", "")
     assert (escape["escape_energy"] > 0.2).all() and (escape["escape_energy"] < 0.31).all()
+    assert run("report", "--run", damaged, "--no-pictures").exit_code == 0
+
+
+def test_a_task_file_of_other_settings_under_this_name_is_foreign(analysed_run, tmp_path) -> None:
+    again = _copy(analysed_run, tmp_path / "seeds")
+    analyse = [
+        "analyze",
+        "--run",
+        again,
+        "--planner",
+        "incremental",
+        "--runs",
+        1,
+        "--time-limit",
+        1,
+        "--jobs",
+        1,
+    ]
+    (mine,) = (again / "tasks").glob("*.json")
+    assert run(*analyse, "--seed", 1).exit_code == 0
+    (other,) = set((again / "tasks").glob("*.json")) - {mine}
+    assert run(*analyse).exit_code == 0  # (the seed-0 result again, from its file)
+    mine.write_bytes(other.read_bytes())  # the seed-1 result under the seed-0 name
+    one_line_error(run("report", "--run", again, "--no-pictures"), f"{mine.name}: a foreign file")
+    result = run(*analyse)
+    assert result.exit_code == 0 and "a foreign file" in result.output, result.output
+
+
+def test_an_edited_escape_table_is_refused_by_report(analysed_run, tmp_path) -> None:
+    edited = _copy(analysed_run, tmp_path / "edited")
+    escape, meta = read_table(edited / "escape.parquet", "")
+    escape["escape_energy"] = 0.01
+    write_table(escape, edited / "escape.parquet", meta)
+    one_line_error(
+        run("report", "--run", edited, "--no-pictures"), "escape_energy = 0.01 differs from its task file"
+    )
 
 
 def test_a_nan_in_the_frames_table_names_its_frame(sphere_run, tmp_path) -> None:
@@ -307,6 +424,121 @@ def test_a_nan_in_the_frames_table_names_its_frame(sphere_run, tmp_path) -> None
     frames.loc[0, "z"] = math.nan
     write_table(frames, damaged / "frames.parquet", meta)
     one_line_error(run("analyze", "--run", damaged, "--jobs", 1), "frame 0, column z = nan: not finite")
+
+
+FRAMES_TABLES = [
+    ("zero quaternion", lambda f: f.assign(qx=0.0, qy=0.0, qz=0.0, qw=0.0),
+     "frame 0: qx, qy, qz, qw = 0, 0, 0, 0 is not a unit quaternion (norm 0; off 1 by at most 0.01"),
+    ("quaternion of norm 2", lambda f: f.assign(qw=2.0), "qw = 0, 0, 0, 2 is not a unit quaternion (norm 2;"),
+    ("obstacle quaternion", lambda f: f.assign(obstacle_0_qw=0.0),
+     "frame 0: obstacle_0_qx, obstacle_0_qy, obstacle_0_qz, obstacle_0_qw = 0, 0, 0, 0 is not a unit"),
+    ("nan quaternion", lambda f: f.assign(qx=math.nan), "frame 0, column qx = nan: not finite"),
+    ("no frame column", lambda f: f.drop(columns=["frame"]), "no column 'frame' (the frame numbers)"),
+    ("no rows", lambda f: f.iloc[:0], "frames.parquet: the frames table has no rows"),
+    ("negative frame", lambda f: f.assign(frame=-3), "row 1: frame = -3: frame numbers must be whole"),
+    ("fractional frame", lambda f: f.assign(frame=0.5), "row 1: frame = 0.5: frame numbers must be whole"),
+    ("one frame twice", lambda f: pd.concat([f, f.assign(z=0.06)], ignore_index=True),
+     "frame 0 appears in 2 rows (rows 1, 2): one pose per frame number"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("edit", "needle"), [t[1:] for t in FRAMES_TABLES], ids=[t[0] for t in FRAMES_TABLES]
+)
+def test_a_bad_frames_table_is_refused_by_every_stage(analysed_run, tmp_path, edit, needle) -> None:
+    damaged = _copy(analysed_run, tmp_path / "frames")
+    frames, meta = read_table(damaged / "frames.parquet", "")
+    write_table(edit(frames), damaged / "frames.parquet", meta)
+    for command in (
+        ["analyze", "--jobs", 1],
+        ["verify"],
+        ["report", "--no-pictures"],
+        ["perturb", "--jobs", 1],
+    ):
+        line = one_line_error(run(*command, "--run", damaged), needle)
+        assert str(damaged / "frames.parquet") in line
+
+
+@pytest.mark.parametrize(
+    ("raw", "needle"),
+    [
+        (b"{not json", "its softfix metadata is not JSON ("),
+        (b"[1, 2]", "its softfix metadata is not a JSON object (a list)"),
+    ],
+)
+def test_frames_metadata_that_is_not_json(sphere_run, tmp_path, raw, needle) -> None:  # fmt: skip
+    import pyarrow.parquet as pq
+
+    damaged = _copy(sphere_run, tmp_path / "meta")
+    table = pq.read_table(damaged / "frames.parquet")
+    pq.write_table(table.replace_schema_metadata({**table.schema.metadata, b"softfix": raw}),
+                   damaged / "frames.parquet")  # fmt: skip
+    one_line_error(run("analyze", "--run", damaged, "--jobs", 1), f"frames.parquet: {needle}")
+
+
+def test_a_nearly_unit_quaternion_is_normalised_not_refused(sphere_run, tmp_path) -> None:
+    from softfix_cli.analyze import frame_inputs
+    from softfix_cli.rundir import RunDir, read_frames
+
+    rounded = _copy(sphere_run, tmp_path / "rounded")
+    frames, meta = read_table(rounded / "frames.parquet", "")
+    write_table(
+        frames.assign(qw=1.004), rounded / "frames.parquet", meta
+    )  # (off by 0.4 %: a float32 recorder)
+    table, scene, _ = read_frames(RunDir(rounded))
+    assert np.array_equal(frame_inputs(table, scene)[0].start[3:7], [0, 0, 0, 1])
+    result = run("analyze", "--run", rounded, "--planner", "incremental", "--runs", 1, "--time-limit", 0.5,
+                 "--jobs", 1)  # fmt: skip
+    assert result.exit_code == 0, result.output
+    escape, _ = read_table(rounded / "escape.parquet", "")
+    assert 0.2 < escape["escape_energy"].iloc[0] < 0.31  # m g H = 0.2943 J, from above
+
+
+def test_verify_refuses_a_path_state_that_is_no_orientation(analysed_run, tmp_path) -> None:
+    damaged = _copy(analysed_run, tmp_path / "zero")
+    paths, meta = read_table(damaged / "paths.parquet", "")
+    second = paths.index[paths["kind"] == "waypoint"][1]
+    paths.loc[second, ["qx", "qy", "qz", "qw"]] = 0.0
+    write_table(paths, damaged / "paths.parquet", meta)
+    result = run("verify", "--run", damaged)
+    assert "state 1 of the path has a quaternion of norm 0: no orientation" in result.output
+    one_line_error(result, "failed verification")
+
+
+REPLAYED = [
+    ("one frame twice", lambda f: pd.concat([f, f], ignore_index=True), "frame 0 appears in 2 rows (rows 1,"),
+    ("negative frame", lambda f: f.assign(frame=-1), "row 1: frame = -1: frame numbers must be whole"),
+    ("zero quaternion", lambda f: f.assign(qx=0.0, qy=0.0, qz=0.0, qw=0.0),
+     "row 1: qx, qy, qz, qw is not a unit quaternion (norm 0;"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("edit", "needle"), [t[1:] for t in REPLAYED], ids=[t[0] for t in REPLAYED])
+def test_bad_poses_to_replay(sphere_run, tmp_path, edit, needle) -> None:
+    frames, _ = read_table(sphere_run / "frames.parquet", "")
+    edit(frames).to_csv(tmp_path / "poses.csv", index=False)
+    result = run("replay", SPHERE_CUP, tmp_path / "poses.csv", "--out", tmp_path / "r", "--no-preview")
+    line = one_line_error(result, needle)
+    assert "poses.csv" in line and not (tmp_path / "r").exists()
+
+
+def test_geometry_edited_after_simulate_is_refused(tmp_path) -> None:
+    import shutil
+
+    for name in ("sphere.urdf", "cup.urdf"):
+        shutil.copy(ROOT / "scenes" / "sphere_cup" / name, tmp_path / name)
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(SPHERE_CUP.read_text().replace("../scenes/sphere_cup/", "./"))
+    out = tmp_path / "run"
+    assert run("simulate", scene, "--out", out, "--no-preview").exit_code == 0
+    assert run("analyze", "--run", out, "--jobs", 1, "--planner", "incremental", "--runs", 1,
+               "--time-limit", 0.3).exit_code == 0  # fmt: skip
+    cup = tmp_path / "cup.urdf"
+    cup.write_text(cup.read_text().replace("0.34 0.15", "0.34 0.25"))  # higher walls
+    for command in (["analyze", "--jobs", 1], ["verify"], ["report", "--no-pictures"]):
+        changed = f"{cup} has changed since the frames in {out / 'frames.parquet'} were recorded from it"
+        one_line_error(run(*command, "--run", out), changed)
+    assert "run `softfix simulate`" in run("verify", "--run", out).output
 
 
 def test_a_corrupt_escape_table_is_rebuilt(analysed_run, tmp_path) -> None:
@@ -326,6 +558,67 @@ def test_a_shorter_analysis_says_it_replaces_a_longer_one(analysed_run, tmp_path
     )
     assert result.exit_code == 0 and "replacing 1 earlier results" in result.output, result.output
     assert "0.5" in result.output  # the summary's time-limit column
+
+
+def test_sigterm_stops_an_analysis_like_ctrl_c(sphere_run, tmp_path) -> None:
+    """SIGTERM (`kill`, a cluster's scheduler) to `softfix analyze`: the finished tasks stay and
+    make the tables, the workers are stopped, one line says how to resume, exit code 128 + 15."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    psutil = pytest.importorskip("psutil")
+    from softfix_cli.taskstore import file_count
+
+    stopped = _copy(sphere_run, tmp_path / "stopped")
+    args = [sys.executable, "-m", "softfix_cli.cli", "analyze", "--run", str(stopped), "--planner", "all",
+            "--runs", "4", "--time-limit", "2", "--jobs", "2"]  # fmt: skip
+    workers: list = []
+
+    def alive() -> list:
+        out = []
+        for p in workers:
+            try:
+                if p.is_running() and p.status() != psutil.STATUS_ZOMBIE:
+                    out.append(p)
+            except psutil.NoSuchProcess:
+                pass
+        return out
+
+    with open(tmp_path / "stderr.txt", "w") as err:
+        proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=err, cwd=ROOT)
+        try:
+            deadline = time.monotonic() + 120
+            while file_count(stopped / "tasks") < 1 and proc.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert proc.poll() is None, "the analysis ended before it could be stopped"
+            workers = psutil.Process(proc.pid).children(recursive=True)
+            assert workers  # (the loky workers, and their resource trackers)
+            os.kill(proc.pid, signal.SIGTERM)  # (the parent only, as `kill PID` does)
+            proc.wait(timeout=60)
+            deadline = time.monotonic() + 30
+            while alive() and time.monotonic() < deadline:
+                time.sleep(0.1)
+            left = [p.cmdline() for p in alive()]
+        finally:  # (a failing test leaves nothing running)
+            if proc.poll() is None:
+                proc.kill()
+            for p in alive():
+                p.kill()
+    said = (tmp_path / "stderr.txt").read_text()
+    assert proc.returncode == 128 + signal.SIGTERM, said
+    assert not left, left
+    assert "Traceback" not in said
+    lines = [line for line in said.splitlines() if line.startswith("softfix: error:")]
+    assert len(lines) == 1 and "stopped by SIGTERM: " in lines[0], said
+    assert (
+        "of 8 tasks are done and stored in" in lines[0] and "run the same command again to resume" in lines[0]
+    )
+    done = int(lines[0].split("SIGTERM: ")[1].split()[0])
+    assert 1 <= done < 8 and file_count(stopped / "tasks") >= done
+    assert len(read_table(stopped / "escape.parquet", "")[0]) == done
 
 
 # ---- the filesystem ------------------------------------------------------------------------
