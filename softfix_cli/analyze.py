@@ -24,14 +24,7 @@ from . import __version__
 from .checks import check_fields
 from .config import AnalyzeSpec, Scene, planner_seconds
 from .errors import RunDirError, SoftfixError, interruption
-from .execution import (
-    Known,
-    TaskCall,
-    TaskFailure,
-    check_backend,
-    run_chained,
-    worker_count,
-)
+from .execution import Known, TaskCall, TaskFailure, check_backend, run_chained, worker_count
 from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns, select_frames
 from .planners import PLANNERS
 from .rundir import RunDir, earlier_rows, read_frames, write_table
@@ -311,7 +304,7 @@ def _merge(run: RunDir, path_attr: str, new: pd.DataFrame, done: set[tuple[int, 
 
 class AnalysisInterrupted(SoftfixError):
     """Ctrl-C or SIGTERM during an analysis: the finished tasks are stored; rerunning resumes.
-    `exit_code`: 128 + the signal's number (`execution.interruption`)."""
+    `exit_code`: 128 + the signal's number (`errors.interruption`)."""
 
     def __init__(self, message: str, exit_code: int = 130) -> None:
         super().__init__(message)
@@ -402,12 +395,12 @@ def analyze_run(
                     store.save_failure(task, keys[task], out.error)
                 else:
                     out["escape"]["task_key"] = keys[task]  # (`report` finds the task file by it)
-                    outputs[task] = by_key[(task.frame, task.planner, task.run)] = out
-                    if task not in loaded:
+                    if task not in loaded:  # (stored first: a task counted as done is on disk)
                         store.save(task, keys[task], out)
+                    outputs[task] = by_key[(task.frame, task.planner, task.run)] = out
                 if progress:
                     progress(len(outputs) + len(failures), len(tasks))
-        except KeyboardInterrupt as stop:  # (Ctrl-C, or SIGTERM: `execution.Stopped`)
+        except KeyboardInterrupt as stop:  # (Ctrl-C, or SIGTERM: `errors.Stopped`)
             what, code = interruption(stop)
             if outputs:
                 _consolidate(run, tasks, outputs, settings)

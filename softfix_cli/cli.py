@@ -173,7 +173,7 @@ def user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
         except OSError as exc:  # a read-only run directory, a full disk, a file where a folder goes
             where = f"{exc.filename}: " if exc.filename else ""
             _fail(f"{where}{exc.strerror or exc}")
-        except KeyboardInterrupt as exc:  # (Ctrl-C, or SIGTERM: `execution.Stopped`)
+        except KeyboardInterrupt as exc:  # (Ctrl-C, or SIGTERM: `errors.Stopped`)
             what, code = interruption(exc)
             typer.echo(f"softfix: {what}", err=True)
             raise typer.Exit(code) from None

@@ -23,11 +23,12 @@ impact ends inside or on what it hit). The tolerance here is the collision toler
 `SWEEP_DEPTH`. A step whose points move at most the tolerance cannot do that and is not swept;
 one that starts in contact is PyBullet's contact handling, whose depth the frame checks watch.
 An object that falls past every obstacle without touching one (off a hook, beside a cup) is
-physics and is not refused.
+physics and is not refused; the first frame that finds it below every obstacle says so, once.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 
 import numpy as np
@@ -37,6 +38,8 @@ from .config import Scene
 from .configuration import JOINTS, POSITION, QUATERNION, interpolate, rotation_angle
 from .errors import SoftfixError
 from .world import World
+
+log = logging.getLogger("softfix")
 
 
 class SimulationError(SoftfixError):
@@ -84,7 +87,9 @@ class Health:
         start = world.start_configuration()
         self.energy0 = self.mechanical()
         lowest = world.obstacle_aabb()[0][2] if world.obstacles else start[2]
-        drop = max(start[2] - lowest, 0.0) + 2 * world.object_radius() + 1.0
+        self.radius = world.object_radius()
+        self.fallen = False
+        drop = max(start[2] - lowest, 0.0) + 2 * self.radius + 1.0
         # Falling the whole height, with room for being flung by a moving obstacle.
         self.max_speed = 3.0 * math.sqrt(2 * max(scene.gravity, 1e-9) * drop) + 10.0
         self.previous = world.get_configuration()
@@ -147,6 +152,13 @@ class Health:
                 f"{at}: joint {j} is at {joints[j]:.3g} rad, {over[j]:.2g} rad beyond its limit: the "
                 "simulation could not hold it — use a shorter simulate.time_step"
             )
+        if not self.fallen and w.obstacles:
+            top, lowest = config[2] + self.radius, float(w.obstacle_aabb()[0][2])
+            if top < lowest:  # (physics, not an error: it may have slid off; said once)
+                self.fallen = True
+                log.warning("%s: the object is below every obstacle (its top at most z = %.3g m, their "
+                            "lowest point z = %.3g m): it fell off or through them, and its escape energy is "
+                            "0 J", at, top, lowest)  # fmt: skip
         deepest = max((p.depth for p in w.penetrations_now()), default=0.0)
         if deepest > self.scene.analyze.max_start_correction:
             raise SimulationError(

@@ -507,7 +507,8 @@ def write_report(
     energy). With `pictures`, renders start-beside-critical pictures of a few informative frames
     (`critical_<frame>.png`); `animate` also writes `escape_<frame>.gif`, the best escape path of
     that frame. index.html embeds every image, so it is one self-contained file. Raises
-    RunDirError for a missing table or column, or a frame not in the frames table.
+    RunDirError for a missing table or column, a frame not in the frames table, or a result that
+    does not stand on its task file (foreign, edited or damaged: `analyze.check_stored_results`).
     """
     frames, scene, _ = read_frames(run)
     escape, meta = read_table(run.escape, "run `softfix analyze` first")

@@ -282,10 +282,13 @@ def test_a_drop_that_tunnels_through_the_bowl_is_refused(tmp_path) -> None:
 
 
 def test_a_fast_fall_past_every_obstacle_is_physics(tmp_path) -> None:
-    """The same speeds beside the cup, touching nothing: the sphere falls on, and that is recorded."""
+    """The same speeds beside the cup, touching nothing: the sphere falls on, and that is recorded
+    (with a note at the first frame that finds it below the cup)."""
     sphere, cup = "{asset: sphere, position: [0.3, 0, 1.0]}", "{asset: cup}"
     out = tmp_path / "past"
-    assert run("simulate", _drop(tmp_path, sphere, cup), "--out", out, "--no-preview").exit_code == 0
+    result = run("simulate", _drop(tmp_path, sphere, cup), "--out", out, "--no-preview")
+    assert result.exit_code == 0, result.output
+    assert result.output.count("the object is below every obstacle") == 1  # (said once, not refused)
     frames, _ = read_table(out / "frames.parquet", "")
     # Free fall (PyBullet caps speeds at 100 m/s): far below the cup, straight down.
     assert frames["z"].iloc[-1] < -10 and np.allclose(frames["x"], 0.3)
