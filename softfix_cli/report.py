@@ -516,7 +516,7 @@ def write_report(
     _require(frames, FRAMES_COLUMNS, run.frames)
     _require(escape, ESCAPE_COLUMNS, run.escape)
     _require(conv, CONVERGENCE_COLUMNS, run.convergence)
-    tolerance = AnalyzeSettings.from_scene(scene).collision_tolerance
+    tolerance = AnalyzeSettings.from_scene(scene).tolerance
     check_stored_results(run, escape, process_world(scene, tolerance).energy)
     chosen = default_frame(frames, escape) if frame is None else check_frame(frames, frame)
 
