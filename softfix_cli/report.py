@@ -37,6 +37,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from . import __version__  # noqa: E402
+from .analyze import AnalyzeSettings, check_stored_results  # noqa: E402
 from .crosscheck import escape_rates  # noqa: E402
 from .errors import RunDirError  # noqa: E402
 from .escape import STD_DDOF, escape_stats  # noqa: E402
@@ -44,6 +45,7 @@ from .perturb import read_perturb  # noqa: E402
 from .planners import PLANNERS, REGISTRY  # noqa: E402
 from .render import png_bytes  # noqa: E402
 from .rundir import RunDir, atomic_write_bytes, read_frames, read_table  # noqa: E402
+from .world import process_world  # noqa: E402
 
 ENERGY_PNG = "energy_curves.png"
 CONVERGENCE_PNG = "convergence.png"
@@ -505,7 +507,8 @@ def write_report(
     energy). With `pictures`, renders start-beside-critical pictures of a few informative frames
     (`critical_<frame>.png`); `animate` also writes `escape_<frame>.gif`, the best escape path of
     that frame. index.html embeds every image, so it is one self-contained file. Raises
-    RunDirError for a missing table or column, or a frame not in the frames table.
+    RunDirError for a missing table or column, a frame not in the frames table, or a result that
+    does not stand on its task file (foreign, edited or damaged: `analyze.check_stored_results`).
     """
     frames, scene, _ = read_frames(run)
     escape, meta = read_table(run.escape, "run `softfix analyze` first")
@@ -513,6 +516,8 @@ def write_report(
     _require(frames, FRAMES_COLUMNS, run.frames)
     _require(escape, ESCAPE_COLUMNS, run.escape)
     _require(conv, CONVERGENCE_COLUMNS, run.convergence)
+    tolerance = AnalyzeSettings.from_scene(scene).tolerance
+    check_stored_results(run, escape, process_world(scene, tolerance).energy)
     chosen = default_frame(frames, escape) if frame is None else check_frame(frames, frame)
 
     out = run.report

@@ -56,6 +56,7 @@ def simulate_scene(
     spec = scene.simulate
     world = World(scene, tolerance=scene.analyze.collision_tolerance, exact_edges=False)
     scene = scene.with_tolerance(world.tolerance)
+    health: Health | None = None
     try:
         # A static scene records the pose as given (the analysis frees it and records start_shift,
         # as for every recorded frame); a drop starts from the freed pose.
@@ -72,6 +73,7 @@ def simulate_scene(
         for number, target in enumerate(steps):
             while stepper.steps < target:
                 stepper.step()
+                health.step(number, stepper.time)
             if number:
                 health.frame(number, stepper.time)
             configs.append(world.get_configuration())
@@ -79,7 +81,11 @@ def simulate_scene(
             if progress:
                 progress(1)
         table = frames_table(steps * spec.time_step, np.asarray(configs), world.energy, obstacle_configs)
+        sources = world.source_digests()
     finally:
         world.close()
-    write_frames(run, table, scene, {"softfix_version": __version__, "pybullet_time_step": spec.time_step})
+        if health is not None:
+            health.close()
+    meta = {"softfix_version": __version__, "pybullet_time_step": spec.time_step}
+    write_frames(run, table, scene, meta, sources)
     return run
