@@ -17,8 +17,10 @@ from .config import Scene
 from .errors import ConfigError
 from .world import World
 
-#: Torque limit (N·m) of an obstacle's position-controlled joints: far above anything the object
-#: can push with, so scripted obstacles follow their script.
+#: Force limit (N·m, or N for a prismatic joint) of an obstacle's position-controlled joints when
+#: its URDF gives no `effort`: far above anything the object can push with, so scripted obstacles
+#: follow their script. Where the URDF gives one, the joint pushes at most that hard, as a real
+#: robot's motor does (a Franka finger 20 N: it stops at the object instead of crushing it).
 OBSTACLE_FORCE = 1e4
 #: Position gain of those joints (PyBullet's default 0.1 lags a script by tenths of a radian).
 OBSTACLE_GAIN = 0.5
@@ -48,6 +50,8 @@ class ObstacleScript:
     joints: list[int]
     start: np.ndarray
     keys: list[tuple[float, np.ndarray]]
+    #: Per joint, its force limit (N·m or N; see `OBSTACLE_FORCE`).
+    forces: list[float]
 
 
 def scene_scripts(world: World, scene: Scene, hold_others: bool = True) -> list[ObstacleScript]:
@@ -70,14 +74,22 @@ def scene_scripts(world: World, scene: Scene, hold_others: bool = True) -> list[
             keys.append(
                 (k.time, world.obstacle_targets(i, k.joints, f"obstacles[{i}].motion[{n}].joints", previous))
             )
-        scripts.append(ObstacleScript(world.obstacles[i], world.obstacle_joints[i], start, keys))
+        body, joints = world.obstacles[i], world.obstacle_joints[i]
+        scripts.append(ObstacleScript(body, joints, start, keys, joint_forces(world, body, joints)))
     return scripts
+
+
+def joint_forces(world: World, body: int, joints: list[int]) -> list[float]:
+    """The force limit (N·m or N) of each of a body's joints: its URDF effort, else `OBSTACLE_FORCE`."""
+    efforts = [pb.getJointInfo(body, j, physicsClientId=world.client)[10] for j in joints]
+    return [float(e) if e > 0 else OBSTACLE_FORCE for e in efforts]
 
 
 def held_scripts(world: World, configs: list[np.ndarray]) -> list[ObstacleScript]:
     """Scripts that hold every articulated obstacle at the joint angles of `configs` (one
     configuration per obstacle, as recorded in a frame)."""
-    return [ObstacleScript(body, joints, np.asarray(config[7:], dtype=float), [])
+    return [ObstacleScript(body, joints, np.asarray(config[7:], dtype=float), [],
+                           joint_forces(world, body, joints))
             for body, joints, config in zip(world.obstacles, world.obstacle_joints, configs)
             if joints]  # fmt: skip
 
@@ -109,14 +121,13 @@ class Stepper:
         world, client = self.world, self.world.client
         for script in self.scripts:
             angles = scripted_angles(script.start, script.keys, self.time)
-            n = len(script.joints)
             pb.setJointMotorControlArray(
                 script.body,
                 script.joints,
                 pb.POSITION_CONTROL,
                 targetPositions=list(angles),
-                forces=[OBSTACLE_FORCE] * n,
-                positionGains=[OBSTACLE_GAIN] * n,
+                forces=script.forces,
+                positionGains=[OBSTACLE_GAIN] * len(script.joints),
                 physicsClientId=client,
             )
         joints = world.dof_joints
