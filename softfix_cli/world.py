@@ -61,8 +61,8 @@ class World:
     `tolerance` (m) is the penetration depth that still counts as free (None: automatic, see
     `automatic_tolerance`). `exact_edges` gives boxes and cylinders their sharp edges for checking
     (`_sharpen`); the drop simulation leaves PyBullet's rounded ones, which its contacts are tuned
-    for. Create one World per process and reuse it: loading costs
-    milliseconds, a check microseconds.
+    for. Create one World per process and reuse it: loading costs milliseconds, a check
+    microseconds.
     """
 
     def __init__(self, scene: Scene, tolerance: float | None = None, exact_edges: bool = True) -> None:
@@ -208,8 +208,7 @@ class World:
             raise ConfigError(
                 f"collision tolerance {self.tolerance:g} m is not small against the object (its reach is "
                 f"{reach:.3g} m; at most {TOLERANCE_SHARE:g} of it: set analyze.collision_tolerance, or "
-                "leave "
-                "it out for the automatic one)"
+                "leave it out for the automatic one)"
             )
 
     def _non_adjacent_link_pairs(self) -> list[tuple[int, int]]:
@@ -265,8 +264,7 @@ class World:
                 raise ConfigError(
                     f"obstacles[{index}] (obstacle, moved by motion): joint '{info[1].decode()}' moves link "
                     f"'{info[12].decode()}' of mass {mass!r} kg; PyBullet does not move a massless link: "
-                    "give it "
-                    "a mass > 0 kg in its URDF (its inertia is computed from its collision shapes)"
+                    "give it a mass > 0 kg in its URDF (its inertia is computed from its collision shapes)"
                 )
 
     def _set_joints(self, body: int, joints: list[int], angles: np.ndarray) -> None:
@@ -291,43 +289,41 @@ class World:
     ) -> np.ndarray:
         """Joint values (rad or m) of obstacle `index`'s movable joints from a config value (see
         `JointValues`): one number for all, one per joint, or a mapping by joint name or PyBullet
-        joint index. With a mapping, a joint not named keeps its `previous` value or, without one,
-        starts at 0 clipped into its limits; a joint with a URDF `<mimic>` that is not named follows
-        its leader (value = multiplier × leader + offset)."""
+        joint index. A joint not given keeps its `previous` value or, without one, starts at 0
+        clipped into its limits; with a mapping, a joint with a URDF `<mimic>` that is not named
+        follows its leader (value = multiplier × leader + offset)."""
         body, joints = self.obstacles[index], self.obstacle_joints[index]
-        n = len(joints)
-        if isinstance(values, dict):
-            infos = [pb.getJointInfo(body, j, physicsClientId=self.client) for j in joints]
-            names = [info[1].decode() for info in infos]
-            if previous is not None:
-                out = np.array(previous, dtype=float)
+        infos = [pb.getJointInfo(body, j, physicsClientId=self.client) for j in joints]
+        if previous is not None:
+            out = np.array(previous, dtype=float)
+        else:  # (lower > upper: no limits)
+            lower = np.array([i[8] if i[8] <= i[9] else -np.inf for i in infos])
+            upper = np.array([i[9] if i[8] <= i[9] else np.inf for i in infos])
+            out = np.clip(np.zeros(len(joints)), lower, upper)
+        if not isinstance(values, dict):
+            if len(values) in (0, 1):
+                return out if not values else np.full(len(joints), values[0])
+            if len(values) != len(joints):
+                why = f"obstacle {index} has {len(joints)} movable joints"
+                raise ConfigError(f"{key}: {len(values)} values given, {why}")
+            return np.asarray(values, dtype=float)
+        names = [info[1].decode() for info in infos]
+        given: set[str] = set()
+        for name, value in values.items():
+            if name in names:
+                k = names.index(name)
+            elif name.isdigit() and int(name) in joints:
+                k = joints.index(int(name))
             else:
-                lower = np.array([i[8] if i[8] <= i[9] else -np.inf for i in infos])
-                upper = np.array([i[9] if i[8] <= i[9] else np.inf for i in infos])
-                out = np.clip(np.zeros(n), lower, upper)
-            given: set[str] = set()
-            for name, value in values.items():
-                if name in names:
-                    k = names.index(name)
-                elif name.isdigit() and int(name) in joints:
-                    k = joints.index(int(name))
-                else:
-                    listed = ", ".join(f"{nm} ({j})" for nm, j in zip(names, joints)) or "none"
-                    why = f"obstacle {index} has no movable joint named or numbered {name!r} ({listed})"
-                    raise ConfigError(f"{key}.{name}: {why}")
-                out[k] = value
-                given.add(names[k])
-            for follower, (leader, multiplier, offset) in self.mimic[index].items():
-                if follower in names and follower not in given and leader in names:
-                    out[names.index(follower)] = multiplier * out[names.index(leader)] + offset
-            return out
-        if len(values) == 0:
-            return np.zeros(n) if previous is None else np.array(previous, dtype=float)
-        if len(values) == 1:
-            return np.full(n, values[0])
-        if len(values) != n:
-            raise ConfigError(f"{key}: {len(values)} values given, obstacle {index} has {n} movable joints")
-        return np.asarray(values, dtype=float)
+                listed = ", ".join(f"{nm} ({j})" for nm, j in zip(names, joints)) or "none"
+                why = f"obstacle {index} has no movable joint named or numbered {name!r} ({listed})"
+                raise ConfigError(f"{key}.{name}: {why}")
+            out[k] = value
+            given.add(names[k])
+        for follower, (leader, multiplier, offset) in self.mimic[index].items():
+            if follower in names and follower not in given and leader in names:
+                out[names.index(follower)] = multiplier * out[names.index(leader)] + offset
+        return out
 
     def base_inertial_offset(self, body: int) -> tuple[np.ndarray, np.ndarray]:
         """Where a body's base centre-of-mass frame sits in its URDF base link frame: position (m)
