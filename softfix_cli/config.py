@@ -26,21 +26,31 @@ MAX_FRAMES = 1_000_000
 
 #: How a non-convex collision mesh becomes shapes PyBullet can check (see `CollisionSpec`).
 COLLISION_MODES: tuple[str, ...] = ("decompose", "hull", "concave")
+#: Which convex decomposition "decompose" runs (see `CollisionSpec`).
+DECOMPOSERS: tuple[str, ...] = ("coacd", "vhacd")
 
 
 @dataclass(frozen=True)
 class CollisionSpec:
     """How a body's collision meshes become collision shapes.
 
-    `mode` "decompose" (default) splits every non-convex mesh into convex pieces with PyBullet's
-    V-HACD (cached); "hull" takes each mesh's single convex hull (fast; fills holes and hollows);
-    "concave" keeps the exact triangle surface (fixed obstacles only). A convex mesh is used as
-    it is in every mode. V-HACD's settings: `resolution` (voxels of the voxelisation),
-    `concavity` (the largest concavity a piece may keep, a fraction of the mesh's size) and
-    `max_vertices_per_hull`.
+    `mode` "decompose" (default) splits every non-convex mesh into convex pieces (cached);
+    "hull" takes each mesh's single convex hull (fast; fills holes and hollows); "concave" keeps
+    the exact triangle surface (fixed obstacles only). A convex mesh, and an OBJ whose objects
+    are each convex (a decomposition made elsewhere), is used as it is in every mode.
+    `decomposer` is "coacd" (default: CoACD, which cuts the mesh itself and keeps concave
+    features such as notches and slots) or "vhacd" (PyBullet's built-in V-HACD). Pieces that
+    stand more than `max_bulge` m outside the mesh are refined, then refused (None: twice the
+    analysis's collision tolerance, at least 0.5 mm). CoACD's setting: `threshold`, the
+    concavity a piece may keep, as a fraction of the mesh's half-size. V-HACD's:
+    `resolution` (voxels of the voxelisation), `concavity` (the largest concavity a piece may
+    keep, a fraction of the mesh's size) and `max_vertices_per_hull`.
     """
 
     mode: str = "decompose"
+    decomposer: str = "coacd"
+    max_bulge: float | None = setting(None, low=0.0, high=1.0, low_open=True, unit="m")
+    threshold: float = setting(0.02, low=0.001, high=1.0)
     resolution: int = setting(1_000_000, "integer", 10_000, 64_000_000, unit="voxels")
     concavity: float = setting(0.001, low=0.0, high=1.0, low_open=True)
     max_vertices_per_hull: int = setting(64, "integer", 4, 1024)
@@ -441,9 +451,14 @@ class _Reader:
     def collision(self, value: Any, key: str) -> CollisionSpec:
         data = self.mapping(value, key)
         self.known(data, f"{key}.", set(CollisionSpec.__dataclass_fields__))
+        if data.get("max_bulge", 0) is None:  # (null: the default, as `to_dict` writes it)
+            data = {k: v for k, v in data.items() if k != "max_bulge"}
         mode = data.get("mode", CollisionSpec().mode)
         if mode not in COLLISION_MODES:
             self.fail(f"{key}.mode", mode, f"choose from {', '.join(COLLISION_MODES)}")
+        decomposer = data.get("decomposer", CollisionSpec().decomposer)
+        if decomposer not in DECOMPOSERS:
+            self.fail(f"{key}.decomposer", decomposer, f"choose from {', '.join(DECOMPOSERS)}")
         return CollisionSpec(**self.settings(CollisionSpec, data, f"{key}."))
 
     def object(self, value: Any) -> ObjectSpec:

@@ -1,16 +1,25 @@
-"""Convex decomposition of non-convex meshes with PyBullet's built-in V-HACD, cached on disk.
+"""Convex decomposition of non-convex meshes (CoACD or PyBullet's V-HACD), checked and cached.
 
 PyBullet checks a collision mesh as the convex hull of each object in the file, so a bowl
 becomes a dome and a ring a disc. `decompose` splits a mesh into convex pieces (one OBJ object
-each) once; the result is cached under the user's cache directory (`SOFTFIX_CACHE`, else
-`$XDG_CACHE_HOME/softfix`, else `~/.cache/softfix`), keyed by the mesh file's content, the
-V-HACD settings and the PyBullet version, so a changed mesh or setting is decomposed again and
-nothing is ever written into the user's (or softfix's) repository.
+each) once, and measures what matters for the escape energy: how far the pieces' hulls stand
+outside the mesh (their *bulge*, `meshes.bulge`: a one-sided Hausdorff distance sampled densely
+on the hulls). A decomposition that bulges more than the limit (`CollisionSpec.max_bulge`,
+by default `BULGE_FACTOR` × the collision tolerance) is redone with finer settings, and refused
+with a one-line error naming the file and the bulge if the finest still does: an obstacle that
+stands 24 mm into a notch changes the answer, not just its precision.
 
-V-HACD runs in a child process: it prints its progress to the C-level standard output, and a
-crash in it must not take the caller down. Its time grows with the voxel count: measured here,
-a 0.34 m round cup 3–9 s, a 1.4 m J-hook 8 s, a flat torus 43 s (V-HACD keeps at least 64
-voxels across the thinnest side, so flat shapes get many more voxels than `resolution`).
+CoACD (the default) cuts the mesh with planes and keeps concave features by design; V-HACD
+voxelises it and merges hulls, which filled a 0.07 m deep notch of a voxel basket to within
+24 mm of the wall's top (see benchmarks/RESULTS.md). Both run in a child process: they print to
+the C-level standard output, and a crash in one must not take the caller down.
+
+Results are cached under the user's cache directory (`SOFTFIX_CACHE`, else
+`$XDG_CACHE_HOME/softfix`, else `~/.cache/softfix`), keyed by the mesh file's content, the
+decomposer, its settings and version; nothing is written into the user's (or softfix's)
+repository. An entry is an OBJ and a JSON record holding the OBJ's SHA-256 digest and piece
+count, each written atomically, the OBJ first: a truncated or damaged entry fails the check and
+is decomposed again.
 """
 
 from __future__ import annotations
@@ -18,21 +27,32 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import math
 import os
 import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import asdict, dataclass
-from importlib.metadata import version
+from dataclasses import dataclass
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
+from typing import Any
 
 from .config import CollisionSpec
 from .errors import ConfigError
-from .meshes import mesh_shape, read_mesh
+from .meshes import SurfaceDistance, bulge, hull_volume, obj_objects, read_mesh
 from .rundir import atomic_write_bytes
 
 log = logging.getLogger("softfix")
+
+#: The default bulge limit, as a multiple of the collision tolerance, and its floor (m): convex
+#: pieces cannot follow a curved (faceted) concave surface exactly.
+BULGE_FACTOR = 2.0
+MIN_BULGE = 0.0005
+#: The collision tolerance (m) assumed where none is known (the analysis's default).
+DEFAULT_TOLERANCE = 0.001
+#: Bumped when the cache's format changes: older entries are then decomposed again.
+CACHE_FORMAT = 2
 
 _VHACD = """
 import json, sys
@@ -41,17 +61,40 @@ args = json.loads(sys.argv[1])
 pybullet.vhacd(args["input"], args["output"], args["log"], **args["settings"])
 """
 
+_COACD = """
+import json, sys
+import coacd, trimesh
+args = json.loads(sys.argv[1])
+mesh = trimesh.load(args["input"], force="mesh", process=True)
+coacd.set_log_level("error")
+parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), **args["settings"])
+lines, offset = [], 0
+for k, (vertices, faces) in enumerate(parts):
+    lines.append(f"o piece{k}")
+    lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in vertices]
+    lines += [f"f {a + offset + 1} {b + offset + 1} {c + offset + 1}" for a, b, c in faces]
+    offset += len(vertices)
+with open(args["output"], "w") as fh:
+    fh.write("\\n".join(lines) + "\\n")
+"""
+
 
 @dataclass(frozen=True)
 class Decomposition:
     """A decomposed mesh: the OBJ `path` of its convex pieces (`pieces` objects, in the input's
-    units), their hulls' volume as a multiple of the mesh's (`volume_ratio`, nan for an open
-    surface) and the `seconds` V-HACD took when it ran."""
+    units), made by `method` with `settings` in `seconds`; `bulge`, how far (input units) their
+    hulls stand outside the mesh where sampled, and `bulge_bound`, an upper bound on it (see
+    `meshes.Bulge`); their hulls' volume as a multiple of the mesh's (`volume_ratio`, nan for an
+    open surface)."""
 
     path: Path
     pieces: int
-    volume_ratio: float
+    method: str
+    settings: dict[str, Any]
     seconds: float
+    bulge: float
+    bulge_bound: float
+    volume_ratio: float
 
 
 def cache_dir() -> Path:
@@ -59,10 +102,17 @@ def cache_dir() -> Path:
     root = os.environ.get("SOFTFIX_CACHE") or (
         Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "softfix"
     )
-    return Path(root) / "vhacd"
+    return Path(root) / "decompositions"
 
 
-def vhacd_settings(spec: CollisionSpec) -> dict[str, float]:
+def bulge_limit(tolerance: float) -> float:
+    """The default bulge limit (m) for a collision tolerance (m): `BULGE_FACTOR` × tolerance, at
+    least `MIN_BULGE`. A piece standing b outside an obstacle can raise an escape energy by up
+    to m g b, as the tolerance can lower it by m g × tolerance."""
+    return max(BULGE_FACTOR * tolerance, MIN_BULGE)
+
+
+def vhacd_settings(spec: CollisionSpec) -> dict[str, Any]:
     """The keyword arguments of `pybullet.vhacd` for a collision spec."""
     return {
         "resolution": int(spec.resolution),
@@ -71,52 +121,123 @@ def vhacd_settings(spec: CollisionSpec) -> dict[str, float]:
     }
 
 
-def decomposition_key(mesh: Path, spec: CollisionSpec) -> str:
-    """A hex digest of the mesh file's bytes, the V-HACD settings and the PyBullet version."""
+def attempts(spec: CollisionSpec) -> list[tuple[str, dict[str, Any]]]:
+    """The decompositions `decompose` tries in turn, the spec's own settings first, then finer:
+    CoACD at half and a quarter of the threshold (not below 0.005); V-HACD at 4 × the voxels."""
+    if spec.decomposer == "vhacd":
+        first = vhacd_settings(spec)
+        finer = {**first, "resolution": min(4 * first["resolution"], 64_000_000)}
+        return [("vhacd", s) for s in ([first, finer] if finer != first else [first])]
+    thresholds = [spec.threshold] + [t for t in (spec.threshold / 2, spec.threshold / 4) if t >= 0.005]
+    return [("coacd", {"threshold": float(t), "seed": 0}) for t in thresholds]
+
+
+def _version(method: str) -> str:
+    try:
+        return version("coacd" if method == "coacd" else "pybullet")
+    except PackageNotFoundError:
+        return "missing"
+
+
+def decomposition_key(mesh: Path, method: str, settings: dict[str, Any]) -> str:
+    """A hex digest of the mesh file's bytes, the decomposer, its settings and version."""
     digest = hashlib.sha256(mesh.read_bytes())
-    digest.update(json.dumps([vhacd_settings(spec), version("pybullet")], sort_keys=True).encode())
+    digest.update(json.dumps([method, settings, _version(method), CACHE_FORMAT], sort_keys=True).encode())
     return digest.hexdigest()[:24]
 
 
-def decompose(mesh: str | Path, spec: CollisionSpec) -> Decomposition:
-    """The convex pieces of a mesh file (OBJ or STL), from the cache or by running V-HACD."""
+def decompose(mesh: str | Path, spec: CollisionSpec, scale: float = 1.0) -> Decomposition:
+    """The convex pieces of a mesh file (OBJ or STL) whose bulge, times `scale` (the largest
+    factor the mesh is scaled by), is within the spec's limit (m): the first of `attempts(spec)`
+    that achieves it, each from the cache or computed. ConfigError naming the file, the bulge
+    in mm and the remedies if none does, or if the decomposer fails."""
     mesh = Path(mesh)
-    key = decomposition_key(mesh, spec)
-    folder = cache_dir()
-    out, info = folder / f"{key}.obj", folder / f"{key}.json"
-    if out.is_file() and info.is_file():
+    limit = spec.max_bulge if spec.max_bulge is not None else bulge_limit(DEFAULT_TOLERANCE)
+    tried: list[Decomposition] = []
+    for method, settings in attempts(spec):
+        result = _cached(mesh, method, settings) or _run(mesh, method, settings)
+        if result.bulge * scale <= limit:
+            return result
+        tried.append(result)
+        log.info("  %s: the pieces stand %.1f mm outside the mesh (limit %.1f mm); trying finer settings",
+                 mesh.name, 1000 * result.bulge * scale, 1000 * limit)  # fmt: skip
+    best = min(tried, key=lambda d: d.bulge)
+    raise ConfigError(
+        f"{mesh}: its convex pieces ({best.method}, {best.pieces} of them, settings {best.settings}) stand "
+        f"{1000 * best.bulge * scale:.1f} mm outside the mesh even at the finest settings tried (limit "
+        f"{1000 * limit:.1f} mm); use collision: {{mode: concave}} for a fixed obstacle (the exact surface), "
+        "another collision.decomposer, an OBJ of your own convex pieces (one object each), or a larger "
+        "collision.max_bulge (m) to accept it"
+    )
+
+
+def _cached(mesh: Path, method: str, settings: dict[str, Any]) -> Decomposition | None:
+    """The cache's entry for this decomposition if it is complete and intact, else None (a
+    damaged entry is reported and removed)."""
+    key = decomposition_key(mesh, method, settings)
+    out, info = cache_dir() / f"{key}.obj", cache_dir() / f"{key}.json"
+    if not info.is_file():
+        return None
+    try:
         data = json.loads(info.read_text())
-        return Decomposition(path=out, pieces=data["pieces"], volume_ratio=data["volume_ratio"],
-                             seconds=data["seconds"])  # fmt: skip
+        body = out.read_bytes()
+        if hashlib.sha256(body).hexdigest() != data["obj_sha256"]:
+            raise ValueError("its OBJ does not match the digest recorded with it")
+        if len(obj_objects(out)) != data["pieces"]:
+            raise ValueError("its OBJ has another number of pieces than recorded")
+        return Decomposition(path=out, pieces=int(data["pieces"]), method=method, settings=settings,
+                             seconds=float(data["seconds"]), bulge=float(data["bulge"]),
+                             bulge_bound=float(data["bulge_bound"]),
+                             volume_ratio=float(data["volume_ratio"]))  # fmt: skip
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        why = exc.strerror if isinstance(exc, OSError) else str(exc)
+        log.warning(
+            "the cached decomposition %s of %s is damaged (%s): decomposing again", info, mesh.name, why
+        )
+        info.unlink(missing_ok=True)
+        return None
+
+
+def _run(mesh: Path, method: str, settings: dict[str, Any]) -> Decomposition:
+    """Decompose the mesh in a child process, measure the pieces' bulge, and cache the result."""
+    folder = cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
-    log.info("decomposing %s into convex pieces (V-HACD, once; cached in %s)", mesh, folder)
-    with tempfile.TemporaryDirectory(prefix="softfix-vhacd-", dir=folder) as tmp:
+    name = "CoACD" if method == "coacd" else "V-HACD"
+    log.info("decomposing %s into convex pieces (%s, %s; once, cached in %s)", mesh, name, settings, folder)
+    with tempfile.TemporaryDirectory(prefix="softfix-decompose-", dir=folder) as tmp:
         source = mesh
-        if mesh.suffix.lower() != ".obj":  # V-HACD reads OBJ only
+        if method == "vhacd" and mesh.suffix.lower() != ".obj":  # V-HACD reads OBJ only
             source = Path(tmp) / "input.obj"
             read_mesh(mesh).export(str(source))
         result = Path(tmp) / "pieces.obj"
-        logfile = Path(tmp) / "vhacd.log"
-        args = {"input": str(source), "output": str(result), "log": str(logfile),
-                "settings": vhacd_settings(spec)}  # fmt: skip
+        args = {"input": str(source), "output": str(result), "log": str(Path(tmp) / "vhacd.log"),
+                "settings": settings}  # fmt: skip
         t0 = time.perf_counter()
         done = subprocess.run(
-            [sys.executable, "-c", _VHACD, json.dumps(args)],
+            [sys.executable, "-c", _COACD if method == "coacd" else _VHACD, json.dumps(args)],
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
         )  # fmt: skip
         seconds = time.perf_counter() - t0
         if done.returncode != 0 or not result.is_file() or result.stat().st_size == 0:
             why = (done.stderr.strip().splitlines() or [f"exit code {done.returncode}"])[-1]
-            raise ConfigError(f"{mesh}: convex decomposition (V-HACD) failed: {why}")
-        pieces = mesh_shape(result)
-        whole = mesh_shape(mesh)
-        ratio = pieces.hull_volume / whole.volume if whole.closed and whole.volume > 0 else float("nan")
-        data = {"pieces": pieces.parts, "volume_ratio": ratio, "seconds": seconds,
-                "mesh": str(mesh), "settings": asdict(spec)}  # fmt: skip
-        os.replace(result, out)  # the pieces first: an info file always has its OBJ
-        atomic_write_bytes(info, json.dumps(data, indent=1).encode())
+            raise ConfigError(f"{mesh}: convex decomposition ({name}) failed: {why}")
+        body = result.read_bytes()
+        pieces = obj_objects(result)
+    whole = read_mesh(mesh)
+    measured = bulge(pieces, SurfaceDistance(whole))
+    hull = sum(hull_volume(p) for p in pieces)
+    ratio = hull / float(abs(whole.volume)) if whole.is_watertight and abs(whole.volume) > 0 else math.nan
+    key = decomposition_key(mesh, method, settings)
+    out, info = folder / f"{key}.obj", folder / f"{key}.json"
+    data = {"pieces": len(pieces), "seconds": seconds, "bulge": measured.measured,
+            "bulge_bound": measured.bound, "volume_ratio": ratio, "method": method, "settings": settings,
+            "mesh": str(mesh), "obj_sha256": hashlib.sha256(body).hexdigest()}  # fmt: skip
+    atomic_write_bytes(out, body)  # the pieces first: a record always has its OBJ
+    atomic_write_bytes(info, json.dumps(data, indent=1).encode())
     log.info(
-        "decomposed %s into %d convex pieces in %.1f s (their volume %.2f x the mesh's)",
-        mesh.name, pieces.parts, seconds, ratio,
+        "decomposed %s into %d convex pieces in %.1f s (%s); they stand at most %.2f mm outside the mesh "
+        "(their volume %.2f x the mesh's)",
+        mesh.name, len(pieces), seconds, name, 1000 * measured.measured, ratio,
     )  # fmt: skip
-    return Decomposition(path=out, pieces=pieces.parts, volume_ratio=ratio, seconds=seconds)
+    return Decomposition(path=out, pieces=len(pieces), method=method, settings=settings, seconds=seconds,
+                         bulge=measured.measured, bulge_bound=measured.bound, volume_ratio=ratio)  # fmt: skip

@@ -9,6 +9,7 @@ mesh's surface encloses. All lengths in m, volumes in m³, masses in kg.
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +24,40 @@ if TYPE_CHECKING:
 
 #: A mesh whose hulls exceed its own volume by at most this factor counts as convex.
 CONVEX_RATIO = 1.02
+#: Meshes with more triangles than this get a notice before softfix reads them: reading,
+#: checking and decomposing them takes about a minute per million triangles here.
+LARGE_MESH_TRIANGLES = 200_000
+SECONDS_PER_MILLION = 60.0
+
+log = logging.getLogger("softfix")
+_noticed: set[Path] = set()
+
+
+def triangle_count(path: str | Path) -> int:
+    """How many triangles a mesh file holds, counted without parsing it: a binary STL's header
+    count, an ASCII STL's facets, an OBJ's faces (a polygon counted as one)."""
+    data = Path(path).read_bytes()
+    if Path(path).suffix.lower() == ".stl":
+        if not data[:5].lower().startswith(b"solid") or b"facet" not in data[:1000]:
+            return int.from_bytes(data[80:84], "little") if len(data) >= 84 else 0
+        return data.count(b"facet normal")
+    return data.count(b"\nf ") + int(data.startswith(b"f "))
+
+
+def notice_large(path: str | Path) -> None:
+    """Say (once per file and process) that a large mesh will take a while, before the work."""
+    resolved = Path(path).resolve()
+    if resolved in _noticed:
+        return
+    _noticed.add(resolved)
+    count = triangle_count(resolved)
+    if count > LARGE_MESH_TRIANGLES:
+        log.warning(
+            "%s has %s triangles: reading, checking and decomposing it takes about %.0f s per million "
+            "here (a copy simplified to under %s triangles, e.g. in MeshLab or Blender, is as good for "
+            "collision and quick)",
+            resolved.name, f"{count:,}", SECONDS_PER_MILLION, f"{LARGE_MESH_TRIANGLES:,}",
+        )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -55,6 +90,7 @@ def read_mesh(path: str | Path, scale: tuple[float, float, float] = (1.0, 1.0, 1
     if the file holds no triangles or cannot be read."""
     import trimesh  # (imported on first use: a second to import, and only mesh scenes need it)
 
+    notice_large(path)
     try:
         mesh = trimesh.load(str(path), force="mesh", process=True)
     except Exception as exc:  # trimesh raises many types for malformed files
@@ -65,23 +101,58 @@ def read_mesh(path: str | Path, scale: tuple[float, float, float] = (1.0, 1.0, 1
     return mesh
 
 
-def obj_objects(path: str | Path) -> list[np.ndarray]:
-    """The vertices used by each object (`o`/`g` group with faces) of an OBJ file, in file units."""
+def _obj_groups(path: str | Path) -> tuple[np.ndarray, list[list[list[int]]]]:
+    """An OBJ file's vertices (V, 3) and, per object (`o`/`g` group with faces), its faces as
+    lists of 0-based vertex indices."""
     vertices: list[list[float]] = []
-    groups: list[set[int]] = [set()]
+    groups: list[list[list[int]]] = [[]]
     for line in Path(path).read_text(errors="replace").splitlines():
         head, _, rest = line.strip().partition(" ")
         if head == "v":
             vertices.append([float(v) for v in rest.split()[:3]])
         elif head in ("o", "g"):
             if groups[-1]:
-                groups.append(set())
+                groups.append([])
         elif head == "f":
+            face = []
             for item in rest.split():
                 k = int(item.split("/")[0])
-                groups[-1].add(k - 1 if k > 0 else len(vertices) + k)
-    points = np.asarray(vertices, dtype=float).reshape(-1, 3)
-    return [points[sorted(g)] for g in groups if g]
+                face.append(k - 1 if k > 0 else len(vertices) + k)
+            groups[-1].append(face)
+    return np.asarray(vertices, dtype=float).reshape(-1, 3), [g for g in groups if g]
+
+
+def obj_objects(path: str | Path) -> list[np.ndarray]:
+    """The vertices used by each object (`o`/`g` group with faces) of an OBJ file, in file units."""
+    points, groups = _obj_groups(path)
+    return [points[sorted({k for face in g for k in face})] for g in groups]
+
+
+def convex_pieces(path: str | Path) -> bool:
+    """True for an OBJ file of two or more objects that are each convex — every vertex and the
+    centroid of every face of an object on the boundary of its convex hull (to 1e-4 of the
+    object's size): a decomposition made elsewhere (V-HACD's output, a CAD export of convex
+    parts), which PyBullet collides as the union of those hulls, exactly as drawn."""
+    if Path(path).suffix.lower() != ".obj":
+        return False
+    from scipy.spatial import ConvexHull
+
+    points, groups = _obj_groups(path)
+    if len(groups) < 2:
+        return False
+    for faces in groups:
+        used = points[sorted({k for face in faces for k in face})]
+        size = float(np.ptp(used, axis=0).max()) if len(used) else 0.0
+        try:
+            planes = ConvexHull(used).equations  # rows (n, d): n · x + d <= 0 inside
+        except Exception:  # a flat or degenerate piece: its hull is what it is
+            continue
+        centroids = np.array([points[face].mean(axis=0) for face in faces])
+        probes = np.concatenate([used, centroids])
+        height = (probes @ planes[:, :3].T + planes[:, 3]).max(axis=1)  # 0 on the boundary, < 0 inside
+        if height.min() < -1e-4 * size:
+            return False
+    return True
 
 
 def hull_volume(points: np.ndarray) -> float:
@@ -122,3 +193,272 @@ def solid_mass_properties(
         mesh.invert()  # inward-facing triangles: the same solid
     density = mass / float(mesh.volume)
     return np.asarray(mesh.center_mass, dtype=float), np.asarray(mesh.moment_inertia, dtype=float) * density
+
+
+# ---- how far convex pieces stand outside a mesh ------------------------------------------------
+#: Closest-point features of a triangle (`closest_on_triangles`): its face, edges, vertices.
+FACE, EDGE_AB, EDGE_BC, EDGE_CA, VERTEX_A, VERTEX_B, VERTEX_C = range(7)
+
+
+def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return np.einsum("ij,ij->i", u, v)
+
+
+def closest_on_triangles(
+    points: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The point of each triangle (a, b, c: (N, 3)) nearest to each point (N, 3), and which
+    feature of the triangle it lies on (`FACE`, `EDGE_*`, `VERTEX_*`), by the Voronoi regions of
+    the triangle's vertices, edges and face. Triangles must not be degenerate."""
+    ab, ac = b - a, c - a
+    ap, bp, cp = points - a, points - b, points - c
+    d1, d2, d3, d4, d5, d6 = (
+        _dot(ab, ap),
+        _dot(ac, ap),
+        _dot(ab, bp),
+        _dot(ac, bp),
+        _dot(ab, cp),
+        _dot(ac, cp),
+    )
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = va + vb + vc
+        q = a + ab * (vb / denom)[:, None] + ac * (vc / denom)[:, None]
+        feature = np.full(len(points), FACE)
+        # The regions from the last to the first tested: a later assignment wins, as the first
+        # region that holds would in a sequential test.
+        regions = [
+            (EDGE_BC, (va <= 0) & (d4 >= d3) & (d5 >= d6), b, c - b, (d4 - d3) / ((d4 - d3) + (d5 - d6))),
+            (EDGE_CA, (vb <= 0) & (d2 >= 0) & (d6 <= 0), a, ac, d2 / (d2 - d6)),
+            (VERTEX_C, (d6 >= 0) & (d5 <= d6), c, None, None),
+            (EDGE_AB, (vc <= 0) & (d1 >= 0) & (d3 <= 0), a, ab, d1 / (d1 - d3)),
+            (VERTEX_B, (d3 >= 0) & (d4 <= d3), b, None, None),
+            (VERTEX_A, (d1 <= 0) & (d2 <= 0), a, None, None),
+        ]
+        for code, mask, start, direction, t in regions:
+            if direction is None:
+                q[mask] = start[mask]
+            else:
+                q[mask] = start[mask] + direction[mask] * t[mask, None]
+            feature[mask] = code
+    return q, feature
+
+
+class SurfaceDistance:
+    """Exact distances from points to a triangle mesh, and whether they lie outside its solid.
+
+    For a closed, consistently oriented surface (`solid`), a point is outside when the vector
+    from its nearest surface point to it points along the angle-weighted pseudo-normal of the
+    feature (face, edge or vertex) that nearest point lies on — exact for such a surface
+    (Bærentzen and Aanæs, 2005). An open surface bounds no solid: every point counts as outside
+    and its distance is the unsigned one. Lengths in the mesh's units.
+    """
+
+    def __init__(self, mesh: trimesh.Trimesh) -> None:
+        from scipy.spatial import cKDTree
+
+        triangles = np.asarray(mesh.triangles, dtype=float)
+        cross = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
+        area2 = np.linalg.norm(cross, axis=1)
+        keep = area2 > 1e-12 * max(float(np.max(area2, initial=0.0)), 1e-300)
+        faces = np.asarray(mesh.faces)[keep]
+        self.triangles = triangles[keep]
+        self.normals = cross[keep] / area2[keep, None]
+        self.solid = bool(mesh.is_watertight and mesh.is_winding_consistent)
+        if self.solid and mesh.volume < 0:
+            self.normals = -self.normals  # inward-facing triangles: the same solid
+        # Pseudo-normals: an edge's is the sum of its faces' normals, a vertex's their sum
+        # weighted by the angle each face has at it.
+        corners = np.stack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]], axis=1)
+        keys = np.sort(corners.reshape(-1, 2), axis=1)
+        _, edge_of = np.unique(keys, axis=0, return_inverse=True)
+        edge_normals = np.zeros((int(edge_of.max(initial=-1)) + 1, 3))
+        np.add.at(edge_normals, edge_of.ravel(), np.repeat(self.normals, 3, axis=0))
+        self.edge_normals = edge_normals[edge_of.reshape(-1, 3)]  # (F, 3 edges AB BC CA, 3)
+        vertex_normals = np.zeros((len(mesh.vertices), 3))
+        for k in range(3):
+            u = self.triangles[:, (k + 1) % 3] - self.triangles[:, k]
+            v = self.triangles[:, (k + 2) % 3] - self.triangles[:, k]
+            cos = _dot(u, v) / (np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1))
+            angle = np.arccos(np.clip(cos, -1.0, 1.0))
+            np.add.at(vertex_normals, faces[:, k], self.normals * angle[:, None])
+        self.vertex_normals = vertex_normals[faces]  # (F, 3 vertices A B C, 3)
+        # For finding the triangles near a point, large triangles are cut into small patches
+        # (each standing for its triangle), grouped by size, each group with a k-d tree of their
+        # centroids: the nearest point of a triangle within d of a point lies in one of its
+        # patches, whose centroid is then within d + the patch's radius.
+        patches, parent = self.triangles, np.arange(len(self.triangles))
+        diagonal = float(np.linalg.norm(np.ptp(self.triangles.reshape(-1, 3), axis=0)))
+        small = diagonal / 50
+        for _ in range(60):
+            large = _radii(patches) > small
+            if not large.any():
+                break
+            patches = np.concatenate([patches[~large], _bisect(patches[large])])
+            parent = np.concatenate([parent[~large], np.tile(parent[large], 2)])
+        centroids, radii = patches.mean(axis=1), _radii(patches)
+        size_class = np.floor(np.log2(radii / radii.max())).astype(int)
+        self.groups = []
+        for k in np.unique(size_class):
+            members = np.flatnonzero(size_class == k)
+            self.groups.append((parent[members], cKDTree(centroids[members]), float(radii[members].max())))
+
+    def _exact(self, points: np.ndarray, tri: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Distance, nearest point and feature of triangle tri[i] for each point[i]."""
+        t = self.triangles[tri]
+        q, feature = closest_on_triangles(points, t[:, 0], t[:, 1], t[:, 2])
+        return np.linalg.norm(points - q, axis=1), q, feature
+
+    def outside_distance(self, points: np.ndarray) -> np.ndarray:
+        """Per point (N, 3), its distance to the solid: to the surface if outside, 0 if inside
+        (for an open surface, the distance to the surface)."""
+        return np.maximum(self.signed_distance(points), 0.0)
+
+    def signed_distance(self, points: np.ndarray, chunk: int = 200_000) -> np.ndarray:
+        """Per point (N, 3), its distance to the surface, negative inside the solid (for an open
+        surface, the unsigned distance)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        if len(points) == 0:
+            return np.zeros(0)
+        # An upper bound per point: its distance to the triangle with the nearest centroid.
+        bound = np.full(len(points), np.inf)
+        for members, tree, _ in self.groups:
+            _, nearest = tree.query(points)
+            bound = np.minimum(bound, self._exact(points, members[nearest])[0])
+        pair_points, pair_tris = [], []
+        for members, tree, radius in self.groups:
+            reach = bound * (1 + 1e-9) + radius + 1e-12
+            todo, k = np.arange(len(points)), 8
+            while len(todo):
+                k = min(k, len(members))
+                gap, near = tree.query(points[todo], k=k)
+                gap, near = gap.reshape(len(todo), k), near.reshape(len(todo), k)
+                found = gap <= reach[todo, None]
+                full = found[:, -1] & (k < len(members))  # maybe more within reach: ask again
+                rows, cols = np.nonzero(found & ~full[:, None])
+                pair_points.append(todo[rows])
+                pair_tris.append(members[near[rows, cols]])
+                todo, k = todo[full], 4 * k
+        pairs = np.unique(np.concatenate(pair_points) * len(self.triangles) + np.concatenate(pair_tris))
+        pp, pt = pairs // len(self.triangles), pairs % len(self.triangles)
+        best = np.full(len(points), np.inf)
+        sign = np.ones(len(points))
+        for start in range(0, len(pp), chunk):
+            p, t = pp[start : start + chunk], pt[start : start + chunk]
+            d, q, feature = self._exact(points[p], t)
+            order = np.lexsort((d, p))
+            first = order[np.r_[True, p[order][1:] != p[order][:-1]]]
+            better = d[first] < best[p[first]]
+            winners = first[better]
+            best[p[winners]] = d[winners]
+            if self.solid:
+                normal = self._pseudo_normal(t[winners], feature[winners])
+                side = _dot(points[p[winners]] - q[winners], normal)
+                sign[p[winners]] = np.where(side > 0, 1.0, -1.0)
+        return sign * best
+
+    def _pseudo_normal(self, tri: np.ndarray, feature: np.ndarray) -> np.ndarray:
+        normal = self.normals[tri].copy()
+        edge = (feature >= EDGE_AB) & (feature <= EDGE_CA)
+        normal[edge] = self.edge_normals[tri[edge], feature[edge] - EDGE_AB]
+        vertex = feature >= VERTEX_A
+        normal[vertex] = self.vertex_normals[tri[vertex], feature[vertex] - VERTEX_A]
+        return normal
+
+
+def convex_hull_triangles(points: np.ndarray) -> np.ndarray:
+    """The triangles (T, 3, 3) of the convex hull of points (N, 3), the hull PyBullet makes of an
+    OBJ object; a flat set gives its flat hull's triangles (both sides), fewer than 3 points none."""
+    from scipy.spatial import ConvexHull
+
+    points = np.unique(np.asarray(points, dtype=float).reshape(-1, 3), axis=0)
+    if len(points) < 3:
+        return np.zeros((0, 3, 3))
+    try:
+        return points[ConvexHull(points).simplices]
+    except Exception:  # qhull refuses flat sets: joggle them (the triangles keep the exact points)
+        try:
+            return points[ConvexHull(points, qhull_options="QJ").simplices]
+        except Exception:  # collinear: no area to sample
+            return np.zeros((0, 3, 3))
+
+
+@dataclass(frozen=True)
+class Bulge:
+    """How far (mesh units) convex pieces stand outside a mesh: `measured`, the largest distance
+    to the solid of points sampled on the pieces' hulls, and `bound`, an upper bound on it over
+    the whole of the hulls' surfaces (every sample stands for a patch no wider than its distance
+    to the patch's corners, and the distance to a solid changes no faster than the point moves)."""
+
+    measured: float
+    bound: float
+
+
+def _radii(tri: np.ndarray) -> np.ndarray:
+    """Per triangle (N, 3, 3), the largest distance from its centroid to a corner."""
+    return np.linalg.norm(tri - tri.mean(axis=1)[:, None], axis=2).max(axis=1)
+
+
+def _bisect(tri: np.ndarray) -> np.ndarray:
+    """Each triangle (N, 3, 3) cut in two at the midpoint of its longest edge (2N, 3, 3; same
+    orientation): repeated, this keeps patches well shaped, where splitting in four keeps slivers."""
+    edges = np.linalg.norm(np.roll(tri, -1, axis=1) - tri, axis=2)  # edge k runs from corner k to k+1
+    k = np.argmax(edges, axis=1)
+    rows = np.arange(len(tri))
+    a, b, c = tri[rows, k], tri[rows, (k + 1) % 3], tri[rows, (k + 2) % 3]
+    m = (a + b) / 2
+    return np.concatenate([np.stack([a, m, c], axis=1), np.stack([m, b, c], axis=1)])
+
+
+def _split(tri: np.ndarray) -> np.ndarray:
+    """Each triangle (N, 3, 3) as its four half-size triangles (4N, 3, 3)."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    ab, bc, ca = (a + b) / 2, (b + c) / 2, (c + a) / 2
+    return np.concatenate(
+        [np.stack(t, axis=1) for t in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))]
+    )
+
+
+def bulge(pieces: list[np.ndarray], surface: SurfaceDistance, samples: int = 20_000, rounds: int = 8,
+          refine: int = 2_000) -> Bulge:  # fmt: skip
+    """The one-sided Hausdorff distance from the convex hulls of `pieces` (each the vertices (N, 3)
+    of one piece) to the solid of `surface`, counting only points outside it (`Bulge`).
+
+    The hulls' triangles are split until about `samples` patches cover them; then, `rounds` times,
+    the `refine` patches whose bound (distance at the centroid plus the centroid's distance to
+    the patch's corners) is highest, among those at least half as far out as the farthest found,
+    are split in four. The distances are signed (negative inside), so a patch deep inside the
+    solid bounds its neighbourhood as inside too.
+    """
+    hulls = [t for t in (convex_hull_triangles(p) for p in pieces) if len(t)]
+    if not hulls:
+        return Bulge(0.0, 0.0)
+    tri = np.concatenate(hulls)
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
+    spacing = math.sqrt(2.0 * area / samples)
+    for _ in range(30):
+        edges = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(axis=1)
+        large = edges > spacing
+        if not large.any():
+            break
+        tri = np.concatenate([tri[~large], _split(tri[large])])
+
+    def evaluate(patches: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distance at each patch's centroid, and the centroid's distance to its corners."""
+        return surface.signed_distance(patches.mean(axis=1)), _radii(patches)
+
+    signed, radius = evaluate(tri)
+    for _ in range(rounds):
+        best = max(float(signed.max()), 0.0)
+        # Refine where the largest distances were found and could still be exceeded.
+        candidates = np.flatnonzero((signed + radius > best) & (signed > 0.5 * best) & (signed > 0))
+        if not len(candidates):
+            break
+        chosen = candidates[np.argsort(-(signed + radius)[candidates])[:refine]]
+        finer = _split(tri[chosen])
+        d, r = evaluate(finer)
+        keep = np.ones(len(tri), dtype=bool)
+        keep[chosen] = False
+        tri = np.concatenate([tri[keep], finer])
+        signed, radius = np.concatenate([signed[keep], d]), np.concatenate([radius[keep], r])
+    return Bulge(max(float(signed.max()), 0.0), max(float((signed + radius).max()), 0.0))

@@ -16,7 +16,7 @@ import hashlib
 import json
 import math
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +27,7 @@ from .assets.user import prepare_body
 from .bullet import captured, pb, reason
 from .config import BodySpec, Scene
 from .configuration import JOINTS, POSITION, QUATERNION, make_configuration
+from .decomposition import bulge_limit
 from .energy import EnergyModel
 from .errors import ConfigError
 from .kinematics import Chain, Reach, link_com_frames
@@ -104,6 +105,9 @@ class World:
         if spec.asset is not None:
             path.write_text(asset_urdf(spec.asset, dict(spec.params)))
         else:
+            if spec.collision.max_bulge is None:  # the decompositions' limit follows the tolerance
+                collision = replace(spec.collision, max_bulge=bulge_limit(self.tolerance))
+                spec = replace(spec, collision=collision)
             prepared = prepare_body(spec, key, fixed)
             path.write_text(prepared.urdf)
             hull_links = prepared.hull_links

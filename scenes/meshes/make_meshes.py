@@ -12,7 +12,18 @@ pieces, no primitives — so softfix has to decompose it itself. Geometry (SI un
   radius 0.15, outer radius 0.17, whose flat top is at z = 0.15 (the test scene of a sphere in a
   cup given as one non-convex mesh).
 
-Run from anywhere: `python scenes/meshes/make_meshes.py` rewrites the three files next to it.
+Two more are built from voxels of 0.01 the way a voxel editor or a marching-cubes export gives
+them — every exposed voxel face two triangles, so flat faces are soups of many small coplanar
+triangles (scenes/meshes/basket.yaml and slot_box.yaml analyse them):
+
+- `basket.obj`: an open square basket — floor 0.02 thick with its top at z = 0, walls 0.02 thick
+  around an inner 0.20 × 0.20 floor (x, y in [−0.10, 0.10]), wall tops at z = 0.12, and a
+  rectangular notch in the +x wall, 0.10 wide (y in [−0.05, 0.05]) down to a sill at z = 0.05.
+- `slot_box.obj`: a closed box — floor 0.02 thick with its top at z = 0, walls 0.02 thick around an
+  inner 0.30 × 0.30 floor, a lid 0.02 thick from z = 0.15 to 0.17 with a slot through it 0.10
+  along x (x in [−0.05, 0.05]) and 0.26 along y (y in [−0.13, 0.13]).
+
+Run from anywhere: `python scenes/meshes/make_meshes.py` rewrites the five files next to it.
 """
 
 from __future__ import annotations
@@ -136,6 +147,70 @@ def j_hook_path(bend: float = 0.15, shank: float = 1.2, tip: float = 0.7, curl: 
     return np.concatenate([shank_pts, bend_pts[1:], tip_pts[1:], curl_pts[1:], barb_pts[1:]])
 
 
+def voxel_surface(solid: np.ndarray, size: float, origin: tuple[float, float, float]
+                  ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The closed surface of a voxel solid: every face between a filled voxel of the boolean grid
+    `solid` (i, j, k along x, y, z) and an empty one (or the outside) becomes two triangles,
+    outward-oriented; voxel (i, j, k) spans origin + size · [i, i+1] × [j, j+1] × [k, k+1].
+    Returns vertices (V, 3) and triangles (F, 3)."""
+    padded = np.pad(solid, 1)
+    index: dict[tuple[int, int, int], int] = {}
+    faces = []
+
+    def vertex(corner: tuple[int, int, int]) -> int:
+        if corner not in index:
+            index[corner] = len(index)
+        return index[corner]
+
+    for axis in range(3):
+        u, v = (axis + 1) % 3, (axis + 2) % 3
+        for sign in (1, -1):
+            # A filled voxel whose neighbour along `sign` · axis is empty shows that face.
+            shown = padded & ~np.roll(padded, -sign, axis=axis)
+            for cell in np.argwhere(shown[1:-1, 1:-1, 1:-1]):
+                base = cell.copy()
+                if sign > 0:
+                    base[axis] += 1
+                corners = []
+                for du, dv in ((0, 0), (1, 0), (1, 1), (0, 1)):
+                    c = base.copy()
+                    c[u] += du
+                    c[v] += dv
+                    corners.append(vertex((int(c[0]), int(c[1]), int(c[2]))))
+                a, b, c2, d = corners if sign > 0 else corners[::-1]
+                faces += [(a, b, c2), (a, c2, d)]
+    grid = np.zeros((len(index), 3))
+    for corner, k in index.items():
+        grid[k] = corner
+    return np.asarray(origin) + size * grid, np.array(faces)
+
+
+def voxel_box(lower: tuple[float, ...], upper: tuple[float, ...], size: float,
+              origin: tuple[float, float, float], shape: tuple[int, int, int]) -> np.ndarray:  # fmt: skip
+    """The boolean voxel grid of `shape` whose voxels' centres lie in the box [lower, upper]."""
+    centres = [origin[a] + size * (np.arange(shape[a]) + 0.5) for a in range(3)]
+    inside = [(c > lower[a]) & (c < upper[a]) for a, c in enumerate(centres)]
+    return inside[0][:, None, None] & inside[1][None, :, None] & inside[2][None, None, :]
+
+
+def basket(size: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+    """The voxel basket of `basket.obj` (see the module's docstring)."""
+    origin, shape = (-0.12, -0.12, -0.02), (24, 24, 14)
+    solid = voxel_box((-0.12, -0.12, -0.02), (0.12, 0.12, 0.12), size, origin, shape)
+    solid &= ~voxel_box((-0.10, -0.10, 0.0), (0.10, 0.10, 0.13), size, origin, shape)
+    solid &= ~voxel_box((0.09, -0.05, 0.05), (0.13, 0.05, 0.13), size, origin, shape)
+    return voxel_surface(solid, size, origin)
+
+
+def slot_box(size: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+    """The voxel box of `slot_box.obj` (see the module's docstring)."""
+    origin, shape = (-0.17, -0.17, -0.02), (34, 34, 19)
+    solid = voxel_box((-0.17, -0.17, -0.02), (0.17, 0.17, 0.17), size, origin, shape)
+    solid &= ~voxel_box((-0.15, -0.15, 0.0), (0.15, 0.15, 0.15), size, origin, shape)
+    solid &= ~voxel_box((-0.05, -0.13, 0.14), (0.05, 0.13, 0.18), size, origin, shape)
+    return voxel_surface(solid, size, origin)
+
+
 def write_obj(path: Path, name: str, vertices: np.ndarray, faces: np.ndarray) -> None:
     lines = [f"# {name}: {len(vertices)} vertices, {len(faces)} triangles, metres", f"o {name}"]
     lines += [f"v {x:.7f} {y:.7f} {z:.7f}" for x, y, z in vertices]
@@ -149,6 +224,8 @@ def main() -> None:
     write_obj(HERE / "j_hook.obj", "j_hook", *tube(j_hook_path(), 0.03, sides=24))
     cup = [(0.0, -0.02), (0.17, -0.02), (0.17, 0.15), (0.15, 0.15), (0.15, 0.0), (0.0, 0.0)]
     write_obj(HERE / "round_cup.obj", "round_cup", *revolve(cup, 48))
+    write_obj(HERE / "basket.obj", "basket", *basket())
+    write_obj(HERE / "slot_box.obj", "slot_box", *slot_box())
 
 
 if __name__ == "__main__":

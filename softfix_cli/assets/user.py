@@ -5,11 +5,12 @@ A body given as `urdf:` or as the short form `mesh:` is rewritten before loading
 - every mesh file name (visual and collision) becomes an absolute path (relative names resolve
   against the URDF's folder, `package://pkg/...` against the nearest ancestor folder named pkg),
   so the rewritten URDF can live anywhere and pictures show the visual meshes as they are;
-- every collision mesh follows the body's `collision` spec (`CollisionSpec`): a convex mesh is
-  kept (PyBullet's hull of it is exact); a non-convex one is decomposed into convex pieces by
-  V-HACD (`decomposition`), kept as PyBullet's single hull ("hull", with a warning when that
-  hull is clearly not the mesh), or kept as the exact triangle surface ("concave": fixed
-  obstacles only — PyBullet's triangle meshes collide only as static bodies);
+- every collision mesh follows the body's `collision` spec (`CollisionSpec`): a convex mesh, or
+  an OBJ of objects that are each convex, is kept (PyBullet's hulls of them are exact); a
+  non-convex one is decomposed into convex pieces that stand at most a limit outside it
+  (`decomposition`), kept as PyBullet's single hull ("hull", with a warning when that hull is
+  clearly not the mesh), or kept as the exact triangle surface ("concave": fixed obstacles
+  only — PyBullet's triangle meshes collide only as static bodies);
 - `concave="yes"` written on a `<link>` (where PyBullet ignores it) counts as asking for
   "concave" on that link's collision meshes, and is moved to the `<collision>` elements.
 
@@ -29,7 +30,7 @@ from pathlib import Path
 from ..config import BodySpec
 from ..decomposition import decompose
 from ..errors import ConfigError, GeometryWarning
-from ..meshes import mesh_shape, solid_mass_properties
+from ..meshes import convex_pieces, mesh_shape, solid_mass_properties
 from .shapes import OBSTACLE_RGBA
 from .urdf import Link, Shape, robot_xml
 from .urdf_values import check_urdf_values
@@ -112,7 +113,7 @@ def _prepare_collision(
         return "concave"
     scale = _scale(mesh, where)
     shape = mesh_shape(path, scale)
-    if shape.convex:
+    if shape.convex or convex_pieces(path):  # (already convex pieces: used as drawn, not decomposed)
         return "hull"
     if mode == "hull":
         if not shape.closed:
@@ -125,7 +126,7 @@ def _prepare_collision(
                 GeometryWarning, stacklevel=2,
             )  # fmt: skip
         return "hull"
-    pieces = decompose(path, spec.collision)
+    pieces = decompose(path, spec.collision, max(scale))
     mesh.set("filename", str(pieces.path))
     return "hull"
 

@@ -1,0 +1,235 @@
+"""Meshes kept as the user drew them: the pieces' bulge, refusing a decomposition that changes the
+answer, a damaged cache entry recomputed, convex pieces made elsewhere used as they are."""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+import pybullet_data
+import pytest
+import trimesh
+
+from softfix_cli import decomposition, meshes
+from softfix_cli.config import CollisionSpec
+from softfix_cli.configuration import make_configuration
+from softfix_cli.decomposition import bulge_limit, cache_dir, decompose
+from softfix_cli.errors import ConfigError
+from softfix_cli.meshes import SurfaceDistance, bulge, convex_pieces, obj_objects, read_mesh, triangle_count
+from softfix_cli.planning import build_problem, run_planner
+from softfix_cli.world import World
+from tests.conftest import MESHES, make_scene
+
+G = 9.81
+PYBULLET_DATA = Path(pybullet_data.getDataPath())
+
+
+def box_points(lower: tuple[float, float, float], upper: tuple[float, float, float]) -> np.ndarray:
+    """The 8 corners of an axis-aligned box (m)."""
+    return np.array([[x, y, z] for x in (lower[0], upper[0]) for y in (lower[1], upper[1])
+                     for z in (lower[2], upper[2])])  # fmt: skip
+
+
+def box_signed_distance(points: np.ndarray, half: float) -> np.ndarray:
+    """The exact signed distance (m, negative inside) of points to the cube [-half, half]³."""
+    q = np.abs(points) - half
+    outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
+    return outside + np.minimum(q.max(axis=1), 0.0)
+
+
+@pytest.fixture(scope="module")
+def cube() -> SurfaceDistance:
+    return SurfaceDistance(trimesh.creation.box(extents=(0.2, 0.2, 0.2)))
+
+
+def test_signed_distance_to_a_cube_matches_the_closed_form(cube) -> None:
+    points = np.random.default_rng(3).uniform(-0.3, 0.3, size=(3000, 3))
+    assert cube.solid
+    assert cube.signed_distance(points) == pytest.approx(box_signed_distance(points, 0.1), abs=1e-12)
+
+
+def test_signed_distance_to_the_voxel_basket_at_known_points() -> None:
+    # The basket's solid (scenes/meshes/make_meshes.py): walls 0.02 m thick around x, y in
+    # [-0.10, 0.10], tops at z = 0.12, a notch in the +x wall for |y| < 0.05 down to z = 0.05.
+    surface = SurfaceDistance(read_mesh(MESHES / "basket.obj"))
+    points = np.array([
+        [0.11, 0.0, 0.10],    # in the notch: 0.05 m from its sides and from its sill
+        [0.11, 0.0, 0.06],    # in the notch, 1 cm above the sill
+        [0.11, 0.0, 0.13],    # above the notch: nearest the wall tops' edges at |y| = 0.05, z = 0.12
+        [0.11, 0.08, 0.11],   # inside the +x wall, 1 cm below its top
+        [0.0, 0.0, 0.05],     # inside the basket, 5 cm above the floor
+        [-0.13, 0.0, 0.05],   # outside the -x wall by 1 cm
+    ])  # fmt: skip
+    expected = [0.05, 0.01, math.hypot(0.05, 0.01), -0.01, 0.05, 0.01]
+    assert surface.signed_distance(points) == pytest.approx(expected, abs=1e-12)
+
+
+def test_bulge_of_pieces_sticking_out_by_a_known_distance(cube) -> None:
+    flush = bulge([box_points((-0.1, -0.1, -0.1), (0.1, 0.1, 0.1))], cube, samples=4000)
+    assert flush.measured == pytest.approx(0.0, abs=1e-12)
+    inside = bulge([box_points((-0.05, -0.05, -0.05), (0.05, 0.05, 0.05))], cube, samples=4000)
+    assert inside.measured == 0.0 and inside.bound == 0.0
+    # A slab 1 cm past the +x face: every point of its outer face is 1 cm out.
+    face = bulge([box_points((-0.1, -0.1, -0.1), (0.11, 0.1, 0.1))], cube, samples=4000)
+    assert face.measured == pytest.approx(0.01, abs=1e-12)
+    # 1 cm past three faces: the far corner is √3 cm from the cube's corner; samples are patch
+    # centroids, so the measure comes within the patches' size of it, and the bound above it.
+    corner = bulge([box_points((-0.1, -0.1, -0.1), (0.11, 0.11, 0.11))], cube, samples=4000)
+    assert 0.0172 < corner.measured <= math.sqrt(3) * 0.01 <= corner.bound
+    # Pieces count together: the worst one decides.
+    both = bulge([box_points((-0.1, -0.1, -0.1), (0.0, 0.1, 0.1)),
+                  box_points((0.0, -0.1, -0.1), (0.1, 0.1, 0.13))], cube, samples=4000)  # fmt: skip
+    assert both.measured == pytest.approx(0.03, abs=1e-12)
+
+
+def test_an_open_surface_counts_every_point_as_outside() -> None:
+    # A square sheet at z = 0: a box from z = -0.004 to 0.006 over it stands 6 mm off it.
+    sheet = trimesh.Trimesh(vertices=[[-0.1, -0.1, 0], [0.1, -0.1, 0], [0.1, 0.1, 0], [-0.1, 0.1, 0]],
+                            faces=[[0, 1, 2], [0, 2, 3]])  # fmt: skip
+    surface = SurfaceDistance(sheet)
+    assert not surface.solid
+    slab = bulge([box_points((-0.05, -0.05, -0.004), (0.05, 0.05, 0.006))], surface, samples=2000)
+    assert slab.measured == pytest.approx(0.006, abs=1e-12)
+
+
+def voxel_l_shape(path: Path) -> Path:
+    """An L-shaped solid (two boxes of 0.1 × 0.04 × 0.04 m and 0.04 × 0.1 × 0.04 m meeting at a
+    corner) as a voxel surface of 0.02 m voxels: non-convex, cheap to decompose."""
+    from scenes.meshes.make_meshes import voxel_surface, write_obj
+
+    solid = np.zeros((5, 5, 2), dtype=bool)
+    solid[:, :2, :] = True
+    solid[:2, :, :] = True
+    write_obj(path, "l_shape", *voxel_surface(solid, 0.02, (0.0, 0.0, 0.0)))
+    return path
+
+
+def test_coacd_keeps_the_l_shape_exactly_and_the_cache_has_it(tmp_path, caplog) -> None:
+    mesh = voxel_l_shape(tmp_path / "l.obj")
+    first = decompose(mesh, CollisionSpec())
+    assert first.method == "coacd" and first.pieces >= 2
+    assert first.bulge < 1e-6  # two boxes: its exact convex pieces
+    assert first.volume_ratio == pytest.approx(1.0, abs=0.01)
+    assert first.path.parent == cache_dir() and len(obj_objects(first.path)) == first.pieces
+    with caplog.at_level(logging.INFO, logger="softfix"):
+        again = decompose(mesh, CollisionSpec())
+    assert again == first and "decomposing" not in caplog.text
+
+
+@pytest.mark.parametrize("damage", ["truncate the pieces", "truncate the record", "drop pieces"])
+def test_a_damaged_cache_entry_is_decomposed_again(tmp_path, caplog, damage) -> None:
+    mesh = voxel_l_shape(tmp_path / "l.obj")
+    good = decompose(mesh, CollisionSpec())
+    info = good.path.with_suffix(".json")
+    body = good.path.read_bytes()
+    if damage == "truncate the pieces":  # a write cut short: half the file
+        good.path.write_bytes(body[: len(body) // 2])
+    elif damage == "truncate the record":
+        info.write_text(info.read_text()[:40])
+    else:  # a consistent-looking OBJ with a piece missing, and its digest updated to match
+        text = body.decode()
+        good.path.write_text(text[: text.rindex("\no ")] + "\n")
+        record = json.loads(info.read_text())
+        import hashlib
+
+        record["obj_sha256"] = hashlib.sha256(good.path.read_bytes()).hexdigest()
+        info.write_text(json.dumps(record))
+    with caplog.at_level(logging.INFO, logger="softfix"):
+        again = decompose(mesh, CollisionSpec())
+    assert "is damaged" in caplog.text and "decomposing" in caplog.text
+    assert again.path == good.path and again.pieces == good.pieces
+    assert again.path.read_bytes() == body  # (CoACD is seeded: the same pieces again)
+    assert len(obj_objects(again.path)) == again.pieces
+
+
+def test_a_decomposition_bulging_past_the_limit_is_refused_naming_file_and_bulge(monkeypatch) -> None:
+    # V-HACD at a coarse voxel count on the basket: its pieces bridge the notch.
+    coarse = {"resolution": 100_000, "concavity": 0.001, "maxNumVerticesPerCH": 64}
+    monkeypatch.setattr(decomposition, "attempts", lambda spec: [("vhacd", coarse)])
+    spec = CollisionSpec(decomposer="vhacd", max_bulge=0.002)
+    with pytest.raises(ConfigError, match=r"basket\.obj: its convex pieces \(vhacd, .* stand (\d+\.\d) mm "
+                       r"outside the mesh .*limit 2\.0 mm.*mode: concave") as info:  # fmt: skip
+        decompose(MESHES / "basket.obj", spec)
+    stood = float(info.value.args[0].split(" stand ")[1].split(" mm")[0])
+    # The same decomposition accepted with a larger limit reports that bulge, past the limit.
+    accepted = decompose(MESHES / "basket.obj", CollisionSpec(decomposer="vhacd", max_bulge=1.0))
+    assert stood == pytest.approx(1000 * accepted.bulge, abs=0.05) and stood > 2.0
+    # The mesh scaled by 2: the bulge counts in the scaled units.
+    assert decompose(MESHES / "basket.obj", CollisionSpec(decomposer="vhacd", max_bulge=1.0), 2.0) == accepted
+
+
+def test_the_limit_follows_the_collision_tolerance() -> None:
+    assert bulge_limit(0.001) == pytest.approx(0.002)
+    assert bulge_limit(0.004) == pytest.approx(0.008)
+    assert bulge_limit(0.0) == pytest.approx(decomposition.MIN_BULGE)
+
+
+@pytest.mark.parametrize("name", ["duck_vhacd.obj", "teddy2_VHACD_CHs.obj"])
+def test_convex_pieces_made_elsewhere_are_used_as_they_are(name, caplog) -> None:
+    path = PYBULLET_DATA / name
+    objects = sum(1 for line in path.read_text().splitlines() if line.startswith("o "))
+    assert convex_pieces(path) and len(obj_objects(path)) == objects
+    sphere = {"asset": "sphere", "params": {"radius": 0.05, "mass": 0.2}, "position": [0.0, 0.0, 5.0]}
+    with caplog.at_level(logging.INFO, logger="softfix"):
+        world = World(make_scene(sphere, [{"mesh": str(path)}]))
+    assert "decomposing" not in caplog.text
+    from softfix_cli.bullet import pb
+
+    shapes = pb.getCollisionShapeData(world.obstacles[0], -1, physicsClientId=world.client)
+    assert shapes[0][4].decode() == str(path)  # the user's file itself, not a decomposition
+    world.close()
+
+
+def test_a_file_of_objects_is_not_convex_pieces_when_one_is_not_convex(tmp_path) -> None:
+    assert not convex_pieces(MESHES / "torus.obj")  # one object
+    torus = (MESHES / "torus.obj").read_text().splitlines()
+    vertices = sum(1 for line in torus if line.startswith("v "))
+    cube = ["o cube"] + [f"v {x} {y} {z}" for x, y, z in box_points((1, 1, 1), (2, 2, 2))]
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    cube += [
+        f"f {a + vertices + 1} {b + vertices + 1} {c + vertices + 1} {d + vertices + 1}"
+        for a, b, c, d in quads
+    ]
+    both = tmp_path / "both.obj"
+    both.write_text("\n".join(torus + cube) + "\n")
+    assert len(obj_objects(both)) == 2 and not convex_pieces(both)
+
+
+def test_a_large_mesh_is_announced_before_it_is_read(tmp_path, caplog, monkeypatch) -> None:
+    mesh = voxel_l_shape(tmp_path / "l.obj")
+    count = sum(1 for line in mesh.read_text().splitlines() if line.startswith("f "))
+    assert triangle_count(mesh) == count
+    stl = tmp_path / "l.stl"
+    read_mesh(mesh).export(str(stl))
+    assert triangle_count(stl) == count
+    monkeypatch.setattr(meshes, "LARGE_MESH_TRIANGLES", count - 1)
+    with caplog.at_level(logging.INFO, logger="softfix"):
+        read_mesh(mesh)
+        read_mesh(mesh)
+    assert caplog.text.count(f"l.obj has {count:,} triangles") == 1
+
+
+@pytest.fixture(scope="module")
+def basket_world():
+    """The cube (0.06 m, 0.1 kg) in the voxel basket of scenes/meshes/basket.yaml, decomposed by
+    default: escape energy m g h_s = 0.1 · 9.81 · 0.05 J over the notch's sill."""
+    from softfix_cli.config import load_scene
+
+    world = World(load_scene(MESHES / "basket.yaml"), tolerance=0.001)
+    yield world
+    world.close()
+
+
+def test_the_default_decomposition_keeps_the_basket_notch(basket_world) -> None:
+    world = basket_world
+    # The cube over the sill (its bottom 1.5 mm above it) is free; 1.5 mm into it is not.
+    over = make_configuration([0.11, 0.0, 0.05 + 0.03 + 0.0015], [0, 0, 0, 1])
+    into = make_configuration([0.11, 0.0, 0.05 + 0.03 - 0.0015], [0, 0, 0, 1])
+    assert not world.in_collision(over) and world.in_collision(into)
+    problem = build_problem(world, world.start_configuration())
+    result = run_planner(problem, "incremental", seed=1, time_limit=4.0)
+    truth = 0.1 * G * 0.05
+    assert truth - 0.1 * G * 0.001 - 1e-9 <= result.escape_energy <= 1.03 * truth
