@@ -40,7 +40,15 @@ from typing import Any
 
 from .config import CollisionSpec
 from .errors import ConfigError
-from .meshes import SurfaceDistance, bulge, hull_volume, obj_objects, read_mesh
+from .meshes import (
+    LARGE_MESH_TRIANGLES,
+    SurfaceDistance,
+    bulge,
+    hull_volume,
+    merge_flat_regions,
+    obj_objects,
+    read_mesh,
+)
 from .rundir import atomic_write_bytes
 
 log = logging.getLogger("softfix")
@@ -171,30 +179,50 @@ def decompose(mesh: str | Path, spec: CollisionSpec, scale: float = 1.0) -> Deco
     )
 
 
-def _cached(mesh: Path, method: str, settings: dict[str, Any]) -> Decomposition | None:
-    """The cache's entry for this decomposition if it is complete and intact, else None (a
-    damaged entry is reported and removed)."""
-    key = decomposition_key(mesh, method, settings)
+def _read_entry(key: str, what: str, mesh: Path) -> tuple[Path, dict[str, Any]] | None:
+    """The OBJ and record of cache entry `key` if both are there and intact (the OBJ's digest
+    and its number of objects as recorded), else None; a damaged entry is reported (naming
+    `what` it holds for `mesh`) and its record removed, so it is made again."""
     out, info = cache_dir() / f"{key}.obj", cache_dir() / f"{key}.json"
     if not info.is_file():
         return None
     try:
         data = json.loads(info.read_text())
-        body = out.read_bytes()
-        if hashlib.sha256(body).hexdigest() != data["obj_sha256"]:
+        if hashlib.sha256(out.read_bytes()).hexdigest() != data["obj_sha256"]:
             raise ValueError("its OBJ does not match the digest recorded with it")
         if len(obj_objects(out)) != data["pieces"]:
             raise ValueError("its OBJ has another number of pieces than recorded")
+        return out, dict(data)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        why = exc.strerror if isinstance(exc, OSError) else str(exc)
+        log.warning("the cached %s %s of %s is damaged (%s): making it again", what, info, mesh.name, why)
+        info.unlink(missing_ok=True)
+        return None
+
+
+def _write_entry(key: str, body: bytes, data: dict[str, Any]) -> Path:
+    """Store an OBJ and its record (with the OBJ's digest added) as cache entry `key`: each
+    atomically, the OBJ first, so a record always has its OBJ."""
+    out, info = cache_dir() / f"{key}.obj", cache_dir() / f"{key}.json"
+    atomic_write_bytes(out, body)
+    atomic_write_bytes(
+        info, json.dumps({**data, "obj_sha256": hashlib.sha256(body).hexdigest()}, indent=1).encode()
+    )
+    return out
+
+
+def _cached(mesh: Path, method: str, settings: dict[str, Any]) -> Decomposition | None:
+    """The cache's entry for this decomposition if it is complete and intact, else None."""
+    entry = _read_entry(decomposition_key(mesh, method, settings), "decomposition", mesh)
+    if entry is None:
+        return None
+    out, data = entry
+    try:
         return Decomposition(path=out, pieces=int(data["pieces"]), method=method, settings=settings,
                              seconds=float(data["seconds"]), bulge=float(data["bulge"]),
                              bulge_bound=float(data["bulge_bound"]),
                              volume_ratio=float(data["volume_ratio"]))  # fmt: skip
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        why = exc.strerror if isinstance(exc, OSError) else str(exc)
-        log.warning(
-            "the cached decomposition %s of %s is damaged (%s): decomposing again", info, mesh.name, why
-        )
-        info.unlink(missing_ok=True)
+    except (KeyError, TypeError, ValueError):
         return None
 
 
@@ -227,13 +255,10 @@ def _run(mesh: Path, method: str, settings: dict[str, Any]) -> Decomposition:
     measured = bulge(pieces, SurfaceDistance(whole))
     hull = sum(hull_volume(p) for p in pieces)
     ratio = hull / float(abs(whole.volume)) if whole.is_watertight and abs(whole.volume) > 0 else math.nan
-    key = decomposition_key(mesh, method, settings)
-    out, info = folder / f"{key}.obj", folder / f"{key}.json"
     data = {"pieces": len(pieces), "seconds": seconds, "bulge": measured.measured,
             "bulge_bound": measured.bound, "volume_ratio": ratio, "method": method, "settings": settings,
-            "mesh": str(mesh), "obj_sha256": hashlib.sha256(body).hexdigest()}  # fmt: skip
-    atomic_write_bytes(out, body)  # the pieces first: a record always has its OBJ
-    atomic_write_bytes(info, json.dumps(data, indent=1).encode())
+            "mesh": str(mesh)}  # fmt: skip
+    out = _write_entry(decomposition_key(mesh, method, settings), body, data)
     log.info(
         "decomposed %s into %d convex pieces in %.1f s (%s); they stand at most %.2f mm outside the mesh "
         "(their volume %.2f x the mesh's)",
@@ -241,3 +266,36 @@ def _run(mesh: Path, method: str, settings: dict[str, Any]) -> Decomposition:
     )  # fmt: skip
     return Decomposition(path=out, pieces=len(pieces), method=method, settings=settings, seconds=seconds,
                          bulge=measured.measured, bulge_bound=measured.bound, volume_ratio=ratio)  # fmt: skip
+
+
+def flat_merged(mesh: Path) -> Path:
+    """The mesh's exact surface in fewer triangles for PyBullet's triangle-mesh collisions
+    (`meshes.merge_flat_regions`: every flat region re-triangulated from its corners), cached like
+    a decomposition; the file itself when nothing merges. PyBullet tests a convex body against
+    every triangle its bounding box overlaps, so a voxel-built face of thousands of small
+    triangles costs thousands of tests where its merged version costs a few (16,240 → 44
+    triangles on the voxel slot box: 440 → 6,000 checks/s, benchmarks/RESULTS.md)."""
+    key = decomposition_key(mesh, "flat", {})
+    entry = _read_entry(key, "merged surface", mesh)
+    if entry is not None:
+        return mesh if entry[1].get("unchanged") else entry[0]
+    whole = read_mesh(mesh)
+    if len(whole.faces) > LARGE_MESH_TRIANGLES:  # (minutes of Python for a scan that rarely has flat parts)
+        log.info("%s: not merging the flat regions of a mesh of over %s triangles", mesh.name,
+                 f"{LARGE_MESH_TRIANGLES:,}")  # fmt: skip
+        return mesh
+    t0 = time.perf_counter()
+    vertices, faces = merge_flat_regions(whole.vertices, whole.faces)
+    seconds = time.perf_counter() - t0
+    unchanged = len(faces) >= len(whole.faces)
+    lines = [f"# {mesh.name}: its flat regions merged by softfix ({len(whole.faces)} -> {len(faces)} triangles)",
+             "o merged"]  # fmt: skip
+    lines += [f"v {x!r} {y!r} {z!r}" for x, y, z in vertices.tolist()]
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces.tolist()]
+    data = {"pieces": 1, "triangles": len(faces), "input_triangles": len(whole.faces), "seconds": seconds,
+            "unchanged": unchanged, "mesh": str(mesh)}  # fmt: skip
+    out = _write_entry(key, ("\n".join(lines) + "\n").encode(), data)
+    if not unchanged:
+        log.info("merged the flat regions of %s for exact collision: %d -> %d triangles in %.1f s (cached)",
+                 mesh.name, len(whole.faces), len(faces), seconds)  # fmt: skip
+    return mesh if unchanged else out

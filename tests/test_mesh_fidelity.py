@@ -53,17 +53,17 @@ def test_signed_distance_to_a_cube_matches_the_closed_form(cube) -> None:
 
 def test_signed_distance_to_the_voxel_basket_at_known_points() -> None:
     # The basket's solid (scenes/meshes/make_meshes.py): walls 0.02 m thick around x, y in
-    # [-0.10, 0.10], tops at z = 0.12, a notch in the +x wall for |y| < 0.05 down to z = 0.05.
+    # [-0.10, 0.10], tops at z = 0.12, a notch in the +x wall for |y| < 0.04 down to z = 0.05.
     surface = SurfaceDistance(read_mesh(MESHES / "basket.obj"))
     points = np.array([
-        [0.11, 0.0, 0.10],    # in the notch: 0.05 m from its sides and from its sill
+        [0.11, 0.0, 0.10],    # in the notch: 0.04 m from its sides, 0.05 m from its sill
         [0.11, 0.0, 0.06],    # in the notch, 1 cm above the sill
-        [0.11, 0.0, 0.13],    # above the notch: nearest the wall tops' edges at |y| = 0.05, z = 0.12
+        [0.11, 0.0, 0.13],    # above the notch: nearest the wall tops' edges at |y| = 0.04, z = 0.12
         [0.11, 0.08, 0.11],   # inside the +x wall, 1 cm below its top
         [0.0, 0.0, 0.05],     # inside the basket, 5 cm above the floor
         [-0.13, 0.0, 0.05],   # outside the -x wall by 1 cm
     ])  # fmt: skip
-    expected = [0.05, 0.01, math.hypot(0.05, 0.01), -0.01, 0.05, 0.01]
+    expected = [0.04, 0.01, math.hypot(0.04, 0.01), -0.01, 0.05, 0.01]
     assert surface.signed_distance(points) == pytest.approx(expected, abs=1e-12)
 
 
@@ -111,7 +111,7 @@ def test_coacd_keeps_the_l_shape_exactly_and_the_cache_has_it(tmp_path, caplog) 
     mesh = voxel_l_shape(tmp_path / "l.obj")
     first = decompose(mesh, CollisionSpec())
     assert first.method == "coacd" and first.pieces >= 2
-    assert first.bulge < 1e-6  # two boxes: its exact convex pieces
+    assert first.bulge < 1e-4  # two boxes: its convex pieces, to CoACD's rounding (7 µm here)
     assert first.volume_ratio == pytest.approx(1.0, abs=0.01)
     assert first.path.parent == cache_dir() and len(obj_objects(first.path)) == first.pieces
     with caplog.at_level(logging.INFO, logger="softfix"):
@@ -203,7 +203,7 @@ def test_a_large_mesh_is_announced_before_it_is_read(tmp_path, caplog, monkeypat
     count = sum(1 for line in mesh.read_text().splitlines() if line.startswith("f "))
     assert triangle_count(mesh) == count
     stl = tmp_path / "l.stl"
-    read_mesh(mesh).export(str(stl))
+    trimesh.load(str(mesh), force="mesh").export(str(stl))  # (not read_mesh: that would announce it now)
     assert triangle_count(stl) == count
     monkeypatch.setattr(meshes, "LARGE_MESH_TRIANGLES", count - 1)
     with caplog.at_level(logging.INFO, logger="softfix"):
@@ -233,3 +233,45 @@ def test_the_default_decomposition_keeps_the_basket_notch(basket_world) -> None:
     result = run_planner(problem, "incremental", seed=1, time_limit=4.0)
     truth = 0.1 * G * 0.05
     assert truth - 0.1 * G * 0.001 - 1e-9 <= result.escape_energy <= 1.03 * truth
+
+
+def test_merging_flat_regions_keeps_the_exact_surface() -> None:
+    mesh = read_mesh(MESHES / "basket.obj")
+    vertices, faces = meshes.merge_flat_regions(mesh.vertices, mesh.faces)
+    merged = trimesh.Trimesh(vertices, faces, process=False)
+    assert len(faces) < len(mesh.faces) / 50
+    # The basket's volume by hand: outer block, less the inside, less the notch (m³).
+    volume = 0.24 * 0.24 * 0.14 - 0.2 * 0.2 * 0.12 - 0.02 * 0.08 * 0.07
+    assert merged.is_watertight and merged.volume == pytest.approx(volume, abs=1e-15)
+    assert merged.area == pytest.approx(mesh.area, abs=1e-15)
+    # Every vertex of the voxel surface lies on the merged one, whose vertices are some of them.
+    on = SurfaceDistance(merged).signed_distance(mesh.vertices)
+    assert np.abs(on).max() < 1e-12
+    assert {tuple(v) for v in vertices.tolist()} <= {tuple(v) for v in mesh.vertices.tolist()}
+    # A curved surface has nothing to merge.
+    torus = read_mesh(MESHES / "torus.obj")
+    assert len(meshes.merge_flat_regions(torus.vertices, torus.faces)[1]) == len(torus.faces)
+
+
+def test_a_concave_obstacle_checks_its_merged_surface_with_the_same_answers(monkeypatch) -> None:
+    from softfix_cli.assets import user
+
+    cube = {"asset": "box", "params": {"size_x": 0.06, "size_y": 0.06, "size_z": 0.06, "mass": 0.1}}
+    obstacle = {"mesh": str(MESHES / "basket.obj"), "collision": {"mode": "concave"}}
+    merged = World(make_scene({**cube, "position": [0, 0, 0.03]}, [obstacle]))
+    monkeypatch.setattr(user, "flat_merged", lambda path: path)
+    voxels = World(make_scene({**cube, "position": [0, 0, 0.03]}, [obstacle]))
+    from softfix_cli.bullet import pb
+
+    files = [pb.getCollisionShapeData(w.obstacles[0], -1, physicsClientId=w.client)[0][4].decode()
+             for w in (merged, voxels)]  # fmt: skip
+    assert files[1] == str(MESHES / "basket.obj") and files[0] != files[1]
+    rng = np.random.default_rng(5)
+    quaternions = rng.normal(size=(400, 4))
+    quaternions /= np.linalg.norm(quaternions, axis=1, keepdims=True)
+    positions = rng.uniform([-0.13, -0.13, -0.01], [0.13, 0.13, 0.14], size=(400, 3))
+    answers = [[w.in_collision(make_configuration(p, q)) for p, q in zip(positions, quaternions)]
+               for w in (merged, voxels)]  # fmt: skip
+    assert answers[0] == answers[1] and 50 < sum(answers[0]) < 350
+    merged.close()
+    voxels.close()

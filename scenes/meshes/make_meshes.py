@@ -18,7 +18,7 @@ triangles (scenes/meshes/basket.yaml and slot_box.yaml analyse them):
 
 - `basket.obj`: an open square basket — floor 0.02 thick with its top at z = 0, walls 0.02 thick
   around an inner 0.20 × 0.20 floor (x, y in [−0.10, 0.10]), wall tops at z = 0.12, and a
-  rectangular notch in the +x wall, 0.10 wide (y in [−0.05, 0.05]) down to a sill at z = 0.05.
+  rectangular notch in the +x wall, 0.08 wide (y in [−0.04, 0.04]) down to a sill at z = 0.05.
 - `slot_box.obj`: a closed box — floor 0.02 thick with its top at z = 0, walls 0.02 thick around an
   inner 0.30 × 0.30 floor, a lid 0.02 thick from z = 0.15 to 0.17 with a slot through it 0.10
   along x (x in [−0.05, 0.05]) and 0.26 along y (y in [−0.13, 0.13]).
@@ -198,7 +198,7 @@ def basket(size: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
     origin, shape = (-0.12, -0.12, -0.02), (24, 24, 14)
     solid = voxel_box((-0.12, -0.12, -0.02), (0.12, 0.12, 0.12), size, origin, shape)
     solid &= ~voxel_box((-0.10, -0.10, 0.0), (0.10, 0.10, 0.13), size, origin, shape)
-    solid &= ~voxel_box((0.09, -0.05, 0.05), (0.13, 0.05, 0.13), size, origin, shape)
+    solid &= ~voxel_box((0.09, -0.04, 0.05), (0.13, 0.04, 0.13), size, origin, shape)
     return voxel_surface(solid, size, origin)
 
 

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..config import BodySpec
-from ..decomposition import decompose
+from ..decomposition import decompose, flat_merged
 from ..errors import ConfigError, GeometryWarning
 from ..meshes import convex_pieces, mesh_shape, solid_mass_properties
 from .shapes import OBSTACLE_RGBA
@@ -110,6 +110,7 @@ def _prepare_collision(
                 "only for fixed obstacles; use collision: {mode: decompose} for the object"
             )
         element.set("concave", "yes")
+        mesh.set("filename", str(flat_merged(path)))  # the same surface, quicker to check
         return "concave"
     scale = _scale(mesh, where)
     shape = mesh_shape(path, scale)
