@@ -1,5 +1,5 @@
 # A sphere resting in an open round cup given as one closed, non-convex triangle mesh (a static
-# analytic scene). softfix decomposes the mesh into convex pieces itself (V-HACD, about 10 s the
+# analytic scene). softfix decomposes the mesh into convex pieces itself (CoACD, about 10 s the
 # first time; cached). Escape energy = m g H: the sphere must roll over the wall, whose flat top
 # is H = 0.15 m above the floor: 0.2 kg · 9.81 m/s² · 0.15 m = 0.2943 J.
 name: sphere_cup_mesh

@@ -248,21 +248,25 @@ def _run(mesh: Path, method: str, settings: dict[str, Any]) -> Decomposition:
         seconds = time.perf_counter() - t0
         if done.returncode != 0 or not result.is_file() or result.stat().st_size == 0:
             why = (done.stderr.strip().splitlines() or [f"exit code {done.returncode}"])[-1]
+            if "No module named 'coacd'" in why:
+                why += " (install it: pip install coacd; or use collision: {decomposer: vhacd})"
             raise ConfigError(f"{mesh}: convex decomposition ({name}) failed: {why}")
         body = result.read_bytes()
         pieces = obj_objects(result)
     whole = read_mesh(mesh)
+    t0 = time.perf_counter()
     measured = bulge(pieces, SurfaceDistance(whole))
+    measuring = time.perf_counter() - t0
     hull = sum(hull_volume(p) for p in pieces)
     ratio = hull / float(abs(whole.volume)) if whole.is_watertight and abs(whole.volume) > 0 else math.nan
-    data = {"pieces": len(pieces), "seconds": seconds, "bulge": measured.measured,
+    data = {"pieces": len(pieces), "seconds": seconds, "bulge_seconds": measuring, "bulge": measured.measured,
             "bulge_bound": measured.bound, "volume_ratio": ratio, "method": method, "settings": settings,
             "mesh": str(mesh)}  # fmt: skip
     out = _write_entry(decomposition_key(mesh, method, settings), body, data)
     log.info(
         "decomposed %s into %d convex pieces in %.1f s (%s); they stand at most %.2f mm outside the mesh "
-        "(their volume %.2f x the mesh's)",
-        mesh.name, len(pieces), seconds, name, 1000 * measured.measured, ratio,
+        "(measured in %.1f s; their volume %.2f x the mesh's)",
+        mesh.name, len(pieces), seconds, name, 1000 * measured.measured, measuring, ratio,
     )  # fmt: skip
     return Decomposition(path=out, pieces=len(pieces), method=method, settings=settings, seconds=seconds,
                          bulge=measured.measured, bulge_bound=measured.bound, volume_ratio=ratio)  # fmt: skip
@@ -288,8 +292,7 @@ def flat_merged(mesh: Path) -> Path:
     vertices, faces = merge_flat_regions(whole.vertices, whole.faces)
     seconds = time.perf_counter() - t0
     unchanged = len(faces) >= len(whole.faces)
-    lines = [f"# {mesh.name}: its flat regions merged by softfix ({len(whole.faces)} -> {len(faces)} triangles)",
-             "o merged"]  # fmt: skip
+    lines = [f"# {mesh.name}, flat regions merged: {len(whole.faces)} -> {len(faces)} triangles", "o merged"]
     lines += [f"v {x!r} {y!r} {z!r}" for x, y, z in vertices.tolist()]
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces.tolist()]
     data = {"pieces": 1, "triangles": len(faces), "input_triangles": len(whole.faces), "seconds": seconds,

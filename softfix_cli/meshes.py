@@ -9,6 +9,7 @@ mesh's surface encloses. All lengths in m, volumes in m³, masses in kg.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 from collections import deque
@@ -202,7 +203,8 @@ FACE, EDGE_AB, EDGE_BC, EDGE_CA, VERTEX_A, VERTEX_B, VERTEX_C = range(7)
 
 
 def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    return np.einsum("ij,ij->i", u, v)
+    out: np.ndarray = np.einsum("ij,ij->i", u, v)
+    return out
 
 
 def closest_on_triangles(
@@ -226,21 +228,22 @@ def closest_on_triangles(
         denom = va + vb + vc
         q = a + ab * (vb / denom)[:, None] + ac * (vc / denom)[:, None]
         feature = np.full(len(points), FACE)
-        # The regions from the last to the first tested: a later assignment wins, as the first
-        # region that holds would in a sequential test.
-        regions = [
+        edges = [
             (EDGE_BC, (va <= 0) & (d4 >= d3) & (d5 >= d6), b, c - b, (d4 - d3) / ((d4 - d3) + (d5 - d6))),
             (EDGE_CA, (vb <= 0) & (d2 >= 0) & (d6 <= 0), a, ac, d2 / (d2 - d6)),
-            (VERTEX_C, (d6 >= 0) & (d5 <= d6), c, None, None),
             (EDGE_AB, (vc <= 0) & (d1 >= 0) & (d3 <= 0), a, ab, d1 / (d1 - d3)),
-            (VERTEX_B, (d3 >= 0) & (d4 <= d3), b, None, None),
-            (VERTEX_A, (d1 <= 0) & (d2 <= 0), a, None, None),
         ]
-        for code, mask, start, direction, t in regions:
-            if direction is None:
-                q[mask] = start[mask]
-            else:
-                q[mask] = start[mask] + direction[mask] * t[mask, None]
+        corners = [
+            (VERTEX_C, (d6 >= 0) & (d5 <= d6), c),
+            (VERTEX_B, (d3 >= 0) & (d4 <= d3), b),
+            (VERTEX_A, (d1 <= 0) & (d2 <= 0), a),
+        ]
+        for code, mask, start, direction, t in edges:
+            q[mask] = start[mask] + direction[mask] * t[mask, None]
+            feature[mask] = code
+        # (a point in a corner's region is also in an edge's: the corner wins, as it is tested first)
+        for code, mask, corner in corners:
+            q[mask] = corner[mask]
             feature[mask] = code
     return q, feature
 
@@ -290,7 +293,9 @@ class SurfaceDistance:
         # patches, whose centroid is then within d + the patch's radius.
         patches, parent = self.triangles, np.arange(len(self.triangles))
         diagonal = float(np.linalg.norm(np.ptp(self.triangles.reshape(-1, 3), axis=0)))
-        small = diagonal / 50
+        # (patches about as wide as the triangles' typical shortest edge: slivers cut short)
+        shortest = np.linalg.norm(np.roll(self.triangles, -1, axis=1) - self.triangles, axis=2).min(axis=1)
+        small = min(diagonal / 50, max(2 * float(np.median(shortest)), diagonal / 1000))
         for _ in range(60):
             large = _radii(patches) > small
             if not large.any():
@@ -313,50 +318,61 @@ class SurfaceDistance:
     def outside_distance(self, points: np.ndarray) -> np.ndarray:
         """Per point (N, 3), its distance to the solid: to the surface if outside, 0 if inside
         (for an open surface, the distance to the surface)."""
-        return np.maximum(self.signed_distance(points), 0.0)
+        out: np.ndarray = np.maximum(self.signed_distance(points), 0.0)
+        return out
 
-    def signed_distance(self, points: np.ndarray, chunk: int = 200_000) -> np.ndarray:
+    def signed_distance(self, points: np.ndarray, chunk: int = 2_000) -> np.ndarray:
         """Per point (N, 3), its distance to the surface, negative inside the solid (for an open
-        surface, the unsigned distance)."""
+        surface, the unsigned distance). Points are taken `chunk` at a time (memory)."""
         points = np.asarray(points, dtype=float).reshape(-1, 3)
+        out = np.zeros(len(points))
+        for start in range(0, len(points), chunk):
+            out[start : start + chunk] = self._signed(points[start : start + chunk])
+        return out
+
+    def _signed(self, points: np.ndarray) -> np.ndarray:
         if len(points) == 0:
             return np.zeros(0)
-        # An upper bound per point: its distance to the triangle with the nearest centroid.
+        count = len(self.triangles)
+        # An upper bound per point: its distance to the triangles of its nearest patches.
+        pairs = []
+        for parents, tree, _ in self.groups:
+            k = min(8, len(parents))
+            _, near = tree.query(points, k=k)
+            pairs.append(np.arange(len(points)).repeat(k) * count + parents[near.reshape(-1)])
+        first = np.unique(np.concatenate(pairs))
+        d = self._exact(points[first // count], first % count)[0]
         bound = np.full(len(points), np.inf)
-        for members, tree, _ in self.groups:
-            _, nearest = tree.query(points)
-            bound = np.minimum(bound, self._exact(points, members[nearest])[0])
-        pair_points, pair_tris = [], []
-        for members, tree, radius in self.groups:
+        np.minimum.at(bound, first // count, d)
+        # Every triangle that may be nearer: one of its patches' centroids is within reach.
+        for parents, tree, radius in self.groups:
             reach = bound * (1 + 1e-9) + radius + 1e-12
-            todo, k = np.arange(len(points)), 8
-            while len(todo):
-                k = min(k, len(members))
-                gap, near = tree.query(points[todo], k=k)
-                gap, near = gap.reshape(len(todo), k), near.reshape(len(todo), k)
-                found = gap <= reach[todo, None]
-                full = found[:, -1] & (k < len(members))  # maybe more within reach: ask again
-                rows, cols = np.nonzero(found & ~full[:, None])
-                pair_points.append(todo[rows])
-                pair_tris.append(members[near[rows, cols]])
-                todo, k = todo[full], 4 * k
-        pairs = np.unique(np.concatenate(pair_points) * len(self.triangles) + np.concatenate(pair_tris))
-        pp, pt = pairs // len(self.triangles), pairs % len(self.triangles)
-        best = np.full(len(points), np.inf)
-        sign = np.ones(len(points))
-        for start in range(0, len(pp), chunk):
-            p, t = pp[start : start + chunk], pt[start : start + chunk]
-            d, q, feature = self._exact(points[p], t)
-            order = np.lexsort((d, p))
-            first = order[np.r_[True, p[order][1:] != p[order][:-1]]]
-            better = d[first] < best[p[first]]
-            winners = first[better]
-            best[p[winners]] = d[winners]
-            if self.solid:
-                normal = self._pseudo_normal(t[winners], feature[winners])
-                side = _dot(points[p[winners]] - q[winners], normal)
-                sign[p[winners]] = np.where(side > 0, 1.0, -1.0)
-        return sign * best
+            k = min(24, len(parents))
+            gap, near = tree.query(points, k=k)
+            gap, near = gap.reshape(len(points), k), near.reshape(len(points), k)
+            rows, cols = np.nonzero(gap <= reach[:, None])
+            pairs.append(rows * count + parents[near[rows, cols]])
+            # Where even the k-th nearest patch is within reach, ask for all of them.
+            more = np.flatnonzero(gap[:, -1] <= reach) if k < len(parents) else np.zeros(0, dtype=np.intp)
+            if len(more):
+                hits = tree.query_ball_point(points[more], reach[more])
+                lengths = np.fromiter(map(len, hits), dtype=np.intp, count=len(more))
+                found = np.fromiter(
+                    itertools.chain.from_iterable(hits), dtype=np.intp, count=int(lengths.sum())
+                )
+                pairs.append(more.repeat(lengths) * count + parents[found])
+        both = np.unique(np.concatenate(pairs))
+        p, t = both // count, both % count
+        d, q, feature = self._exact(points[p], t)
+        order = np.lexsort((d, p))
+        nearest = order[np.r_[True, p[order][1:] != p[order][:-1]]]
+        best = d[nearest]
+        if not self.solid:
+            return best
+        normal = self._pseudo_normal(t[nearest], feature[nearest])
+        side = _dot(points[p[nearest]] - q[nearest], normal)
+        signed: np.ndarray = np.where(side > 0, best, -best)
+        return signed
 
     def _pseudo_normal(self, tri: np.ndarray, feature: np.ndarray) -> np.ndarray:
         normal = self.normals[tri].copy()
@@ -364,7 +380,8 @@ class SurfaceDistance:
         normal[edge] = self.edge_normals[tri[edge], feature[edge] - EDGE_AB]
         vertex = feature >= VERTEX_A
         normal[vertex] = self.vertex_normals[tri[vertex], feature[vertex] - VERTEX_A]
-        return normal
+        out: np.ndarray = normal
+        return out
 
 
 def convex_hull_triangles(points: np.ndarray) -> np.ndarray:
@@ -376,10 +393,12 @@ def convex_hull_triangles(points: np.ndarray) -> np.ndarray:
     if len(points) < 3:
         return np.zeros((0, 3, 3))
     try:
-        return points[ConvexHull(points).simplices]
+        hull: np.ndarray = points[ConvexHull(points).simplices]
+        return hull
     except Exception:  # qhull refuses flat sets: joggle them (the triangles keep the exact points)
         try:
-            return points[ConvexHull(points, qhull_options="QJ").simplices]
+            joggled: np.ndarray = points[ConvexHull(points, qhull_options="QJ").simplices]
+            return joggled
         except Exception:  # collinear: no area to sample
             return np.zeros((0, 3, 3))
 
@@ -397,7 +416,8 @@ class Bulge:
 
 def _radii(tri: np.ndarray) -> np.ndarray:
     """Per triangle (N, 3, 3), the largest distance from its centroid to a corner."""
-    return np.linalg.norm(tri - tri.mean(axis=1)[:, None], axis=2).max(axis=1)
+    out: np.ndarray = np.linalg.norm(tri - tri.mean(axis=1)[:, None], axis=2).max(axis=1)
+    return out
 
 
 def _bisect(tri: np.ndarray) -> np.ndarray:
@@ -425,7 +445,8 @@ def bulge(pieces: list[np.ndarray], surface: SurfaceDistance, samples: int = 20_
     """The one-sided Hausdorff distance from the convex hulls of `pieces` (each the vertices (N, 3)
     of one piece) to the solid of `surface`, counting only points outside it (`Bulge`).
 
-    The hulls' triangles are split until about `samples` patches cover them; then, `rounds` times,
+    The hulls' triangles are cut in two at their longest edges until about `samples` patches
+    cover them; then, `rounds` times,
     the `refine` patches whose bound (distance at the centroid plus the centroid's distance to
     the patch's corners) is highest, among those at least half as far out as the farthest found,
     are split in four. The distances are signed (negative inside), so a patch deep inside the
@@ -437,12 +458,12 @@ def bulge(pieces: list[np.ndarray], surface: SurfaceDistance, samples: int = 20_
     tri = np.concatenate(hulls)
     area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
     spacing = math.sqrt(2.0 * area / samples)
-    for _ in range(30):
+    for _ in range(80):
         edges = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(axis=1)
         large = edges > spacing
         if not large.any():
             break
-        tri = np.concatenate([tri[~large], _split(tri[large])])
+        tri = np.concatenate([tri[~large], _bisect(tri[large])])
 
     def evaluate(patches: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Signed distance at each patch's centroid, and the centroid's distance to its corners."""

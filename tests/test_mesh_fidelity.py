@@ -4,6 +4,7 @@ answer, a damaged cache entry recomputed, convex pieces made elsewhere used as t
 from __future__ import annotations
 
 import json
+import re
 import logging
 import math
 from pathlib import Path
@@ -275,3 +276,26 @@ def test_a_concave_obstacle_checks_its_merged_surface_with_the_same_answers(monk
     assert answers[0] == answers[1] and 50 < sum(answers[0]) < 350
     merged.close()
     voxels.close()
+
+
+@pytest.mark.parametrize(
+    ("collision", "message"),
+    [
+        ({"decomposer": "vhcad"}, "obstacles[0].collision.decomposer = 'vhcad': choose from coacd, vhacd"),
+        ({"max_bulge": 0}, "obstacles[0].collision.max_bulge = 0: must be > 0"),
+        ({"threshold": 2}, "obstacles[0].collision.threshold = 2: must be"),
+    ],
+)
+def test_bad_decomposition_settings_are_one_line_errors(collision, message) -> None:
+    sphere = {"asset": "sphere", "params": {"radius": 0.05, "mass": 0.2}}
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        make_scene(sphere, [{"mesh": str(MESHES / "basket.obj"), "collision": collision}])
+
+
+def test_a_scene_with_the_default_bulge_limit_round_trips() -> None:
+    from softfix_cli.config import scene_from_dict
+
+    sphere = {"asset": "sphere", "params": {"radius": 0.05, "mass": 0.2}}
+    scene = make_scene(sphere, [{"mesh": str(MESHES / "basket.obj"), "collision": {"decomposer": "vhacd"}}])
+    assert scene.obstacles[0].collision.max_bulge is None
+    assert scene_from_dict(scene.to_dict()) == scene
