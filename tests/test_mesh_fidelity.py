@@ -4,9 +4,9 @@ answer, a damaged cache entry recomputed, convex pieces made elsewhere used as t
 from __future__ import annotations
 
 import json
-import re
 import logging
 import math
+import re
 from pathlib import Path
 
 import numpy as np
