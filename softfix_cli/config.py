@@ -27,7 +27,7 @@ MAX_FRAMES = 1_000_000
 #: How a non-convex collision mesh becomes shapes PyBullet can check (see `CollisionSpec`).
 COLLISION_MODES: tuple[str, ...] = ("decompose", "hull", "concave")
 #: Which convex decomposition "decompose" runs (see `CollisionSpec`).
-DECOMPOSERS: tuple[str, ...] = ("coacd", "vhacd")
+DECOMPOSERS: tuple[str, ...] = ("auto", "coacd", "vhacd")
 
 
 @dataclass(frozen=True)
@@ -38,8 +38,9 @@ class CollisionSpec:
     "hull" takes each mesh's single convex hull (fast; fills holes and hollows); "concave" keeps
     the exact triangle surface (fixed obstacles only). A convex mesh, and an OBJ whose objects
     are each convex (a decomposition made elsewhere), is used as it is in every mode.
-    `decomposer` is "coacd" (default: CoACD, which cuts the mesh itself and keeps concave
-    features such as notches and slots) or "vhacd" (PyBullet's built-in V-HACD). Pieces that
+    `decomposer` is "coacd" (CoACD, which cuts the mesh itself and keeps concave features such
+    as notches and slots), "vhacd" (PyBullet's built-in V-HACD) or "auto" (default: CoACD, and
+    V-HACD for meshes of over 50,000 triangles, which CoACD takes many minutes on). Pieces that
     stand more than `max_bulge` m outside the mesh are refined, then refused (None: twice the
     analysis's collision tolerance, at least 0.5 mm). CoACD's setting: `threshold`, the
     concavity a piece may keep, as a fraction of the mesh's half-size. V-HACD's:
@@ -48,7 +49,7 @@ class CollisionSpec:
     """
 
     mode: str = "decompose"
-    decomposer: str = "coacd"
+    decomposer: str = "auto"
     max_bulge: float | None = setting(None, low=0.0, high=1.0, low_open=True, unit="m")
     threshold: float = setting(0.02, low=0.001, high=1.0)
     resolution: int = setting(1_000_000, "integer", 10_000, 64_000_000, unit="voxels")

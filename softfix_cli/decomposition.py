@@ -48,6 +48,7 @@ from .meshes import (
     merge_flat_regions,
     obj_objects,
     read_mesh,
+    triangle_count,
 )
 from .rundir import atomic_write_bytes
 
@@ -59,6 +60,10 @@ BULGE_FACTOR = 2.0
 MIN_BULGE = 0.0005
 #: The collision tolerance (m) assumed where none is known (the analysis's default).
 DEFAULT_TOLERANCE = 0.001
+#: CoACD's time here grows with the triangles (20 s for 6,744, 45 s for 16,240, 283 s for 81,920,
+#: over 15 min for 1.3 million, with another job on the second core): "auto" uses it up to this.
+COACD_MAX_TRIANGLES = 50_000
+COACD_SECONDS_PER_TRIANGLE = 0.0035
 #: Bumped when the cache's format changes: older entries are then decomposed again.
 CACHE_FORMAT = 2
 
@@ -129,10 +134,28 @@ def vhacd_settings(spec: CollisionSpec) -> dict[str, Any]:
     }
 
 
-def attempts(spec: CollisionSpec) -> list[tuple[str, dict[str, Any]]]:
-    """The decompositions `decompose` tries in turn, the spec's own settings first, then finer:
-    CoACD at half and a quarter of the threshold (not below 0.005); V-HACD at 4 × the voxels."""
-    if spec.decomposer == "vhacd":
+def decomposer(mesh: Path, spec: CollisionSpec) -> str:
+    """The decomposer for a mesh: the spec's, where "auto" is CoACD for meshes of up to
+    `COACD_MAX_TRIANGLES` triangles and V-HACD (whose time grows with its voxels, not with the
+    triangles) for larger ones, with a notice."""
+    if spec.decomposer != "auto":
+        return spec.decomposer
+    count = triangle_count(mesh)
+    if count <= COACD_MAX_TRIANGLES:
+        return "coacd"
+    log.warning(
+        "%s has %s triangles: CoACD would take about %.0f min here, so it is decomposed with V-HACD "
+        "(its pieces' bulge is checked all the same; collision: {decomposer: coacd} insists)",
+        mesh.name, f"{count:,}", count * COACD_SECONDS_PER_TRIANGLE / 60,
+    )  # fmt: skip
+    return "vhacd"
+
+
+def attempts(spec: CollisionSpec, method: str = "coacd") -> list[tuple[str, dict[str, Any]]]:
+    """The decompositions `decompose` tries in turn with `method`, the spec's own settings first,
+    then finer: CoACD at half and a quarter of the threshold (not below 0.005); V-HACD at 4 × the
+    voxels."""
+    if method == "vhacd":
         first = vhacd_settings(spec)
         finer = {**first, "resolution": min(4 * first["resolution"], 64_000_000)}
         return [("vhacd", s) for s in ([first, finer] if finer != first else [first])]
@@ -162,7 +185,7 @@ def decompose(mesh: str | Path, spec: CollisionSpec, scale: float = 1.0) -> Deco
     mesh = Path(mesh)
     limit = spec.max_bulge if spec.max_bulge is not None else bulge_limit(DEFAULT_TOLERANCE)
     tried: list[Decomposition] = []
-    for method, settings in attempts(spec):
+    for method, settings in attempts(spec, decomposer(mesh, spec)):
         result = _cached(mesh, method, settings) or _run(mesh, method, settings)
         if result.bulge * scale <= limit:
             return result

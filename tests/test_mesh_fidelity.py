@@ -149,7 +149,7 @@ def test_a_damaged_cache_entry_is_decomposed_again(tmp_path, caplog, damage) -> 
 def test_a_decomposition_bulging_past_the_limit_is_refused_naming_file_and_bulge(monkeypatch) -> None:
     # V-HACD at a coarse voxel count on the basket: its pieces bridge the notch.
     coarse = {"resolution": 100_000, "concavity": 0.001, "maxNumVerticesPerCH": 64}
-    monkeypatch.setattr(decomposition, "attempts", lambda spec: [("vhacd", coarse)])
+    monkeypatch.setattr(decomposition, "attempts", lambda spec, method: [("vhacd", coarse)])
     spec = CollisionSpec(decomposer="vhacd", max_bulge=0.002)
     with pytest.raises(ConfigError, match=r"basket\.obj: its convex pieces \(vhacd, .* stand (\d+\.\d) mm "
                        r"outside the mesh .*limit 2\.0 mm.*mode: concave") as info:  # fmt: skip
@@ -197,6 +197,16 @@ def test_a_file_of_objects_is_not_convex_pieces_when_one_is_not_convex(tmp_path)
     both = tmp_path / "both.obj"
     both.write_text("\n".join(torus + cube) + "\n")
     assert len(obj_objects(both)) == 2 and not convex_pieces(both)
+
+
+def test_auto_decomposes_a_mesh_too_large_for_coacd_with_vhacd(tmp_path, caplog, monkeypatch) -> None:
+    mesh = voxel_l_shape(tmp_path / "l.obj")
+    assert decomposition.decomposer(mesh, CollisionSpec()) == "coacd"
+    monkeypatch.setattr(decomposition, "COACD_MAX_TRIANGLES", 100)  # the L has 144
+    with caplog.at_level(logging.INFO, logger="softfix"):
+        assert decomposition.decomposer(mesh, CollisionSpec()) == "vhacd"
+        assert decomposition.decomposer(mesh, CollisionSpec(decomposer="coacd")) == "coacd"
+    assert caplog.text.count("has 144 triangles: CoACD would take") == 1
 
 
 def test_a_large_mesh_is_announced_before_it_is_read(tmp_path, caplog, monkeypatch) -> None:
@@ -281,7 +291,10 @@ def test_a_concave_obstacle_checks_its_merged_surface_with_the_same_answers(monk
 @pytest.mark.parametrize(
     ("collision", "message"),
     [
-        ({"decomposer": "vhcad"}, "obstacles[0].collision.decomposer = 'vhcad': choose from coacd, vhacd"),
+        (
+            {"decomposer": "vhcad"},
+            "obstacles[0].collision.decomposer = 'vhcad': choose from auto, coacd, vhacd",
+        ),
         ({"max_bulge": 0}, "obstacles[0].collision.max_bulge = 0: must be > 0"),
         ({"threshold": 2}, "obstacles[0].collision.threshold = 2: must be"),
     ],

@@ -90,7 +90,7 @@ def test_sphere_in_a_mesh_cup_escapes_at_m_g_h(decomposed_cup, planner) -> None:
     problem = build_problem(world, world.start_configuration())
     result = run_planner(problem, planner, seed=1, time_limit=5.0)
     assert result.found
-    # V-HACD's pieces follow the surface to about a voxel (2-3 mm here): within 3 %.
+    # The pieces stand at most the bulge limit (2 mm) outside the cup: within 3 %.
     assert result.escape_energy == pytest.approx(TRUTH_CUP, rel=0.03)
     # Its critical state is the sphere over the wall top (z = 0.15 + r), not over a filled cup.
     assert result.critical[2] == pytest.approx(0.20, abs=0.006)
@@ -105,7 +105,7 @@ def test_decomposition_is_cached_by_content_and_settings(decomposed_cup, caplog)
     with caplog.at_level(logging.INFO, logger="softfix"):
         again = decompose(mesh, CollisionSpec())
         assert again == first and "decomposing" not in caplog.text
-        coarse = decompose(mesh, CollisionSpec(resolution=50_000))
+        coarse = decompose(mesh, CollisionSpec(threshold=0.05, max_bulge=1.0))
     assert coarse.path != first.path and "decomposing" in caplog.text
     assert 1.0 < first.volume_ratio < 1.5
 
