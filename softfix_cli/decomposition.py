@@ -185,13 +185,15 @@ def decompose(mesh: str | Path, spec: CollisionSpec, scale: float = 1.0) -> Deco
     mesh = Path(mesh)
     limit = spec.max_bulge if spec.max_bulge is not None else bulge_limit(DEFAULT_TOLERANCE)
     tried: list[Decomposition] = []
-    for method, settings in attempts(spec, decomposer(mesh, spec)):
+    todo = attempts(spec, decomposer(mesh, spec))
+    for k, (method, settings) in enumerate(todo):
         result = _cached(mesh, method, settings) or _run(mesh, method, settings)
         if result.bulge * scale <= limit:
             return result
         tried.append(result)
-        log.info("  %s: the pieces stand %.1f mm outside the mesh (limit %.1f mm); trying finer settings",
-                 mesh.name, 1000 * result.bulge * scale, 1000 * limit)  # fmt: skip
+        if k + 1 < len(todo):
+            log.info("  %s: the pieces stand %.1f mm outside the mesh (limit %.1f mm); trying finer settings",
+                     mesh.name, 1000 * result.bulge * scale, 1000 * limit)  # fmt: skip
     best = min(tried, key=lambda d: d.bulge)
     raise ConfigError(
         f"{mesh}: its convex pieces ({best.method}, {best.pieces} of them, settings {best.settings}) stand "
@@ -301,7 +303,7 @@ def flat_merged(mesh: Path) -> Path:
     a decomposition; the file itself when nothing merges. PyBullet tests a convex body against
     every triangle its bounding box overlaps, so a voxel-built face of thousands of small
     triangles costs thousands of tests where its merged version costs a few (16,240 → 44
-    triangles on the voxel slot box: 440 → 6,000 checks/s, benchmarks/RESULTS.md)."""
+    triangles on the voxel slot box: 470 → 23,900 checks/s, benchmarks/RESULTS.md)."""
     key = decomposition_key(mesh, "flat", {})
     entry = _read_entry(key, "merged surface", mesh)
     if entry is not None:

@@ -26,10 +26,10 @@ if TYPE_CHECKING:
 
 #: A mesh whose hulls exceed its own volume by at most this factor counts as convex.
 CONVEX_RATIO = 1.02
-#: Meshes with more triangles than this get a notice before softfix reads them: reading,
-#: checking and decomposing them takes about a minute per million triangles here.
+#: Meshes with more triangles than this get a notice before softfix reads them: reading and
+#: checking one took 17 s here for 1.3 million triangles, decomposing it minutes more.
 LARGE_MESH_TRIANGLES = 200_000
-SECONDS_PER_MILLION = 60.0
+SECONDS_PER_MILLION = 13.0
 
 log = logging.getLogger("softfix")
 _noticed: set[Path] = set()
@@ -55,10 +55,10 @@ def notice_large(path: str | Path) -> None:
     count = triangle_count(resolved)
     if count > LARGE_MESH_TRIANGLES:
         log.warning(
-            "%s has %s triangles: reading, checking and decomposing it takes about %.0f s per million "
-            "here (a copy simplified to under %s triangles, e.g. in MeshLab or Blender, is as good for "
-            "collision and quick)",
-            resolved.name, f"{count:,}", SECONDS_PER_MILLION, f"{LARGE_MESH_TRIANGLES:,}",
+            "%s has %s triangles: reading and checking it takes about %.0f s here, decomposing it longer "
+            "(a copy simplified to under %s triangles, e.g. in MeshLab or Blender, is as good for collision "
+            "and quicker)",
+            resolved.name, f"{count:,}", count / 1e6 * SECONDS_PER_MILLION, f"{LARGE_MESH_TRIANGLES:,}",
         )  # fmt: skip
 
 

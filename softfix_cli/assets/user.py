@@ -127,7 +127,7 @@ def _prepare_collision(
                 GeometryWarning, stacklevel=2,
             )  # fmt: skip
         return "hull"
-    pieces = decompose(path, spec.collision, max(scale))
+    pieces = decompose(path, spec.collision, max(abs(v) for v in scale))
     mesh.set("filename", str(pieces.path))
     return "hull"
 
