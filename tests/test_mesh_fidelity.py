@@ -115,6 +115,7 @@ def test_coacd_keeps_the_l_shape_exactly_and_the_cache_has_it(tmp_path, caplog) 
     assert first.bulge < 1e-4  # two boxes: its convex pieces, to CoACD's rounding (7 µm here)
     assert first.volume_ratio == pytest.approx(1.0, abs=0.01)
     assert first.path.parent == cache_dir() and len(obj_objects(first.path)) == first.pieces
+    caplog.clear()
     with caplog.at_level(logging.INFO, logger="softfix"):
         again = decompose(mesh, CollisionSpec())
     assert again == first and "decomposing" not in caplog.text
@@ -138,6 +139,7 @@ def test_a_damaged_cache_entry_is_decomposed_again(tmp_path, caplog, damage) -> 
 
         record["obj_sha256"] = hashlib.sha256(good.path.read_bytes()).hexdigest()
         info.write_text(json.dumps(record))
+    caplog.clear()
     with caplog.at_level(logging.INFO, logger="softfix"):
         again = decompose(mesh, CollisionSpec())
     assert "is damaged" in caplog.text and "decomposing" in caplog.text
