@@ -7,11 +7,12 @@ outside the mesh (their *bulge*, `meshes.bulge`: a one-sided Hausdorff distance 
 on the hulls). A decomposition that bulges more than the limit (`CollisionSpec.max_bulge`,
 by default `BULGE_FACTOR` × the collision tolerance) is redone with finer settings, and refused
 with a one-line error naming the file and the bulge if the finest still does: an obstacle that
-stands 24 mm into a notch changes the answer, not just its precision.
+stands 27 mm into a notch changes the answer, not just its precision.
 
-CoACD (the default) cuts the mesh with planes and keeps concave features by design; V-HACD
-voxelises it and merges hulls, which filled a 0.07 m deep notch of a voxel basket to within
-24 mm of the wall's top (see benchmarks/RESULTS.md). Both run in a child process: they print to
+CoACD (the default below `COACD_MAX_TRIANGLES`) cuts the mesh with planes and keeps concave
+features by design; V-HACD voxelises it and merges hulls, whose pieces stood 27 mm into the
+corners of a voxel basket's notch (the cube's escape energy came out 84 % high) and 8.5 mm up
+from a slot box's floor (see benchmarks/RESULTS.md). Both run in a child process: they print to
 the C-level standard output, and a crash in one must not take the caller down.
 
 Results are cached under the user's cache directory (`SOFTFIX_CACHE`, else
