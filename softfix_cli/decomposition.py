@@ -66,7 +66,7 @@ DEFAULT_TOLERANCE = 0.001
 COACD_MAX_TRIANGLES = 50_000
 COACD_SECONDS_PER_TRIANGLE = 0.0035
 #: Bumped when the cache's format changes: older entries are then decomposed again.
-CACHE_FORMAT = 2
+CACHE_FORMAT = 3
 
 _VHACD = """
 import json, sys

@@ -248,14 +248,24 @@ def closest_on_triangles(
     return q, feature
 
 
+#: Patches nearer a surface than this share of its size are not checked by the winding number
+#: (their distance, which can count at most that much, stands as the nearest feature says).
+SURE = 1e-4
+
+
 class SurfaceDistance:
     """Exact distances from points to a triangle mesh, and whether they lie outside its solid.
 
-    For a closed, consistently oriented surface (`solid`), a point is outside when the vector
-    from its nearest surface point to it points along the angle-weighted pseudo-normal of the
-    feature (face, edge or vertex) that nearest point lies on — exact for such a surface
-    (Bærentzen and Aanæs, 2005). An open surface bounds no solid: every point counts as outside
-    and its distance is the unsigned one. Lengths in the mesh's units.
+    For a closed, consistently oriented surface (`solid`), `signed_distance` counts a point as
+    outside when the vector from its nearest surface point to it points along the angle-weighted
+    pseudo-normal of the feature (face, edge or vertex) that nearest point lies on — exact for a
+    surface that does not cross itself (Bærentzen and Aanæs, 2005); for any other surface it gives
+    the unsigned distance. `inside` decides by the generalized winding number (the solid angle the
+    surface subtends at the point over 4π, at least 1/2 inside; Jacobson et al., 2013), which is
+    right also for closed parts that overlap (a union of voxel cubes), doubled inner faces or small
+    holes, and slower (every triangle for every point); `bulge` asks it for the points that decide
+    the answer. An open sheet bounds no solid: every point is outside it. Lengths in the mesh's
+    units.
     """
 
     def __init__(self, mesh: trimesh.Trimesh) -> None:
@@ -293,6 +303,7 @@ class SurfaceDistance:
         # patches, whose centroid is then within d + the patch's radius.
         patches, parent = self.triangles, np.arange(len(self.triangles))
         diagonal = float(np.linalg.norm(np.ptp(self.triangles.reshape(-1, 3), axis=0)))
+        self.size = diagonal
         # (patches about as wide as the triangles' typical shortest edge: slivers cut short)
         shortest = np.linalg.norm(np.roll(self.triangles, -1, axis=1) - self.triangles, axis=2).min(axis=1)
         small = min(diagonal / 50, max(2 * float(np.median(shortest)), diagonal / 1000))
@@ -373,6 +384,28 @@ class SurfaceDistance:
         side = _dot(points[p[nearest]] - q[nearest], normal)
         signed: np.ndarray = np.where(side > 0, best, -best)
         return signed
+
+    def inside(self, points: np.ndarray) -> np.ndarray:
+        """Per point (N, 3), whether it lies inside the surface by its winding number (at least
+        1/2 in size): right also where closed parts overlap or a surface has small holes."""
+        inner: np.ndarray = np.abs(self.winding_number(points)) >= 0.5
+        return inner
+
+    def winding_number(self, points: np.ndarray, pairs: int = 2_000_000) -> np.ndarray:
+        """Per point (N, 3), the solid angle the triangles subtend at it over 4π (1 inside a closed
+        outward surface, 0 outside; Van Oosterom and Strackee's formula), `pairs` point-triangle
+        pairs at a time."""
+        out = np.zeros(len(points))
+        step = max(1, pairs // max(len(self.triangles), 1))
+        for start in range(0, len(points), step):
+            p = points[start : start + step]
+            a, b, c = (self.triangles[None, :, k] - p[:, None] for k in range(3))
+            la, lb, lc = (np.linalg.norm(v, axis=2) for v in (a, b, c))
+            det = np.einsum("ijk,ijk->ij", a, np.cross(b, c))
+            dots = (la * lb * lc + np.einsum("ijk,ijk->ij", a, b) * lc + np.einsum("ijk,ijk->ij", b, c) * la
+                    + np.einsum("ijk,ijk->ij", c, a) * lb)  # fmt: skip
+            out[start : start + step] = (2 * np.arctan2(det, dots)).sum(axis=1) / (4 * math.pi)
+        return out
 
     def _pseudo_normal(self, tri: np.ndarray, feature: np.ndarray) -> np.ndarray:
         normal = self.normals[tri].copy()
@@ -470,6 +503,23 @@ def bulge(pieces: list[np.ndarray], surface: SurfaceDistance, samples: int = 20_
         return surface.signed_distance(patches.mean(axis=1)), _radii(patches)
 
     signed, radius = evaluate(tri)
+    confirmed = np.zeros(len(tri), dtype=bool)
+
+    def settle() -> None:
+        """Confirm by the winding number, from the farthest down, that the farthest patch found
+        outside is outside; a patch found inside after all counts as on the surface (0)."""
+        nonlocal signed, confirmed
+        while True:
+            doubtful = np.flatnonzero((signed > SURE * surface.size) & ~confirmed)
+            sure = signed[confirmed & (signed > 0)]
+            if not len(doubtful) or float(signed[doubtful].max()) <= float(sure.max(initial=0.0)):
+                return
+            top = doubtful[np.argsort(-signed[doubtful])[:64]]
+            inner = surface.inside(tri[top].mean(axis=1))
+            signed[top[inner]] = 0.0
+            confirmed[top] = True
+
+    settle()
     for _ in range(rounds):
         best = max(float(signed.max()), 0.0)
         # Refine where the largest distances were found and could still be exceeded.
@@ -483,6 +533,8 @@ def bulge(pieces: list[np.ndarray], surface: SurfaceDistance, samples: int = 20_
         keep[chosen] = False
         tri = np.concatenate([tri[keep], finer])
         signed, radius = np.concatenate([signed[keep], d]), np.concatenate([radius[keep], r])
+        confirmed = np.concatenate([confirmed[keep], np.zeros(len(d), dtype=bool)])
+        settle()
     return Bulge(max(float(signed.max()), 0.0), max(float((signed + radius).max()), 0.0))
 
 

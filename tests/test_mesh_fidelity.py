@@ -86,6 +86,24 @@ def test_bulge_of_pieces_sticking_out_by_a_known_distance(cube) -> None:
     assert both.measured == pytest.approx(0.03, abs=1e-12)
 
 
+def test_overlapping_closed_parts_bound_their_union() -> None:
+    # Two cubes of 0.2 m overlapping by half, as one mesh (a union of voxel cubes is such a mesh):
+    # the first cube's +x face at x = 0.1 lies inside the second, so a piece whose face is 2 cm
+    # past it (nearer to it than to any face of the second) is inside the union, and one reaching
+    # 1 cm past the second's +x face is 1 cm out.
+    a = trimesh.creation.box(extents=(0.2, 0.2, 0.2))
+    b = trimesh.creation.box(extents=(0.2, 0.2, 0.2))
+    b.apply_translation((0.1, 0.0, 0.0))
+    union = SurfaceDistance(trimesh.util.concatenate([a, b]))
+    inside = bulge([box_points((-0.1, -0.1, -0.1), (0.12, 0.1, 0.1))], union, samples=3000)
+    assert inside.measured == pytest.approx(0.0, abs=1e-12)
+    past = bulge([box_points((-0.1, -0.1, -0.1), (0.21, 0.1, 0.1))], union, samples=3000)
+    assert past.measured == pytest.approx(0.01, abs=1e-12)
+    points = np.array([[0.12, 0.0, 0.0], [0.25, 0.0, 0.0], [-0.15, 0.0, 0.0]])
+    assert list(union.inside(points)) == [True, False, False]
+    assert union.signed_distance(points[:1]) == pytest.approx([0.02])  # (the nearest face alone is wrong)
+
+
 def test_an_open_surface_counts_every_point_as_outside() -> None:
     # A square sheet at z = 0: a box from z = -0.004 to 0.006 over it stands 6 mm off it.
     sheet = trimesh.Trimesh(vertices=[[-0.1, -0.1, 0], [0.1, -0.1, 0], [0.1, 0.1, 0], [-0.1, 0.1, 0]],
