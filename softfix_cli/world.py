@@ -16,7 +16,7 @@ import hashlib
 import json
 import math
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +29,7 @@ from .assets.user import prepare_body
 from .bullet import captured, pb, reason
 from .config import BodySpec, JointValues, Scene
 from .configuration import JOINTS, POSITION, QUATERNION, make_configuration
+from .decomposition import bulge_limit
 from .energy import EnergyModel
 from .errors import ConfigError
 from .kinematics import Chain, Reach, link_com_frames
@@ -79,6 +80,14 @@ class World:
         self.sources: list[Path] = []
         #: Per obstacle, the URDF `<mimic>` of its joints: follower name → (leader, multiplier, offset).
         self.mimic: list[dict[str, tuple[str, float, float]]] = []
+        # The object first: an automatic tolerance follows its size, and the obstacles' mesh
+        # decompositions follow the tolerance (`bulge_limit`).
+        self.body, self._object_sources = -1, 0
+        self._load_object()
+        if tolerance is None:
+            self.tolerance = automatic_tolerance(self.object_radius())
+            if bulge_limit(self.tolerance) < bulge_limit(DEFAULT_TOLERANCE) and scene.object.asset is None:
+                self._load_object()  # (its own pieces, within the smaller object's tighter limit)
         self.obstacles = [
             self._load(o, f"obstacles[{i}]", role="obstacle") for i, o in enumerate(scene.obstacles)
         ]
@@ -89,6 +98,21 @@ class World:
                              self.obstacle_targets(i, spec.joints, f"obstacles[{i}].joints"))  # fmt: skip
             if spec.motion:
                 self._check_moving(i)
+        self._check_physics()
+        self.self_pairs = self._non_adjacent_link_pairs()
+        #: Per obstacle, the least margins (m) a distance between it and the object leaves out.
+        own = self._least_margin(self.body)
+        self._least_margins = {o: own + self._least_margin(o) for o in self.obstacles}
+
+    # ---- loading -------------------------------------------------------------------------
+    def _load_object(self) -> None:
+        """Load the object (again, replacing an earlier load) and read its chain and energy."""
+        scene = self.scene
+        if self.body >= 0:
+            pb.removeBody(self.body, physicsClientId=self.client)
+            del self.margins[self.body]
+            self.sources = self.sources[: self._object_sources]
+        self._object_sources = len(self.sources)
         self.body = self._load(scene.object, "object", role="object")
         self.chain = chain_from_body(self.body, self.client, scene.object.joint_limit)
         self.dof_joints = self._joints_of(self.body, (REVOLUTE,))
@@ -108,15 +132,7 @@ class World:
         self._radius: float | None = None
         self._link_radii: np.ndarray | None = None
         self._reach: Reach | None = None
-        if tolerance is None:
-            self.tolerance = automatic_tolerance(self.object_radius())
-        self._check_physics()
-        self.self_pairs = self._non_adjacent_link_pairs()
-        #: Per obstacle, the least margins (m) a distance between it and the object leaves out.
-        own = self._least_margin(self.body)
-        self._least_margins = {o: own + self._least_margin(o) for o in self.obstacles}
 
-    # ---- loading -------------------------------------------------------------------------
     def _load(self, spec: BodySpec, key: str, role: Role) -> int:
         fixed = role == "obstacle"
         # (a fresh name per body and world: PyBullet caches a URDF by its path within a client)
@@ -126,6 +142,9 @@ class World:
         if spec.asset is not None:
             path.write_text(asset_urdf(spec.asset, dict(spec.params)))
         else:
+            if spec.collision.max_bulge is None:  # the decompositions' limit follows the tolerance
+                collision = replace(spec.collision, max_bulge=bulge_limit(self.tolerance))
+                spec = replace(spec, collision=collision)
             search = [Path(p) for p in self.scene.search_paths] + [pybullet_data_folder()]
             prepared = prepare_body(spec, key, role, search)
             path.write_text(prepared.urdf)
