@@ -14,8 +14,8 @@ obstacles:
     name: tray
   - urdf: franka_panda/panda.urdf
     name: panda
-    # The Panda's collision meshes are open convex patches (a hull each with faces missing): their
-    # hulls are the shapes they stand for.
+    # The Panda's collision meshes are convex except link6.obj, an open surface: its hull (18 mm
+    # off the surface at most, at the wrist) is what PyBullet and softfix collide either way.
     collision: {mode: hull}
     joints: {panda_joint1: -0, panda_joint2: 0.1722, panda_joint3: 0, panda_joint4: -2.1992, panda_joint5: -0, panda_joint6: 2.3714, panda_joint7: 0.7854, panda_finger_joint1: 0.04}
     motion:

@@ -99,6 +99,10 @@ def read_mesh(path: str | Path, scale: tuple[float, float, float] = (1.0, 1.0, 1
         raise ConfigError(f"{path}: cannot read mesh ({type(exc).__name__}: {exc})") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise ConfigError(f"{path}: the file holds no triangles")
+    # Vertices at one place are one vertex, whatever texture coordinates or normals they carry: a
+    # textured export repeats each corner once per face (pybullet_data's cube.obj, Franka's
+    # collision meshes), and without this the closed, convex surface reads as an open one.
+    mesh.merge_vertices(merge_tex=True, merge_norm=True)
     mesh.apply_transform(np.diag([*scale, 1.0]))
     return mesh
 
@@ -417,6 +421,18 @@ class SurfaceDistance:
         return out
 
 
+def hull_gap(
+    path: str | Path, scale: tuple[float, float, float] = (1.0, 1.0, 1.0), samples: int = 5_000
+) -> float:
+    """How far (m) a mesh's convex hull stands off its surface: the largest distance from points
+    sampled on the hull (its vertices and `samples` seeded random points on its faces) to the
+    nearest triangle of the mesh — what taking the hull changes, for a surface that bounds no solid."""
+    mesh = read_mesh(path, scale)
+    hull = mesh.convex_hull
+    points = np.concatenate([hull.vertices, hull.sample(samples, seed=0)])
+    return float(SurfaceDistance(mesh).outside_distance(points).max())
+
+
 def convex_hull_triangles(points: np.ndarray) -> np.ndarray:
     """The triangles (T, 3, 3) of the convex hull of points (N, 3), the hull PyBullet makes of an
     OBJ object; a flat set gives its flat hull's triangles (both sides), fewer than 3 points none."""
@@ -544,7 +560,9 @@ def _ear_clip(polygon: list[tuple[float, float]]) -> list[tuple[int, int, int]] 
     vertices in counter-clockwise order, by ear clipping; collinear vertices are kept as
     corners of the triangles, never as slivers. None if no ear can be found (not simple)."""
     remaining = list(range(len(polygon)))
-    triangles = []
+    triangles: list[tuple[int, int, int]] = []
+    if len(polygon) < 3:
+        return None  # (a hole whose border degenerated: the vertex is kept)
 
     def cross(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])

@@ -332,3 +332,31 @@ def test_a_scene_with_the_default_bulge_limit_round_trips() -> None:
     scene = make_scene(sphere, [{"mesh": str(MESHES / "basket.obj"), "collision": {"decomposer": "vhacd"}}])
     assert scene.obstacles[0].collision.max_bulge is None
     assert scene_from_dict(scene.to_dict()) == scene
+
+
+# ---- surfaces as exported: texture seams, open surfaces -----------------------------------------
+
+
+def test_a_textured_export_reads_as_the_closed_convex_surface_it_is() -> None:
+    # pybullet_data's cube.obj repeats each corner once per face (its texture coordinates differ):
+    # read by position it is a closed cube of volume 1 (its hull's), so it is used as it is.
+    shape = meshes.mesh_shape(PYBULLET_DATA / "cube.obj")
+    assert shape.closed and shape.convex and shape.hull_ratio == pytest.approx(1.0)
+
+
+def test_an_open_surface_that_is_not_convex_is_taken_as_its_hull_with_the_gap_said(tmp_path) -> None:
+    # A V-shaped sheet: two 0.1 m × 0.2 m rectangles folded at 90° (α = 45° either side of z). It
+    # bounds no solid; its hull is the prism across the V, whose farthest point from the sheet is
+    # the middle of the open side: w sin α cos α = 0.05 m off.
+    w, length = 0.1, 0.2
+    tip = w * math.sin(math.pi / 4), w * math.cos(math.pi / 4)
+    verts = [(0, 0, 0), (0, length, 0), (-tip[0], 0, tip[1]), (-tip[0], length, tip[1]),
+             (tip[0], 0, tip[1]), (tip[0], length, tip[1])]  # fmt: skip
+    faces = [(0, 2, 1), (1, 2, 3), (0, 1, 4), (1, 5, 4)]
+    path = tmp_path / "vee.obj"
+    path.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in verts)
+                    + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in faces))  # fmt: skip
+    assert meshes.hull_gap(path) == pytest.approx(w * math.sin(math.pi / 4) * math.cos(math.pi / 4), rel=2e-3)
+    scene = make_scene({"asset": "sphere", "position": [0, 0, 1]}, [{"mesh": str(path)}])
+    with pytest.warns(Warning, match=r"vee.obj is an open surface and not convex, .* up to 50.0 mm off"):
+        World(scene).close()

@@ -93,8 +93,8 @@ obstacles:
     name: tray
   - urdf: franka_panda/panda.urdf
     name: panda
-    # The Panda's collision meshes are open convex patches (a hull each with faces missing): their
-    # hulls are the shapes they stand for.
+    # The Panda's collision meshes are convex except link6.obj, an open surface: its hull (18 mm
+    # off the surface at most, at the wrist) is what PyBullet and softfix collide either way.
     collision: {{mode: hull}}
     joints: {joints_text(angles[0], WAYPOINTS[0][4])}
     motion:

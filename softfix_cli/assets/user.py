@@ -31,7 +31,7 @@ from pathlib import Path
 from ..config import BodySpec
 from ..decomposition import decompose, flat_merged
 from ..errors import ConfigError, GeometryWarning
-from ..meshes import convex_pieces, mesh_shape, solid_mass_properties
+from ..meshes import convex_pieces, hull_gap, mesh_shape, solid_mass_properties
 from .search import find_mesh
 from .shapes import OBSTACLE_RGBA
 from .urdf import Link, Shape, robot_xml
@@ -203,6 +203,17 @@ def _prepare_collision(
                 "mesh's volume: the planner sees a body that fills its holes and hollows",
                 GeometryWarning, stacklevel=2,
             )  # fmt: skip
+        return "hull"
+    if not shape.closed:
+        # An open surface bounds no solid: convex pieces of it are not defined (CoACD spent over
+        # 20 min on Franka's open link6.obj and still stood 8 mm out). PyBullet's hull is used.
+        gap = 1e3 * hull_gap(path, scale)
+        warnings.warn(
+            f"{where}: {path.name} is an open surface and not convex, so it bounds no solid to decompose; "
+            f"its convex hull is used, which stands up to {gap:.1f} mm off the surface drawn (close the "
+            "mesh to have it decomposed, or give collision: {mode: hull} to say you mean the hull)",
+            GeometryWarning, stacklevel=2,
+        )  # fmt: skip
         return "hull"
     pieces = decompose(path, spec.collision, max(abs(v) for v in scale))
     mesh.set("filename", str(pieces.path))
