@@ -398,8 +398,19 @@ def targets(data: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def studies() -> str:
+    """The hand-made studies of `benchmarks/studies/*.md` (each says how and when it was measured),
+    which `make bench` keeps in RESULTS.md without repeating them."""
+    files = sorted((OUT / "studies").glob("*.md"))
+    if not files:
+        return ""
+    head = ("\n## Studies measured by hand\n\nMeasurements that `make bench` does not repeat, each with how "
+            "and when it was made, kept in `benchmarks/studies/`:\n\n")  # fmt: skip
+    return head + "\n".join(f.read_text().replace("\n## ", "\n### ").replace("## ", "### ", 1) for f in files)
+
+
 def write_results(data: dict, header: str) -> str:
-    text = header + markdown(data) + "\n## Targets\n\n" + targets(data)
+    text = header + markdown(data) + "\n## Targets\n\n" + targets(data) + studies()
     (OUT / "RESULTS.md").write_text(text)
     return text
 
