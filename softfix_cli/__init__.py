@@ -3,4 +3,4 @@
 The Python API mirrors the command line: `simulate_scene`, `analyze_run`, `write_report`.
 """
 
-__version__ = "0.3.11"
+__version__ = "0.3.12"
