@@ -155,6 +155,7 @@ def run_task(
     result = run_planner(
         problem, task.planner, task.seed, settings.time_limit, probe=settings.probe, descent=settings.descent,
         stall=settings.stall_of(task.planner), hints=() if hint is None else (hint,),
+        budget_states=settings.budget_states or None,
     )  # fmt: skip
     key = {"frame": task.frame, "planner": task.planner, "run": task.run}
     escape = {
@@ -165,6 +166,9 @@ def run_task(
         "found": result.found,
         "time_to_first_solution": result.time_to_first_solution,
         "time_used": result.time_used,
+        "overrun": result.overrun,
+        "states_used": result.states_used,
+        "stopped_by": result.stopped_by,
         "iterations": result.iterations,
         "validity_checks": result.validity_checks,
         "improvements": result.improvements,
@@ -173,14 +177,17 @@ def run_task(
         "warm_start_energy": result.warm_start_energy,
         "certified": result.certified,
         "uncertified_paths": result.uncertified,
+        "unfinished_paths": result.unfinished,
         "stall": result.stall,
         "start_shift": problem.start_shift,
         # The worker's peak resident memory so far (ru_maxrss is in KiB on Linux).
         "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "time_limit": settings.time_limit,
+        "budget_states": settings.budget_states,
         "collision_tolerance": settings.collision_tolerance,
     }
-    convergence = [{**key, "time": t, "escape_energy": e} for t, e in result.trace]
+    convergence = [{**key, "time": t, "states": n, "escape_energy": e}
+                   for (t, e), n in zip(result.trace, result.trace_states)]  # fmt: skip
     paths: list[dict[str, Any]] = []
     if result.path is not None:
         names = BASE_COLUMNS + joint_columns(result.path.shape[1] - len(BASE_COLUMNS))
@@ -293,24 +300,34 @@ def check_starts(scene: Scene, frames: dict[int, FrameInput], settings: AnalyzeS
 
 
 def _merge(run: RunDir, path_attr: str, new: pd.DataFrame, done: set[tuple[int, str]],
-           time_limit: float | None = None) -> pd.DataFrame:  # fmt: skip
+           time_limit: float | None = None, budget_states: int = 0) -> pd.DataFrame:  # fmt: skip
     """New rows plus the earlier rows of (frame, planner) pairs not redone now. An unreadable
     earlier table is said and left out (the stored tasks still hold its results); replacing rows
-    of another time limit (`time_limit`, s) is said too, so a shorter analysis never silently
-    hides a longer one's results."""
+    of another budget (`time_limit`, s, and `budget_states`) is said too, so a shorter analysis
+    never silently hides a longer one's results."""
     split = earlier_rows(getattr(run, path_attr), ["frame", "planner"], set(done), "this analysis's tasks")
     if split is None:
         return new
     kept, replaced = split
     if time_limit is not None and "time_limit" in replaced.columns:
-        other = replaced[replaced["time_limit"] != time_limit]
+        states = (replaced["budget_states"].fillna(0) if "budget_states" in replaced.columns
+                  else pd.Series(0, index=replaced.index))  # fmt: skip
+        mismatch = (replaced["time_limit"] != time_limit) | (states != budget_states)
+        other = replaced[mismatch]
         if len(other):
-            limits = ", ".join(f"{t:g} s" for t in sorted(set(other["time_limit"])))
+            budgets = sorted({_budget(t, n) for t, n in zip(other["time_limit"], states[mismatch])})
             log.warning(
-                "replacing %d earlier results of the same frames and planners analysed with a time limit "
-                "of %s by these of %g s (their task files stay in tasks/)", len(other), limits, time_limit,
+                "replacing %d earlier results of the same frames and planners analysed with a budget "
+                "of %s by these of %s (their task files stay in tasks/)", len(other), ", ".join(budgets),
+                _budget(time_limit, budget_states),
             )  # fmt: skip
     return pd.concat([kept, new], ignore_index=True) if not new.empty else kept
+
+
+def _budget(time_limit: float, budget_states: Any) -> str:
+    """A run's budget as said in messages: '6 s' or '6 s and 100000 states'."""
+    states = int(budget_states) if budget_states else 0
+    return f"{time_limit:g} s" + (f" and {states} states" if states else "")
 
 
 class AnalysisInterrupted(SoftfixError):
@@ -488,7 +505,7 @@ def _consolidate(
     done = [outputs[t] for t in tasks if t in outputs]
     escape = pd.DataFrame([o["escape"] for o in done])
     convergence = pd.DataFrame(
-        [row for o in done for row in o["convergence"]], columns=[*order, "time", "escape_energy"]
+        [row for o in done for row in o["convergence"]], columns=[*order, "time", "states", "escape_energy"]
     )
     path_rows = [row for o in done for row in o["paths"]]
     paths = (
@@ -501,7 +518,7 @@ def _consolidate(
         "softfix_version": __version__,
         "versions": _versions(),
     }
-    escape = _merge(run, "escape", escape, pairs, settings.time_limit)
+    escape = _merge(run, "escape", escape, pairs, settings.time_limit, settings.budget_states)
     if not escape.empty:
         escape = escape.sort_values(order, ignore_index=True)
     write_table(escape, run.escape, meta)

@@ -66,7 +66,8 @@ app = typer.Typer(
 RUN_HELP = "Run directory [default: the most recently simulated under runs/]."
 #: The command-line option of each analysis setting (messages name what the user typed).
 ANALYZE_OPTIONS = {
-    "planners": "--planner", "runs": "--runs", "time_limit": "--time-limit", "seed": "--seed",
+    "planners": "--planner", "runs": "--runs", "time_limit": "--time-limit",
+    "budget_states": "--budget-states", "seed": "--seed",
     "probe": "--probe", "descent": "--descent", "collision_tolerance": "--tolerance",
     "warm_start": "--warm-start", "stall": "--stall", "planner_stall": "--planner-stall",
 }  # fmt: skip
@@ -282,6 +283,14 @@ def analyze(
     time_limit: float = typer.Option(
         None, "--time-limit", help="Planning budget per run in s [default: analyze.time_limit]."
     ),
+    budget_states: int = typer.Option(
+        None,
+        "--budget-states",
+        help="Work budget per run: the states it may check (0: none). A run ends at this or the time "
+        "limit, whichever comes first; under it a seed gives the same bound on any machine however busy, "
+        "unless the time limit comes first (escape.parquet's stopped_by says which did) "
+        "[default: analyze.budget_states].",
+    ),
     frames: str = typer.Option(
         None, "--frames", help="Frames to analyse: 7, 0,5,9, 10-20 or last [default: all]."
     ),
@@ -352,7 +361,7 @@ def analyze(
     try:
         escape = analyze_run(
             rundir, frames=frames, jobs=jobs, progress=progress, planners=planners, runs=runs,
-            time_limit=time_limit, seed=seed, probe=probe, descent=descent,
+            time_limit=time_limit, budget_states=budget_states, seed=seed, probe=probe, descent=descent,
             collision_tolerance=tolerance, warm_start=warm_start, stall=stall, planner_stall=planner_stall,
             force=force, backend=backend, scheduler=scheduler,
             name_of=lambda key: ANALYZE_OPTIONS.get(key, key),
@@ -361,7 +370,9 @@ def analyze(
         progress.close()
     summary = escape_stats(escape)
     typer.echo(f"wrote {rundir.escape}")
-    typer.echo("frame  planner       time limit [s]  escape energy [J]      found")
+    works = bool(summary["budget_states"].fillna(1).any())  # (some budget in states, or mixed)
+    typer.echo("frame  planner       time limit [s]  " + ("budget [states]  " if works else "")
+               + "escape energy [J]      found")  # fmt: skip
     row: Any  # (a row's fields are the summary's columns, which pandas-stubs cannot know)
     for row in summary.itertuples():
         if row.runs_found:
@@ -369,8 +380,10 @@ def analyze(
         else:
             value = "no escape found"
         limit = f"{row.time_limit:g}" if math.isfinite(row.time_limit) else "mixed"
+        states = f"{row.budget_states:.0f}" if math.isfinite(row.budget_states) else "mixed"
         found = f"{row.runs_found}/{row.runs}"
-        typer.echo(f"{row.frame:5d}  {row.planner:<12s}  {limit:>14s}  {value:<21s}  {found}")
+        work = f"{states:>15s}  " if works else ""
+        typer.echo(f"{row.frame:5d}  {row.planner:<12s}  {limit:>14s}  {work}{value:<21s}  {found}")
     if verify:
         _verify(rundir)
 

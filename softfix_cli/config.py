@@ -23,6 +23,9 @@ from .planners import PLANNERS
 #: planning per run, a million frames.
 MAX_SECONDS = 86_400.0
 MAX_FRAMES = 1_000_000
+#: The largest work budget of one run (states): about a day of checks at the fastest rate measured
+#: here (190,000 states/s, capsules).
+MAX_STATES = 20_000_000_000
 
 #: How a non-convex collision mesh becomes shapes PyBullet can check (see `CollisionSpec`).
 COLLISION_MODES: tuple[str, ...] = ("decompose", "hull", "concave")
@@ -156,7 +159,11 @@ class CameraSpec:
 class AnalyzeSpec:
     """Defaults for `softfix analyze` (each can be overridden on the command line).
 
-    `time_limit` is the planning budget of one run in s, `collision_tolerance` the penetration
+    `time_limit` is the planning budget of one run in s; `budget_states` (0: none) is a work
+    budget beside it, the states one run may check (`planning.clock`): a run ends at whichever
+    comes first, and under a work budget every decision within a run counts states, so a seed
+    gives the same bound on any machine however busy (as long as the time limit does not come
+    first). `collision_tolerance` the penetration
     depth in m below which a contact does not count as collision (None: automatic, 1 mm or 2 % of
     the object's reach if that is less — `world.automatic_tolerance`; `simulate` and `replay`
     store the value they used in the run directory's scene), `max_start_correction` the
@@ -175,6 +182,7 @@ class AnalyzeSpec:
     planners: tuple[str, ...] = ("bitstar",)
     runs: int = setting(5, "integer", 1, 10_000)
     time_limit: float = setting(120.0, low=0.0, high=MAX_SECONDS, low_open=True, unit="s")
+    budget_states: int = setting(0, "integer", 0, MAX_STATES, unit="states")
     seed: int = setting(0, "integer", 0, 2**31 - 2)
     collision_tolerance: float | None = setting(None, low=0.0, high=0.05, unit="m")
     max_start_correction: float = setting(0.02, low=0.0, high=1.0, unit="m")
@@ -661,7 +669,7 @@ class _Reader:
     def analyze(self, value: Any) -> AnalyzeSpec:
         data = self.mapping(value, "analyze")
         fields = {
-            "planners", "runs", "time_limit", "seed", "collision_tolerance",
+            "planners", "runs", "time_limit", "budget_states", "seed", "collision_tolerance",
             "max_start_correction", "resolution", "probe", "descent", "warm_start", "stall", "planner_stall",
         }  # fmt: skip
         self.known(data, "analyze.", fields)

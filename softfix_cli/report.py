@@ -358,7 +358,7 @@ def summary_table(frames: pd.DataFrame, escape: pd.DataFrame) -> pd.DataFrame:
     """One row per frame × planner in the escape table.
 
     Columns: `frame`, `planner`, `time` (s, NaN if the frames table has none), `time_limit` (the
-    runs' budget, s), `start_energy` (J),
+    runs' budget, s), `budget_states` (their work budget, states; 0: none), `start_energy` (J),
     `escape_energy_mean`, `escape_energy_std` (J, finite runs only; NaN when no run found a path),
     `runs_found`, `runs`, `time_to_first_solution` (s, mean over runs that found one),
     `time_used` (s, mean), `start_shift_mm` (mm, mean).
@@ -383,8 +383,8 @@ def summary_table(frames: pd.DataFrame, escape: pd.DataFrame) -> pd.DataFrame:
     rank = {p: i for i, p in enumerate(planner_order(out["planner"]))}
     out = out.sort_values(["frame", "planner"], key=lambda c: c.map(rank) if c.name == "planner" else c)
     columns = [
-        "frame", "planner", "time", "time_limit", "start_energy", "escape_energy_mean", "escape_energy_std",
-        "runs_found", "runs", "time_to_first_solution", "time_used", "start_shift_mm",
+        "frame", "planner", "time", "time_limit", "budget_states", "start_energy", "escape_energy_mean",
+        "escape_energy_std", "runs_found", "runs", "time_to_first_solution", "time_used", "start_shift_mm",
     ]  # fmt: skip
     return out[columns].reset_index(drop=True)
 
@@ -394,6 +394,13 @@ def _num(value: Any, fmt: str = ".4g") -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "–"
     return format(float(value), fmt)
+
+
+def _work(value: Any) -> str:
+    """A work budget for the HTML table: states, 'none' for 0, '–' for mixed (NaN)."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "–"
+    return f"{float(value):.0f}" if value else "none"
 
 
 def _setting(value: Any) -> str:
@@ -427,9 +434,9 @@ def render_html(
     """
     e = html.escape
     head = [
-        "frame", "planner", "time [s]", "time limit [s]", "start energy [J]", "escape energy mean [J]",
-        "escape energy std [J]", "runs found / runs", "mean time to first solution [s]",
-        "mean time used [s]", "mean start shift [mm]",
+        "frame", "planner", "time [s]", "time limit [s]", "work budget [states]", "start energy [J]",
+        "escape energy mean [J]", "escape energy std [J]", "runs found / runs",
+        "mean time to first solution [s]", "mean time used [s]", "mean start shift [mm]",
     ]  # fmt: skip
     body_rows = []
     r: Any  # (a row's fields are the summary's columns, which pandas-stubs cannot know)
@@ -440,7 +447,8 @@ def render_html(
             mean_cell = f"<td>{_num(r.escape_energy_mean)}</td><td>{_num(r.escape_energy_std)}</td>"
         cells = (
             f"<td>{int(r.frame)}</td><td>{e(str(r.planner))}</td><td>{_num(r.time)}</td><td>{_num(r.time_limit)}</td>"
-            f"<td>{_num(r.start_energy)}</td>{mean_cell}<td>{int(r.runs_found)} / {int(r.runs)}</td>"
+            f"<td>{_work(r.budget_states)}</td><td>{_num(r.start_energy)}</td>{mean_cell}"
+            f"<td>{int(r.runs_found)} / {int(r.runs)}</td>"
             f"<td>{_num(r.time_to_first_solution)}</td><td>{_num(r.time_used)}</td>"
             f"<td>{_num(r.start_shift_mm, '.3g')}</td>"
         )

@@ -84,6 +84,8 @@ def task_key(task: Task, settings: AnalyzeSettings, frame: FrameInput, scene: Sc
     # Only this task's planner's stall changes its result.
     relevant["stall"] = settings.stall_of(task.planner)
     del relevant["planner_stall"]
+    if not relevant.get("budget_states"):  # (no work budget: the keys of earlier analyses)
+        relevant.pop("budget_states", None)
     parts: list[Any] = [asdict(task), relevant]
     if hint is not None:
         parts.append(hashlib.sha256(np.ascontiguousarray(hint, dtype=float).tobytes()).hexdigest())

@@ -70,6 +70,9 @@ class World:
         self.scene = scene
         self.exact_edges = exact_edges
         self.tolerance = DEFAULT_TOLERANCE if tolerance is None else float(tolerance)
+        #: How many times the object has been placed (`set_configuration`): every collision query
+        #: places it once, so a run's work is the growth of this count (`PlanningContext.work`).
+        self.placements = 0
         self.client = pb.connect(pb.DIRECT)
         self._tmp = tempfile.TemporaryDirectory(prefix="softfix-assets-")
         pb.setGravity(0.0, 0.0, -scene.gravity, physicsClientId=self.client)
@@ -401,6 +404,7 @@ class World:
 
     def set_configuration(self, config: np.ndarray) -> None:
         """Place the object at configuration ξ (base centre of mass, orientation, joint angles)."""
+        self.placements += 1
         pb.resetBasePositionAndOrientation(
             self.body, config[POSITION], config[QUATERNION], physicsClientId=self.client
         )

@@ -24,7 +24,7 @@ from softfix_cli.config import AnalyzeSpec, planner_seconds
 from softfix_cli.configuration import interpolate, make_configuration
 from softfix_cli.execution import Known, run_chained
 from softfix_cli.planning import build_problem
-from softfix_cli.planning.clock import Budget
+from softfix_cli.planning.clock import NOMINAL_STATES_PER_S, Budget
 from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.refine import certify
 from softfix_cli.planning.run import STEADY_STALL_SHARE, run_planner
@@ -158,14 +158,22 @@ def test_a_steady_warm_start_halves_the_stall_and_only_a_steady_one() -> None:
 
 
 def test_the_stall_clock_ends_the_budget_after_the_last_improvement() -> None:
-    budget = Budget(100.0, stall=2.0)
-    assert budget.end() == budget.t0 + 100.0  # no bound yet: the whole budget
+    budget = Budget(100.0, stall=2.0)  # (deadlines are values of `now()`: s since the start)
+    assert budget.end() == 100.0  # no bound yet: the whole budget
     budget.improved()
     assert budget._improved_at is not None
     assert budget.end() == budget._improved_at + 2.0
     plain = Budget(100.0)  # stall 0: never early
     plain.improved()
-    assert plain.end() == plain.t0 + 100.0
+    assert plain.end() == 100.0
+    # Under a work budget the stall counts states, at the nominal rate.
+    states = [0]
+    work = Budget(100.0, stall=2.0, states=50_000)
+    work.count(lambda: states[0])
+    assert work.end() == 50_000
+    states[0] = 1_000
+    work.improved()
+    assert work.end() == 1_000 + 2.0 * NOMINAL_STATES_PER_S
 
 
 def test_frames_are_chained_per_run_and_split_into_segments_for_idle_workers() -> None:

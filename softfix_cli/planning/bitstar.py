@@ -46,6 +46,7 @@ from .context import PlanningContext
 from .neighbours import Neighbourhoods, embed
 from .planner import Incumbent, Propose
 from .problem import goal_distance, goal_distances
+from .refine import CERTIFICATE_REFINE
 from .sampler import InformedSampler
 
 #: Samples per batch (measured on ring_peg and the ring-hook, 10 seeds: 500 beat 200, 1000, 2000).
@@ -114,7 +115,14 @@ def check_order(n: int) -> np.ndarray:
 
 
 class _Graph:
-    """The samples of one run (the start is vertex 0) and the edges evaluated so far."""
+    """The samples of one run (the start is vertex 0) and the edges evaluated so far.
+
+    Edges are checked at `fine` × OMPL's segment count (1 at first). An edge of a proposed path
+    that fails certification (`refuse`) is invalid from then on, and the failure shows that the
+    scene has features the checks stepped over — an edge tunnelled through a thin part — so
+    `fine` doubles (up to `refine.CERTIFICATE_REFINE`, the resolution certification checks):
+    every edge evaluated from then on, and every valid one met again, is checked at the finer
+    resolution (only its states not checked before)."""
 
     def __init__(self, ctx: PlanningContext) -> None:
         problem = ctx.problem
@@ -128,11 +136,20 @@ class _Graph:
         self.points = embed(self.configs)
         self.depth = np.array([goal_distance(problem.reach_lower, problem.reach_upper, problem.start)])
         self.edges: dict[tuple[int, int], float] = {}
+        self.fine = 1
+        self.checked: dict[tuple[int, int], int] = {}  # the fineness each valid edge was checked at
 
-    def add(self, configs: np.ndarray) -> int:
-        """Add the collision-free ones of new sample configurations; returns how many."""
+    def add(self, configs: np.ndarray, stop: Callable[[], bool] | None = None) -> int:
+        """Add the collision-free ones of new sample configurations; returns how many. Once
+        `stop()` holds (asked before each check) the rest are dropped."""
         checker = self.ctx.checker
-        new = configs[np.array([checker.valid(c) for c in configs], dtype=bool).reshape(-1)]
+        valid = np.zeros(len(configs), dtype=bool)
+        for k, config in enumerate(configs):
+            if stop is not None and stop():
+                configs, valid = configs[:k], valid[:k]
+                break
+            valid[k] = checker.valid(config)
+        new = configs[valid]
         self.add_unchecked(new)
         return len(new)
 
@@ -155,46 +172,68 @@ class _Graph:
         chain = np.concatenate([[0], np.arange(before, len(self.rise))])
         for a, b in zip(chain[:-1].tolist(), chain[1:].tolist()):
             self.edges[(a, b)] = max(float(self.rise[a]), float(self.rise[b]))
+            self.checked[(a, b)] = CERTIFICATE_REFINE
         return chain[1:]
 
+    def refuse(self, i: int, j: int) -> None:
+        """Edge i–j failed certification: it is invalid, and edges are checked finer from now on."""
+        key = (i, j) if i < j else (j, i)
+        self.edges[key] = math.inf
+        self.fine = min(2 * self.fine, CERTIFICATE_REFINE)
+
     def edge(self, i: int, j: int, bound: float) -> float:
-        """The energy rise (J) of edge i–j, +inf if it collides or cannot beat `bound` (u only
-        falls, so such an edge is never needed again)."""
+        """The energy rise (J) of edge i–j, +inf if it collides or cannot beat `bound` (the kept
+        bound, which only falls, so such an edge is never needed again)."""
         key = (i, j) if i < j else (j, i)
         cost = self.edges.get(key)
-        if cost is not None:
+        done = self.checked.get(key, 0)
+        if cost is not None and (math.isinf(cost) or done >= self.fine):
             return cost
         a, b = self.configs[i], self.configs[j]
         n = segment_count(a, b, *self.steps)
-        if self.rigid:  # E = m g z is affine along the edge: its endpoints bound it
-            cost = max(self.rise[i], self.rise[j])
-            states = None
-        else:
-            states = interpolate(a, b, np.arange(n + 1) / n)
-            cost = float(np.max(self.world.energy.total(states))) - self.e_start
-        if cost >= bound:
-            self.edges[key] = math.inf
-            return math.inf
-        if n > 1:
-            checker, order = self.ctx.checker, check_order(n)
-            for state in interpolate(a, b, order / n) if states is None else states[order]:
+        if cost is None:
+            if self.rigid:  # E = m g z is affine along the edge: its endpoints bound it
+                cost = max(self.rise[i], self.rise[j])
+            else:
+                states = interpolate(a, b, np.arange(n + 1) / n)
+                cost = float(np.max(self.world.energy.total(states))) - self.e_start
+            if cost >= bound:
+                self.edges[key] = math.inf
+                return math.inf
+        fine = self.fine
+        if n * fine > 1:
+            order = check_order(n * fine)
+            if done:  # (the states of the coarser check are known to be free)
+                order = order[(order * done) % fine != 0]
+            checker = self.ctx.checker
+            for state in interpolate(a, b, order / (n * fine)):
                 if not checker.valid(state):
                     cost = math.inf
                     break
         self.edges[key] = cost
+        if math.isfinite(cost):
+            self.checked[key] = fine
         return cost
 
-    def path(self, parent: dict[int, int], x: int) -> np.ndarray:
+    def chain(self, parent: dict[int, int], x: int) -> list[int]:
+        """The vertices of the search tree's path from the start to x, in order."""
         chain = [x]
         while chain[-1] != 0:
             chain.append(parent[chain[-1]])
-        return self.configs[chain[::-1]]
+        return chain[::-1]
 
 
 class _Search:
     """The best-first search of the growing graph, kept across batches: g (the best cost from the
     start found so far, J) and parents only ever improve, so a batch only pushes the edges that
-    its new samples open, and a vertex reached more cheaply is expanded again."""
+    its new samples open, and a vertex reached more cheaply is expanded again — until a proposed
+    path fails certification: then its failed edges are invalid, the costs found through them
+    wrong, and the search starts again from the start (`restart`; edge results stay cached).
+
+    The search prunes with u, the kept bound, which certification has vouched for — never with
+    the cost of a path found in the graph before its certificate came back (softfix ≤ 0.3.12
+    did: a path that then failed left u at its cost, and a tunnelled one, below the true
+    optimum, locked the run out of every better escape)."""
 
     def __init__(self, graph: _Graph) -> None:
         self.graph = graph
@@ -206,6 +245,7 @@ class _Search:
         self.near: Neighbourhoods | None = None
         self.k = 1
         self.seeded: np.ndarray = np.empty(0, dtype=int)  # vertices of a kept path, to expand
+        self.chains: list[np.ndarray] = []  # every kept path taken in (`seed`), for `restart`
 
     def neighbours(self, near: Neighbourhoods, k: int, new: np.ndarray, u: float) -> None:
         """Use the neighbourhoods of a new batch: queue the edges from reached vertices to the new
@@ -242,6 +282,25 @@ class _Search:
                 g[v], self.parent[v] = cost, previous
             previous = v
         self.seeded = np.concatenate([self.seeded, chain])
+        self.chains.append(chain)
+
+    def restart(self, u: float) -> None:
+        """Search the graph again from the start, below the kept bound u (J): after an edge of a
+        proposed path was refused, the costs reached through it are wrong. The kept paths are
+        taken in again; the next escape beating u by `PROPOSE_GAIN` is proposed."""
+        self.g.clear()
+        self.g[0] = 0.0
+        self.parent.clear()
+        self.queue.clear()
+        self.best, self.proposed = None, u
+        chains, self.chains, self.seeded = self.chains, [], np.empty(0, dtype=int)
+        for chain in chains:
+            self.seed(chain)
+        self.expand(0, u)
+        for v in self.seeded.tolist():
+            if self.g[v] < u:
+                self.expand(v, u)
+        self.seeded = np.empty(0, dtype=int)
 
     def below(self, u: float) -> np.ndarray:
         """The vertices reached at a cost below u (J): the only ones a better escape can pass
@@ -264,18 +323,26 @@ class _Search:
             if y != v and key < u and key < g.get(y, math.inf):
                 heapq.heappush(self.queue, (key, graph.depth[y], v, y))
 
-    def propose(self, found: Callable[[np.ndarray], float]) -> float:
-        """Propose the best escape in the graph; returns the bound to prune with (J)."""
+    def propose(self, found: Callable[[np.ndarray], Incumbent]) -> float:
+        """Propose the best escape in the graph; returns the bound to prune with (J): the kept
+        one. If the path failed certification, its failed edges are refused (`_Graph.refuse`)
+        and the search restarts."""
         best = self.best
         if best is None:
             raise RuntimeError("propose() without an escape in the graph")
-        cost = self.g[best]
-        self.proposed = cost
-        return min(cost, found(self.graph.path(self.parent, best)))
+        self.proposed = self.g[best]
+        chain = self.graph.chain(self.parent, best)
+        kept = found(self.graph.configs[chain])
+        if kept.refused:
+            for i in kept.refused:
+                self.graph.refuse(chain[i], chain[i + 1])
+            self.restart(kept.bound)
+        return kept.bound
 
-    def run(self, u: float, budget: Budget, found: Callable[[np.ndarray], float]) -> float:
-        """Pop edges in order of their bound until none can beat u; `found(path)` is called for
-        every better escape and returns the bound kept (J). Returns the last bound."""
+    def run(self, u: float, budget: Budget, found: Callable[[np.ndarray], Incumbent]) -> float:
+        """Pop edges in order of their bound until none can beat u, the kept bound (J);
+        `found(path)` is called for every better escape and returns the escape kept. Returns the
+        last kept bound."""
         graph, g, queue = self.graph, self.g, self.queue
         while queue and budget.remaining() > 0:
             key, depth, v, x = heapq.heappop(queue)
@@ -290,10 +357,11 @@ class _Search:
             if cost >= gx or cost >= u:
                 continue
             g[x], self.parent[x] = cost, v
-            if depth == 0.0:  # x is in the goal region: the graph's best escape so far
-                self.best, u = x, cost
-                if cost < (1.0 - PROPOSE_GAIN) * self.proposed:
-                    u = self.propose(found)
+            if depth == 0.0:  # x is in the goal region
+                if self.best is None or cost < g[self.best]:  # the graph's best escape so far
+                    self.best = x
+                    if cost < (1.0 - PROPOSE_GAIN) * self.proposed:
+                        u = self.propose(found)
                 continue
             self.expand(x, u)
         return u
@@ -335,8 +403,10 @@ class MaxEnergyBITstar:
         batches = 0
         mark, stalled = u, 0  # the bound when it last fell by PROPOSE_GAIN; batches since
 
-        def found(path: np.ndarray) -> float:
-            return keep(propose(path))
+        def found(path: np.ndarray) -> Incumbent:
+            kept = propose(path)
+            keep(kept)
+            return kept
 
         while budget.remaining() > 0 and u > ctx.problem.energy_epsilon:
             before = len(graph.rise)
@@ -359,7 +429,7 @@ class MaxEnergyBITstar:
             if pending:
                 search.seed(graph.add_path(pending.pop()))
             for samples in batch:
-                graph.add(samples)
+                graph.add(samples, stop=lambda: budget.remaining() <= 0)
             alive = np.flatnonzero(graph.rise < u)
             k = int(math.ceil(k_rgg * math.log(len(alive)))) + 1
             new = np.arange(before, len(graph.rise))

@@ -7,8 +7,8 @@ below u·(1 − s). The paper shrinks by a hair (s = `SHRINK`), so each round ga
 also tries bigger steps, as a bisection would (the paper's baseline is "in spirit similar to the
 bisection method"): after a successful round s doubles (from `SHRINK_START` up to `SHRINK_MAX`),
 and such a round gives up after `CAP_FACTOR` × the time the last successful round took
-(`CAP_FLOOR` of the budget at least), which halves s; the paper's round by a hair may use the whole
-remaining budget. The loop ends when u ≈ 0 or when a round by a hair finds nothing before the
+(`CAP_FLOOR` of the budget at least; under a work budget, times are the states checked), which
+halves s; the paper's round by a hair may use the whole remaining budget. The loop ends when u ≈ 0 or when a round by a hair finds nothing before the
 budget ends.
 
 Measured (planner alone, 10 s; `softfix validate`, 3 seeds, and 5 seeds of the ring-hooks' last
@@ -22,7 +22,6 @@ costs most of what is left of the budget.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 from ompl import geometric as og
@@ -58,15 +57,15 @@ class IncrementalRRT:
         while budget.remaining() > 0 and u > epsilon:
             level = u * (1.0 - shrink)
             capped = shrink > SHRINK  # (only ever after a success at a finite bound)
-            started = time.perf_counter()
-            cap = max(CAP_FACTOR * last_round, CAP_FLOOR * budget.seconds)
+            started = budget.now()
+            cap = max(CAP_FACTOR * last_round, CAP_FLOOR * budget.limit)
             path = self._round(ctx, budget, e_start + level, started + cap if capped else None)
             if path is None:
                 if not capped:
                     break
                 shrink = max(SHRINK, shrink / 2)
                 continue
-            last_round = time.perf_counter() - started
+            last_round = budget.now() - started
             if math.isfinite(u):
                 shrink = min(SHRINK_MAX, max(SHRINK_START, 2 * shrink))
             u = propose(path).bound
@@ -76,7 +75,8 @@ class IncrementalRRT:
         ctx: PlanningContext, budget: Budget, ceiling: float, deadline: float | None
     ) -> np.ndarray | None:
         """One RRT search in the sublevel set below `ceiling` (J) until the budget or `deadline`
-        (a `time.perf_counter()` value) ends; the path's waypoints or None.
+        (a value of `Budget.now`: s, or states under a work budget) ends; the path's waypoints or
+        None.
 
         (Its samples are drawn in the whole search bounds, not in the informed slab as BIT*'s:
         samples above the ceiling pull RRT's tree up against it, where the passages are. Measured
@@ -88,6 +88,6 @@ class IncrementalRRT:
         planner.setRange(RANGE_FRACTION * ctx.space.si.getMaximumExtent())
         planner.setProblemDefinition(pdef)
         planner.setup()
-        clock = time.perf_counter
+        clock = budget.clock
         planner.solve(budget.condition(None if deadline is None else lambda: clock() >= deadline))
         return ctx.solution_path(pdef)

@@ -3,8 +3,11 @@
 A planner searches; the driver (`run.run_planner`) keeps score. Every escape path the planner
 finds goes to `propose(waypoints)`, which certifies it, polishes it (peak descent), keeps it if it
 is the best so far and returns the escape kept so far (`Incumbent`): the planner uses its bound
-to prune and its path to sample near, and never writes results itself. The registry of planners
-is `softfix_cli.planners`.
+to prune and its path to sample near, and never writes results itself. Only that bound is
+certified: a planner must not prune with the cost of a path it proposed before the answer comes
+back, since the path may fail its certificate — and then `Incumbent.refused` names the path's
+edges that failed, which the planner must not use again. The registry of planners is
+`softfix_cli.planners`.
 """
 
 from __future__ import annotations
@@ -22,11 +25,14 @@ from .context import PlanningContext
 @dataclass(frozen=True)
 class Incumbent:
     """The escape kept so far: its bound (J; +inf before any) and its waypoints (K, 7 + nj);
-    `carried`: the path is a warm start carried over from another frame (or polished from one)."""
+    `carried`: the path is a warm start carried over from another frame (or polished from one).
+    `refused`: the edges (index i: waypoint i to i + 1) of the path just proposed that failed
+    certification (empty when it passed, or was not certified because it was no better)."""
 
     bound: float
     path: np.ndarray | None
     carried: bool = False
+    refused: tuple[int, ...] = ()
 
 
 #: waypoints (K, 7 + nj) of an escape path → the escape kept after it (certified, polished).

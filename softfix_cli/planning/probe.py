@@ -17,6 +17,7 @@ millimetres over a closing finger — which the planners then try to improve.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -64,12 +65,16 @@ def lift_heights(ctx: PlanningContext) -> np.ndarray:
 
 
 def trivial_escape(
-    ctx: PlanningContext, heights: np.ndarray | None = None, below: float = math.inf
+    ctx: PlanningContext,
+    heights: np.ndarray | None = None,
+    below: float = math.inf,
+    stop: Callable[[], bool] | None = None,
 ) -> tuple[float, np.ndarray | None]:
     """The lowest escape bound (J) among collision-free trivial paths at the lowest lift that has
     one, with its waypoints; (+inf, None) when every one collides. `heights`: the lifts to try (m,
     ascending; default `lift_heights`); lifts whose rise M g h is `below` (J) or more — no better
-    than a bound already known — are not tried."""
+    than a bound already known — are not tried. Once `stop()` holds (asked before each path) the
+    best path found so far at the lift being tried is returned."""
     si = ctx.space.si
     weight = ctx.problem.world.energy.weight
     for lift in lift_heights(ctx) if heights is None else heights:
@@ -77,6 +82,8 @@ def trivial_escape(
             break
         best: tuple[float, np.ndarray | None] = (math.inf, None)
         for waypoints in probe_paths(ctx, lift):
+            if stop is not None and stop():
+                return best
             states = [ctx.space.state(w) for w in waypoints]
             if all(si.checkMotion(a, b) for a, b in zip(states, states[1:])):
                 bound, _ = ctx.evaluate(waypoints)

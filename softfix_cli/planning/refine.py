@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -111,24 +113,25 @@ class PeakDescent:
                     return None
         return energies
 
-    def descend(self, waypoints: np.ndarray, deadline: float, stall: float = 0.0,
-                gain: float = 0.0) -> np.ndarray:  # fmt: skip
+    def descend(self, waypoints: np.ndarray, deadline: float, stall: float = 0.0, gain: float = 0.0,
+                clock: Callable[[], float] = time.perf_counter) -> np.ndarray:  # fmt: skip
         """A path (array of states) from `waypoints` whose peak energy is no higher, improved
-        until `deadline` (a `time.perf_counter()` value) or convergence — or, with `stall` > 0,
-        once its peak rise has not dropped by the fraction `gain` for `stall` s."""
+        until `clock()` reaches `deadline` or convergence — or, with `stall` > 0, once its peak
+        rise has not dropped by the fraction `gain` for `stall` (in `clock`'s units: s for the
+        default `time.perf_counter`, states for a run's work budget, `Budget.clock`)."""
         states = self.densify(np.asarray(waypoints, dtype=float))
         energies = self.ctx.problem.world.energy.total(states)
         step, failures = self.max_step, 0
         rng = self.rng
         e_start = self.ctx.problem.start_energy
-        last_rise, last_gain = float(np.max(energies)) - e_start, time.perf_counter()
-        while failures < STALL and time.perf_counter() < deadline:
+        last_rise, last_gain = float(np.max(energies)) - e_start, clock()
+        while failures < STALL and clock() < deadline:
             c = int(np.argmax(energies))
             if stall > 0:
                 rise = float(energies[c]) - e_start
                 if rise < last_rise * (1.0 - gain):
-                    last_rise, last_gain = rise, time.perf_counter()
-                elif time.perf_counter() - last_gain > stall:
+                    last_rise, last_gain = rise, clock()
+                elif clock() - last_gain > stall:
                     break
             if c == 0 or c == len(states) - 1:
                 break  # the peak is an endpoint: nothing left to lower
@@ -156,40 +159,77 @@ REPAIR_DEPTH = 4
 REPAIR_MOVE = 0.005
 
 
+class Unfinished(Exception):
+    """A certification cut short by `stop()` (its run's limit and allowance, `Budget.beyond`)."""
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """The outcome of certifying a path: `path`, the certified path (repaired states inserted),
+    or None; `failed`, the indices of the path's edges (edge i runs from state i to state i + 1)
+    that have no certificate — empty exactly when `path` is not None."""
+
+    path: np.ndarray | None
+    failed: tuple[int, ...] = ()
+
+
 def certify(
-    ctx: PlanningContext, states: np.ndarray, memo: dict[bytes, list[np.ndarray] | None] | None = None
+    ctx: PlanningContext,
+    states: np.ndarray,
+    memo: dict[bytes, list[np.ndarray] | None] | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> np.ndarray | None:
-    """The path with every state `softfix verify` will check collision-free, or None.
+    """The path with every state `softfix verify` will check collision-free, or None
+    (`certify_edges`: which edges failed)."""
+    return certify_edges(ctx, states, memo, stop).path
+
+
+def certify_edges(
+    ctx: PlanningContext,
+    states: np.ndarray,
+    memo: dict[bytes, list[np.ndarray] | None] | None = None,
+    stop: Callable[[], bool] | None = None,
+) -> Certificate:
+    """Certify a path: every state `softfix verify` will check collision-free.
 
     Planners check an edge only at its segment states; between them an object sliding along a
     surface can sink a little deeper than the tolerance. Each edge is checked at the certificate
     resolution (`CERTIFICATE_REFINE` states per segment); a state found too deep is pushed out
     along the contact normal (`push_out`, at most `REPAIR_MOVE` m) and becomes a waypoint, and
-    the two new edges are checked the same way. `memo` keeps each edge's outcome for the next
-    call (successive paths of one search share most of their edges).
+    the two new edges are checked the same way. Every edge is certified, also after one has
+    failed, so that the certificate names all the edges a planner must not use again. `memo`
+    keeps each edge's outcome for the next call (successive paths of one search share most of
+    their edges). `stop()` is asked before every collision query; once it holds, `Unfinished` is
+    raised (the memo keeps only edges certified to the end).
     """
     world = ctx.problem.world
     memo = {} if memo is None else memo
-    out = [states[0]]
-    for a, b in zip(states, states[1:]):
+    out, failed = [states[0]], []
+    for i, (a, b) in enumerate(zip(states, states[1:])):
         key = a.tobytes() + b.tobytes()
         if key not in memo:
-            memo[key] = _certified_edge(ctx, world, a, b, REPAIR_DEPTH)
+            memo[key] = _certified_edge(ctx, world, a, b, REPAIR_DEPTH, stop)
         edge = memo[key]
         if edge is None:
-            return None
-        out.extend(edge)
-    return np.array(out)
+            failed.append(i)
+        elif not failed:
+            out.extend(edge)
+    return Certificate(None if failed else np.array(out), tuple(failed))
 
 
 def _certified_edge(
-    ctx: PlanningContext, world: World, a: np.ndarray, b: np.ndarray, depth: int
-) -> list[np.ndarray] | None:
+    ctx: PlanningContext, world: World, a: np.ndarray, b: np.ndarray, depth: int,
+    stop: Callable[[], bool] | None = None,
+) -> list[np.ndarray] | None:  # fmt: skip
     """States after a up to b, with repaired states inserted; None if a repair fails."""
     m = ctx.space.segment_count(a, b)
     n = CERTIFICATE_REFINE * m
     states = interpolate(a, b, np.arange(1, n) / n)
+    if stop is not None and stop():
+        raise Unfinished
     for config in states[~cleared(world, a, b, m, states)]:
+        if stop is not None and stop():
+            raise Unfinished
         if not world.in_collision(config):
             continue
         if depth == 0:
@@ -197,8 +237,8 @@ def _certified_edge(
         fixed, contacts = push_out(world, config, REPAIR_MOVE)
         if contacts or world.in_collision(fixed):  # (in_collision also checks self-contact)
             return None
-        left = _certified_edge(ctx, world, a, fixed, depth - 1)
-        right = _certified_edge(ctx, world, fixed, b, depth - 1)
+        left = _certified_edge(ctx, world, a, fixed, depth - 1, stop)
+        right = _certified_edge(ctx, world, fixed, b, depth - 1, stop)
         return None if left is None or right is None else left + right
     return [b]
 

@@ -15,13 +15,19 @@ class RunResult:
     `escape_energy` is the best upper bound in J (+inf when no escape path was found within the
     budget); `path` holds the waypoints (K, 7 + nj) of the escape path achieving it and
     `critical` its maximum-energy configuration; `trace` is the convergence trace as
-    (elapsed s, best bound J) pairs; times are in s. `probe_energy` is the trivial escapes'
+    (elapsed s, best bound J) pairs, `trace_states` the states checked at each of its points;
+    times are in s. `probe_energy` is the trivial escapes'
     bound and `planner_energy` the best bound of the planner's own paths, both before peak
     descent (J, +inf if none); `warm_start_energy` the bound of the previous frame's path carried
     over (J, +inf if none was offered or it is no escape here). `certified`: every edge of `path`
     passed `refine.certify` (collision-free at the certificate resolution); `uncertified` counts
-    the escape paths proposed that failed it and were not kept. `stall`: the stall (s) the run
-    ended its search on (0: none; shortened after a steady warm start).
+    the escape paths proposed that failed it and were not kept, `unfinished` those whose
+    certification the run's limit and allowance cut short (not kept either). `stall`: the stall
+    (s) the run ended its search on (0: none; shortened after a steady warm start).
+    `time_used`: wall-clock s the whole run took (probe, warm starts, planner, certification,
+    polish); `overrun`: how many of those were past the time limit (s); `states_used`: the states
+    it checked (`PlanningContext.work`, what a work budget counts); `stopped_by`: 'time' or
+    'states' when that limit ended the run, '' when it ended before either.
     """
 
     planner: str
@@ -31,6 +37,7 @@ class RunResult:
     path: np.ndarray | None = None
     critical: np.ndarray | None = None
     trace: list[tuple[float, float]] = field(default_factory=list)
+    trace_states: list[int] = field(default_factory=list)
     time_to_first_solution: float = math.nan
     time_used: float = 0.0
     iterations: int = 0
@@ -41,14 +48,19 @@ class RunResult:
     warm_start_energy: float = math.inf
     certified: bool = False
     uncertified: int = 0
+    unfinished: int = 0
     stall: float = 0.0
+    overrun: float = 0.0
+    states_used: int = 0
+    stopped_by: str = ""
 
     @property
     def found(self) -> bool:
         return math.isfinite(self.escape_energy)
 
-    def improve(self, elapsed: float, bound: float) -> bool:
-        """Record a bound (J) reached after `elapsed` s if it beats the best so far."""
+    def improve(self, elapsed: float, bound: float, states: int = 0) -> bool:
+        """Record a bound (J) reached after `elapsed` s and `states` states checked if it beats the
+        best so far."""
         bound = max(bound, 0.0)
         if bound >= self.escape_energy:
             return False
@@ -56,14 +68,16 @@ class RunResult:
             self.time_to_first_solution = elapsed
         self.escape_energy = bound
         self.trace.append((elapsed, bound))
+        self.trace_states.append(states)
         self.improvements += 1
         return True
 
     def accept_path(self, elapsed: float, bound: float, path: np.ndarray, critical: np.ndarray,
-                    certified: bool = False) -> bool:  # fmt: skip
-        """Keep an escape path whose re-evaluated bound (J) is the best so far (up to rounding);
-        True if it was kept. `certified`: the path passed `refine.certify`."""
-        self.improve(elapsed, bound)
+                    certified: bool = False, states: int = 0) -> bool:  # fmt: skip
+        """Keep an escape path whose re-evaluated bound (J) is the best so far (up to rounding),
+        found after `elapsed` s and `states` states checked; True if it was kept. `certified`:
+        the path passed `refine.certify`."""
+        self.improve(elapsed, bound, states)
         if bound > self.escape_energy + 1e-9 * max(1.0, abs(self.start_energy)):
             return False
         self.escape_energy = max(min(self.escape_energy, bound), 0.0)

@@ -1,14 +1,15 @@
 """One planner run on one frame: seed, trivial escape probe, then the planner, within a budget.
 
 Every escape path found — by the probe or the planner — goes through `PathFound`: if it beats the
-best so far it is polished by peak descent and certified at the resolution `softfix verify`
-uses (`refine`), then kept.
+best so far it is certified at the resolution `softfix verify` uses (`refine`) and kept, then
+polished by peak descent. The budget (`clock.Budget`: a time limit, and optionally a work budget
+in states checked) holds for every part of the run, certification up to a stated allowance.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 from ompl import util as ou
@@ -19,7 +20,7 @@ from .context import PlanningContext
 from .planner import Incumbent
 from .probe import lift_heights, trivial_escape
 from .problem import EscapeProblem, in_goal
-from .refine import PeakDescent, certify
+from .refine import PeakDescent, Unfinished, certify_edges
 from .result import RunResult
 from .warm_start import Hint, as_hint, carried_path, steady
 
@@ -51,19 +52,20 @@ STEADY_STALL_SHARE = 0.4
 class PathFound:
     """Callback for every escape path a run finds (waypoints (K, 7 + nj)): a path better than the
     best so far is certified and kept at once, then polished by peak descent, and the polished
-    path (certified too) is kept if it is better still."""
+    path (certified too) is kept if it is better still. Certification may run past the run's
+    limit by the budget's allowance (`Budget.beyond`); one cut short there is not kept."""
 
     def __init__(
         self, ctx: PlanningContext, result: RunResult, budget: Budget, descent: PeakDescent | None
     ) -> None:
         self.ctx, self.result, self.budget, self.descent = ctx, result, budget, descent
         self.certified: dict[bytes, list[np.ndarray] | None] = {}  # edges certified so far
-        self.descent_time = 0.0  # s spent in peak descent so far
+        self.descent_spent = 0.0  # budget (deciding units: s or states) spent in peak descent so far
         self.carried = False  # whether the kept path is a warm start (or polished from one)
 
     def __call__(self, waypoints: np.ndarray, from_planner: bool = True, carried: bool = False) -> Incumbent:
         """Take an escape path (`carried`: a warm start from another frame); returns the escape
-        kept so far."""
+        kept so far, with the edges of `waypoints` that failed certification (`refused`)."""
         ctx, result, budget = self.ctx, self.result, self.budget
         bound, _ = ctx.evaluate(waypoints)  # the planner's own bound, before certification
         if from_planner:
@@ -72,49 +74,57 @@ class PathFound:
             return self.incumbent()
         # Keep the path as found (certified) at once, so the trace shows when it was found;
         # then polish it and keep the result if it is better.
-        if self._keep(waypoints, carried) and self.descent is not None:
-            searched = budget.elapsed() - self.descent_time
-            allowance = max(searched, DESCENT_FLOOR * budget.seconds) - self.descent_time
-            seconds = min(DESCENT_SHARE * budget.seconds, allowance)
-            if seconds > 0:
-                deadline = min(budget.t0 + budget.seconds, time.perf_counter() + seconds)
-                self.polish(self.descent, deadline)
-        return self.incumbent()
+        kept, refused = self._keep(waypoints, carried)
+        if kept and self.descent is not None:
+            searched = budget.now() - self.descent_spent
+            allowance = max(searched, DESCENT_FLOOR * budget.limit) - self.descent_spent
+            amount = min(DESCENT_SHARE * budget.limit, allowance)
+            if amount > 0:
+                self.polish(self.descent, min(budget.limit, budget.now() + amount))
+        return replace(self.incumbent(), refused=refused)
 
     def polish(self, descent: PeakDescent, deadline: float) -> None:
-        """Peak descent on the kept path until `deadline` (a `time.perf_counter()` value); the
-        polished path is kept if it is better (a warm start still, if the kept path was one)."""
-        path = self.result.path
+        """Peak descent on the kept path until `deadline` (a value of `Budget.now`, the budget's
+        deciding unit); the polished path is kept if it is better (a warm start still, if the
+        kept path was one)."""
+        path, budget = self.result.path, self.budget
         if path is None:  # (nothing kept yet: nothing to polish)
             return
-        started = time.perf_counter()
+        started = budget.now()
         if self.result.escape_energy > self.ctx.problem.energy_epsilon and deadline > started:
-            stall = DESCENT_STALL_SHARE * self.budget.stall
-            self._keep(descent.descend(path, deadline, stall, STALL_GAIN), self.carried)
-        self.descent_time += time.perf_counter() - started
+            stall = budget.units(DESCENT_STALL_SHARE * budget.stall)
+            self._keep(descent.descend(path, deadline, stall, STALL_GAIN, clock=budget.clock), self.carried)
+        self.descent_spent += budget.now() - started
 
     def incumbent(self) -> Incumbent:
         """The escape kept so far."""
         return Incumbent(self.result.escape_energy, self.result.path, self.carried)
 
-    def _keep(self, path: np.ndarray, carried: bool) -> bool:
+    def _keep(self, path: np.ndarray, carried: bool) -> tuple[bool, tuple[int, ...]]:
         """Certify `path`, score it and keep it if it is the best so far (`carried`: it is a warm
-        start, or polished from one). A path that fails its
-        certificate is never kept: every bound a run reports has a path `softfix verify` accepts
-        (the planner's own bound still counts in `planner_energy`). (Measured over 60 runs of 5 s
-        on five scenes, capsules and meshes: 2 of some 1,000 proposed paths failed.)"""
-        certified = certify(self.ctx, path, self.certified)
-        if certified is None:
-            self.result.uncertified += 1
-            return False
-        bound, critical = self.ctx.evaluate(certified)
-        before = self.result.escape_energy
-        kept = self.result.accept_path(self.budget.elapsed(), bound, certified, critical, True)
+        start, or polished from one); whether it was kept, and the indices of its edges that
+        failed certification. A path that fails its certificate is never kept: every bound a run
+        reports has a path `softfix verify` accepts (the planner's own bound still counts in
+        `planner_energy`). (Measured over 60 runs of 5 s on five scenes, capsules and meshes: 2
+        of some 1,000 proposed paths failed.) A certification still running when the run is past
+        its limit and allowance is cut, and its path not kept (`RunResult.unfinished`)."""
+        result, budget = self.result, self.budget
+        try:
+            certificate = certify_edges(self.ctx, path, self.certified, budget.beyond)
+        except Unfinished:
+            result.unfinished += 1
+            return False, ()
+        if certificate.path is None:
+            result.uncertified += 1
+            return False, certificate.failed
+        bound, critical = self.ctx.evaluate(certificate.path)
+        before = result.escape_energy
+        kept = result.accept_path(budget.elapsed(), bound, certificate.path, critical, True, budget.work())
         if kept:
             self.carried = carried
         if kept and bound < before * (1.0 - STALL_GAIN):
-            self.budget.improved()
-        return kept
+            budget.improved()
+        return kept, ()
 
 
 def run_planner(
@@ -126,9 +136,20 @@ def run_planner(
     descent: bool = True,
     stall: float = 0.0,
     hints: Sequence[Hint | np.ndarray] = (),
+    budget_states: int | None = None,
 ) -> RunResult:
     """Estimate an escape-energy upper bound for `problem` with `planner` (a name in
-    `softfix_cli.planners.REGISTRY`) in at most `time_limit` s.
+    `softfix_cli.planners.REGISTRY`) in at most `time_limit` s and, with `budget_states`, at most
+    that many states checked (`PlanningContext.work`) — whichever comes first.
+
+    Every part of the run keeps to that budget: the probe, the warm starts' carry, the planner,
+    the peak descents and the final polish stop at it; certifying a path may run past it by the
+    allowance `clock.allowance_of` (5 % of the budget, 0.25 s at least), and one still running
+    then is cut and its path not kept. The result records how long the run took (`time_used`,
+    s), how far past the time limit (`overrun`, s), the states it checked (`states_used`) and
+    what ended it (`stopped_by`). With a work budget every decision of the run counts states,
+    not seconds (see `clock.Budget`), so the same seed gives the same result on any machine —
+    unless the time limit came first (`stopped_by` 'time').
 
     OMPL's generator is reseeded with `seed` (≥ 1) first, so a run is reproducible when it is
     stopped by the same number of iterations. With `probe`, the trivial escapes are tried first
@@ -143,25 +164,31 @@ def run_planner(
     `hints` are escape paths of neighbouring frames (`warm_start.Hint`s or plain waypoint
     arrays): each that is an escape path here too (`warm_start.carried_path`) is proposed after
     the unlifted probe's. With `stall` > 0 (s) the search ends once the bound has not improved by
-    `STALL_GAIN` for that long (`STEADY_STALL_SHARE` of it after a steady warm start), and each
-    peak descent once its peak has not for `DESCENT_STALL_SHARE` of that.
+    `STALL_GAIN` for that long (`STEADY_STALL_SHARE` of it after a steady warm start; under a work
+    budget counted in states at `clock.NOMINAL_STATES_PER_S`), and each peak descent once its
+    peak has not for `DESCENT_STALL_SHARE` of that.
     """
     search, each = make_planner(planner), REGISTRY[planner].descend_each
-    budget = Budget(time_limit, stall)
+    budget = Budget(time_limit, stall, budget_states)
     if in_goal(problem, problem.start):
         return already_escaped(problem, planner, seed, budget)
     ou.RNG.setSeed(max(int(seed), 1))
     ctx = PlanningContext.build(problem)
+    budget.count(ctx.work)
     result = RunResult(planner=planner, seed=seed, start_energy=problem.start_energy)
     descender = PeakDescent(ctx, seed) if descent else None
     found = PathFound(ctx, result, budget, descender if each else None)
     heights = lift_heights(ctx)
     if probe:  # the unlifted trivial escapes first: free objects end here at 0 J
-        result.probe_energy, path = trivial_escape(ctx, heights[:1])
+        result.probe_energy, path = trivial_escape(ctx, heights[:1], stop=budget.over)
         if path is not None:
             found(path, from_planner=False)
     for hint in map(as_hint, hints):
-        carried = carried_path(ctx, hint, found.certified)
+        try:
+            carried = carried_path(ctx, hint, found.certified, budget.beyond)
+        except Unfinished:
+            result.unfinished += 1
+            continue
         if carried is not None:
             bound = ctx.evaluate(carried)[0]
             result.warm_start_energy = min(result.warm_start_energy, bound)
@@ -169,23 +196,31 @@ def run_planner(
             if steady(hint, bound):
                 budget.stall = STEADY_STALL_SHARE * stall
     if probe and result.escape_energy > problem.energy_epsilon:  # lifts below the bound so far
-        bound, path = trivial_escape(ctx, heights[1:], below=result.escape_energy)
+        bound, path = trivial_escape(ctx, heights[1:], below=result.escape_energy, stop=budget.over)
         result.probe_energy = min(result.probe_energy, bound)
         if path is not None:
             found(path, from_planner=False)
     final = not each and descender is not None
     if final:  # the last share of the budget polishes the best path, if there is one by then
-        budget.reserve(DESCENT_SHARE * budget.seconds, when=lambda: result.path is not None)
-    if result.escape_energy > problem.energy_epsilon:
+        budget.reserve(DESCENT_SHARE * budget.limit, when=lambda: result.path is not None)
+    if result.escape_energy > problem.energy_epsilon and not budget.over():
         search.solve(ctx, budget, found, found.incumbent())
     if final and descender is not None and result.path is not None:
-        # (to the time limit, or for the reserved share after a search that stalled early)
-        found.polish(descender, min(budget.t0 + budget.seconds,
-                                    time.perf_counter() + DESCENT_SHARE * budget.seconds))  # fmt: skip
+        # (to the limit, or for the reserved share after a search that stalled early)
+        found.polish(descender, min(budget.limit, budget.now() + DESCENT_SHARE * budget.limit))
+    result.validity_checks = ctx.checks.count + (descender.checks if descender else 0)
+    return finish(result, budget)
+
+
+def finish(result: RunResult, budget: Budget) -> RunResult:
+    """Record in `result` what the run took: wall-clock time and overrun (s), states checked,
+    what ended it, its stall (s) and iterations."""
     result.time_used = budget.elapsed()
+    result.overrun = budget.overrun()
+    result.states_used = budget.work()
+    result.stopped_by = budget.stopped_by()
     result.stall = budget.stall
     result.iterations = budget.iterations
-    result.validity_checks = ctx.checks.count + (descender.checks if descender else 0)
     return result
 
 
@@ -195,5 +230,4 @@ def already_escaped(problem: EscapeProblem, planner: str, seed: int, budget: Bud
     result = RunResult(planner=planner, seed=seed, start_energy=problem.start_energy, probe_energy=0.0)
     start = problem.start
     result.accept_path(budget.elapsed(), 0.0, np.array([start, start]), start.copy())
-    result.time_used = budget.elapsed()
-    return result
+    return finish(result, budget)

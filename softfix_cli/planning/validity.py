@@ -21,9 +21,12 @@ from .space import EscapeSpace
 
 @dataclass
 class Checks:
-    """How many configurations a run has checked for collision."""
+    """How many configurations a run's validity checkers were asked about (`count`), and how
+    many of those a sublevel set's ceiling refused by their energy alone, without a collision
+    query (`above`)."""
 
     count: int = 0
+    above: int = 0
 
 
 class ValidityChecker:
@@ -45,5 +48,6 @@ class ValidityChecker:
         """True when configuration ξ is collision-free (and below the ceiling)."""
         self.checks.count += 1
         if self.ceiling < math.inf and self.energy.total_one(config) >= self.ceiling:
+            self.checks.above += 1
             return False
         return not self.world.in_collision(config)

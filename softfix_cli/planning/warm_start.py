@@ -18,6 +18,7 @@ a `steady` one (the landscape barely changed) also shortens the run's stall (`ru
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,7 +27,7 @@ from ..configuration import distance, interpolate_path
 from ..start import push_out
 from .context import PlanningContext
 from .problem import in_goal
-from .refine import certify
+from .refine import Unfinished, certify
 
 #: How far (m) a carried path's state may be pushed out of an obstacle that moved into it since
 #: the path's frame: the starfish gripper's closing thumb sweeps up to 5 cm per frame at its tip
@@ -68,11 +69,16 @@ def steady(hint: Hint, bound: float) -> bool:
 
 
 def carried_path(
-    ctx: PlanningContext, hint: Hint | np.ndarray, memo: dict[bytes, list[np.ndarray] | None] | None = None
+    ctx: PlanningContext,
+    hint: Hint | np.ndarray,
+    memo: dict[bytes, list[np.ndarray] | None] | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> np.ndarray | None:
     """Waypoints (K, 7 + nj) of `hint` (another frame's escape path) re-anchored at this
     frame's start, or None when that is not an escape path here. `memo` is the run's edge
-    certificate memo (the path's edges are certified into it, so keeping it costs nothing)."""
+    certificate memo (the path's edges are certified into it, so keeping it costs nothing).
+    `stop()` is asked before each collision query: once it holds, `refine.Unfinished` is raised
+    (the run's limit came first)."""
     hint = as_hint(hint)
     old = hint.path
     problem, world = ctx.problem, ctx.problem.world
@@ -86,23 +92,33 @@ def carried_path(
     memo = {} if memo is None else memo
     if hint.certified and hint.unmoved:  # the old edges keep their certificate: check the states
         memo.update({a.tobytes() + b.tobytes(): [b] for a, b in zip(path[1:], path[2:])})
-    if any(world.in_collision(state) for state in path[1:]):
-        repaired = pushed_clear(ctx, path)
+    if any(_stopped(stop) or world.in_collision(state) for state in path[1:]):
+        repaired = pushed_clear(ctx, path, stop)
         if repaired is None:
             return None
         path = repaired
-    if certify(ctx, path, memo) is None:
+    if certify(ctx, path, memo, stop) is None:
         return None
     return path
 
 
-def pushed_clear(ctx: PlanningContext, path: np.ndarray) -> np.ndarray | None:
+def _stopped(stop: Callable[[], bool] | None) -> bool:
+    """False, or raises `refine.Unfinished` once `stop()` holds."""
+    if stop is not None and stop():
+        raise Unfinished
+    return False
+
+
+def pushed_clear(
+    ctx: PlanningContext, path: np.ndarray, stop: Callable[[], bool] | None = None
+) -> np.ndarray | None:
     """`path` split into its checking segments, each state in collision pushed out of the
-    obstacles by at most `CARRY_MOVE` m (`start.push_out`); None where that does not free one."""
+    obstacles by at most `CARRY_MOVE` m (`start.push_out`); None where that does not free one.
+    `stop()`: as for `carried_path`."""
     world = ctx.problem.world
     dense = interpolate_path(path, ctx.space.segment_counts(path))
     for i in range(1, len(dense)):
-        if world.in_collision(dense[i]):
+        if not _stopped(stop) and world.in_collision(dense[i]):
             fixed, contacts = push_out(world, dense[i], CARRY_MOVE)
             if contacts or world.in_collision(fixed):  # (in_collision also checks self-contact)
                 return None
