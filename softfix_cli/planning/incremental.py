@@ -8,8 +8,8 @@ also tries bigger steps, as a bisection would (the paper's baseline is "in spiri
 bisection method"): after a successful round s doubles (from `SHRINK_START` up to `SHRINK_MAX`),
 and such a round gives up after `CAP_FACTOR` × the time the last successful round took
 (`CAP_FLOOR` of the budget at least; under a work budget, times are the states checked), which
-halves s; the paper's round by a hair may use the whole remaining budget. The loop ends when u ≈ 0 or when a round by a hair finds nothing before the
-budget ends.
+halves s; the paper's round by a hair may use the whole remaining budget. The loop ends when
+u ≈ 0 or when a round by a hair finds nothing before the budget ends.
 
 Measured (planner alone, 10 s; `softfix validate`, 3 seeds, and 5 seeds of the ring-hooks' last
 frame), the paper's hair → this schedule: notched cup +20 % → +14 %, box_slot +41 % → +31 %,
