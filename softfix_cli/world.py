@@ -70,9 +70,10 @@ class World:
         self.scene = scene
         self.exact_edges = exact_edges
         self.tolerance = DEFAULT_TOLERANCE if tolerance is None else float(tolerance)
-        #: How many times the object has been placed (`set_configuration`): every collision query
-        #: places it once, so a run's work is the growth of this count (`PlanningContext.work`).
-        self.placements = 0
+        #: How many collision queries (`in_collision`, `clearance`, `deepest`, `penetrations`: each
+        #: places the object once) this world has answered: a run's work is the growth of this
+        #: count (`PlanningContext.work`). Placements to measure the object itself are not counted.
+        self.queries = 0
         self.client = pb.connect(pb.DIRECT)
         self._tmp = tempfile.TemporaryDirectory(prefix="softfix-assets-")
         pb.setGravity(0.0, 0.0, -scene.gravity, physicsClientId=self.client)
@@ -404,7 +405,6 @@ class World:
 
     def set_configuration(self, config: np.ndarray) -> None:
         """Place the object at configuration ξ (base centre of mass, orientation, joint angles)."""
-        self.placements += 1
         pb.resetBasePositionAndOrientation(
             self.body, config[POSITION], config[QUATERNION], physicsClientId=self.client
         )
@@ -443,6 +443,7 @@ class World:
     def in_collision(self, config: np.ndarray, tolerance: float | None = None) -> bool:
         """True when ξ penetrates an obstacle (or the object itself) deeper than the collision
         tolerance (m; the world's own unless `tolerance` is given)."""
+        self.queries += 1
         self.set_configuration(config)
         limit = -(self.tolerance if tolerance is None else tolerance)
         # The hot path: a reported distance is never above the true one, so most contacts are
@@ -464,6 +465,7 @@ class World:
         between its checked link pairs (two links that each move by d close their gap by at most
         2 d) — `cap` if nothing is nearer, negative when ξ may penetrate. No point of the object
         moving by less than this hits anything."""
+        self.queries += 1
         self.set_configuration(config)
         nearest = cap
         for obstacle in self.obstacles:
@@ -479,6 +481,7 @@ class World:
     def deepest(self, config: np.ndarray) -> tuple[float, str]:
         """How deep (m, ≥ 0; 0 when it touches nothing) the object at ξ is inside an obstacle at
         its deepest contact, and that obstacle's name ('' if none)."""
+        self.queries += 1
         self.set_configuration(config)
         contacts = self._contacts(include_self=False)
         if not contacts:
@@ -489,6 +492,7 @@ class World:
     def penetrations(self, config: np.ndarray, include_self: bool = False) -> list[Contact]:
         """All contacts deeper than the tolerance between the object at ξ and the obstacles
         (and, with `include_self`, between its non-adjacent links, named 'itself')."""
+        self.queries += 1
         self.set_configuration(config)
         return self.penetrations_now(include_self)
 

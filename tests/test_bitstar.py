@@ -26,6 +26,9 @@ from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.neighbours import embed
 from softfix_cli.planning.planner import Incumbent
 from softfix_cli.planning.probe import trivial_escape
+from softfix_cli.planning.refine import CERTIFICATE_REFINE
+from softfix_cli.planning.result import RunResult
+from softfix_cli.planning.run import PathFound
 from softfix_cli.planning.sampler import InformedSampler, drape, random_quaternions
 from softfix_cli.validation import CASES
 from softfix_cli.world import World
@@ -289,3 +292,75 @@ def test_bitstar_leaves_a_high_kept_path_for_the_cups_rim(carried: bool, monkeyp
         assert taken == []
     else:
         assert taken[:1] == [len(dense)]
+
+
+def _thin_cup() -> tuple[PlanningContext, float]:
+    """A 5 mm sphere (0.2 kg) on the floor of a cup 0.1 m wide whose walls are 1 mm thin and
+    0.04 m high, planned at a coarse resolution (edges checked every 11 mm of travel or 0.08 rad
+    of turn): the sphere's centre is in collision with a wall only within about 10 mm of it, so
+    an edge through a wall can pass its checks — a tunnel below the rim, which certification (ten
+    times finer) refuses. Truth: m g H."""
+    scene = make_scene(
+        {"asset": "sphere", "params": {"radius": 0.005, "mass": 0.2}, "position": [0.0, 0.0, 0.005]},
+        [{"asset": "cup", "params": {"inner_width": 0.1, "wall_height": 0.04, "wall_thickness": 0.001,
+                                     "floor_thickness": 0.01}}],
+    )  # fmt: skip
+    world = World(scene, tolerance=0.0005)
+    return PlanningContext.build(build_problem(world, world.start_configuration(), resolution=0.05)), 0.04
+
+
+@pytest.mark.parametrize("seed", [1, 3])
+def test_an_escape_refused_by_its_certificate_neither_prunes_nor_stays_in_the_graph(seed: int) -> None:
+    """BIT* alone in the thin-walled cup, its proposals certified as a run certifies them. Its
+    first escapes tunnel through a wall (their own bound is below m g H, which no escape can
+    beat); certification refuses them. The run must still reach m g H: the bound it prunes with
+    is only ever a certified one, the refused edges leave the graph, and edges are checked finer.
+    (softfix ≤ 0.3.12 kept pruning with the tunnel's cost: both seeds ended with no escape.)"""
+    ou.RNG.setSeed(seed)
+    ctx, wall = _thin_cup()
+    result = RunResult(planner="bitstar", seed=seed, start_energy=ctx.problem.start_energy)
+    budget = Budget(600.0)
+    found = PathFound(ctx, result, budget, descent=None)
+    MaxEnergyBITstar(max_samples=3000).solve(ctx, budget, found, found.incumbent())
+    truth = 0.2 * G * wall
+    floor = truth - 0.2 * G * ctx.problem.world.tolerance
+    assert result.uncertified >= 1 and result.planner_energy < floor  # a tunnel was proposed, refused
+    assert result.certified and floor - 1e-9 <= result.escape_energy <= 1.02 * truth
+    ctx.problem.world.close()
+
+
+def test_a_refused_edge_is_invalid_and_the_graph_then_checks_edges_finer() -> None:
+    """After a refusal every edge is checked at twice the resolution, up to certification's:
+    an edge of n segments met again checks only its states not checked before — n new ones at
+    2n segments, then 2n at 4n, 4n at 8n, and at 10n the 10n − 1 states but those also at 8n
+    (k / 10n = j / 8n for k = 5, 10, …, 35: 7 of them for n = 4)."""
+    ctx = _cup()
+    graph = _Graph(ctx)
+    top = ctx.problem.start.copy()
+    top[2] = 0.5  # above the cup: every state of these edges is free
+    a, b, c = top.copy(), top.copy(), top.copy()
+    b[0] += 3.5 * graph.steps[0]  # 4 segments of position
+    c[1] -= 0.05
+    graph.add_unchecked(np.array([a, b, c]))
+    n = segment_count(a, b, *graph.steps)
+    calls = [0]
+    valid = ctx.checker.valid
+
+    def counted(config: np.ndarray) -> bool:
+        calls[0] += 1
+        return valid(config)
+
+    ctx.checker.valid = counted  # type: ignore[method-assign]
+    assert graph.edge(1, 2, math.inf) < math.inf and calls[0] == n - 1
+    assert graph.edge(1, 2, math.inf) < math.inf and calls[0] == n - 1  # (cached)
+    news = []
+    for fine in (2, 4, 8, 10):
+        graph.refuse(1, 3)
+        assert graph.fine == fine and graph.edge(1, 3, math.inf) == math.inf
+        before = calls[0]
+        assert graph.edge(2, 1, math.inf) < math.inf
+        news.append(calls[0] - before)
+    assert n == 4 and news == [4, 8, 16, 40 - 1 - 7]
+    graph.refuse(1, 3)
+    assert graph.fine == CERTIFICATE_REFINE  # (no finer than certification)
+    ctx.problem.world.close()

@@ -153,10 +153,6 @@ class Budget:
             late = late or self._work() >= self.states + allowance_of(self.states, self.per_second)
         return late
 
-    def overrun(self) -> float:
-        """Wall-clock seconds past the time limit so far (0 if none)."""
-        return max(self.elapsed() - self.seconds, 0.0)
-
     def stopped_by(self) -> str:
         """What ended the run, asked at its end: 'time' (the wall-clock limit), 'states' (the work
         budget) or '' (neither: the run converged, stalled or had nothing left to search)."""

@@ -19,7 +19,7 @@ from .validity import Checks, ValidityChecker
 class PlanningContext:
     """Space, validity checker, goal region, objective and start state for one run, and the run's
     count of collision checks. Building it places the frame's obstacles in the world.
-    `placed`: the world's placement count when the run started (see `work`)."""
+    `queried`: the world's count of collision queries when the run started (see `work`)."""
 
     problem: EscapeProblem
     space: EscapeSpace
@@ -28,15 +28,15 @@ class PlanningContext:
     goal: EscapeGoal
     objective: MaxEnergyObjective
     start: ob.State
-    placed: int = 0
+    queried: int = 0
 
     def work(self) -> int:
-        """The states this run has checked so far: every configuration placed in the world for a
-        collision query (by any part of the run: planners, probe, peak descent, certification,
-        warm start — `World.placements`), and every state a sublevel set refused by its energy
-        alone (`Checks.above`). A run's work budget counts these; they follow from the seed and
-        the scene alone, not from the machine's speed."""
-        return self.problem.world.placements - self.placed + self.checks.above
+        """The states this run has checked so far: every collision query (by any part of the run:
+        planners, probe, peak descent, certification, warm start — `World.queries`), and every
+        state a sublevel set refused by its energy alone (`Checks.above`). A run's work budget
+        counts these; they follow from the seed and the scene alone, not from the machine's
+        speed."""
+        return self.problem.world.queries - self.queried + self.checks.above
 
     @staticmethod
     def build(problem: EscapeProblem) -> PlanningContext:
@@ -55,7 +55,7 @@ class PlanningContext:
             goal=EscapeGoal(problem, space, space.si),
             objective=MaxEnergyObjective(space, energy, problem.start_energy),
             start=space.state(problem.start),
-            placed=problem.world.placements,
+            queried=problem.world.queries,
         )
 
     def sublevel(self, ceiling: float) -> tuple[ob.SpaceInformation, EscapeGoal]:

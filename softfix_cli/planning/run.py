@@ -216,7 +216,7 @@ def finish(result: RunResult, budget: Budget) -> RunResult:
     """Record in `result` what the run took: wall-clock time and overrun (s), states checked,
     what ended it, its stall (s) and iterations."""
     result.time_used = budget.elapsed()
-    result.overrun = budget.overrun()
+    result.overrun = max(result.time_used - budget.seconds, 0.0)
     result.states_used = budget.work()
     result.stopped_by = budget.stopped_by()
     result.stall = budget.stall
