@@ -17,7 +17,11 @@ Written to benchmarks/RESULTS.md and benchmarks/results.json by `make bench`:
    fish's bowl, time to within 5 % of the reference per planner (planner alone).
 5. Parallel scaling: the same ring-hook analysis with `--jobs 1` and `--jobs 2`.
 
-Budgets can be changed with BENCH_SECONDS (convergence runs, default 10 s).
+Budgets can be changed with BENCH_SECONDS (convergence runs, default 10 s). BENCH_STATES gives the
+convergence, starfish and chain runs a work budget instead (states checked per run, the same for
+every machine: see `softfix_cli.planning.clock`; a reference run gets as many more as its seconds are
+more), with the time limits then `BENCH_TIME_CAP` (default 5) times longer, only as a cap; the tables
+then also give the states each run took to within 5 % and 1 %, which do not depend on the machine.
 """
 
 from __future__ import annotations
@@ -53,6 +57,10 @@ REFERENCE_SECONDS = float(os.environ.get("BENCH_REFERENCE_SECONDS", "60"))
 #: The chains' references: their spaces are small and their runs converge fast.
 CHAIN_REFERENCE_SECONDS = REFERENCE_SECONDS / 2
 SEEDS = int(os.environ.get("BENCH_SEEDS", "5"))
+#: A work budget per convergence run (states; 0: none, the time limit alone decides).
+CONVERGE_STATES = int(os.environ.get("BENCH_STATES", "0"))
+#: With a work budget, the time limits are this many times longer: a cap, not the budget.
+TIME_CAP = float(os.environ.get("BENCH_TIME_CAP", "5")) if CONVERGE_STATES else 1.0
 PLANNERS = COMPARED  # the paper's comparison: softfix's BIT* and the incremental baseline
 TRUTHS = {case.name: case for case in CASES}
 #: Closed-form truths of scenes outside the validation suite (J): the mesh cup's m g H.
@@ -134,20 +142,30 @@ def bench_rates(label: str, start: Start) -> dict:
     return row
 
 
+def states_for(seconds: float) -> int:
+    """The work budget of a run that would have `seconds` s (0: no work budget)."""
+    return round(CONVERGE_STATES * seconds / CONVERGE_SECONDS) if CONVERGE_STATES else 0
+
+
 def converge_run(start: Start, planner: str, seed: int, seconds: float, descent: bool) -> dict:
-    """One run; its trace, own planner bound, time to first solution and rates."""
+    """One run of `seconds` s (with `BENCH_STATES`: of its work budget, `states_for`); its trace
+    (in s and in states checked), own planner bound, time to first solution and rates."""
     _, problem = start.problem()
-    result = run_planner(problem, planner, seed, seconds, descent=descent)
+    result = run_planner(problem, planner, seed, seconds * TIME_CAP, descent=descent,
+                         budget_states=states_for(seconds) or None)  # fmt: skip
     return {
         "planner": planner,
         "descent": descent,
         "seed": seed,
         "trace": result.trace,
+        "trace_states": result.trace_states,
         "escape_energy": result.escape_energy,
         "planner_energy": result.planner_energy,
         "first": result.time_to_first_solution if result.found else math.inf,
         "iterations_per_s": result.iterations / max(result.time_used, 1e-9),
         "checks_per_s": result.validity_checks / max(result.time_used, 1e-9),
+        "states_used": result.states_used,
+        "stopped_by": result.stopped_by,
     }
 
 
@@ -155,13 +173,22 @@ def time_within(trace: list[tuple[float, float]], target: float) -> float:
     return next((t for t, bound in trace if bound <= target), math.inf)
 
 
+def states_within(run: dict, target: float) -> float:
+    """The states a run had checked when its bound first came within `target` (J; inf: never)."""
+    return next((float(n) for n, (_, bound) in zip(run["trace_states"], run["trace"]) if bound <= target),
+                math.inf)  # fmt: skip
+
+
 def summarise(runs: list[dict], reference: float) -> dict:
-    """Medians over the runs of one planner and descent setting."""
+    """Medians over the runs of one planner and descent setting (and how many a time limit cut
+    short, under a work budget)."""
     out = {"first_s": float(np.median([r["first"] for r in runs]))}
     for frac in (0.05, 0.01):
         target = reference * (1 + frac)
         times = [time_within(r["trace"], target) for r in runs]
         out[f"to_{round(frac * 100)}pct_s"] = float(np.median(times))
+        out[f"to_{round(frac * 100)}pct_states"] = float(np.median([states_within(r, target) for r in runs]))
+    out["cut_by_time"] = sum(r["stopped_by"] == "time" for r in runs) if CONVERGE_STATES else 0
     out["final_J"] = float(np.median([r["escape_energy"] for r in runs]))
     out["worst_J"] = float(np.max([r["escape_energy"] for r in runs]))
     out["iterations_per_s"] = float(np.median([r["iterations_per_s"] for r in runs]))
@@ -266,6 +293,19 @@ def _s(value: float) -> str:
     return "> budget" if math.isinf(value) else f"{value:.2f} s"
 
 
+def _n(value: float) -> str:
+    return "> budget" if math.isinf(value) else f"{value:,.0f}"
+
+
+def budget_text(data: dict) -> str:
+    """The runs' budget as said beside each table: 'runs of 10 s', or the work budget and the cap."""
+    seconds, states = data.get("seconds", CONVERGE_SECONDS), data.get("budget_states", 0)
+    if not states:
+        return f"runs of {seconds:g} s"
+    return (f"runs of {states:,} states checked (a work budget: the same on any machine), "
+            f"capped at {seconds * data.get('time_cap', TIME_CAP):g} s")  # fmt: skip
+
+
 def _ratio(slow: float, fast: float) -> float:
     """How many times sooner `fast` is (inf when only it got there, nan when neither did)."""
     if math.isinf(fast):
@@ -289,21 +329,24 @@ def markdown(data: dict) -> str:
         f"{r['incremental_iterations_per_s']:,.0f} | {r['incremental_states_checked_per_s']:,.0f} |"
         for r in rates
     ]
+    work = data.get("budget_states", 0)
     out += [
         "",
-        f"## Convergence (median over {SEEDS} seeds, {CONVERGE_SECONDS:g} s runs)\n",
+        f"## Convergence (median over {SEEDS} seeds, {budget_text(data)})\n",
         "Descent off: the planner alone (after the trivial-escape probe); on: the full pipeline.\n",
         "| scene | reference [J] | planner | descent | first solution [s] | within 5 % [s] | "
         "within 1 % [s] | "
-        "final [J] (median / worst) | iterations/s | states checked/s |",
-        "|---|---:|---|---|---:|---:|---:|---:|---:|---:|",
+        + ("within 5 % / 1 % [states] | " if work else "")
+        + "final [J] (median / worst) | iterations/s | states checked/s |",
+        "|---|---:|---|---|---:|---:|---:|" + ("---:|" if work else "") + "---:|---:|---:|",
     ]
     for r in convergence:
         for key, s in r["settings"].items():
             p, d = key.split("|")
+            states = f"{_n(s['to_5pct_states'])} / {_n(s['to_1pct_states'])} | " if work else ""
             out.append(
                 f"| {r['scene']} | {r['reference_J']:.4f} ({r['reference_source']}) | {p} | {d} | "
-                f"{_t(s['first_s'])} | {_t(s['to_5pct_s'])} | {_t(s['to_1pct_s'])} | "
+                f"{_t(s['first_s'])} | {_t(s['to_5pct_s'])} | {_t(s['to_1pct_s'])} | {states}"
                 f"{s['final_J']:.4f} / {s['worst_J']:.4f} | {s['iterations_per_s']:,.0f} | "
                 f"{s['checks_per_s']:,.0f} |"
             )
@@ -322,7 +365,7 @@ def markdown(data: dict) -> str:
                 out.append(f"| {r['scene']} | {d} | {ratio:.2f} | {b['final_J'] / i['final_J']:.3f} |")
     out += [
         "",
-        f"## The starfish in the closing gripper (planner alone, {SEEDS} runs of {CONVERGE_SECONDS:g} s)\n",
+        f"## The starfish in the closing gripper (planner alone, {SEEDS} {budget_text(data)})\n",
         "| frame | time [s] | BIT* found | BIT* median [J] | baseline found | baseline median [J] |",
         "|---:|---:|---:|---:|---:|---:|",
     ]
@@ -332,7 +375,8 @@ def markdown(data: dict) -> str:
                    f"{_t(r['incremental_median_J'])} |")  # fmt: skip
     out += [
         "",
-        f"## Degrees of freedom: chains resting in the bowl (planner alone, {SEEDS} seeds)\n",
+        f"## Degrees of freedom: chains resting in the bowl (planner alone, {SEEDS} seeds, "
+        f"{budget_text(data)})\n",
         "| links | dof | reference [J] | BIT* within 5 % [s] | baseline within 5 % [s] | "
         "BIT* final [J] | "
         "baseline final [J] |",
@@ -425,7 +469,12 @@ def main() -> None:
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         starts = {label: prepare(load_scene(config), frame, Path(tmp)) for label, config, frame in SCENES}
-        data: dict = {"rates": [bench_rates(label, starts[label]) for label, _, _ in SCENES]}
+        data: dict = {
+            "rates": [bench_rates(label, starts[label]) for label, _, _ in SCENES],
+            "seconds": CONVERGE_SECONDS,
+            "budget_states": CONVERGE_STATES,
+            "time_cap": TIME_CAP,
+        }
         both = [(p, d) for p in PLANNERS for d in (False, True)]
         data["convergence"] = []
         for label in CONVERGENCE_SCENES:
@@ -442,10 +491,13 @@ def main() -> None:
         f"{time.perf_counter() - t0:.0f} s. Rates: {SAMPLES:,} uniformly random configurations in each "
         f"scene's search bounds, and one seeded {RATE_SECONDS:g} s planner run from the scene's start "
         "(the last frame of dynamic scenes; starfish: frame 13) with probe and descent off; RRT = the "
-        "incremental baseline. Convergence: two runs at a time on the two cores; a reference that is "
-        f"not a closed-form truth is the lowest bound of two {REFERENCE_SECONDS:g} s runs (one per "
-        "planner, descent on) and all runs shown. Numbers vary by some 10 % between runs on this "
-        "machine.\n\n"
+        f"incremental baseline. Convergence: {budget_text(data)}, two at a time on the two cores; a "
+        "reference that is not a closed-form truth is the lowest bound of two runs of "
+        f"{REFERENCE_SECONDS:g} s"
+        + (f" ({states_for(REFERENCE_SECONDS):,} states)" if CONVERGE_STATES else "")
+        + " (one per planner, descent on) and all runs shown. Numbers measured in seconds vary by some "
+        "10 % between runs on this machine"
+        + ("; bounds and states under a work budget do not.\n\n" if CONVERGE_STATES else ".\n\n")
     )
     text = write_results(data, data["header"])
     (OUT / "results.json").write_text(json.dumps(data, indent=1))
