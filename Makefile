@@ -24,10 +24,13 @@ lock:
 	$(VENV).lock/bin/python -m pip freeze --exclude-editable >> constraints.new
 	mv constraints.new constraints.txt && rm -rf $(VENV).lock
 
-## The main job on the ring-hook scene with a small budget (about 2-3 minutes on 2 cores).
+## The main job on the ring-hook scene with a small budget: DEMO_STATES states checked per run, a work
+## budget that gives the same numbers on any machine however busy (about 6 s of BIT* on an idle core of
+## this 2-core machine; the baseline checks faster), the time limit only a cap (about 2-3 minutes on 2 cores).
+DEMO_STATES ?= 120000
 demo: $(STAMP)
 	$(BIN)/softfix simulate configs/ring_hook.yaml --out $(RUN) --frames 10
-	$(BIN)/softfix analyze --run $(RUN) --planner all --runs 2 --time-limit 6
+	$(BIN)/softfix analyze --run $(RUN) --planner all --runs 2 --budget-states $(DEMO_STATES) --time-limit 60
 	$(BIN)/softfix report --run $(RUN)
 	@echo "demo report: $(RUN)/report/index.html"
 

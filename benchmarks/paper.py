@@ -15,7 +15,13 @@ Parts (each through the ordinary pipeline: simulate → analyze → figures):
    versions and the machine.
 
 PAPER_SCALE (default 1: the paper's scale) shrinks frames, runs and budgets for a quick look;
-PAPER_OUT (default docs/paper) and PAPER_RUNS (default runs/paper) move the outputs.
+PAPER_OUT (default docs/paper) and PAPER_RUNS (default runs/paper) move the outputs. PAPER_STATES
+gives every task a work budget (states checked per run, the same on any machine: see
+`softfix_cli.planning.clock`), and the convergence and reference runs as many more as their
+seconds are more; the time limits are then PAPER_TIME_CAP (default 5) times longer, only as caps,
+and the convergence figure's axis is the states checked. (Under a work budget a stall given in s
+counts states at `clock.NOMINAL_STATES_PER_S`: with PAPER_STATES = 40000, 4 s at that rate, each
+stall is the same share of a run's budget as it is of 4 s.)
 """
 
 from __future__ import annotations
@@ -42,6 +48,7 @@ from softfix_cli import __version__  # noqa: E402
 from softfix_cli.analyze import analyze_run  # noqa: E402
 from softfix_cli.config import load_scene  # noqa: E402
 from softfix_cli.escape import escape_stats  # noqa: E402
+from softfix_cli.planning.clock import NOMINAL_STATES_PER_S  # noqa: E402
 from softfix_cli.planning.run import STEADY_STALL_SHARE  # noqa: E402
 from softfix_cli.report import plot_energy_curves  # noqa: E402
 from softfix_cli.rundir import RunDir, read_frames, read_table  # noqa: E402
@@ -82,6 +89,26 @@ CHECKED_FRAMES = 4  # hanging frames of each ring-hook checked against a long re
 # Four frames on two cores take as long as three would.
 REFERENCE_PLANNERS = ("bitstar",)
 
+#: A work budget per task (states; 0: none, the time limits alone decide), and the time limits' factor
+#: under one (a cap, not the budget).
+WORK = int(os.environ.get("PAPER_STATES", "0"))
+TIME_CAP = float(os.environ.get("PAPER_TIME_CAP", "5")) if WORK else 1.0
+
+
+def budget(seconds: float) -> dict[str, Any]:
+    """The `analyze_run` budget of runs meant to take `seconds` s: that time limit, or with
+    PAPER_STATES a work budget as much larger than a task's as `seconds` is than `TIME_LIMIT`."""
+    if not WORK:
+        return {"time_limit": seconds}
+    return {"time_limit": seconds * TIME_CAP, "budget_states": round(WORK * seconds / TIME_LIMIT)}
+
+
+def budget_text(seconds: float) -> str:
+    """A budget as the summary says it: '4 s', or 'N states (at most 20 s)'."""
+    b = budget(seconds)
+    return f"{seconds:g} s" if not WORK else f"{b['budget_states']:,} states (at most {b['time_limit']:g} s)"
+
+
 SCENES = {
     "ring_hook": ("configs/ring_hook.yaml", FRAMES, None),
     "ring_hook_mesh": ("configs/ring_hook_mesh.yaml", FRAMES, None),
@@ -107,8 +134,8 @@ def analyse(name: str, run: RunDir) -> pd.DataFrame:
     2 × runs tasks and no worker idles at the end of a wave (as it did with one analysis per
     planner: 5 tasks on 2 workers)."""
     stall = {p: 0.0 for p in STALL} if name in FULL_BUDGET else STALL
-    return analyze_run(run, planners=PLANNERS, runs=RUNS_PER_FRAME, time_limit=TIME_LIMIT, warm_start=True,
-                       stall=0.0, planner_stall=stall)  # fmt: skip
+    return analyze_run(run, planners=PLANNERS, runs=RUNS_PER_FRAME, warm_start=True, stall=0.0,
+                       planner_stall=stall, **budget(TIME_LIMIT))  # fmt: skip
 
 
 def per_frame(escape: pd.DataFrame) -> pd.DataFrame:
@@ -149,7 +176,7 @@ def convergence_runs(source: RunDir, frame: int, name: str) -> tuple[pd.DataFram
     """Fresh runs (no warm start, no stall) at one frame: the convergence table and the escape table."""
     run = frames_copy(source, f"{name}_convergence")
     escape = analyze_run(run, frames=str(frame), planners=PLANNERS, runs=CONVERGE_RUNS,
-                         time_limit=CONVERGE_SECONDS)  # fmt: skip
+                         **budget(CONVERGE_SECONDS))  # fmt: skip
     conv, _ = read_table(run.convergence, "")
     return conv, escape
 
@@ -162,7 +189,7 @@ def reference_bound(source: RunDir, frames: list[int], name: str, seconds: float
     below its reference."""
     run = frames_copy(source, f"{name}_reference")
     spec = ",".join(str(f) for f in frames)
-    escape = analyze_run(run, frames=spec, planners=planners, runs=1, time_limit=seconds, seed=7)
+    escape = analyze_run(run, frames=spec, planners=planners, runs=1, seed=7, **budget(seconds))
     if also is not None:
         escape = pd.concat([escape, also[also["frame"].isin(frames)]], ignore_index=True)
     return escape.groupby("frame")["escape_energy"].min()
@@ -170,16 +197,18 @@ def reference_bound(source: RunDir, frames: list[int], name: str, seconds: float
 
 def plot_convergence_band(conv: pd.DataFrame, escape: pd.DataFrame, reference: float, path: Path,
                           title: str) -> dict[str, dict[str, float]]:  # fmt: skip
-    """Fig. 2 right: median and 10–90 % band of the best bound over time per planner; returns
-    per planner the median time (s) to within 5 % and 1 % of the reference."""
+    """Fig. 2 right: median and 10–90 % band of the best bound over time (under PAPER_STATES: over
+    the states checked) per planner; returns per planner the median time (s, or states) to within
+    5 % and 1 % of the reference."""
     fig, ax = plt.subplots(figsize=(7.0, 4.2), layout="constrained")
-    grid = np.linspace(0.0, CONVERGE_SECONDS, 400)
+    axis = "states" if WORK else "time"
+    grid = np.linspace(0.0, budget(CONVERGE_SECONDS).get("budget_states", CONVERGE_SECONDS), 400)
     times: dict[str, dict[str, float]] = {}
     for planner in PLANNERS:
         curves, to5, to1 = [], [], []
         for run in sorted(escape.loc[escape["planner"] == planner, "run"]):
-            rows = conv[(conv["planner"] == planner) & (conv["run"] == run)].sort_values("time")
-            t, e = rows["time"].to_numpy(float), rows["escape_energy"].to_numpy(float)
+            rows = conv[(conv["planner"] == planner) & (conv["run"] == run)].sort_values(axis)
+            t, e = rows[axis].to_numpy(float), rows["escape_energy"].to_numpy(float)
             idx = np.searchsorted(t, grid, side="right") - 1
             curve = np.where(idx >= 0, e[np.clip(idx, 0, None)] if len(e) else np.inf, np.inf)
             curves.append(curve)
@@ -200,8 +229,8 @@ def plot_convergence_band(conv: pd.DataFrame, escape: pd.DataFrame, reference: f
     ax.axhline(reference, color="k", ls="--", lw=1, label=f"reference {reference:.4f} J")
     finite = np.isfinite(conv["escape_energy"].to_numpy(float))
     top = float(np.percentile(conv["escape_energy"].to_numpy(float)[finite], 95)) if finite.any() else 1.0
-    ax.set(xlabel="time [s]", ylabel="best escape energy bound [J]", title=title,
-           ylim=(reference * 0.9, max(top, reference * 1.2)))  # fmt: skip
+    ax.set(xlabel="states checked" if WORK else "time [s]", ylabel="best escape energy bound [J]",
+           title=title, ylim=(reference * 0.9, max(top, reference * 1.2)))  # fmt: skip
     ax.legend()
     fig.savefig(path, dpi=130)
     plt.close(fig)
@@ -237,7 +266,8 @@ def main() -> None:
         t0 = time.perf_counter()
         log(f"{name}: simulating {SCENES[name][1]} frames")
         run = simulate(name)
-        log(f"{name}: analysing ({RUNS_PER_FRAME} runs per frame and planner, ≤ {TIME_LIMIT:g} s each)")
+        each = budget_text(TIME_LIMIT)
+        log(f"{name}: analysing ({RUNS_PER_FRAME} runs per frame and planner, ≤ {each} each)")
         escape = analyse(name, run)
         frames, _, _ = read_frames(run)
         stats = per_frame(escape)
@@ -325,15 +355,17 @@ def summary(f: dict[str, Any]) -> str:
         f"Written by `make paper` (softfix {__version__}, PAPER_SCALE = {f['scale']:g}) on "
         f"{time.strftime('%Y-%m-%d')}: {platform.machine()}, {os.cpu_count()} cores, Python "
         f"{platform.python_version()}. Settings: {RUNS_PER_FRAME} runs per frame and planner, each at "
-        f"most {TIME_LIMIT:g} s, warm-started from the same run's previous frame and ended once its "
-        f"bound stalled for {STALL['bitstar']:g} s (BIT*) or {STALL['incremental']:g} s (baseline), "
-        f"{STEADY_STALL_SHARE:g} of that after a steady warm start (obstacles unmoved, the carried "
+        f"most {budget_text(TIME_LIMIT)}, warm-started from the same run's previous frame and ended once its "
+        f"bound stalled for {STALL['bitstar']:g} s (BIT*) or {STALL['incremental']:g} s (baseline)"
+        + (f" (under the work budget counted as states at {NOMINAL_STATES_PER_S:,} per s)" if WORK else "")
+        + f", {STEADY_STALL_SHARE:g} of that after a steady warm start (obstacles unmoved, the carried "
         "bound within 5 % of the previous frame's) — except in "
-        f"{', '.join(FULL_BUDGET)}, where every run has its whole {TIME_LIMIT:g} s; "
+        f"{', '.join(FULL_BUDGET)}, where every run has its whole budget; "
         f"convergence: {CONVERGE_RUNS} fresh runs per planner of "
-        f"{CONVERGE_SECONDS:g} s; reference at a frame: the lowest bound known there — one BIT* run "
-        f"of {REFERENCE_SECONDS:g} s (one per planner of {CONVERGE_REFERENCE_SECONDS:g} s for the "
-        "convergence figure) and every other run at that frame (so no error is below 0).",
+        f"{budget_text(CONVERGE_SECONDS)}; reference at a frame: the lowest bound known there — one BIT* run "
+        f"of {budget_text(REFERENCE_SECONDS)} (one per planner of {budget_text(CONVERGE_REFERENCE_SECONDS)} "
+        "for the convergence figure) and every other run at that frame (so no error is below 0)."
+        + (" Budgets in states give the same bounds on any machine; the times do not." if WORK else ""),
         "",
         "| claim of the paper | softfix measured | agrees |",
         "|---|---|:---:|",
@@ -358,7 +390,8 @@ def summary(f: dict[str, Any]) -> str:
         ),
         _claim(
             "BIT* converges faster than the baseline",
-            f"frame {conv['frame']}: median time to within 5 % of {conv['reference_J']:.4f} J: BIT* "
+            f"frame {conv['frame']}: median {'states checked' if WORK else 'time'} to within 5 % of "
+            f"{conv['reference_J']:.4f} J: BIT* "
             f"{_s(b5)}, baseline {_s(i5)}",
             b5 < i5 or (math.isfinite(b5) and not math.isfinite(i5)),
         ),
@@ -412,6 +445,12 @@ def _span(frames: list[int]) -> str:
 
 
 def _s(x: float) -> str:
+    if WORK:
+        return (
+            f"{x:,.0f} states"
+            if math.isfinite(x)
+            else f"> {budget(CONVERGE_SECONDS)['budget_states']:,} states"
+        )
     return f"{x:.2f} s" if math.isfinite(x) else f"> {CONVERGE_SECONDS:g} s"
 
 
