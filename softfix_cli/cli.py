@@ -558,6 +558,9 @@ def validate(
         "all", "--planner", help="bitstar, incremental, bitstar-ompl or all (bitstar and incremental)."
     ),
     time_limit: float = typer.Option(10.0, "--time-limit", help="Planning budget per run in s."),
+    budget_states: int = typer.Option(
+        0, "--budget-states", help="Work budget per run: the states it may check (0: none; see analyze)."
+    ),
     runs: int = typer.Option(3, "--runs", help="Seeded runs per scene and planner."),
     jobs: int = typer.Option(None, "--jobs", help="Worker processes [default: all cores]."),
     out: Path = typer.Option(Path("runs/validation"), "--out", help="Where to write the runs and tables."),
@@ -575,18 +578,21 @@ def validate(
     from .validation import validate as run_validation
 
     planners = _planners(planner)
-    checked = check_fields(AnalyzeSpec, {"time_limit": time_limit, "runs": runs}, ANALYZE_OPTIONS.__getitem__)
-    time_limit, runs = checked["time_limit"], checked["runs"]
+    given = {"time_limit": time_limit, "runs": runs, "budget_states": budget_states}
+    checked = check_fields(AnalyzeSpec, given, ANALYZE_OPTIONS.__getitem__)
+    time_limit, runs, budget_states = checked["time_limit"], checked["runs"], checked["budget_states"]
     _check_jobs(jobs)
     descents = {"both": (True, False), "on": (True,), "off": (False,)}.get(descent)
     if descents is None:
         _fail(f"--descent {descent}: choose from on, off, both")
 
     def announce(k: int, n: int, name: str) -> None:
+        each = f"{budget_states} states" if budget_states else f"{time_limit:g} s"
         typer.echo(f"[{k + 1}/{n}] {name}: {len(planners)} planner(s) × {len(descents)} descent setting(s) "
-                   f"× {runs} run(s) × {time_limit:g} s", err=True)  # fmt: skip
+                   f"× {runs} run(s) × {each}", err=True)  # fmt: skip
 
-    table = run_validation(planners, time_limit, runs, out, jobs=jobs, on_case=announce, descents=descents)
+    table = run_validation(planners, time_limit, runs, out, jobs=jobs, on_case=announce, descents=descents,
+                           budget_states=budget_states)  # fmt: skip
     typer.echo((out / "validation.md").read_text())
     typer.echo(f"wrote {out / 'validation.csv'}")
     if not table["ok"].all():

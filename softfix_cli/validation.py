@@ -213,9 +213,11 @@ def validate(
     seed: int = 0,
     on_case: Callable[[int, int, str], None] | None = None,
     descents: tuple[bool, ...] = (True, False),
+    budget_states: int = 0,
 ) -> pd.DataFrame:
     """Run every validation case, with peak descent on and/or off (`descents`), and write
-    `validation.csv`, `.parquet` and `.md` to `out`.
+    `validation.csv`, `.parquet` and `.md` to `out`. `budget_states` (0: none) gives every run a
+    work budget beside `time_limit` (see `AnalyzeSpec`).
 
     `on_case(k, n, name)` is called before case k of n starts (for progress messages).
     """
@@ -227,14 +229,15 @@ def validate(
         for descent in descents:
             run = simulate_scene(scene, out / (case.name if descent else f"{case.name}-no-descent"))
             escape = analyze_run(run, jobs=jobs, planners=planners, runs=runs, time_limit=time_limit,
-                                 seed=seed, descent=descent)  # fmt: skip
+                                 budget_states=budget_states, seed=seed, descent=descent)  # fmt: skip
             convergence, meta = read_table(run.convergence, "")
             tolerance = meta["settings"]["collision_tolerance"]
             tables.append(score(case, scene, escape, convergence, tolerance, descent))
     table = pd.concat(tables, ignore_index=True)
-    write_table(table, out / "validation.parquet", {"time_limit": time_limit, "runs": runs})
+    meta = {"time_limit": time_limit, "budget_states": budget_states, "runs": runs}
+    write_table(table, out / "validation.parquet", meta)
     atomic_write_bytes(out / "validation.csv", table.to_csv(index=False).encode())
-    atomic_write_bytes(out / "validation.md", markdown(table, time_limit, runs).encode())
+    atomic_write_bytes(out / "validation.md", markdown(table, time_limit, runs, budget_states).encode())
     return table
 
 
@@ -246,7 +249,7 @@ def _fmt(value: float, digits: int = 4) -> str:
     return f"{value:.{digits}g}"
 
 
-def markdown(table: pd.DataFrame, time_limit: float, runs: int) -> str:
+def markdown(table: pd.DataFrame, time_limit: float, runs: int, budget_states: int = 0) -> str:
     """The validation table as Markdown (energies in J, times in s, medians over runs)."""
     head = (
         "| scene | planner | descent | truth [J] | estimate [J] (mean ± std) | rel. error | found | "
@@ -268,8 +271,11 @@ def markdown(table: pd.DataFrame, time_limit: float, runs: int) -> str:
             f"{_fmt(r.time_to_first_solution, 3)} | {_fmt(r.time_to_5pct, 3)} | {_fmt(r.time_to_1pct, 3)} | "
             f"{'yes' if r.ok else 'NO'} | {_fmt(r.planner_only_median)} |"
         )
+    each = f"{time_limit:g} s"
+    if budget_states:
+        each = f"{budget_states:,} states checked (at most {each})"
     note = (
-        f"\n{runs} runs of {time_limit:g} s per scene, planner and descent setting (on: the full "
+        f"\n{runs} runs of {each} per scene, planner and descent setting (on: the full "
         "pipeline as `softfix analyze` runs it; off: `--no-descent`, the planner alone after the "
         "trivial-escape probe); times are medians over runs. 'planner alone' is the median best "
         "bound of the planner's own paths (∞: the planner never beat the probe's path).\n"
