@@ -12,12 +12,14 @@ import numpy as np
 import pytest
 
 from softfix_cli.analyze import AnalyzeSettings, Task, analyze_run, frame_inputs
+from softfix_cli.cli import ANALYZE_OPTIONS
 from softfix_cli.config import load_scene
+from softfix_cli.errors import ConfigError, SoftfixError
 from softfix_cli.planning import build_problem, run_planner
 from softfix_cli.planning.clock import NOMINAL_STATES_PER_S, allowance_of
 from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.probe import probe_paths
-from softfix_cli.rundir import read_frames
+from softfix_cli.rundir import read_frames, read_table
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.taskstore import task_key
 from softfix_cli.validation import CASES
@@ -147,3 +149,33 @@ def test_an_analysis_with_a_work_budget_stores_it_and_repeats_itself(tmp_path) -
     assert len(set(keys.values())) == 3
     settings = {k: v for k, v in base.__dict__.items() if k != "budget_states"}
     assert "budget_states" not in settings and keys[0] == task_key(task, base, frame, scene)
+
+
+def test_a_work_budget_is_read_from_a_scene_and_the_command_line_and_bad_ones_named(tmp_path) -> None:
+    path = tmp_path / "scene.yaml"
+    text = "name: a\nobject: {asset: ring}\nanalyze: {budget_states: %s}\n"
+    path.write_text(text % "120000")
+    assert load_scene(path).analyze.budget_states == 120_000
+    assert load_scene(NOTCHED.config).analyze.budget_states == 0  # (none unless asked for)
+    for bad, said in (("-1", "must be"), ("2.5", "expected an integer"), ("many", "expected an integer")):
+        path.write_text(text % bad)
+        with pytest.raises(ConfigError, match=f"analyze.budget_states = .*{said}"):
+            load_scene(path)
+    with pytest.raises(SoftfixError, match="--budget-states = -5"):
+        AnalyzeSettings().with_overrides(lambda key: ANALYZE_OPTIONS.get(key, key), budget_states=-5)
+
+
+def test_softfix_analyze_takes_a_work_budget(tmp_path) -> None:
+    from typer.testing import CliRunner
+
+    from softfix_cli.cli import app
+
+    run = simulate_scene(load_scene(NOTCHED.config), tmp_path / "cup")
+    args = ["analyze", "--run", str(run.path), "--planner", "bitstar", "--runs", "1", "--jobs", "1"]
+    done = CliRunner().invoke(app, [*args, "--time-limit", "600", "--budget-states", "3000"])
+    assert done.exit_code == 0, done.output
+    assert "budget [states]" in done.output and " 3000 " in done.output
+    escape = read_table(run.escape, "")[0]
+    assert list(escape["budget_states"]) == [3000] and list(escape["stopped_by"]) == ["states"]
+    bad = CliRunner().invoke(app, ["analyze", "--run", str(run.path), "--budget-states", "-1"])
+    assert bad.exit_code != 0 and "--budget-states = -1" in bad.output
