@@ -181,9 +181,11 @@ class _Graph:
         self.edges[key] = math.inf
         self.fine = min(2 * self.fine, CERTIFICATE_REFINE)
 
-    def edge(self, i: int, j: int, bound: float) -> float:
-        """The energy rise (J) of edge i–j, +inf if it collides or cannot beat `bound` (the kept
-        bound, which only falls, so such an edge is never needed again)."""
+    def edge(self, i: int, j: int, bound: float, kept: float = math.inf) -> float:
+        """The energy rise (J) of edge i–j, +inf if it collides or cannot beat `bound`. Only an
+        edge that cannot beat `kept`, the kept bound — certified, and only ever falling — is
+        cached as such (never needed again); one that only cannot beat a lower, uncertified
+        `bound` (`_Search.cut`) is priced again when it is next asked for."""
         key = (i, j) if i < j else (j, i)
         cost = self.edges.get(key)
         done = self.checked.get(key, 0)
@@ -198,7 +200,8 @@ class _Graph:
                 states = interpolate(a, b, np.arange(n + 1) / n)
                 cost = float(np.max(self.world.energy.total(states))) - self.e_start
             if cost >= bound:
-                self.edges[key] = math.inf
+                if cost >= kept:
+                    self.edges[key] = math.inf
                 return math.inf
         fine = self.fine
         if n * fine > 1:
@@ -339,31 +342,40 @@ class _Search:
             self.restart(kept.bound)
         return kept.bound
 
+    def cut(self, u: float) -> float:
+        """The bound this search of the graph prunes with (J): the kept bound u, or the cost of the
+        graph's own best escape if that is lower. That cost is not certified (an escape is proposed
+        only once it beats the last proposed by `PROPOSE_GAIN`), so it bounds only the current
+        search — what is popped, expanded and sampled until the next batch — and never what is
+        cached or kept: a refusal restarts the search (`restart`), and the cut is u again."""
+        return min(u, self.g[self.best]) if self.best is not None else u
+
     def run(self, u: float, budget: Budget, found: Callable[[np.ndarray], Incumbent]) -> float:
-        """Pop edges in order of their bound until none can beat u, the kept bound (J);
-        `found(path)` is called for every better escape and returns the escape kept. Returns the
-        last kept bound."""
+        """Pop edges in order of their bound until none can beat the cut (`cut`); `found(path)`
+        is called for every escape better than the last proposed by `PROPOSE_GAIN` and returns
+        the escape kept. Returns the last kept bound u (J)."""
         graph, g, queue = self.graph, self.g, self.queue
+        cut = self.cut(u)
         while queue and budget.remaining() > 0:
             key, depth, v, x = heapq.heappop(queue)
             budget.tick()
-            if key >= u:
+            if key >= cut:
                 queue.clear()  # everything left is at least as expensive
                 break
             gx = g.get(x, math.inf)
             if key >= gx:  # x has it better already
                 continue
-            cost = max(g[v], graph.edge(v, x, u))
-            if cost >= gx or cost >= u:
+            cost = max(g[v], graph.edge(v, x, cut, u))
+            if cost >= gx or cost >= cut:
                 continue
             g[x], self.parent[x] = cost, v
-            if depth == 0.0:  # x is in the goal region
-                if self.best is None or cost < g[self.best]:  # the graph's best escape so far
-                    self.best = x
-                    if cost < (1.0 - PROPOSE_GAIN) * self.proposed:
-                        u = self.propose(found)
+            if depth == 0.0:  # x is in the goal region: the graph's best escape so far (below the cut)
+                self.best = x
+                if cost < (1.0 - PROPOSE_GAIN) * self.proposed:
+                    u = self.propose(found)
+                cut = self.cut(u)
                 continue
-            self.expand(x, u)
+            self.expand(x, cut)
         return u
 
 
@@ -412,29 +424,31 @@ class MaxEnergyBITstar:
             before = len(graph.rise)
             if self.max_samples is not None and before >= self.max_samples:
                 break
+            cut = search.cut(u)  # (u, or the graph's own best escape if lower: see `_Search.cut`)
             focus = int(FOCUS_SHARE * SAMPLES_PER_BATCH) if best else 0
             batches += 1
             share, step = (FINE_SHARE, FINE_STEP) if batches > FINE_AFTER else (GROW_SHARE, GROW_STEP)
             if best:
                 share = KNOWN_GROW_SHARE if stalled >= KNOWN_GROW_STALL else 0.0
             grow = 0 if batches <= GROW_AFTER else int(share * SAMPLES_PER_BATCH)
-            batch = [sampler.sample(SAMPLES_PER_BATCH - focus - grow, u)]
+            batch = [sampler.sample(SAMPLES_PER_BATCH - focus - grow, cut)]
             if focus:
-                batch.append(sampler.near(best[0], focus, u, reach))
+                batch.append(sampler.near(best[0], focus, cut, reach))
             if grow:
                 extent = ctx.space.si.getMaximumExtent()
-                batch.append(sampler.toward(graph.configs[search.below(u)], grow, u, step * extent))
+                batch.append(sampler.toward(graph.configs[search.below(cut)], grow, cut, step * extent))
             if not sum(len(b) for b in batch):
                 break  # the informed set is (nearly) empty: nothing left to improve
             if pending:
                 search.seed(graph.add_path(pending.pop()))
             for samples in batch:
                 graph.add(samples, stop=lambda: budget.remaining() <= 0)
-            alive = np.flatnonzero(graph.rise < u)
+            alive = np.flatnonzero(graph.rise < cut)
             k = int(math.ceil(k_rgg * math.log(len(alive)))) + 1
             new = np.arange(before, len(graph.rise))
-            search.neighbours(Neighbourhoods(graph.points[alive], alive), k, new, u)
+            search.neighbours(Neighbourhoods(graph.points[alive], alive), k, new, cut)
             u = search.run(u, budget, found)
-            mark, stalled = (u, 0) if u < (1.0 - PROPOSE_GAIN) * mark else (mark, stalled + 1)
+            cut = search.cut(u)
+            mark, stalled = (cut, 0) if cut < (1.0 - PROPOSE_GAIN) * mark else (mark, stalled + 1)
         if search.best is not None and search.g[search.best] < search.proposed:
             search.propose(found)
