@@ -313,8 +313,9 @@ def _thin_cup() -> tuple[PlanningContext, float]:
 def test_an_escape_refused_by_its_certificate_neither_prunes_nor_stays_in_the_graph(seed: int) -> None:
     """BIT* alone in the thin-walled cup, its proposals certified as a run certifies them. Its
     first escapes tunnel through a wall (their own bound is below m g H, which no escape can
-    beat); certification refuses them. The run must still reach m g H: the bound it prunes with
-    is only ever a certified one, the refused edges leave the graph, and edges are checked finer.
+    beat); certification refuses them. The run must still reach m g H: the bound it keeps
+    pruning with is only ever a certified one, the refused edges leave the graph, and edges are
+    checked finer.
     (softfix ≤ 0.3.12 kept pruning with the tunnel's cost: both seeds ended with no escape.)"""
     ou.RNG.setSeed(seed)
     ctx, wall = _thin_cup()

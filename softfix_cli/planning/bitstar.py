@@ -233,10 +233,12 @@ class _Search:
     path fails certification: then its failed edges are invalid, the costs found through them
     wrong, and the search starts again from the start (`restart`; edge results stay cached).
 
-    The search prunes with u, the kept bound, which certification has vouched for — never with
-    the cost of a path found in the graph before its certificate came back (softfix ≤ 0.3.12
-    did: a path that then failed left u at its cost, and a tunnelled one, below the true
-    optimum, locked the run out of every better escape)."""
+    What it prunes for good — the edges it caches as useless, the bound it returns, the samples
+    of later batches — rests on u, the kept bound, which certification has vouched for. The cost
+    of the graph's own best escape, not certified until it is proposed, bounds only the current
+    search (`cut`), and a refusal restarts that. (softfix ≤ 0.3.12 lowered u to that cost: a path
+    that then failed left u there and its edge valid, and a tunnelled one, below the true
+    optimum, locked the run out of every better escape.)"""
 
     def __init__(self, graph: _Graph) -> None:
         self.graph = graph
