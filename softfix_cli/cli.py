@@ -66,7 +66,8 @@ app = typer.Typer(
 RUN_HELP = "Run directory [default: the most recently simulated under runs/]."
 #: The command-line option of each analysis setting (messages name what the user typed).
 ANALYZE_OPTIONS = {
-    "planners": "--planner", "runs": "--runs", "time_limit": "--time-limit", "seed": "--seed",
+    "planners": "--planner", "runs": "--runs", "time_limit": "--time-limit",
+    "budget_states": "--budget-states", "seed": "--seed",
     "probe": "--probe", "descent": "--descent", "collision_tolerance": "--tolerance",
     "warm_start": "--warm-start", "stall": "--stall", "planner_stall": "--planner-stall",
 }  # fmt: skip
@@ -282,6 +283,14 @@ def analyze(
     time_limit: float = typer.Option(
         None, "--time-limit", help="Planning budget per run in s [default: analyze.time_limit]."
     ),
+    budget_states: int = typer.Option(
+        None,
+        "--budget-states",
+        help="Work budget per run: the states it may check (0: none). A run ends at this or the time "
+        "limit, whichever comes first; under it a seed gives the same bound on any machine however busy, "
+        "unless the time limit comes first (escape.parquet's stopped_by says which did) "
+        "[default: analyze.budget_states].",
+    ),
     frames: str = typer.Option(
         None, "--frames", help="Frames to analyse: 7, 0,5,9, 10-20 or last [default: all]."
     ),
@@ -352,7 +361,7 @@ def analyze(
     try:
         escape = analyze_run(
             rundir, frames=frames, jobs=jobs, progress=progress, planners=planners, runs=runs,
-            time_limit=time_limit, seed=seed, probe=probe, descent=descent,
+            time_limit=time_limit, budget_states=budget_states, seed=seed, probe=probe, descent=descent,
             collision_tolerance=tolerance, warm_start=warm_start, stall=stall, planner_stall=planner_stall,
             force=force, backend=backend, scheduler=scheduler,
             name_of=lambda key: ANALYZE_OPTIONS.get(key, key),
@@ -361,7 +370,9 @@ def analyze(
         progress.close()
     summary = escape_stats(escape)
     typer.echo(f"wrote {rundir.escape}")
-    typer.echo("frame  planner       time limit [s]  escape energy [J]      found")
+    works = bool(summary["budget_states"].fillna(1).any())  # (some budget in states, or mixed)
+    typer.echo("frame  planner       time limit [s]  " + ("budget [states]  " if works else "")
+               + "escape energy [J]      found")  # fmt: skip
     row: Any  # (a row's fields are the summary's columns, which pandas-stubs cannot know)
     for row in summary.itertuples():
         if row.runs_found:
@@ -369,8 +380,10 @@ def analyze(
         else:
             value = "no escape found"
         limit = f"{row.time_limit:g}" if math.isfinite(row.time_limit) else "mixed"
+        states = f"{row.budget_states:.0f}" if math.isfinite(row.budget_states) else "mixed"
         found = f"{row.runs_found}/{row.runs}"
-        typer.echo(f"{row.frame:5d}  {row.planner:<12s}  {limit:>14s}  {value:<21s}  {found}")
+        work = f"{states:>15s}  " if works else ""
+        typer.echo(f"{row.frame:5d}  {row.planner:<12s}  {limit:>14s}  {work}{value:<21s}  {found}")
     if verify:
         _verify(rundir)
 
@@ -545,6 +558,9 @@ def validate(
         "all", "--planner", help="bitstar, incremental, bitstar-ompl or all (bitstar and incremental)."
     ),
     time_limit: float = typer.Option(10.0, "--time-limit", help="Planning budget per run in s."),
+    budget_states: int = typer.Option(
+        0, "--budget-states", help="Work budget per run: the states it may check (0: none; see analyze)."
+    ),
     runs: int = typer.Option(3, "--runs", help="Seeded runs per scene and planner."),
     jobs: int = typer.Option(None, "--jobs", help="Worker processes [default: all cores]."),
     out: Path = typer.Option(Path("runs/validation"), "--out", help="Where to write the runs and tables."),
@@ -562,18 +578,21 @@ def validate(
     from .validation import validate as run_validation
 
     planners = _planners(planner)
-    checked = check_fields(AnalyzeSpec, {"time_limit": time_limit, "runs": runs}, ANALYZE_OPTIONS.__getitem__)
-    time_limit, runs = checked["time_limit"], checked["runs"]
+    given = {"time_limit": time_limit, "runs": runs, "budget_states": budget_states}
+    checked = check_fields(AnalyzeSpec, given, ANALYZE_OPTIONS.__getitem__)
+    time_limit, runs, budget_states = checked["time_limit"], checked["runs"], checked["budget_states"]
     _check_jobs(jobs)
     descents = {"both": (True, False), "on": (True,), "off": (False,)}.get(descent)
     if descents is None:
         _fail(f"--descent {descent}: choose from on, off, both")
 
     def announce(k: int, n: int, name: str) -> None:
+        each = f"{budget_states} states" if budget_states else f"{time_limit:g} s"
         typer.echo(f"[{k + 1}/{n}] {name}: {len(planners)} planner(s) × {len(descents)} descent setting(s) "
-                   f"× {runs} run(s) × {time_limit:g} s", err=True)  # fmt: skip
+                   f"× {runs} run(s) × {each}", err=True)  # fmt: skip
 
-    table = run_validation(planners, time_limit, runs, out, jobs=jobs, on_case=announce, descents=descents)
+    table = run_validation(planners, time_limit, runs, out, jobs=jobs, on_case=announce, descents=descents,
+                           budget_states=budget_states)  # fmt: skip
     typer.echo((out / "validation.md").read_text())
     typer.echo(f"wrote {out / 'validation.csv'}")
     if not table["ok"].all():

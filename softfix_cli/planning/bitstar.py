@@ -46,6 +46,7 @@ from .context import PlanningContext
 from .neighbours import Neighbourhoods, embed
 from .planner import Incumbent, Propose
 from .problem import goal_distance, goal_distances
+from .refine import CERTIFICATE_REFINE
 from .sampler import InformedSampler
 
 #: Samples per batch (measured on ring_peg and the ring-hook, 10 seeds: 500 beat 200, 1000, 2000).
@@ -114,7 +115,14 @@ def check_order(n: int) -> np.ndarray:
 
 
 class _Graph:
-    """The samples of one run (the start is vertex 0) and the edges evaluated so far."""
+    """The samples of one run (the start is vertex 0) and the edges evaluated so far.
+
+    Edges are checked at `fine` × OMPL's segment count (1 at first). An edge of a proposed path
+    that fails certification (`refuse`) is invalid from then on, and the failure shows that the
+    scene has features the checks stepped over — an edge tunnelled through a thin part — so
+    `fine` doubles (up to `refine.CERTIFICATE_REFINE`, the resolution certification checks):
+    every edge evaluated from then on, and every valid one met again, is checked at the finer
+    resolution (only its states not checked before)."""
 
     def __init__(self, ctx: PlanningContext) -> None:
         problem = ctx.problem
@@ -128,11 +136,20 @@ class _Graph:
         self.points = embed(self.configs)
         self.depth = np.array([goal_distance(problem.reach_lower, problem.reach_upper, problem.start)])
         self.edges: dict[tuple[int, int], float] = {}
+        self.fine = 1
+        self.checked: dict[tuple[int, int], int] = {}  # the fineness each valid edge was checked at
 
-    def add(self, configs: np.ndarray) -> int:
-        """Add the collision-free ones of new sample configurations; returns how many."""
+    def add(self, configs: np.ndarray, stop: Callable[[], bool] | None = None) -> int:
+        """Add the collision-free ones of new sample configurations; returns how many. Once
+        `stop()` holds (asked before each check) the rest are dropped."""
         checker = self.ctx.checker
-        new = configs[np.array([checker.valid(c) for c in configs], dtype=bool).reshape(-1)]
+        valid = np.zeros(len(configs), dtype=bool)
+        for k, config in enumerate(configs):
+            if stop is not None and stop():
+                configs, valid = configs[:k], valid[:k]
+                break
+            valid[k] = checker.valid(config)
+        new = configs[valid]
         self.add_unchecked(new)
         return len(new)
 
@@ -155,46 +172,73 @@ class _Graph:
         chain = np.concatenate([[0], np.arange(before, len(self.rise))])
         for a, b in zip(chain[:-1].tolist(), chain[1:].tolist()):
             self.edges[(a, b)] = max(float(self.rise[a]), float(self.rise[b]))
+            self.checked[(a, b)] = CERTIFICATE_REFINE
         return chain[1:]
 
-    def edge(self, i: int, j: int, bound: float) -> float:
-        """The energy rise (J) of edge i–j, +inf if it collides or cannot beat `bound` (u only
-        falls, so such an edge is never needed again)."""
+    def refuse(self, i: int, j: int) -> None:
+        """Edge i–j failed certification: it is invalid, and edges are checked finer from now on."""
+        key = (i, j) if i < j else (j, i)
+        self.edges[key] = math.inf
+        self.fine = min(2 * self.fine, CERTIFICATE_REFINE)
+
+    def edge(self, i: int, j: int, bound: float, kept: float = math.inf) -> float:
+        """The energy rise (J) of edge i–j, +inf if it collides or cannot beat `bound`. Only an
+        edge that cannot beat `kept`, the kept bound — certified, and only ever falling — is
+        cached as such (never needed again); one that only cannot beat a lower, uncertified
+        `bound` (`_Search.cut`) is priced again when it is next asked for."""
         key = (i, j) if i < j else (j, i)
         cost = self.edges.get(key)
-        if cost is not None:
+        done = self.checked.get(key, 0)
+        if cost is not None and (math.isinf(cost) or done >= self.fine):
             return cost
         a, b = self.configs[i], self.configs[j]
         n = segment_count(a, b, *self.steps)
-        if self.rigid:  # E = m g z is affine along the edge: its endpoints bound it
-            cost = max(self.rise[i], self.rise[j])
-            states = None
-        else:
-            states = interpolate(a, b, np.arange(n + 1) / n)
-            cost = float(np.max(self.world.energy.total(states))) - self.e_start
-        if cost >= bound:
-            self.edges[key] = math.inf
-            return math.inf
-        if n > 1:
-            checker, order = self.ctx.checker, check_order(n)
-            for state in interpolate(a, b, order / n) if states is None else states[order]:
+        if cost is None:
+            if self.rigid:  # E = m g z is affine along the edge: its endpoints bound it
+                cost = max(self.rise[i], self.rise[j])
+            else:
+                states = interpolate(a, b, np.arange(n + 1) / n)
+                cost = float(np.max(self.world.energy.total(states))) - self.e_start
+            if cost >= bound:
+                if cost >= kept:
+                    self.edges[key] = math.inf
+                return math.inf
+        fine = self.fine
+        if n * fine > 1:
+            order = check_order(n * fine)
+            if done:  # (the states of the coarser check are known to be free)
+                order = order[(order * done) % fine != 0]
+            checker = self.ctx.checker
+            for state in interpolate(a, b, order / (n * fine)):
                 if not checker.valid(state):
                     cost = math.inf
                     break
         self.edges[key] = cost
+        if math.isfinite(cost):
+            self.checked[key] = fine
         return cost
 
-    def path(self, parent: dict[int, int], x: int) -> np.ndarray:
+    def chain(self, parent: dict[int, int], x: int) -> list[int]:
+        """The vertices of the search tree's path from the start to x, in order."""
         chain = [x]
         while chain[-1] != 0:
             chain.append(parent[chain[-1]])
-        return self.configs[chain[::-1]]
+        return chain[::-1]
 
 
 class _Search:
     """The best-first search of the growing graph, kept across batches: g (the best cost from the
     start found so far, J) and parents only ever improve, so a batch only pushes the edges that
-    its new samples open, and a vertex reached more cheaply is expanded again."""
+    its new samples open, and a vertex reached more cheaply is expanded again — until a proposed
+    path fails certification: then its failed edges are invalid, the costs found through them
+    wrong, and the search starts again from the start (`restart`; edge results stay cached).
+
+    What it prunes for good — the edges it caches as useless, the bound it returns, the samples
+    of later batches — rests on u, the kept bound, which certification has vouched for. The cost
+    of the graph's own best escape, not certified until it is proposed, bounds only the current
+    search (`cut`), and a refusal restarts that. (softfix ≤ 0.3.12 lowered u to that cost: a path
+    that then failed left u there and its edge valid, and a tunnelled one, below the true
+    optimum, locked the run out of every better escape.)"""
 
     def __init__(self, graph: _Graph) -> None:
         self.graph = graph
@@ -206,6 +250,7 @@ class _Search:
         self.near: Neighbourhoods | None = None
         self.k = 1
         self.seeded: np.ndarray = np.empty(0, dtype=int)  # vertices of a kept path, to expand
+        self.chains: list[np.ndarray] = []  # every kept path taken in (`seed`), for `restart`
 
     def neighbours(self, near: Neighbourhoods, k: int, new: np.ndarray, u: float) -> None:
         """Use the neighbourhoods of a new batch: queue the edges from reached vertices to the new
@@ -242,6 +287,25 @@ class _Search:
                 g[v], self.parent[v] = cost, previous
             previous = v
         self.seeded = np.concatenate([self.seeded, chain])
+        self.chains.append(chain)
+
+    def restart(self, u: float) -> None:
+        """Search the graph again from the start, below the kept bound u (J): after an edge of a
+        proposed path was refused, the costs reached through it are wrong. The kept paths are
+        taken in again; the next escape beating u by `PROPOSE_GAIN` is proposed."""
+        self.g.clear()
+        self.g[0] = 0.0
+        self.parent.clear()
+        self.queue.clear()
+        self.best, self.proposed = None, u
+        chains, self.chains, self.seeded = self.chains, [], np.empty(0, dtype=int)
+        for chain in chains:
+            self.seed(chain)
+        self.expand(0, u)
+        for v in self.seeded.tolist():
+            if self.g[v] < u:
+                self.expand(v, u)
+        self.seeded = np.empty(0, dtype=int)
 
     def below(self, u: float) -> np.ndarray:
         """The vertices reached at a cost below u (J): the only ones a better escape can pass
@@ -264,38 +328,56 @@ class _Search:
             if y != v and key < u and key < g.get(y, math.inf):
                 heapq.heappush(self.queue, (key, graph.depth[y], v, y))
 
-    def propose(self, found: Callable[[np.ndarray], float]) -> float:
-        """Propose the best escape in the graph; returns the bound to prune with (J)."""
+    def propose(self, found: Callable[[np.ndarray], Incumbent]) -> float:
+        """Propose the best escape in the graph; returns the bound to prune with (J): the kept
+        one. If the path failed certification, its failed edges are refused (`_Graph.refuse`)
+        and the search restarts."""
         best = self.best
         if best is None:
             raise RuntimeError("propose() without an escape in the graph")
-        cost = self.g[best]
-        self.proposed = cost
-        return min(cost, found(self.graph.path(self.parent, best)))
+        self.proposed = self.g[best]
+        chain = self.graph.chain(self.parent, best)
+        kept = found(self.graph.configs[chain])
+        if kept.refused:
+            for i in kept.refused:
+                self.graph.refuse(chain[i], chain[i + 1])
+            self.restart(kept.bound)
+        return kept.bound
 
-    def run(self, u: float, budget: Budget, found: Callable[[np.ndarray], float]) -> float:
-        """Pop edges in order of their bound until none can beat u; `found(path)` is called for
-        every better escape and returns the bound kept (J). Returns the last bound."""
+    def cut(self, u: float) -> float:
+        """The bound this search of the graph prunes with (J): the kept bound u, or the cost of the
+        graph's own best escape if that is lower. That cost is not certified (an escape is proposed
+        only once it beats the last proposed by `PROPOSE_GAIN`), so it bounds only the current
+        search — what is popped, expanded and sampled until the next batch — and never what is
+        cached or kept: a refusal restarts the search (`restart`), and the cut is u again."""
+        return min(u, self.g[self.best]) if self.best is not None else u
+
+    def run(self, u: float, budget: Budget, found: Callable[[np.ndarray], Incumbent]) -> float:
+        """Pop edges in order of their bound until none can beat the cut (`cut`); `found(path)`
+        is called for every escape better than the last proposed by `PROPOSE_GAIN` and returns
+        the escape kept. Returns the last kept bound u (J)."""
         graph, g, queue = self.graph, self.g, self.queue
+        cut = self.cut(u)
         while queue and budget.remaining() > 0:
             key, depth, v, x = heapq.heappop(queue)
             budget.tick()
-            if key >= u:
+            if key >= cut:
                 queue.clear()  # everything left is at least as expensive
                 break
             gx = g.get(x, math.inf)
             if key >= gx:  # x has it better already
                 continue
-            cost = max(g[v], graph.edge(v, x, u))
-            if cost >= gx or cost >= u:
+            cost = max(g[v], graph.edge(v, x, cut, u))
+            if cost >= gx or cost >= cut:
                 continue
             g[x], self.parent[x] = cost, v
-            if depth == 0.0:  # x is in the goal region: the graph's best escape so far
-                self.best, u = x, cost
+            if depth == 0.0:  # x is in the goal region: the graph's best escape so far (below the cut)
+                self.best = x
                 if cost < (1.0 - PROPOSE_GAIN) * self.proposed:
                     u = self.propose(found)
+                cut = self.cut(u)
                 continue
-            self.expand(x, u)
+            self.expand(x, cut)
         return u
 
 
@@ -335,36 +417,40 @@ class MaxEnergyBITstar:
         batches = 0
         mark, stalled = u, 0  # the bound when it last fell by PROPOSE_GAIN; batches since
 
-        def found(path: np.ndarray) -> float:
-            return keep(propose(path))
+        def found(path: np.ndarray) -> Incumbent:
+            kept = propose(path)
+            keep(kept)
+            return kept
 
         while budget.remaining() > 0 and u > ctx.problem.energy_epsilon:
             before = len(graph.rise)
             if self.max_samples is not None and before >= self.max_samples:
                 break
+            cut = search.cut(u)  # (u, or the graph's own best escape if lower: see `_Search.cut`)
             focus = int(FOCUS_SHARE * SAMPLES_PER_BATCH) if best else 0
             batches += 1
             share, step = (FINE_SHARE, FINE_STEP) if batches > FINE_AFTER else (GROW_SHARE, GROW_STEP)
             if best:
                 share = KNOWN_GROW_SHARE if stalled >= KNOWN_GROW_STALL else 0.0
             grow = 0 if batches <= GROW_AFTER else int(share * SAMPLES_PER_BATCH)
-            batch = [sampler.sample(SAMPLES_PER_BATCH - focus - grow, u)]
+            batch = [sampler.sample(SAMPLES_PER_BATCH - focus - grow, cut)]
             if focus:
-                batch.append(sampler.near(best[0], focus, u, reach))
+                batch.append(sampler.near(best[0], focus, cut, reach))
             if grow:
                 extent = ctx.space.si.getMaximumExtent()
-                batch.append(sampler.toward(graph.configs[search.below(u)], grow, u, step * extent))
+                batch.append(sampler.toward(graph.configs[search.below(cut)], grow, cut, step * extent))
             if not sum(len(b) for b in batch):
                 break  # the informed set is (nearly) empty: nothing left to improve
             if pending:
                 search.seed(graph.add_path(pending.pop()))
             for samples in batch:
-                graph.add(samples)
-            alive = np.flatnonzero(graph.rise < u)
+                graph.add(samples, stop=lambda: budget.remaining() <= 0)
+            alive = np.flatnonzero(graph.rise < cut)
             k = int(math.ceil(k_rgg * math.log(len(alive)))) + 1
             new = np.arange(before, len(graph.rise))
-            search.neighbours(Neighbourhoods(graph.points[alive], alive), k, new, u)
+            search.neighbours(Neighbourhoods(graph.points[alive], alive), k, new, cut)
             u = search.run(u, budget, found)
-            mark, stalled = (u, 0) if u < (1.0 - PROPOSE_GAIN) * mark else (mark, stalled + 1)
+            cut = search.cut(u)
+            mark, stalled = (cut, 0) if cut < (1.0 - PROPOSE_GAIN) * mark else (mark, stalled + 1)
         if search.best is not None and search.g[search.best] < search.proposed:
             search.propose(found)
