@@ -542,7 +542,10 @@ def perturb(
 @user_errors
 def validate(
     planner: str = typer.Option(
-        "all", "--planner", help="bitstar, incremental, bitstar-ompl or all (bitstar and incremental)."
+        None,
+        "--planner",
+        help="bitstar, incremental, bitstar-ompl or all (bitstar and incremental), each judged by the "
+        "exit status [default: bitstar and incremental, the exit status judging bitstar only].",
     ),
     time_limit: float = typer.Option(10.0, "--time-limit", help="Planning budget per run in s."),
     runs: int = typer.Option(3, "--runs", help="Seeded runs per scene and planner."),
@@ -556,12 +559,19 @@ def validate(
 
     Prints and writes OUT/validation.{csv,parquet,md}: truth, estimate, relative error, time to
     first solution and to within 5 % and 1 % of the truth (s), with peak descent on and off.
+    Exits 1 if a row of a judged planner fails: by default BIT*'s (the incremental baseline's rows
+    are the paper's comparison), with --planner the named planners'.
     """
     from .checks import check_fields
     from .config import AnalyzeSpec
+    from .validation import failures, planners_of
     from .validation import validate as run_validation
 
-    planners = _planners(planner)
+    try:
+        planners, judged = planners_of(planner)
+    except ValueError as exc:
+        _fail(f"--planner {planner}: {exc}")
+        raise
     checked = check_fields(AnalyzeSpec, {"time_limit": time_limit, "runs": runs}, ANALYZE_OPTIONS.__getitem__)
     time_limit, runs = checked["time_limit"], checked["runs"]
     _check_jobs(jobs)
@@ -573,13 +583,16 @@ def validate(
         typer.echo(f"[{k + 1}/{n}] {name}: {len(planners)} planner(s) × {len(descents)} descent setting(s) "
                    f"× {runs} run(s) × {time_limit:g} s", err=True)  # fmt: skip
 
-    table = run_validation(planners, time_limit, runs, out, jobs=jobs, on_case=announce, descents=descents)
+    table = run_validation(planners, time_limit, runs, out, jobs=jobs, on_case=announce, descents=descents,
+                           judged=judged)  # fmt: skip
     typer.echo((out / "validation.md").read_text())
     typer.echo(f"wrote {out / 'validation.csv'}")
-    if not table["ok"].all():
-        bad = table[~table["ok"]]
-        failed = (f"{r.scene}/{r.planner}{'' if r.descent else ' (no descent)'}" for r in bad.itertuples())
+    failed, shown = failures(table, judged)
+    if shown:
+        typer.echo(f"not judged (the paper's comparison): {', '.join(shown)} not ok")
+    if failed:
         _fail("validation failed for " + ", ".join(failed))
+    typer.echo(f"validation passed: every row of {', '.join(judged)} is ok")
 
 
 def _planners(planner: str) -> tuple[str, ...]:

@@ -17,7 +17,7 @@ import yaml
 
 from .checks import SettingError, check, check_fields, ranges, setting
 from .errors import ConfigError
-from .planners import PLANNERS
+from .planners import DEFAULT, PLANNERS
 
 #: Upper bounds that keep a mistyped setting from running for ever: a day of simulated time or of
 #: planning per run, a million frames.
@@ -170,9 +170,8 @@ class AnalyzeSpec:
     `planner_stall` sets it per planner ((name, s) pairs; the others take `stall`).
     """
 
-    # The planner that converged faster in `make bench` (benchmarks/RESULTS.md) when a scene
-    # names none; the shipped configs ask for both.
-    planners: tuple[str, ...] = ("bitstar",)
+    # `planners.DEFAULT` when a scene names none; the shipped configs ask for both.
+    planners: tuple[str, ...] = DEFAULT
     runs: int = setting(5, "integer", 1, 10_000)
     time_limit: float = setting(120.0, low=0.0, high=MAX_SECONDS, low_open=True, unit="s")
     seed: int = setting(0, "integer", 0, 2**31 - 2)

@@ -3,8 +3,8 @@ benchmarks all read.
 
 Each entry names a planner, says what it is, and where its implementation lives — imported only
 when a run needs it, so reading a config or printing `--help` never imports OMPL.
-`--planner all` and a scene without `analyze.planners` mean the planners of the paper's
-comparison (`COMPARED`); `bitstar-ompl` runs only when named.
+`--planner all` means the planners of the paper's comparison (`COMPARED`), a scene without
+`analyze.planners` the default one (`DEFAULT`); `bitstar-ompl` runs only when named.
 """
 
 from __future__ import annotations
@@ -67,6 +67,9 @@ REGISTRY: dict[str, PlannerInfo] = {
 }
 PLANNERS: tuple[str, ...] = tuple(REGISTRY)
 COMPARED: tuple[str, ...] = tuple(name for name, info in REGISTRY.items() if info.compared)
+#: The planners a scene without `analyze.planners` runs: the one that converged faster in `make
+#: bench` (benchmarks/RESULTS.md). `softfix validate` judges these unless told otherwise.
+DEFAULT: tuple[str, ...] = ("bitstar",)
 
 
 def planner_names(spec: str) -> tuple[str, ...]:

@@ -28,7 +28,7 @@ import pandas as pd
 
 from .analyze import analyze_run
 from .config import Scene, load_scene
-from .planners import REGISTRY
+from .planners import COMPARED, DEFAULT, REGISTRY, planner_names
 from .rundir import atomic_write_bytes, read_table, write_table
 from .simulate import simulate_scene
 
@@ -203,6 +203,40 @@ def _ok(truth: float, mean: float, floor: float, finite: np.ndarray, runs: int, 
     return len(finite) == runs and bool(np.all(finite >= floor - 1e-9)) and mean <= truth + band
 
 
+def planners_of(spec: str | None) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The planners a `softfix validate --planner` value runs and those whose rows decide its exit
+    status. Without a value it runs the paper's comparison (`COMPARED`: BIT* and the incremental
+    baseline) but judges only the planner a user runs by default (`DEFAULT`): the baseline's rows
+    stay in the table as the paper's comparison. A named planner, or `all`, is judged as run.
+    ValueError for an unknown name."""
+    if spec is None:
+        return COMPARED, DEFAULT
+    named = planner_names(spec)
+    return named, named
+
+
+def failures(table: pd.DataFrame, judged: tuple[str, ...]) -> tuple[list[str], list[str]]:
+    """The rows of a validation table that are not ok, as 'scene/planner' ('… (no descent)' when
+    peak descent was off): those of the `judged` planners, and those of the others."""
+    bad: tuple[list[str], list[str]] = ([], [])
+    r: Any
+    for r in table[~table["ok"].astype(bool)].itertuples():
+        bad[0 if r.planner in judged else 1].append(
+            f"{r.scene}/{r.planner}{'' if r.descent else ' (no descent)'}"
+        )
+    return bad
+
+
+def judgement(planners: tuple[str, ...], judged: tuple[str, ...]) -> str:
+    """One sentence saying which planners' rows the exit status of `softfix validate` judges."""
+    rest = [p for p in planners if p not in judged]
+    text = f"The exit status judges the rows of {', '.join(judged)}"
+    if not rest:
+        return text + "."
+    return (f"{text} (the default planner) only; {', '.join(rest)} is shown as the paper's comparison and "
+            f"judged only when asked for (`--planner {rest[0]}` or `--planner all`).")  # fmt: skip
+
+
 def validate(
     planners: tuple[str, ...],
     time_limit: float,
@@ -213,9 +247,11 @@ def validate(
     seed: int = 0,
     on_case: Callable[[int, int, str], None] | None = None,
     descents: tuple[bool, ...] = (True, False),
+    judged: tuple[str, ...] | None = None,
 ) -> pd.DataFrame:
     """Run every validation case, with peak descent on and/or off (`descents`), and write
-    `validation.csv`, `.parquet` and `.md` to `out`.
+    `validation.csv`, `.parquet` and `.md` to `out`; the Markdown says which planners' rows
+    decide the exit status (`judged`, default: all of `planners`).
 
     `on_case(k, n, name)` is called before case k of n starts (for progress messages).
     """
@@ -232,9 +268,11 @@ def validate(
             tolerance = meta["settings"]["collision_tolerance"]
             tables.append(score(case, scene, escape, convergence, tolerance, descent))
     table = pd.concat(tables, ignore_index=True)
-    write_table(table, out / "validation.parquet", {"time_limit": time_limit, "runs": runs})
+    judged = planners if judged is None else judged
+    meta = {"time_limit": time_limit, "runs": runs, "judged": list(judged)}
+    write_table(table, out / "validation.parquet", meta)
     atomic_write_bytes(out / "validation.csv", table.to_csv(index=False).encode())
-    atomic_write_bytes(out / "validation.md", markdown(table, time_limit, runs).encode())
+    atomic_write_bytes(out / "validation.md", markdown(table, time_limit, runs, judged).encode())
     return table
 
 
@@ -246,8 +284,9 @@ def _fmt(value: float, digits: int = 4) -> str:
     return f"{value:.{digits}g}"
 
 
-def markdown(table: pd.DataFrame, time_limit: float, runs: int) -> str:
-    """The validation table as Markdown (energies in J, times in s, medians over runs)."""
+def markdown(table: pd.DataFrame, time_limit: float, runs: int, judged: tuple[str, ...] | None = None) -> str:
+    """The validation table as Markdown (energies in J, times in s, medians over runs), and which
+    planners' rows the exit status judges (`judged`, default: every planner in the table)."""
     head = (
         "| scene | planner | descent | truth [J] | estimate [J] (mean ± std) | rel. error | found | "
         "first solution [s] | within 5 % [s] | within 1 % [s] | ok | planner alone [J] |\n"
@@ -272,6 +311,8 @@ def markdown(table: pd.DataFrame, time_limit: float, runs: int) -> str:
         f"\n{runs} runs of {time_limit:g} s per scene, planner and descent setting (on: the full "
         "pipeline as `softfix analyze` runs it; off: `--no-descent`, the planner alone after the "
         "trivial-escape probe); times are medians over runs. 'planner alone' is the median best "
-        "bound of the planner's own paths (∞: the planner never beat the probe's path).\n"
+        "bound of the planner's own paths (∞: the planner never beat the probe's path). "
     )
+    planners = tuple(str(p) for p in dict.fromkeys(table["planner"]))
+    note += judgement(planners, planners if judged is None else judged) + "\n"
     return head + "\n".join(lines) + "\n" + note

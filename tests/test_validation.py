@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import math
 
+import pandas as pd
 import pytest
+from typer.testing import CliRunner
 
+from softfix_cli import validation
+from softfix_cli.cli import app
 from softfix_cli.config import load_scene
-from softfix_cli.validation import CASES, validate
+from softfix_cli.validation import CASES, failures, markdown, planners_of, validate
 
 G = 9.81
 
@@ -43,3 +47,81 @@ def test_validate_scores_the_quick_cases(tmp_path) -> None:
     assert "| sphere_cup | bitstar | on | 0.2943 |" in text
     assert "| sphere_cup | bitstar | off | 0.2943 |" in text
     assert (tmp_path / "validation.csv").is_file() and (tmp_path / "validation.parquet").is_file()
+
+
+def test_the_default_run_judges_bitstar_and_shows_the_baseline() -> None:
+    assert planners_of(None) == (("bitstar", "incremental"), ("bitstar",))
+    assert planners_of("all") == (("bitstar", "incremental"), ("bitstar", "incremental"))
+    assert planners_of("incremental") == (("incremental",), ("incremental",))
+    assert planners_of("bitstar-ompl") == (("bitstar-ompl",), ("bitstar-ompl",))
+    with pytest.raises(ValueError, match="unknown planner"):
+        planners_of("rrt")
+
+
+def _table(planners: tuple[str, ...]) -> pd.DataFrame:
+    """Validation rows for `planners` on the notched cup, as the 0.3.11 run scored them: BIT* ok,
+    the baseline 11 % high without descent (not ok)."""
+    rows = []
+    for planner in planners:
+        for descent in (True, False):
+            mean = 0.1530 if (planner == "incremental" and not descent) else 0.1355
+            rows.append({"scene": "sphere_notched_cup", "planner": planner, "descent": descent,
+                         "truth": 0.1373, "estimate_mean": mean, "estimate_std": 0.001, "runs": 5,
+                         "found": 5, "relative_error": mean / 0.1373 - 1, "planner_only_median": mean,
+                         "below_floor": False, "time_to_first_solution": 0.04, "time_to_5pct": 0.4,
+                         "time_to_1pct": 0.5, "ok": mean <= 0.1373 * 1.05})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def test_failures_split_judged_rows_from_the_comparison() -> None:
+    table = _table(("bitstar", "incremental"))
+    assert failures(table, ("bitstar",)) == ([], ["sphere_notched_cup/incremental (no descent)"])
+    assert failures(table, ("bitstar", "incremental")) == (
+        ["sphere_notched_cup/incremental (no descent)"],
+        [],
+    )
+    text = markdown(table, 10.0, 5, ("bitstar",))
+    assert "| sphere_notched_cup | incremental | off | 0.1373 |" in text  # (the baseline's row stays)
+    assert "The exit status judges the rows of bitstar (the default planner) only; incremental" in text
+    assert "The exit status judges the rows of bitstar, incremental." in markdown(table, 10.0, 5)
+
+
+@pytest.mark.parametrize(
+    ("args", "ran", "code", "said"),
+    [
+        ((), ("bitstar", "incremental"), 0, "validation passed: every row of bitstar is ok"),
+        (
+            ("--planner", "all"),
+            ("bitstar", "incremental"),
+            1,
+            "validation failed for sphere_notched_cup/incremental",
+        ),
+        (
+            ("--planner", "incremental"),
+            ("incremental",),
+            1,
+            "validation failed for sphere_notched_cup/incremental",
+        ),
+        (("--planner", "bitstar"), ("bitstar",), 0, "validation passed: every row of bitstar is ok"),
+    ],
+)
+def test_validate_exit_status_judges_the_planners_asked_for(
+    monkeypatch, tmp_path, args, ran, code, said
+) -> None:
+    # The runs are replaced by the table they would score (`_table`); the command's judging is real.
+    calls = []
+
+    def scored(planners, time_limit, runs, out, **kwargs):
+        calls.append(planners)
+        table = _table(planners)
+        (out / "validation.md").parent.mkdir(parents=True, exist_ok=True)
+        (out / "validation.md").write_text(markdown(table, time_limit, runs, kwargs["judged"]))
+        return table
+
+    monkeypatch.setattr(validation, "validate", scored)
+    result = CliRunner().invoke(app, ["validate", "--out", str(tmp_path), *args])
+    assert calls == [ran] and result.exit_code == code, result.output
+    assert said in result.output and "Traceback" not in result.output
+    shown = "not judged (the paper's comparison): sphere_notched_cup/incremental (no descent) not ok"
+    assert (shown in result.output) == (args == ())
+    assert "| sphere_notched_cup | incremental | off |" in result.output or "incremental" not in ran
