@@ -9,6 +9,7 @@ No PyBullet here: `world.chain_from_body` extracts a Chain from a loaded body.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -167,6 +168,79 @@ class Reach:
         chord = 2.0 * self.base * np.sin(np.minimum(fraction * turn, np.pi / 2))
         bounds: np.ndarray = fraction * linear + chord
         return bounds
+
+
+@dataclass(frozen=True)
+class MomentBound:
+    """An upper bound `value` (kg·m) on the length of the mass moment Σ mₗ (cₗ − c₀) of a chain
+    about its base's centre of mass over a box of joint angles, and whether it is `exact` (attained
+    at a posture in the box)."""
+
+    value: float
+    exact: bool
+
+
+def moment_bound(chain: Chain, lower: np.ndarray, upper: np.ndarray) -> MomentBound:
+    """max |Σₗ mₗ (cₗ − c₀)| over joint angles α in the box [`lower`, `upper`] (rad), bounded in
+    closed form link by link (M times it is how far below the base its centre of mass can hang).
+
+    The moment is a sum over links of Gₗ turned by link l's frame: Gₗ = (mass of l and the links
+    below it) × l's centre in its joint frame, plus (mass below each child joint) × that joint's
+    origin — the vectors fixed in l's frame (a fixed joint's child joins its parent's term). So
+    |Σ mₗ (cₗ − c₀)| ≤ Σₗ |Gₗ| (the triangle inequality), for any tree. For a planar chain (one
+    joint axis a, no frame rotations) each Gₗ's part along a never turns, so the bound is
+    √(|Σ Aₗ|² + (Σ |Pₗ|)²) with Aₗ, Pₗ the parts of Gₗ along and across a; it is exact when
+    some posture in the box turns every Pₗ the same way: consecutive nonzero Pₖ, Pₗ (k < l) at
+    angles φₖ, φₗ about a need αₖ₊₁ + … + αₗ ≡ φₖ − φₗ (mod 2π) inside the box's sum of their
+    ranges. A straight chain or fish with limits about 0 is aligned at α = 0, so its bound is
+    the moment of the straight posture. Otherwise (other planar boxes, trees, tilted frames)
+    the bound is conservative, not exact."""
+    n = chain.link_count
+    if n == 1:
+        return MomentBound(0.0, True)
+    below = chain.masses.astype(float).copy()  # mass of each link and the links below it (kg)
+    for j in reversed(range(n - 1)):
+        below[chain.parent[j]] += below[j + 1]
+    # Gₗ in link l's centre-of-mass frame: c in the joint frame, turned back by the com frame.
+    inverse = chain.com_orientation * np.array([-1.0, -1.0, -1.0, 1.0])
+    groups = np.zeros((n, 3))
+    groups[1:] = below[1:, None] * quat_rotate(inverse, chain.com_position)
+    for j in range(n - 1):
+        groups[chain.parent[j]] += below[j + 1] * chain.origin_position[j]
+    planar = chain.planar
+    if planar is not None:
+        return _planar_moment_bound(planar.axis, groups, lower, upper)
+    alive = np.ones(n, dtype=bool)
+    for j in reversed(range(n - 1)):  # (children come after their parents)
+        if chain.dof[j] < 0:
+            turn = quat_multiply(chain.origin_orientation[j], chain.com_orientation[j])
+            groups[chain.parent[j]] += quat_rotate(turn, groups[j + 1])
+            alive[j + 1] = False
+    return MomentBound(float(np.sum(np.linalg.norm(groups[alive], axis=1))), False)
+
+
+def _planar_moment_bound(axis: np.ndarray, groups: np.ndarray, lower: np.ndarray,
+                         upper: np.ndarray) -> MomentBound:  # fmt: skip
+    """`moment_bound` of a planar chain whose link l's term Gₗ (kg·m, in its frame) turns by the
+    cumulative angle θₗ₋₁ = α₀ + … + αₗ₋₁ about `axis` (θ = 0 for the base)."""
+    along = groups @ axis
+    across = groups - np.outer(along, axis)
+    sizes = np.linalg.norm(across, axis=1)
+    value = math.hypot(float(np.sum(along)), float(np.sum(sizes)))
+    e1 = np.cross(axis, [1.0, 0.0, 0.0])
+    if np.linalg.norm(e1) < 0.5:
+        e1 = np.cross(axis, [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    angles = np.arctan2(across @ e2, across @ e1)
+    nonzero = np.flatnonzero(sizes > 1e-12 * max(float(np.max(sizes)), 1e-300))
+    exact = True
+    for k, m in zip(nonzero, nonzero[1:]):
+        low, high = float(np.sum(lower[k:m])), float(np.sum(upper[k:m]))  # θₘ₋₁ − θₖ₋₁ = αₖ + … + αₘ₋₁
+        wanted = float(angles[k] - angles[m])
+        # some wanted + 2πm in [low, high]
+        exact &= math.floor((high - wanted) / (2 * math.pi)) >= math.ceil((low - wanted) / (2 * math.pi))
+    return MomentBound(value, exact)
 
 
 def _descendants(chain: Chain, link: int) -> list[int]:

@@ -106,21 +106,7 @@ def test_informed_samples_stay_below_the_bound_and_the_height_cap() -> None:
     rise = world.energy.total(samples) - problem.start_energy
     assert len(samples) == 2000 and np.all(rise < u)
     assert np.all(samples[:, 2] <= sampler.height_cap(u)) and np.all(samples[:, :3] >= problem.lower)
-    # Articulated (the fish): every state of energy below E(ξ_s) + u has its base below the cap
-    # (checked on uniformly random states, not the sampler's own).
-    fish = World(load_scene(ROOT / "configs" / "fish_bowl.yaml"))
-    problem = build_problem(fish, fish.start_configuration())
-    sampler = InformedSampler(problem, np.random.default_rng(1))
-    rng = np.random.default_rng(2)
-    n = 20000
-    joints = rng.uniform(problem.joint_lower, problem.joint_upper, (n, 11))
-    configs = np.concatenate([rng.uniform(problem.lower, problem.upper, (n, 3)), random_quaternions(rng, n),
-                              joints], axis=1)  # fmt: skip
-    rise = fish.energy.total(configs) - problem.start_energy
-    for u in (0.05, 0.2, 0.5):
-        below = configs[rise < u]
-        assert len(below) > 100 and np.all(below[:, 2] < sampler.height_cap(u))
-    fish.close()
+    # (Articulated objects' caps: tests/test_informed.py.)
     world.close()
 
 

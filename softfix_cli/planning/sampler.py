@@ -2,9 +2,11 @@
 
 A path whose peak energy rise is below the current bound u only visits states with
 E < E(ξ_s) + u, so no other state is worth sampling. Gravity makes that set a slab: for a rigid
-object E = m g z, so z < z_s + u / (m g) exactly; for an articulated one the links' centres of
-mass sit at most dᵢ from the base's (over the joint range) and elastic energy is never negative,
-so M g (z − Σ mᵢ dᵢ / M) ≤ E and z < (E(ξ_s) + u) / (M g) + Σ mᵢ dᵢ / M. Samples are drawn
+object E = m g z, so z < z_s + u / (m g) exactly; for an articulated one the centre of mass sits
+R w / M from the base's, w = Σ mᵢ (cᵢ − c₀) the mass moment in the base's frame and R its
+orientation, so it is at most D = max |w| / M (over the joint box) below the base, and elastic
+energy is never negative: M g (z − D) ≤ E and z < (E(ξ_s) + u) / (M g) + D. D is computed in
+closed form (`link_offset_bound`), exactly for the chains and the fish. Samples are drawn
 uniformly in the search bounds cut at that height — not by rejection from the whole box — and
 then kept only if their exact energy is in the set (which also bounds the joints through the
 springs). As u drops the slab shrinks and the samples crowd towards the critical region.
@@ -33,7 +35,7 @@ from ..configuration import (
     quat_multiply,
 )
 from ..energy import EnergyModel
-from ..kinematics import hold_link, link_com_frames, link_com_positions
+from ..kinematics import hold_link, link_com_frames, moment_bound
 from .neighbours import embed
 from .problem import EscapeProblem
 
@@ -108,19 +110,13 @@ def drape(energy: EnergyModel, configs: np.ndarray, angle: np.ndarray, lower: np
     return hold_link(chain, bent, link, held_at, held_as)
 
 
-def link_offset_bound(problem: EscapeProblem, samples: int = 300) -> float:
-    """Σ mᵢ dᵢ / M (m): how far below the base the links' mass-weighted centre can hang, with dᵢ
-    the largest distance of link i's centre of mass from the base's over sampled joint angles
-    (the joint limits, alternating limits and random angles; 0 for a rigid object)."""
+def link_offset_bound(problem: EscapeProblem) -> float:
+    """D = max |Σ mᵢ (cᵢ − c₀)| / M (m) over the joint box: how far below the base the object's
+    centre of mass can hang in any orientation (`kinematics.moment_bound`: exact for a planar
+    chain whose limits allow its aligned posture, the straight chain or fish; conservative
+    otherwise; 0 for a rigid object)."""
     chain = problem.world.chain
-    if chain.dof_count == 0:
-        return 0.0
-    joints = np.array(problem.world.joint_samples(samples))
-    base = np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (len(joints), 1))
-    coms = link_com_positions(chain, np.concatenate([base, joints], axis=1))  # (N, links, 3)
-    reach = np.max(np.linalg.norm(coms - coms[:, :1], axis=2), axis=0)
-    # A margin for the joint space between samples: never less than at the sampled extremes.
-    return float(1.05 * reach @ chain.masses / chain.total_mass)
+    return moment_bound(chain, problem.joint_lower, problem.joint_upper).value / chain.total_mass
 
 
 class InformedSampler:
