@@ -398,11 +398,12 @@ def verify_command(
         help="Collision tolerance in m to check with [default: the scene's analyze.collision_tolerance].",
     ),
 ) -> None:
-    """Re-check every reported escape: its stored path at 10x the planning resolution.
+    """Re-check every reported escape: its stored path swept for collisions along every edge.
 
     Each escape found must have its path stored; the path must start at its frame's start
-    configuration, end in the goal region, stay collision-free within the tolerance (m) and have
-    the reported peak energy rise (J), with every number finite.
+    configuration, end in the goal region, have no configuration on any edge (not only the states
+    planning checked) deeper than the tolerance (m) in an obstacle, and have the reported peak
+    energy rise (J, evaluated at 4x the certification's states), with every number finite.
     """
     from .rundir import resolve_run
 

@@ -157,6 +157,15 @@ class Reach:
             joints[chain.dof[j]] = float(np.linalg.norm(chain.com_position[j]) + np.max(below))
         return Reach(base=float(np.max(depth + radii)), joints=joints)
 
+    def speed(self, a: np.ndarray, b: np.ndarray) -> float:
+        """A bound (m) on how far any point moves per unit of t along the edge a → b (position and
+        joints linear in t, the rotation at a constant rate): between the states at t and t' no
+        point moves further than |t' − t| times this, |Δr| + 2 base φ + Σ joints_j |Δα_j| with φ the
+        half-angle of the edge's turn (sin x ≤ x)."""
+        linear = float(np.linalg.norm(b[POSITION] - a[POSITION]))
+        linear += float(self.joints @ np.abs(b[JOINTS] - a[JOINTS]))
+        return linear + 2.0 * self.base * float(rotation_angle(a[QUATERNION], b[QUATERNION]))
+
     def step_bounds(self, a: np.ndarray, b: np.ndarray, n: int, steps: np.ndarray) -> np.ndarray:
         """Upper bounds (m) on how far any point moves between two states of the edge a → b that are
         `steps` apart, in states k / n (position and joints change linearly along an edge, the

@@ -1,12 +1,21 @@
 """Escape-path certificates: re-check every stored escape path independently of the planner.
 
 A path found by a planner is a certificate for its escape-energy bound only if (1) it starts at the
-frame's (resolved) start configuration, (2) it ends in the goal region, (3) every state along it is
-collision-free within the collision tolerance and (4) its peak energy minus E(ξ_s) equals the
+frame's (resolved) start configuration, (2) it ends in the goal region, (3) every configuration along
+it is collision-free within the collision tolerance and (4) its peak energy minus E(ξ_s) equals the
 reported escape energy. Every state must be a configuration: finite numbers, and a unit quaternion
 (to rounding, `taskstore.STATE_QUATERNION_SLACK`). A frame's start is one too: the frames table is
-refused when read if it is not (`frames.check_frames`). `verify_run` checks all four with every edge
-split into `refine` times as many states as planning checked.
+refused when read if it is not (`frames.check_frames`).
+
+`verify_run` does not re-check the states certification checked. (3) is checked for every edge as a
+continuum (`sweep_edge`): by conservative advancement, no configuration on it — not only sampled
+ones — penetrates an obstacle, or two links that can meet each other, deeper than the tolerance,
+with PyBullet's signed distances (and the convex-mesh margins added back, as the collision check
+reads them) taken as exact to `SWEEP_SLACK`; where the path grazes at nearly the tolerance's depth,
+states a tenth of the tolerance of motion apart. This is an independent, finer check, not a proof
+(PyBullet's distances are a solver's, not exact bounds). (4) evaluates the energy at `REFINE` states per OMPL checking segment, 4× as many as
+certification checks (between them an articulated object's energy may peak a little higher:
+`ENERGY_RELATIVE_SLACK`; a rigid object's energy is affine along an edge, so its peak is exact).
 """
 
 from __future__ import annotations
@@ -20,14 +29,23 @@ import pandas as pd
 
 from .analyze import AnalyzeSettings, FrameInput, frame_inputs, frame_problem
 from .config import Scene
-from .configuration import POSITION, QUATERNION, interpolate
+from .configuration import POSITION, QUATERNION, interpolate, interpolate_path
 from .frames import BASE_COLUMNS, joint_columns
 from .planning.goal import GOAL_THRESHOLD
 from .planning.problem import EscapeProblem, goal_distance
-from .planning.refine import CERTIFICATE_REFINE as REFINE
+from .planning.refine import CERTIFICATE_REFINE
 from .rundir import RunDir, read_frames, read_table
 from .taskstore import STATE_QUATERNION_SLACK
-from .world import process_world
+from .world import World, process_world
+
+#: States per OMPL checking segment at which verification evaluates the energy: 4× certification's.
+REFINE = 4 * CERTIFICATE_REFINE
+#: How far (m) PyBullet's signed distances are trusted: each swept step keeps this in hand.
+SWEEP_SLACK = 1e-6
+#: Below this fraction of the tolerance a sweep step is too short to advance: the path grazes an
+#: obstacle at nearly the tolerance's depth, and states are checked `FINE_STEP` τ of motion apart.
+STALL_FRACTION = 1e-3
+FINE_STEP = 0.1
 
 #: Allowed difference (J) between the re-evaluated peak and the reported bound, beyond rounding:
 #: finer sampling may find a slightly higher peak on an articulated object's edge.
@@ -50,7 +68,9 @@ class Verdict:
 
 
 def verify_run(run: RunDir, refine: int = REFINE, tolerance: float | None = None) -> pd.DataFrame:
-    """Verify every escape a run reports; one row per escape found (see `Verdict`).
+    """Verify every escape a run reports; one row per escape found (see `Verdict`): each edge of its
+    path swept for collisions as a continuum (`sweep_edge`), its energy evaluated at `refine` states
+    per OMPL checking segment.
 
     Paths are re-checked with the scene's collision tolerance (or `tolerance`, m), never with one
     stored beside the results; an escape reported without its stored path, or with a number that
@@ -123,10 +143,11 @@ def check_path(
 def path_certificate(
     problem: EscapeProblem, waypoints: np.ndarray, refine: int = REFINE
 ) -> tuple[str, int, float]:
-    """Is `waypoints` (K, 7 + nj) an escape path of `problem`: from its start to the goal region,
-    collision-free within the world's tolerance at every state of every edge split into `refine`
-    times as many states as planning checks? Returns why not ('' if it is), the number of states
-    checked and the path's peak energy rise above the start (J; NaN unless it is one)."""
+    """Is `waypoints` (K, 7 + nj) an escape path of `problem`: from its start to the goal region, and
+    no configuration on any of its edges penetrating deeper than the world's tolerance (swept,
+    `sweep_edge`)? Returns why not ('' if it is), the number of states whose separations were
+    measured, and the path's peak energy rise above the start over `refine` states per OMPL checking
+    segment (J; NaN unless it is an escape path)."""
     from .planning.context import PlanningContext
 
     nan = float("nan")
@@ -146,19 +167,61 @@ def path_certificate(
     if miss > GOAL_THRESHOLD:
         return f"the path ends {miss:.4g} m inside the obstacles' reach (not in the goal)", 0, nan
     world = problem.world
-    space = PlanningContext.build(problem).space
-    counts = [refine * n for n in space.segment_counts(waypoints)]
-    peak = -np.inf
     checked = 0
-    for i, n in enumerate(counts):
-        states = interpolate(waypoints[i], waypoints[i + 1], np.arange(n + 1) / n)
-        peak = max(peak, float(np.max(world.energy.total(states))))
-        for j, state in enumerate(states):
-            checked += 1
-            contacts = world.penetrations(state, include_self=True)
-            if contacts:
-                worst = max(contacts, key=lambda c: c.depth)
-                depth = f"by {worst.depth:.4g} m (tolerance {world.tolerance:g} m)"
-                why = f"edge {i}, state {j}/{n}: penetrates obstacle '{worst.obstacle}' {depth}"
-                return why, checked, nan
+    for i, (a, b) in enumerate(zip(waypoints, waypoints[1:])):
+        reason, queries = sweep_edge(world, a, b)
+        checked += queries
+        if reason:
+            return f"edge {i} {reason}", checked, nan
+    space = PlanningContext.build(problem).space
+    states = interpolate_path(waypoints, refine * space.segment_counts(waypoints))
+    peak = float(np.max(world.energy.total(states)))
     return "", checked, max(peak - problem.start_energy, 0.0)
+
+
+def sweep_edge(world: World, a: np.ndarray, b: np.ndarray) -> tuple[str, int]:
+    """'' if no configuration on the edge a → b (the geodesic `configuration.interpolate` follows)
+    penetrates an obstacle, or two of the object's checked link pairs each other, deeper than the
+    world's tolerance τ; otherwise why not. Also returns the number of states measured.
+
+    Conservative advancement from t = 0: at the state at t the signed distances to the obstacles
+    d_o and between the link pairs d_l are measured (`World.separations`, PyBullet's distances
+    taken as exact to `SWEEP_SLACK`). Between the states at t and t' no point of the object moves
+    further than v |t' − t| (`Reach.speed`); an obstacle's signed distance to a convex piece of the
+    object changes by at most that much (for penetrating pieces too: the depth of a convex overlap
+    grows at most as fast as the pieces move) and a pair of links' by twice that. So every state up
+    to t + β / v with β = min(d_o + τ, (d_l + τ) / 2) − `SWEEP_SLACK` is within the tolerance, and
+    the next state measured is that one. Where the path grazes an obstacle at nearly the tolerance's
+    depth (β below `STALL_FRACTION` τ) the sweep cannot advance; there states are checked one
+    tenth of τ of motion apart (`FINE_STEP`) until β recovers: finer than certification, but
+    sampled, not swept — the count of such states is the second number `sweep_edge` returns."""
+    tolerance = world.tolerance
+    speed = world.reach().speed(a, b)
+    if speed <= 0.0:
+        obstacles, links = world.separations(a, 2 * SWEEP_SLACK)
+        free = min(obstacles + tolerance, 0.5 * (links + tolerance)) > 0.0
+        return ("" if free else _penetration(world, a, 0.0)), 1
+    t, queries = 0.0, 0
+    while True:
+        state = a if t == 0.0 else interpolate(a, b, np.array([t]))[0]
+        remaining = (1.0 - t) * speed
+        obstacles, links = world.separations(state, remaining + 2 * SWEEP_SLACK)
+        queries += 1
+        budget = min(obstacles + tolerance, 0.5 * (links + tolerance)) - SWEEP_SLACK
+        if budget >= remaining:
+            return "", queries
+        if budget < STALL_FRACTION * tolerance:
+            if world.penetrations(state, include_self=True):
+                return _penetration(world, state, t), queries
+            budget = FINE_STEP * tolerance
+        t = min(t + budget / speed, 1.0)
+
+
+def _penetration(world: World, state: np.ndarray, t: float) -> str:
+    """Why the state at t of an edge is not within the tolerance: its deepest penetration."""
+    contacts = world.penetrations(state, include_self=True)
+    if not contacts:
+        return f"at t = {t:.6f}: within {SWEEP_SLACK:g} m of penetrating by the tolerance"
+    worst = max(contacts, key=lambda c: c.depth)
+    depth = f"by {worst.depth:.4g} m (tolerance {world.tolerance:g} m)"
+    return f"at t = {t:.6f}: penetrates obstacle '{worst.obstacle}' {depth}"

@@ -453,6 +453,22 @@ class World:
                     return True
         return False
 
+    def separations(self, config: np.ndarray, cap: float) -> tuple[float, float]:
+        """The smallest true signed distances (m) at ξ, as the collision check reads them (PyBullet's
+        distances with the convex-mesh margins of both links added back): from the object to the
+        obstacles, up to `cap`, and between its checked link pairs, up to 2 `cap` (`cap` / 2 `cap` if
+        nothing is nearer; negative where they penetrate)."""
+        self.set_configuration(config)
+        nearest = cap
+        for obstacle in self.obstacles:
+            for c in pb.getClosestPoints(self.body, obstacle, cap, physicsClientId=self.client):
+                nearest = min(nearest, self._distance(c, obstacle))
+        links = 2 * cap
+        for a, b in self.self_pairs:
+            for c in pb.getClosestPoints(self.body, self.body, 2 * cap, a, b, physicsClientId=self.client):
+                links = min(links, self._distance(c, self.body))
+        return nearest, links
+
     def clearance(self, config: np.ndarray, cap: float, include_self: bool = True) -> float:
         """How near (m) the object at ξ is to touching, up to `cap`: a lower bound on its signed
         distance to the obstacles (the nearest reported distance plus the least convex-mesh

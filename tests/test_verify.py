@@ -2,16 +2,24 @@
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
 from softfix_cli.analyze import analyze_run
 from softfix_cli.cli import app
 from softfix_cli.config import load_scene
+from softfix_cli.configuration import interpolate
+from softfix_cli.planning import build_problem
+from softfix_cli.planning.context import PlanningContext
+from softfix_cli.planning.refine import CERTIFICATE_REFINE, certify
 from softfix_cli.rundir import read_table, write_table
 from softfix_cli.simulate import simulate_scene
-from softfix_cli.verify import verify_run
-from tests.conftest import ROOT
+from softfix_cli.verify import path_certificate, verify_run
+from softfix_cli.world import World
+from tests.conftest import ROOT, make_scene
 
 
 @pytest.fixture(scope="module")
@@ -44,3 +52,57 @@ def test_corrupted_path_fails_verification(analysed_run, tmp_path) -> None:
     result = CliRunner().invoke(app, ["verify", "--run", str(analysed_run.path)])
     assert result.exit_code == 1
     assert "failed verification" in result.output and "penetrates obstacle 'cup'" in result.output
+
+
+def test_a_path_certified_by_the_spacing_of_its_states_fails_verification() -> None:
+    # A 3 mm sphere falls straight through a 1 mm plate 1 m wide (top face at z = 0) to below the
+    # obstacles' reach: an escape with no lift at all, and a false one. The edge is placed so that
+    # certification's states (10 per OMPL segment of 0.1 × the space's extent, 14 mm apart) land
+    # on either side of the plate, each more than the radius clear of it: certification passes the
+    # path, and verification, which sweeps the whole edge, must not.
+    scene = make_scene(
+        {"asset": "sphere", "params": {"radius": 0.003, "mass": 0.1}, "position": [0.0, 0.0, 0.03]},
+        [{"asset": "plate", "params": {"width": 1.0, "thickness": 0.001}}],
+    )
+    world = World(scene, tolerance=0.0005)
+    problem = build_problem(world, world.start_configuration(), resolution=0.1)
+    ctx = PlanningContext.build(problem)
+    start = problem.start
+    for drop in np.arange(0.0, 0.05, 1e-4):
+        end = start.copy()
+        end[2] = problem.reach_lower[2] - 0.01 - drop
+        n = CERTIFICATE_REFINE * ctx.space.segment_count(start, end)
+        heights = start[2] + (end[2] - start[2]) * np.arange(n + 1) / n
+        # clear of the plate's slab [−0.001, 0] m by more than the radius, above and below
+        if np.all((heights > 0.003 + 1e-4) | (heights < -0.001 - 0.003 - 1e-4)):
+            break
+    else:
+        pytest.fail("no edge straddles the plate")
+    path = np.array([start, end])
+    states = interpolate(start, end, np.arange(n + 1) / n)
+    assert not any(world.in_collision(s) for s in states)  # the states certification checks
+    assert certify(ctx, path) is not None
+    reason, checked, rise = path_certificate(problem, path)
+    assert reason.startswith("edge 0 at t = ") and "penetrates obstacle 'plate'" in reason, reason
+    # where it is found: the sphere's centre within the radius of the plate
+    t = float(reason.split("t = ")[1].split(":")[0])
+    z = start[2] + t * (end[2] - start[2])
+    assert -0.004 - 1e-9 <= z <= 0.003 + 1e-9 and math.isnan(rise) and checked > 1
+    world.close()
+
+
+def test_verification_proves_a_clear_edge_with_few_states() -> None:
+    # The same sphere falling beside the plate (5 cm off its edge) touches nothing: the sweep
+    # proves the edge from the separations of a handful of states, and the peak rise is 0 J (the
+    # start is the highest state).
+    scene = make_scene(
+        {"asset": "sphere", "params": {"radius": 0.003, "mass": 0.1}, "position": [0.55, 0.0, 0.03]},
+        [{"asset": "plate", "params": {"width": 1.0, "thickness": 0.001}}],
+    )
+    world = World(scene, tolerance=0.0005)
+    problem = build_problem(world, world.start_configuration(), resolution=0.1)
+    end = problem.start.copy()
+    end[2] = problem.reach_lower[2] - 0.01
+    reason, checked, rise = path_certificate(problem, np.array([problem.start, end]))
+    assert reason == "" and rise == 0.0 and 1 <= checked <= 3
+    world.close()
