@@ -14,8 +14,9 @@ with PyBullet's signed distances (and the convex-mesh margins added back, as the
 reads them) taken as exact to `SWEEP_SLACK`; where the path grazes at nearly the tolerance's depth,
 states a tenth of the tolerance of motion apart. This is an independent, finer check, not a proof
 (PyBullet's distances are a solver's, not exact bounds). (4) evaluates the energy at `REFINE`
-states per OMPL checking segment, 4× as many as certification checks (between them an articulated object's energy may peak a little higher:
-`ENERGY_RELATIVE_SLACK`; a rigid object's energy is affine along an edge, so its peak is exact).
+states per OMPL checking segment, 4× as many as certification checks (between them an articulated
+object's energy may peak a little higher: `ENERGY_RELATIVE_SLACK`; a rigid object's energy is
+affine along an edge, so its peak is exact).
 """
 
 from __future__ import annotations
