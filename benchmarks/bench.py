@@ -36,6 +36,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import references
 from joblib import Parallel, delayed
 
 from softfix_cli.analyze import analyze_run, task_seed
@@ -53,18 +54,27 @@ OUT = Path(os.environ.get("BENCH_OUT", ROOT / "benchmarks"))
 SAMPLES = 20000
 RATE_SECONDS = 5.0
 CONVERGE_SECONDS = float(os.environ.get("BENCH_SECONDS", "10"))
+#: Seconds of the two runs that make a reference where no stored one applies (references.py).
 REFERENCE_SECONDS = float(os.environ.get("BENCH_REFERENCE_SECONDS", "60"))
-#: The chains' references: their spaces are small and their runs converge fast.
-CHAIN_REFERENCE_SECONDS = REFERENCE_SECONDS / 2
 SEEDS = int(os.environ.get("BENCH_SEEDS", "5"))
+#: The benchmark's seeds: k = 100, 101, ... (task seeds `task_seed(0, frame, k)`). BIT*'s constants
+#: (batch size, focus share, rewire factor, draping) were tuned on k = 0–4 of these scenes; from
+#: softfix 0.3.13 the tables are measured on seeds that played no part in that (BENCH_FIRST_SEED=0
+#: gives the tuning seeds back).
+FIRST_SEED = int(os.environ.get("BENCH_FIRST_SEED", "100"))
+SEED_RANGE = range(FIRST_SEED, FIRST_SEED + SEEDS)
 #: A work budget per convergence run (states; 0: none, the time limit alone decides).
 CONVERGE_STATES = int(os.environ.get("BENCH_STATES", "0"))
 #: With a work budget, the time limits are this many times longer: a cap, not the budget.
 TIME_CAP = float(os.environ.get("BENCH_TIME_CAP", "5")) if CONVERGE_STATES else 1.0
 PLANNERS = COMPARED  # the paper's comparison: softfix's BIT* and the incremental baseline
 TRUTHS = {case.name: case for case in CASES}
-#: Closed-form truths of scenes outside the validation suite (J): the mesh cup's m g H.
-MESH_TRUTHS = {"sphere_cup_mesh": 0.2 * 9.81 * 0.15}
+#: Closed-form truths of scenes outside the validation suite (J): the mesh cup's m g H, the slot
+#: box's m g (H + t) (derived in scenes/meshes/slot_box.yaml).
+MESH_TRUTHS = {"sphere_cup_mesh": 0.2 * 9.81 * 0.15, "slot_box": 0.03 * 9.81 * 0.17}
+#: Scenes that played no part in choosing any of BIT*'s constants, reported apart: a bar in a
+#: closed mesh box (CoACD-decomposed) that must turn by 90° to leave through the lid's slot.
+UNTUNED = [("slot_box", ROOT / "scenes" / "meshes" / "slot_box.yaml", 0)]
 
 #: (label, config, frame): dynamic scenes are simulated and analysed at the given frame.
 SCENES = [
@@ -147,15 +157,26 @@ def states_for(seconds: float) -> int:
     return round(CONVERGE_STATES * seconds / CONVERGE_SECONDS) if CONVERGE_STATES else 0
 
 
-def converge_run(start: Start, planner: str, seed: int, seconds: float, descent: bool) -> dict:
-    """One run of `seconds` s (with `BENCH_STATES`: of its work budget, `states_for`); its trace
-    (in s and in states checked), own planner bound, time to first solution and rates."""
+#: The settings a convergence run can have (descent and the trivial-escape probe): "on" the full
+#: pipeline; "off" `--no-descent`, the planner after the probe (whose path, where it finds one, joins
+#: BIT*'s graph and steers its samples); "none" the planner really alone (no probe, no descent).
+MODES = {"on": (True, True), "off": (False, True), "none": (False, False)}
+#: How the tables name the modes.
+MODE_LABEL = {"on": "on", "off": "off (after the probe)", "none": "off, no probe (alone)"}
+
+
+def converge_run(start: Start, planner: str, seed: int, seconds: float, mode: str | bool) -> dict:
+    """One run of `seconds` s (with `BENCH_STATES`: of its work budget, `states_for`) in one of
+    `MODES` (True / False: "on" / "off"); its trace (in s and in states checked), own planner bound,
+    time to first solution and rates."""
+    mode = {True: "on", False: "off"}.get(mode, mode) if isinstance(mode, bool) else mode
+    descent, probe = MODES[mode]
     _, problem = start.problem()
-    result = run_planner(problem, planner, seed, seconds * TIME_CAP, descent=descent,
+    result = run_planner(problem, planner, seed, seconds * TIME_CAP, descent=descent, probe=probe,
                          budget_states=states_for(seconds) or None)  # fmt: skip
     return {
         "planner": planner,
-        "descent": descent,
+        "mode": mode,
         "seed": seed,
         "trace": result.trace,
         "trace_states": result.trace_states,
@@ -196,26 +217,35 @@ def summarise(runs: list[dict], reference: float) -> dict:
     return out
 
 
-def bench_convergence(label: str, start: Start, settings: list[tuple[str, bool]], seconds: float,
-                      reference_seconds: float = REFERENCE_SECONDS) -> dict:  # fmt: skip
-    """Runs of every (planner, descent) setting, `SEEDS` seeds each, against the truth or a
-    reference (the best of two `reference_seconds` runs and all runs)."""
-    calls = [delayed(converge_run)(start, p, task_seed(0, 0, k), seconds, d) for p, d in settings
-             for k in range(SEEDS)]  # fmt: skip
+def bench_convergence(label: str, start: Start, settings: list[tuple[str, str]], seconds: float,
+                      seeds: range | None = None) -> dict:  # fmt: skip
+    """Runs of every (planner, mode) setting (`MODES`), one per seed of `seeds` (task seeds
+    `task_seed(0, 0, k)`), against the truth or the stored reference (`references.py`; if none applies
+    to this frame, the lowest bound of two `REFERENCE_SECONDS` runs and all runs, said as "own
+    runs"), and how many runs ended below a stored reference."""
+    calls = [delayed(converge_run)(start, p, task_seed(0, 0, k), seconds, m) for p, m in settings
+             for k in (seeds or SEED_RANGE)]  # fmt: skip
+    stored = None
     if label in TRUTHS or label in MESH_TRUTHS:
         reference = MESH_TRUTHS[label] if label in MESH_TRUTHS else TRUTHS[label].truth(start.scene)
         source = "truth"
     else:
-        calls += [delayed(converge_run)(start, p, 7, reference_seconds, True) for p in PLANNERS]
-        source = "reference"
+        stored = references.lookup(f"bench/{label}", start)
+        source = "stored" if stored is not None else "own runs"
+        if stored is None:
+            calls += [delayed(converge_run)(start, p, 7, REFERENCE_SECONDS, True) for p in PLANNERS]
     runs = Parallel(n_jobs=2)(calls)
-    if source == "reference":
+    if source == "stored":
+        reference = stored
+    elif source == "own runs":
         reference = min(r["escape_energy"] for r in runs)
         runs = runs[: -len(PLANNERS)]
-    row: dict = {"scene": label, "reference_J": reference, "reference_source": source, "settings": {}}
-    for p, d in settings:
-        mine = [r for r in runs if r["planner"] == p and r["descent"] == d]
-        row["settings"][f"{p}|{'on' if d else 'off'}"] = summarise(mine, reference)
+    below = sum(r["escape_energy"] < reference * (1 - 1e-9) for r in runs)
+    row: dict = {"scene": label, "reference_J": reference, "reference_source": source, "runs_below": below,
+                 "seeds": [min(seeds or SEED_RANGE), max(seeds or SEED_RANGE)], "settings": {}}  # fmt: skip
+    for p, m in settings:
+        mine = [r for r in runs if r["planner"] == p and r["mode"] == m]
+        row["settings"][f"{p}|{m}"] = summarise(mine, reference)
     return row
 
 
@@ -228,8 +258,8 @@ def bench_starfish(tmp: Path) -> list[dict]:
     rows = []
     for frame in STARFISH_FRAMES:
         start = Start(scene, configs[frame], obstacles[frame] if obstacles else None)
-        calls = [delayed(converge_run)(start, p, task_seed(0, frame, k), CONVERGE_SECONDS, False)
-                 for p in PLANNERS for k in range(SEEDS)]  # fmt: skip
+        calls = [delayed(converge_run)(start, p, task_seed(0, frame, k), CONVERGE_SECONDS, "off")
+                 for p in PLANNERS for k in SEED_RANGE]  # fmt: skip
         runs = Parallel(n_jobs=2)(calls)
         row = {"frame": frame, "time_s": float(frames["time"].iloc[frame])}
         for p in PLANNERS:
@@ -260,9 +290,7 @@ def bench_dof(tmp: Path) -> list[dict]:
     rows = []
     for links in CHAIN_LINKS:
         start = prepare(chain_scene(links), "last", tmp)
-        row = bench_convergence(
-            f"chain{links}", start, [(p, False) for p in PLANNERS], CONVERGE_SECONDS, CHAIN_REFERENCE_SECONDS
-        )
+        row = bench_convergence(f"chain{links}", start, [(p, "off") for p in PLANNERS], CONVERGE_SECONDS)
         row["dof"] = 6 + links - 1
         rows.append(row)
     return rows
@@ -313,6 +341,36 @@ def _ratio(slow: float, fast: float) -> float:
     return math.inf if math.isinf(slow) else slow / max(fast, 1e-9)
 
 
+def _reference(r: dict) -> str:
+    """A table row's reference: its value, where it comes from, and the runs below a stored one."""
+    below = (
+        f", {r['runs_below']} below" if r.get("reference_source") == "stored" and r.get("runs_below") else ""
+    )
+    return f"{r['reference_J']:.4f} ({r['reference_source']}{below})"
+
+
+def convergence_table(rows: list[dict], work: int) -> list[str]:
+    """The convergence table's lines: one per scene, planner and mode."""
+    out = [
+        "| scene | reference [J] | planner | descent | first solution [s] | within 5 % [s] | "
+        "within 1 % [s] | "
+        + ("within 5 % / 1 % [states] | " if work else "")
+        + "final [J] (median / worst) | iterations/s | states checked/s |",
+        "|---|---:|---|---|---:|---:|---:|" + ("---:|" if work else "") + "---:|---:|---:|",
+    ]
+    for r in rows:
+        for key, s in r["settings"].items():
+            p, m = key.split("|")
+            states = f"{_n(s['to_5pct_states'])} / {_n(s['to_1pct_states'])} | " if work else ""
+            out.append(
+                f"| {r['scene']} | {_reference(r)} | {p} | {MODE_LABEL.get(m, m)} | "
+                f"{_t(s['first_s'])} | {_t(s['to_5pct_s'])} | {_t(s['to_1pct_s'])} | {states}"
+                f"{s['final_J']:.4f} / {s['worst_J']:.4f} | {s['iterations_per_s']:,.0f} | "
+                f"{s['checks_per_s']:,.0f} |"
+            )
+    return out
+
+
 def markdown(data: dict) -> str:
     rates, convergence, starfish, dof, scaling = (data[k] for k in ("rates", "convergence", "starfish",
                                                                       "dof", "scaling"))  # fmt: skip
@@ -330,26 +388,26 @@ def markdown(data: dict) -> str:
         for r in rates
     ]
     work = data.get("budget_states", 0)
+    seeds = f"seeds k = {FIRST_SEED}–{FIRST_SEED + SEEDS - 1}, none used in tuning"
     out += [
         "",
-        f"## Convergence (median over {SEEDS} seeds, {budget_text(data)})\n",
-        "Descent off: the planner alone (after the trivial-escape probe); on: the full pipeline.\n",
-        "| scene | reference [J] | planner | descent | first solution [s] | within 5 % [s] | "
-        "within 1 % [s] | "
-        + ("within 5 % / 1 % [states] | " if work else "")
-        + "final [J] (median / worst) | iterations/s | states checked/s |",
-        "|---|---:|---|---|---:|---:|---:|" + ("---:|" if work else "") + "---:|---:|---:|",
+        f"## Convergence (median over {SEEDS} seeds, {seeds}; {budget_text(data)})\n",
+        "Descent on: the full pipeline. Off (after the probe): `--no-descent`, the planner after the "
+        "trivial-escape probe, whose path (where it finds one) joins BIT*'s graph and steers its "
+        "samples. Off, no probe: the planner really alone. A reference is a closed-form truth or "
+        "stored (benchmarks/references.json, long runs of both planners with seeds no table uses); "
+        '"n below" counts this table\'s runs that ended below a stored reference.\n',
+        *convergence_table(convergence, work),
     ]
-    for r in convergence:
-        for key, s in r["settings"].items():
-            p, d = key.split("|")
-            states = f"{_n(s['to_5pct_states'])} / {_n(s['to_1pct_states'])} | " if work else ""
-            out.append(
-                f"| {r['scene']} | {r['reference_J']:.4f} ({r['reference_source']}) | {p} | {d} | "
-                f"{_t(s['first_s'])} | {_t(s['to_5pct_s'])} | {_t(s['to_1pct_s'])} | {states}"
-                f"{s['final_J']:.4f} / {s['worst_J']:.4f} | {s['iterations_per_s']:,.0f} | "
-                f"{s['checks_per_s']:,.0f} |"
-            )
+    if data.get("untuned"):
+        out += [
+            "",
+            f"## A scene that played no part in tuning ({SEEDS} seeds, {budget_text(data)})\n",
+            "slot_box (scenes/meshes/slot_box.yaml): a 0.24 m bar in a closed mesh box, CoACD-decomposed, "
+            "that must turn by 90° to leave through the lid's slot; truth m g (H + t) derived in the "
+            "scene file. No constant of BIT* or of the baseline was chosen on it.\n",
+            *convergence_table(data["untuned"], work),
+        ]
     out += [
         "",
         "**BIT* against the baseline** (how many times sooner BIT* is within 5 %; ∞: only BIT* got "
@@ -357,15 +415,18 @@ def markdown(data: dict) -> str:
         "| scene | descent | baseline / BIT* time to 5 % | final BIT* / baseline |",
         "|---|---|---:|---:|",
     ]
-    for r in convergence:
-        for d in ("off", "on"):
-            b, i = r["settings"].get(f"bitstar|{d}"), r["settings"].get(f"incremental|{d}")
+    for r in convergence + data.get("untuned", []):
+        for m in MODES:
+            b, i = r["settings"].get(f"bitstar|{m}"), r["settings"].get(f"incremental|{m}")
             if b and i:
                 ratio = _ratio(i["to_5pct_s"], b["to_5pct_s"])
-                out.append(f"| {r['scene']} | {d} | {ratio:.2f} | {b['final_J'] / i['final_J']:.3f} |")
+                out.append(
+                    f"| {r['scene']} | {MODE_LABEL[m]} | {ratio:.2f} | {b['final_J'] / i['final_J']:.3f} |"
+                )
     out += [
         "",
-        f"## The starfish in the closing gripper (planner alone, {SEEDS} {budget_text(data)})\n",
+        f"## The starfish in the closing gripper (after the probe, no descent; {SEEDS} "
+        f"{budget_text(data)})\n",
         "| frame | time [s] | BIT* found | BIT* median [J] | baseline found | baseline median [J] |",
         "|---:|---:|---:|---:|---:|---:|",
     ]
@@ -375,7 +436,7 @@ def markdown(data: dict) -> str:
                    f"{_t(r['incremental_median_J'])} |")  # fmt: skip
     out += [
         "",
-        f"## Degrees of freedom: chains resting in the bowl (planner alone, {SEEDS} seeds, "
+        f"## Degrees of freedom: chains resting in the bowl (after the probe, no descent; {SEEDS} seeds, "
         f"{budget_text(data)})\n",
         "| links | dof | reference [J] | BIT* within 5 % [s] | baseline within 5 % [s] | "
         "BIT* final [J] | "
@@ -385,7 +446,7 @@ def markdown(data: dict) -> str:
     for r in dof:
         b, i = r["settings"]["bitstar|off"], r["settings"]["incremental|off"]
         out.append(
-            f"| {r['dof'] - 5} | {r['dof']} | {r['reference_J']:.4f} | {_t(b['to_5pct_s'])} | "
+            f"| {r['dof'] - 5} | {r['dof']} | {_reference(r)} | {_t(b['to_5pct_s'])} | "
             f"{_t(i['to_5pct_s'])} | {b['final_J']:.4f} | {i['final_J']:.4f} |"
         )
     s = scaling
@@ -414,14 +475,14 @@ def targets(data: dict) -> str:
         if scene in conv:
             b, i = conv[scene]["settings"]["bitstar|off"], conv[scene]["settings"]["incremental|off"]
             ratio = _ratio(i["to_5pct_s"], b["to_5pct_s"])
-            add(f"{scene}: BIT* within 5 % ≥ 2× sooner than the baseline (alone)",
+            add(f"{scene}: BIT* within 5 % ≥ 2× sooner than the baseline (no descent)",
                 f"{_s(b['to_5pct_s'])} vs {_s(i['to_5pct_s'])} ({ratio:.2f}×)", ratio >= 2)  # fmt: skip
     for scene, r in conv.items():
-        for d in ("off", "on"):
+        for d in MODES:
             b, i = r["settings"].get(f"bitstar|{d}"), r["settings"].get(f"incremental|{d}")
             if b and i:
                 add(
-                    f"{scene} ({d}): BIT*'s bound ≤ the baseline's (medians)",
+                    f"{scene} ({MODE_LABEL[d]}): BIT*'s bound ≤ the baseline's (medians)",
                     f"{b['final_J']:.4f} vs {i['final_J']:.4f} J",
                     b["final_J"] <= i["final_J"] * (1 + 1e-3),
                 )
@@ -475,11 +536,15 @@ def main() -> None:
             "budget_states": CONVERGE_STATES,
             "time_cap": TIME_CAP,
         }
-        both = [(p, d) for p in PLANNERS for d in (False, True)]
+        every = [(p, m) for p in PLANNERS for m in MODES]
         data["convergence"] = []
         for label in CONVERGENCE_SCENES:
-            settings = both + ([("bitstar-ompl", False)] if label in OMPL_SCENES else [])
+            settings = every + ([("bitstar-ompl", "off")] if label in OMPL_SCENES else [])
             data["convergence"].append(bench_convergence(label, starts[label], settings, CONVERGE_SECONDS))
+        data["untuned"] = []
+        for label, config, frame in UNTUNED:
+            start = prepare(load_scene(config), frame, Path(tmp))
+            data["untuned"].append(bench_convergence(label, start, every, CONVERGE_SECONDS))
         data["starfish"] = bench_starfish(Path(tmp))
         data["dof"] = bench_dof(Path(tmp))
         data["scaling"] = bench_scaling(Path(tmp))
@@ -492,11 +557,11 @@ def main() -> None:
         f"scene's search bounds, and one seeded {RATE_SECONDS:g} s planner run from the scene's start "
         "(the last frame of dynamic scenes; starfish: frame 13) with probe and descent off; RRT = the "
         f"incremental baseline. Convergence: {budget_text(data)}, two at a time on the two cores; a "
-        "reference that is not a closed-form truth is the lowest bound of two runs of "
-        f"{REFERENCE_SECONDS:g} s"
-        + (f" ({states_for(REFERENCE_SECONDS):,} states)" if CONVERGE_STATES else "")
-        + " (one per planner, descent on) and all runs shown. Numbers measured in seconds vary by some "
-        "10 % between runs on this machine"
+        "reference that is not a closed-form truth is stored in benchmarks/references.json (`make "
+        "references`: the lowest bound of long runs of both planners, descent on, with seeds that no "
+        'table uses; each entry says how it was made), or where none applies ("own runs") the lowest '
+        f"of two runs of {REFERENCE_SECONDS:g} s and all runs shown. Numbers measured in seconds vary "
+        "by some 10 % between runs on this machine"
         + ("; bounds and states under a work budget do not.\n\n" if CONVERGE_STATES else ".\n\n")
     )
     text = write_results(data, data["header"])

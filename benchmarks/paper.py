@@ -48,11 +48,16 @@ from softfix_cli import __version__  # noqa: E402
 from softfix_cli.analyze import analyze_run  # noqa: E402
 from softfix_cli.config import load_scene  # noqa: E402
 from softfix_cli.escape import escape_stats  # noqa: E402
+from softfix_cli.frames import frame_configurations, frame_obstacles  # noqa: E402
 from softfix_cli.planning.clock import NOMINAL_STATES_PER_S  # noqa: E402
 from softfix_cli.planning.run import STEADY_STALL_SHARE  # noqa: E402
 from softfix_cli.report import plot_energy_curves  # noqa: E402
 from softfix_cli.rundir import RunDir, read_frames, read_table  # noqa: E402
 from softfix_cli.simulate import simulate_scene  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import references as stored  # noqa: E402
+from bench import Start  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SCALE = float(os.environ.get("PAPER_SCALE", "1"))
@@ -79,15 +84,12 @@ STALL = {"bitstar": 0.4, "incremental": 1.0}
 FULL_BUDGET = ("starfish_gripper",)
 CONVERGE_RUNS = max(3, round(10 * SCALE))
 CONVERGE_SECONDS = 10.0 * max(SCALE, 0.3)
-# s per reference run: 30 s at the checked frames (7.5 times a task's limit; each reference is
-# also the lowest of every run at its frame), 60 s for the convergence figure's terminal value.
+# The checked frames' references are stored (benchmarks/references.py, `make references`) for
+# PAPER_SCALE = 1; at another scale the frames differ, and a frame's reference is the lowest of one
+# BIT* run of these seconds and every run at that frame (said as "own runs" in the summary).
 REFERENCE_SECONDS = 30.0 * max(SCALE, 0.5)
 CONVERGE_REFERENCE_SECONDS = 60.0 * max(SCALE, 0.25)
-CHECKED_FRAMES = 4  # hanging frames of each ring-hook checked against a long reference
-# The checked frames' long runs are BIT*'s alone, the planner that converges sooner and lower
-# (Fig. 2 right); each reference is also the lowest of every run of both planners at its frame.
-# Four frames on two cores take as long as three would.
-REFERENCE_PLANNERS = ("bitstar",)
+CHECKED_FRAMES = 4  # hanging frames of each ring-hook checked against a reference
 
 #: A work budget per task (states; 0: none, the time limits alone decide), and the time limits' factor
 #: under one (a cap, not the budget).
@@ -121,11 +123,12 @@ def log(message: str) -> None:
     print(f"paper: {message}", file=sys.stderr, flush=True)
 
 
-def simulate(name: str) -> RunDir:
+def simulate(name: str, root: Path = RUNS) -> RunDir:
+    """The scene `name` simulated at the paper's frame count into `root / name`."""
     config, frames, duration = SCENES[name]
     scene = load_scene(ROOT / config)
     sim = replace(scene.simulate, frames=frames, **({"duration": duration} if duration else {}))
-    return simulate_scene(replace(scene, simulate=sim), RUNS / name)
+    return simulate_scene(replace(scene, simulate=sim), root / name)
 
 
 def analyse(name: str, run: RunDir) -> pd.DataFrame:
@@ -181,18 +184,38 @@ def convergence_runs(source: RunDir, frame: int, name: str) -> tuple[pd.DataFram
     return conv, escape
 
 
-def reference_bound(source: RunDir, frames: list[int], name: str, seconds: float,
-                    also: pd.DataFrame | None = None,
-                    planners: tuple[str, ...] = PLANNERS) -> pd.Series:  # fmt: skip
-    """The best bound known at each of `frames` (J): one run of `seconds` s per planner of
-    `planners` (descent on), and every run of the escape table `also` at that frame — so no run is
-    below its reference."""
-    run = frames_copy(source, f"{name}_reference")
-    spec = ",".join(str(f) for f in frames)
-    escape = analyze_run(run, frames=spec, planners=planners, runs=1, seed=7, **budget(seconds))
-    if also is not None:
-        escape = pd.concat([escape, also[also["frame"].isin(frames)]], ignore_index=True)
-    return escape.groupby("frame")["escape_energy"].min()
+def references(source: RunDir, name: str, frames: list[int], also: pd.DataFrame,
+               seconds: float) -> pd.DataFrame:  # fmt: skip
+    """The reference at each of `frames` (J) and where it comes from: the stored one
+    (benchmarks/references.json, `make references`: long runs of both planners that no table judges)
+    where it applies to the frame; otherwise — at another PAPER_SCALE — the lowest of one BIT* run of
+    `seconds` s (descent on) and every run of `also` at that frame, said as "own runs". Also how
+    many runs of `also` at the frame ended below it."""
+    table, scene, _ = read_frames(source)
+    obstacles = frame_obstacles(table, len(scene.obstacles))
+    configs = frame_configurations(table)
+    rows, missing = {}, []
+    for frame in frames:
+        start = Start(scene, configs[frame], obstacles[frame] if obstacles else None)
+        value = stored.lookup(f"paper/{name}/{frame}", start)
+        if value is None:
+            missing.append(frame)
+        else:
+            rows[frame] = (value, "stored")
+    if missing:
+        run = frames_copy(source, f"{name}_reference")
+        spec = ",".join(str(f) for f in missing)
+        own = analyze_run(run, frames=spec, planners=("bitstar",), runs=1, seed=7, **budget(seconds))
+        own = pd.concat([own, also[also["frame"].isin(missing)]], ignore_index=True)
+        for frame, value in own.groupby("frame")["escape_energy"].min().items():
+            rows[int(frame)] = (float(value), "own runs")
+    out = pd.DataFrame([(f, v, src) for f, (v, src) in sorted(rows.items())],
+                       columns=["frame", "reference_J", "source"]).set_index("frame")  # fmt: skip
+    at = also[also["frame"].isin(frames)]
+    floor = out["reference_J"] * (1 - 1e-9)
+    below = [at[at["frame"] == f]["escape_energy"] < floor[f] for f in out.index]
+    out["runs_below"] = [int(b.sum()) for b in below]
+    return out
 
 
 def plot_convergence_band(conv: pd.DataFrame, escape: pd.DataFrame, reference: float, path: Path,
@@ -237,23 +260,11 @@ def plot_convergence_band(conv: pd.DataFrame, escape: pd.DataFrame, reference: f
     return times
 
 
-def hanging_frames(stats: pd.DataFrame, count: int) -> list[int]:
-    """`count` frames spread over the second half of the drop (the ring caught on the hook)."""
-    frames = stats.index.to_numpy(int)
-    late = frames[len(frames) // 2 :]
-    return sorted({int(f) for f in late[np.linspace(0, len(late) - 1, count).round().astype(int)]})
-
-
-def caught_frame(stats: pd.DataFrame, frames: pd.DataFrame) -> int:
-    """The frame about 1/5 into the drop at which the ring hangs on the hook (its escape energy
-    positive): the first such frame at or after 20 % of the frames."""
-    numbers = stats.index.to_numpy(int)
-    positive = stats["escape_energy_mean"].min(axis=1).to_numpy(float) > 0.05
-    start = int(round(0.2 * (len(numbers) - 1)))
-    for k in range(start, len(numbers)):
-        if positive[k]:
-            return int(numbers[k])
-    return int(numbers[-1])
+def checked_frames(count: int) -> list[int]:
+    """`CHECKED_FRAMES` frames of the `count` spread over the second half of the drop (the ring
+    caught on the hook); the first of them is also the convergence figure's frame."""
+    late = np.arange(count)[count // 2 :]
+    return sorted({int(f) for f in late[np.linspace(0, len(late) - 1, CHECKED_FRAMES).round().astype(int)]})
 
 
 def main() -> None:
@@ -280,23 +291,23 @@ def main() -> None:
         facts[name] = scene_facts(escape, frames, stats)
         if name.startswith("ring_hook"):
             t0 = time.perf_counter()
-            checked = hanging_frames(stats, CHECKED_FRAMES)
-            log(f"{name}: reference runs of {REFERENCE_SECONDS:g} s at frames {checked}")
-            ref = reference_bound(run, checked, name, REFERENCE_SECONDS, also=escape,
-                                  planners=REFERENCE_PLANNERS)  # fmt: skip
+            checked = checked_frames(len(frames))
+            ref = references(run, name, checked, escape, REFERENCE_SECONDS)
+            log(f"{name}: references at frames {checked}: {', '.join(sorted(set(ref['source'])))}")
             facts[name]["accuracy"] = accuracy(stats, ref)
             wall[f"{name} references"] = time.perf_counter() - t0
         if name == "ring_hook":
             t0 = time.perf_counter()
-            frame = caught_frame(stats, frames)
+            frame = checked[0]
             log(f"{name}: convergence at frame {frame}, {CONVERGE_RUNS} runs of {CONVERGE_SECONDS:g} s")
             conv, conv_escape = convergence_runs(run, frame, name)
-            reference = float(reference_bound(run, [frame], f"{name}_convergence", CONVERGE_REFERENCE_SECONDS,
-                                              also=pd.concat([escape, conv_escape])).min())  # fmt: skip
+            ref = references(run, name, [frame], conv_escape, CONVERGE_REFERENCE_SECONDS)
+            reference = float(ref["reference_J"].iloc[0])
             title = f"ring_hook frame {frame}: {CONVERGE_RUNS} runs per planner"
             figure = OUT / "ring_hook_convergence.png"
             times = plot_convergence_band(conv, conv_escape, reference, figure, title)
-            facts["convergence"] = {"frame": frame, "reference_J": reference, **times}
+            facts["convergence"] = {"frame": frame, "reference_J": reference, "source": ref["source"].iloc[0],
+                                    "runs_below": int(ref["runs_below"].iloc[0]), **times}  # fmt: skip
             wall["ring_hook convergence"] = time.perf_counter() - t0
     wall["total"] = time.perf_counter() - t_all
     facts["wall_s"] = wall
@@ -327,11 +338,14 @@ def scene_facts(escape: pd.DataFrame, frames: pd.DataFrame, stats: pd.DataFrame)
     }
 
 
-def accuracy(stats: pd.DataFrame, reference: pd.Series) -> list[dict[str, float]]:
-    """Per checked frame: the reference, each planner's mean bound and its error relative to it."""
+def accuracy(stats: pd.DataFrame, reference: pd.DataFrame) -> list[dict[str, Any]]:
+    """Per checked frame: the reference, where it comes from, the runs below it, and each planner's
+    mean bound and its error relative to it."""
     rows = []
-    for frame, ref in reference.items():
-        row: dict[str, float] = {"frame": int(frame), "reference_J": float(ref)}
+    for frame, entry in reference.iterrows():
+        ref = float(entry["reference_J"])
+        row: dict[str, Any] = {"frame": int(frame), "reference_J": ref, "source": entry["source"],
+                               "runs_below": int(entry["runs_below"])}  # fmt: skip
         for p in PLANNERS:
             value = float(stats["escape_energy_mean"][p].get(frame, math.nan))
             row[f"{p}_J"] = value
@@ -362,9 +376,12 @@ def summary(f: dict[str, Any]) -> str:
         "bound within 5 % of the previous frame's) — except in "
         f"{', '.join(FULL_BUDGET)}, where every run has its whole budget; "
         f"convergence: {CONVERGE_RUNS} fresh runs per planner of "
-        f"{budget_text(CONVERGE_SECONDS)}; reference at a frame: the lowest bound known there — one BIT* run "
-        f"of {budget_text(REFERENCE_SECONDS)} (one per planner of {budget_text(CONVERGE_REFERENCE_SECONDS)} "
-        "for the convergence figure) and every other run at that frame (so no error is below 0)."
+        f"{budget_text(CONVERGE_SECONDS)}; reference at a checked frame: stored in "
+        "benchmarks/references.json by `make references` (the lowest bound of long runs of both planners "
+        "with seeds that no table here uses; see there how each was made) where it applies to the "
+        'frame, else ("own runs") the lowest of one BIT* run of '
+        f"{budget_text(REFERENCE_SECONDS)} and every run at that frame. A run below its reference is "
+        "counted in the tables; an error below 0 means the reference is due for a refresh."
         + (" Budgets in states give the same bounds on any machine; the times do not." if WORK else ""),
         "",
         "| claim of the paper | softfix measured | agrees |",
@@ -410,15 +427,16 @@ def summary(f: dict[str, Any]) -> str:
         "",
         "## Accuracy against long reference runs",
         "",
-        "| scene | frame | reference [J] | BIT* mean [J] | error | baseline mean [J] | error |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        "| scene | frame | reference [J] | source | runs below it | BIT* mean [J] | error | "
+        "baseline mean [J] | error |",
+        "|---|---:|---:|---|---:|---:|---:|---:|---:|",
     ]
     for name in ("ring_hook", "ring_hook_mesh"):
         for row in f[name]["accuracy"]:
             lines.append(
-                f"| {name} | {row['frame']} | {row['reference_J']:.4f} | {row['bitstar_J']:.4f} | "
-                f"{_pct(row['bitstar_error'])} | {row['incremental_J']:.4f} | "
-                f"{_pct(row['incremental_error'])} |"
+                f"| {name} | {row['frame']} | {row['reference_J']:.4f} | {row['source']} | "
+                f"{row['runs_below']} | {row['bitstar_J']:.4f} | {_pct(row['bitstar_error'])} | "
+                f"{row['incremental_J']:.4f} | {_pct(row['incremental_error'])} |"
             )
     lines += ["", "## Wall time (s)", "", "| part | s |", "|---|---:|"]
     lines += [f"| {k} | {v:.0f} |" for k, v in f["wall_s"].items()]

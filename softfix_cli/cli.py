@@ -411,11 +411,12 @@ def verify_command(
         help="Collision tolerance in m to check with [default: the scene's analyze.collision_tolerance].",
     ),
 ) -> None:
-    """Re-check every reported escape: its stored path at 10x the planning resolution.
+    """Re-check every reported escape: its stored path swept for collisions along every edge.
 
     Each escape found must have its path stored; the path must start at its frame's start
-    configuration, end in the goal region, stay collision-free within the tolerance (m) and have
-    the reported peak energy rise (J), with every number finite.
+    configuration, end in the goal region, have no configuration on any edge (not only the states
+    planning checked) deeper than the tolerance (m) in an obstacle, and have the reported peak
+    energy rise (J, evaluated at 4x the certification's states), with every number finite.
     """
     from .rundir import resolve_run
 
@@ -555,7 +556,10 @@ def perturb(
 @user_errors
 def validate(
     planner: str = typer.Option(
-        "all", "--planner", help="bitstar, incremental, bitstar-ompl or all (bitstar and incremental)."
+        None,
+        "--planner",
+        help="bitstar, incremental, bitstar-ompl or all (bitstar and incremental), each judged by the "
+        "exit status [default: bitstar and incremental, the exit status judging bitstar only].",
     ),
     time_limit: float = typer.Option(10.0, "--time-limit", help="Planning budget per run in s."),
     budget_states: int = typer.Option(
@@ -572,12 +576,19 @@ def validate(
 
     Prints and writes OUT/validation.{csv,parquet,md}: truth, estimate, relative error, time to
     first solution and to within 5 % and 1 % of the truth (s), with peak descent on and off.
+    Exits 1 if a row of a judged planner fails: by default BIT*'s (the incremental baseline's rows
+    are the paper's comparison), with --planner the named planners'.
     """
     from .checks import check_fields
     from .config import AnalyzeSpec
+    from .validation import failures, planners_of
     from .validation import validate as run_validation
 
-    planners = _planners(planner)
+    try:
+        planners, judged = planners_of(planner)
+    except ValueError as exc:
+        _fail(f"--planner {planner}: {exc}")
+        raise
     given = {"time_limit": time_limit, "runs": runs, "budget_states": budget_states}
     checked = check_fields(AnalyzeSpec, given, ANALYZE_OPTIONS.__getitem__)
     time_limit, runs, budget_states = checked["time_limit"], checked["runs"], checked["budget_states"]
@@ -592,13 +603,15 @@ def validate(
                    f"× {runs} run(s) × {each}", err=True)  # fmt: skip
 
     table = run_validation(planners, time_limit, runs, out, jobs=jobs, on_case=announce, descents=descents,
-                           budget_states=budget_states)  # fmt: skip
+                           budget_states=budget_states, judged=judged)  # fmt: skip
     typer.echo((out / "validation.md").read_text())
     typer.echo(f"wrote {out / 'validation.csv'}")
-    if not table["ok"].all():
-        bad = table[~table["ok"]]
-        failed = (f"{r.scene}/{r.planner}{'' if r.descent else ' (no descent)'}" for r in bad.itertuples())
+    failed, shown = failures(table, judged)
+    if shown:
+        typer.echo(f"not judged (the paper's comparison): {', '.join(shown)} not ok")
+    if failed:
         _fail("validation failed for " + ", ".join(failed))
+    typer.echo(f"validation passed: every row of {', '.join(judged)} is ok")
 
 
 def _planners(planner: str) -> tuple[str, ...]:

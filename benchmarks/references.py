@@ -1,0 +1,168 @@
+"""Reference escape energies (J) for the benchmark's and the paper's frames that have no closed form.
+
+A reference is the lowest bound of separate long runs — `SEEDS` seeds of each planner of the paper's
+comparison, peak descent on, `seconds` s each — none of which is a run that a table then judges.
+They are written to benchmarks/references.json, with how each was made (seeds, seconds, every run's
+bound, the frame's start configuration, softfix's version, the date), by `make references`
+(~40 min on two cores), and read by `benchmarks/bench.py` and `benchmarks/paper.py`: refreshed only
+on purpose. A stored reference is used only for a frame whose start configuration (and obstacles'
+configurations) match the stored ones to `MATCH` (simulation is deterministic, so they do unless a
+scene or the simulator changed); a run that a table judges and that ends below its reference is
+counted there, as a sign that the reference should be refreshed.
+
+`python benchmarks/references.py [KEY ...]` remakes only the named references (keys as in
+references.json: `bench/fish_bowl`, `paper/ring_hook/50`, ...); with none, all of them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from joblib import Parallel, delayed
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from softfix_cli import __version__  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+PATH = Path(os.environ.get("REFERENCES", ROOT / "benchmarks" / "references.json"))
+#: Seeds per planner: task seeds 1000, 1001, ... — not the benchmark's (task_seed(0, 0, k)) nor the
+#: paper's, so no reference run is a run that a table judges.
+SEEDS = 2
+FIRST_SEED = 1000
+#: REFERENCES_SCALE shortens every run (for a quick look at the machinery; never for the stored file).
+SCALE = float(os.environ.get("REFERENCES_SCALE", "1"))
+#: Largest difference (m, rad, unit quaternion components) between a frame's start configuration
+#: (and its obstacles') and the stored one for which the stored reference still applies.
+MATCH = 1e-6
+
+
+@dataclass(frozen=True)
+class Target:
+    """One frame to make a reference for: `key` in references.json, the frame's start (`bench.Start`),
+    and the seconds per run."""
+
+    key: str
+    start: Any
+    seconds: float
+
+
+def signature(start: Any) -> list[list[float]]:
+    """The start configuration and the obstacles' configurations of a frame, as stored."""
+    rows = [np.asarray(start.start, float).tolist()]
+    rows += [np.asarray(o, float).tolist() for o in (start.obstacles or [])]
+    return rows
+
+
+def matches(entry: dict[str, Any], start: Any) -> bool:
+    """Does a stored reference apply to this frame: the same start and obstacles to `MATCH`?"""
+    stored, now = entry["start"], signature(start)
+    if len(stored) != len(now):
+        return False
+    return all(len(a) == len(b) and np.max(np.abs(np.subtract(a, b)), initial=0.0) <= MATCH
+               for a, b in zip(stored, now))  # fmt: skip
+
+
+def load() -> dict[str, Any]:
+    """references.json's entries by key ({} if there is none)."""
+    return json.loads(PATH.read_text())["references"] if PATH.exists() else {}
+
+
+def lookup(key: str, start: Any) -> float | None:
+    """The stored reference (J) for `key` if it applies to this frame (`matches`), else None."""
+    entry = load().get(key)
+    return float(entry["reference_J"]) if entry is not None and matches(entry, start) else None
+
+
+def bench_targets(tmp: Path) -> list[Target]:
+    """The benchmark's dynamic frames: the ring-hooks' and the fish's last frame, the chains'."""
+    import bench
+
+    from softfix_cli.config import load_scene
+
+    out = []
+    for label, config, frame in bench.SCENES:
+        if label in bench.CONVERGENCE_SCENES and label not in bench.TRUTHS and label not in bench.MESH_TRUTHS:
+            seconds = 240.0 if label == "fish_bowl" else 120.0
+            out.append(Target(f"bench/{label}", bench.prepare(load_scene(config), frame, tmp), seconds))
+    for links in bench.CHAIN_LINKS:
+        start = bench.prepare(bench.chain_scene(links), "last", tmp)
+        out.append(Target(f"bench/chain{links}", start, 60.0))
+    return out
+
+
+def paper_targets(tmp: Path) -> list[Target]:
+    """`make paper`'s checked frames of each ring-hook at its full scale (their convergence frame is
+    the first of them)."""
+    import bench
+    import paper
+
+    from softfix_cli.frames import frame_configurations, frame_obstacles
+    from softfix_cli.rundir import read_frames
+
+    out = []
+    for name in ("ring_hook", "ring_hook_mesh"):
+        run = paper.simulate(name, tmp / "paper")
+        frames, scene, _ = read_frames(run)
+        obstacles = frame_obstacles(frames, len(scene.obstacles))
+        configs = frame_configurations(frames)
+        for frame in paper.checked_frames(len(frames)):
+            start = bench.Start(scene, configs[frame], obstacles[frame] if obstacles else None)
+            out.append(Target(f"paper/{name}/{frame}", start, 60.0))
+    return out
+
+
+def make(target: Target) -> dict[str, Any]:
+    """Long runs of both planners at one frame, and the lowest bound among them."""
+    import bench
+
+    seconds = target.seconds * SCALE
+    calls = [delayed(bench.converge_run)(target.start, planner, FIRST_SEED + k, seconds, True)
+             for planner in bench.PLANNERS for k in range(SEEDS)]  # fmt: skip
+    t0 = time.perf_counter()
+    runs = Parallel(n_jobs=2)(calls)
+    bounds = {f"{r['planner']}/{r['seed']}": float(r["escape_energy"]) for r in runs}
+    return {
+        "reference_J": min(bounds.values()),
+        "runs_J": bounds,
+        "planners": list(bench.PLANNERS),
+        "seeds": [FIRST_SEED + k for k in range(SEEDS)],
+        "seconds_per_run": seconds,
+        "budget_states_per_run": bench.states_for(seconds),
+        "descent": True,
+        "wall_s": round(time.perf_counter() - t0, 1),
+        "softfix": __version__,
+        "made": time.strftime("%Y-%m-%d"),
+        "start": signature(target.start),
+    }
+
+
+def main(keys: list[str]) -> None:
+    stored = load()
+    with tempfile.TemporaryDirectory() as tmp:
+        targets = bench_targets(Path(tmp)) + paper_targets(Path(tmp))
+        unknown = set(keys) - {t.key for t in targets}
+        if unknown:
+            raise SystemExit(
+                f"references: unknown key(s) {sorted(unknown)}; known: {[t.key for t in targets]}"
+            )
+        for target in targets:
+            if keys and target.key not in keys:
+                continue
+            print(f"references: {target.key}: {SEEDS} runs per planner of {target.seconds:g} s",
+                  file=sys.stderr, flush=True)  # fmt: skip
+            stored[target.key] = make(target)
+            print(f"references: {target.key} = {stored[target.key]['reference_J']:.6f} J", file=sys.stderr)
+            PATH.write_text(json.dumps({"about": __doc__.split("\n\n")[1], "references": stored}, indent=1))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
