@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 RUN    := runs/ring_hook
 LINTED := softfix_cli tests benchmarks scenes
 
-.PHONY: install lock demo test fuzz bench crosscheck paper lint clean
+.PHONY: install lock demo test fuzz bench references crosscheck paper lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -42,9 +42,17 @@ test: lint
 fuzz: $(STAMP)
 	HYPOTHESIS_PROFILE=fuzz $(BIN)/pytest -q tests/test_config_fuzz.py
 
-## Rates, convergence to truths (5 seeds), jobs 1 vs 2 scaling → benchmarks/RESULTS.md (~28 min).
+## Rates, convergence to truths and stored references (5 untuned seeds, BENCH_STATES states checked per
+## run: a work budget, the same bounds on any machine; BENCH_STATES=0 for 10 s runs instead), the chains,
+## the starfish, jobs 1 vs 2 scaling → benchmarks/RESULTS.md (~30 min).
+BENCH_STATES ?= 200000
 bench: $(STAMP)
-	$(BIN)/python benchmarks/bench.py
+	BENCH_STATES=$(BENCH_STATES) $(BIN)/python benchmarks/bench.py
+
+## The references that bench and paper judge against → benchmarks/references.json: long runs of both
+## planners with seeds no table uses (~30 min). Refresh only on purpose; `KEYS=bench/fish_bowl` for one.
+references: $(STAMP)
+	$(BIN)/python benchmarks/references.py $(KEYS)
 
 ## Perturbation trials on every validation scene against its truth → docs/perturb/validation.md (~4 min).
 crosscheck: $(STAMP)

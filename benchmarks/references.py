@@ -4,7 +4,7 @@ A reference is the lowest bound of separate long runs — `SEEDS` seeds of each 
 comparison, peak descent on, `seconds` s each — none of which is a run that a table then judges.
 They are written to benchmarks/references.json, with how each was made (seeds, seconds, every run's
 bound, the frame's start configuration, softfix's version, the date), by `make references`
-(~40 min on two cores), and read by `benchmarks/bench.py` and `benchmarks/paper.py`: refreshed only
+(~30 min on two cores), and read by `benchmarks/bench.py` and `benchmarks/paper.py`: refreshed only
 on purpose. A stored reference is used only for a frame whose start configuration (and obstacles'
 configurations) match the stored ones to `MATCH` (simulation is deterministic, so they do unless a
 scene or the simulator changed); a run that a table judges and that ends below its reference is
@@ -91,11 +91,11 @@ def bench_targets(tmp: Path) -> list[Target]:
     out = []
     for label, config, frame in bench.SCENES:
         if label in bench.CONVERGENCE_SCENES and label not in bench.TRUTHS and label not in bench.MESH_TRUTHS:
-            seconds = 240.0 if label == "fish_bowl" else 120.0
+            seconds = 180.0 if label == "fish_bowl" else 90.0
             out.append(Target(f"bench/{label}", bench.prepare(load_scene(config), frame, tmp), seconds))
     for links in bench.CHAIN_LINKS:
         start = bench.prepare(bench.chain_scene(links), "last", tmp)
-        out.append(Target(f"bench/chain{links}", start, 60.0))
+        out.append(Target(f"bench/chain{links}", start, 45.0))
     return out
 
 
@@ -116,7 +116,7 @@ def paper_targets(tmp: Path) -> list[Target]:
         configs = frame_configurations(frames)
         for frame in paper.checked_frames(len(frames)):
             start = bench.Start(scene, configs[frame], obstacles[frame] if obstacles else None)
-            out.append(Target(f"paper/{name}/{frame}", start, 60.0))
+            out.append(Target(f"paper/{name}/{frame}", start, 30.0))
     return out
 
 
@@ -157,7 +157,7 @@ def main(keys: list[str]) -> None:
         for target in targets:
             if keys and target.key not in keys:
                 continue
-            print(f"references: {target.key}: {SEEDS} runs per planner of {target.seconds:g} s",
+            print(f"references: {target.key}: {SEEDS} runs per planner of {target.seconds * SCALE:g} s",
                   file=sys.stderr, flush=True)  # fmt: skip
             stored[target.key] = make(target)
             print(f"references: {target.key} = {stored[target.key]['reference_J']:.6f} J", file=sys.stderr)
