@@ -148,6 +148,7 @@ def bench_rates(label: str, start: Start) -> dict:
     for planner in PLANNERS:
         result = run_planner(problem, planner, seed=1, time_limit=RATE_SECONDS, probe=False, descent=False)
         row[f"{planner}_iterations_per_s"] = result.iterations / result.time_used
+        row[f"{planner}_overrun_s"] = result.overrun
         row[f"{planner}_states_checked_per_s"] = result.validity_checks / result.time_used
     return row
 
@@ -187,6 +188,8 @@ def converge_run(start: Start, planner: str, seed: int, seconds: float, mode: st
         "checks_per_s": result.validity_checks / max(result.time_used, 1e-9),
         "states_used": result.states_used,
         "stopped_by": result.stopped_by,
+        "time_used": result.time_used,
+        "overrun": result.overrun,
     }
 
 
@@ -449,6 +452,10 @@ def markdown(data: dict) -> str:
             f"| {r['dof'] - 5} | {r['dof']} | {_reference(r)} | {_t(b['to_5pct_s'])} | "
             f"{_t(i['to_5pct_s'])} | {b['final_J']:.4f} | {i['final_J']:.4f} |"
         )
+    runs = list(rates)
+    worst = max((r.get(f"{p}_overrun_s", 0.0) for r in runs for p in PLANNERS), default=0.0)
+    out += ["", f"Time limits kept: the rate runs above ({RATE_SECONDS:g} s each, time-limited) ended at most "
+            f"{worst * 1e3:.0f} ms past their limit (certification's allowance included)."]  # fmt: skip
     s = scaling
     out += [
         "",
