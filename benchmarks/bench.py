@@ -452,10 +452,10 @@ def markdown(data: dict) -> str:
             f"| {r['dof'] - 5} | {r['dof']} | {_reference(r)} | {_t(b['to_5pct_s'])} | "
             f"{_t(i['to_5pct_s'])} | {b['final_J']:.4f} | {i['final_J']:.4f} |"
         )
-    runs = list(rates)
-    worst = max((r.get(f"{p}_overrun_s", 0.0) for r in runs for p in PLANNERS), default=0.0)
-    out += ["", f"Time limits kept: the rate runs above ({RATE_SECONDS:g} s each, time-limited) ended at most "
-            f"{worst * 1e3:.0f} ms past their limit (certification's allowance included)."]  # fmt: skip
+    worst = max((r.get(f"{p}_overrun_s", 0.0) for r in rates for p in PLANNERS), default=0.0)
+    out += ["", f"Time limits kept: the rate runs of the first table ({RATE_SECONDS:g} s each, "
+            f"time-limited) ended at most {worst * 1e3:.0f} ms past their limit (the certification "
+            "allowance included)."]  # fmt: skip
     s = scaling
     out += [
         "",
