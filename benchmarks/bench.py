@@ -391,7 +391,8 @@ def markdown(data: dict) -> str:
         for r in rates
     ]
     work = data.get("budget_states", 0)
-    seeds = f"seeds k = {FIRST_SEED}–{FIRST_SEED + SEEDS - 1}, none used in tuning"
+    first = data.get("first_seed", 0)
+    seeds = f"seeds k = {first}–{first + SEEDS - 1}" + (", none used in tuning" if first >= SEEDS else ", the tuning seeds")
     out += [
         "",
         f"## Convergence (median over {SEEDS} seeds, {seeds}; {budget_text(data)})\n",
@@ -541,6 +542,7 @@ def main() -> None:
             "rates": [bench_rates(label, starts[label]) for label, _, _ in SCENES],
             "seconds": CONVERGE_SECONDS,
             "budget_states": CONVERGE_STATES,
+            "first_seed": FIRST_SEED,
             "time_cap": TIME_CAP,
         }
         every = [(p, m) for p in PLANNERS for m in MODES]
