@@ -392,7 +392,8 @@ def markdown(data: dict) -> str:
     ]
     work = data.get("budget_states", 0)
     first = data.get("first_seed", 0)
-    seeds = f"seeds k = {first}–{first + SEEDS - 1}" + (", none used in tuning" if first >= SEEDS else ", the tuning seeds")
+    tuned = ", none used in tuning" if first >= SEEDS else ", the tuning seeds"
+    seeds = f"seeds k = {first}–{first + SEEDS - 1}{tuned}"
     out += [
         "",
         f"## Convergence (median over {SEEDS} seeds, {seeds}; {budget_text(data)})\n",
