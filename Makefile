@@ -4,14 +4,14 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 RUN    := runs/ring_hook
-LINTED := softfix_cli tests benchmarks scenes
+LINTED := softfix_cli tests benchmarks scenes docs
 
-.PHONY: install lock demo test fuzz bench references crosscheck paper lint clean
+.PHONY: install lock demo test docs fuzz bench references crosscheck paper lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[dev]"
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[dev,docs]"
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -19,8 +19,8 @@ install: $(STAMP)
 ## Re-pin constraints.txt to the newest versions pyproject.toml allows (then run `make test`).
 lock:
 	rm -rf $(VENV).lock && $(PYTHON) -m venv $(VENV).lock
-	$(VENV).lock/bin/python -m pip install --quiet -e ".[dev]"
-	head -4 constraints.txt > constraints.new
+	$(VENV).lock/bin/python -m pip install --quiet -e ".[dev,docs]"
+	grep '^#' constraints.txt > constraints.new
 	$(VENV).lock/bin/python -m pip freeze --exclude-editable >> constraints.new
 	mv constraints.new constraints.txt && rm -rf $(VENV).lock
 
@@ -34,9 +34,19 @@ demo: $(STAMP)
 	$(BIN)/softfix report --run $(RUN)
 	@echo "demo report: $(RUN)/report/index.html"
 
-## The linters (ruff check and format --check; mypy --strict on softfix_cli, configured in pyproject.toml), then the suite.
+## The linters (ruff check and format --check; mypy --strict on softfix_cli, configured in pyproject.toml), then the
+## suite, then the manual. (The suite runs before `make docs` regenerates docs/reference/, so that
+## tests/test_docs_reference.py sees the committed pages and fails on stale ones.)
 test: lint
 	$(BIN)/pytest -q
+	@$(MAKE) --no-print-directory docs
+
+## The manual → site/: the config and command references generated from the code (docs/gen_reference.py
+## → docs/reference/, committed), then MkDocs with --strict (a broken link, anchor or docstring fails).
+## The docs tools are pyproject.toml's `docs` extra, installed with the rest by $(STAMP).
+docs: $(STAMP)
+	@$(BIN)/python docs/gen_reference.py
+	@NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
 
 ## Property-based tests with many fresh random examples (a failure prints how to reproduce it).
 fuzz: $(STAMP)
@@ -68,4 +78,4 @@ lint: $(STAMP)
 	$(BIN)/mypy
 
 clean:
-	rm -rf $(VENV) runs .pytest_cache .mypy_cache
+	rm -rf $(VENV) runs site .pytest_cache .mypy_cache

@@ -5,7 +5,8 @@ site_description: Escape energies of soft fixtures (energy-bounded cages) from s
 docs_dir: docs
 site_dir: site
 strict: true
-# The generator and the hooks are code, not pages.
+# The generator and the hooks are code, not pages. Pages under repo/ are the repository's own files
+# that the pages link to (benchmarks/RESULTS.md, CHANGELOG.md, ...), added by docs/hooks.py.
 exclude_docs: |
   *.py
 hooks:
@@ -66,8 +67,11 @@ nav:
   - Measurements:
       - The paper's evaluation: paper.md
       - Benchmarks: benchmarks.md
+      - benchmarks/RESULTS.md: repo/benchmarks/RESULTS.md
+      - "Study: meshes kept as drawn": repo/benchmarks/studies/meshes_kept_as_drawn.md
   - Python API: api.md
   - Development: development.md
+  - Changelog: repo/CHANGELOG.md
   - Limitations: limitations.md
   - Generated outputs:
       - docs/paper/summary.md: paper/summary.md

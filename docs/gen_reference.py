@@ -115,12 +115,13 @@ def _scene(**top: Any) -> dict[str, Any]:
 SECTIONS = (
     Section("(top level)", "Scene", lambda k: _scene(**k)),
     Section("object", "ObjectSpec", lambda k: _scene(object={"asset": "sphere", **k}), ("BodySpec",)),
-    Section("obstacles[]", "ObstacleSpec", lambda k: _scene(obstacles=[{"asset": "cup", **k}]), ("BodySpec",)),
+    Section("obstacles[]", "ObstacleSpec", lambda k: _scene(obstacles=[{"asset": "cup", **k}]),
+            ("BodySpec",)),
     # (collision is read before the file is looked for: a file name that is not there will do)
     Section("object.collision, obstacles[].collision", "CollisionSpec",
             lambda k: _scene(object={"urdf": "probe.urdf", "collision": dict(k)})),
     Section("obstacles[].motion[]", "Keyframe",
-            lambda k: _scene(obstacles=[{"asset": "gripper", "motion": [{"time": 0.0, "joints": 0.0, **k}]}])),
+            lambda k: _scene(obstacles=[{"asset": "gripper", "motion": [{"time": 0, "joints": 0, **k}]}])),
     Section("simulate", "SimulateSpec", lambda k: _scene(simulate=dict(k))),
     Section("analyze", "AnalyzeSpec", lambda k: _scene(analyze=dict(k))),
     Section("camera", "CameraSpec", lambda k: _scene(camera=dict(k))),
@@ -345,7 +346,8 @@ def main(argv: list[str]) -> int:
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(text, encoding="utf-8")
     if stale:
-        print(f"{GENERATOR}: out of date with the code: {', '.join(stale)} (run `make docs`)", file=sys.stderr)
+        print(f"{GENERATOR}: out of date with the code: {', '.join(stale)} (run `make docs`)",
+              file=sys.stderr)  # fmt: skip
         return 1
     return 0
 
