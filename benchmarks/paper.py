@@ -4,7 +4,7 @@ Parts (each through the ordinary pipeline: simulate → analyze → figures):
 1. The ring-hook, capsules and meshes: 100 frames of the drop, 5 runs per frame and planner,
    both planners — energy curves (Fig. 1 top) and BIT* against the baseline per frame (Fig. 2
    left). Runs are warm-started from the same run's previous frame and end when their bound
-   has stalled (see the README, "Reproducing the paper").
+   has stalled (see docs/paper.md and docs/method.md, "Budgets").
 2. Convergence at the frame about 1/5 into the drop where the ring hangs on the hook: 10 fresh
    runs per planner of `CONVERGE_SECONDS` s, median and 10–90 % band of the best bound over time,
    and a long reference run per planner (Fig. 2 right).
