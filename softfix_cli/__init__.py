@@ -3,4 +3,6 @@
 The Python API mirrors the command line: `simulate_scene`, `analyze_run`, `write_report`.
 """
 
-__version__ = "0.3.12"
+from .version import __version__
+
+__all__ = ["__version__"]

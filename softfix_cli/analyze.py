@@ -20,7 +20,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from . import __version__
 from .checks import check_fields
 from .config import AnalyzeSpec, Scene, planner_seconds
 from .errors import RunDirError, SoftfixError, interruption
@@ -29,6 +28,7 @@ from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_c
 from .planners import PLANNERS
 from .rundir import RunDir, earlier_rows, read_frames, write_table
 from .taskstore import TaskStore, result_damage, task_key
+from .version import __version__
 from .world import World, process_world
 
 if TYPE_CHECKING:

@@ -18,8 +18,8 @@ from typing import Any, NoReturn
 import typer
 from typer.core import TyperGroup
 
-from . import __version__
 from .errors import SoftfixError, interruption, stop_on_sigterm
+from .version import __version__
 
 
 def one_line(text: str) -> str:

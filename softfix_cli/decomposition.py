@@ -41,6 +41,7 @@ from typing import Any
 
 from .config import CollisionSpec
 from .errors import ConfigError
+from .files import atomic_write_bytes
 from .meshes import (
     LARGE_MESH_TRIANGLES,
     SurfaceDistance,
@@ -51,7 +52,6 @@ from .meshes import (
     read_mesh,
     triangle_count,
 )
-from .rundir import atomic_write_bytes
 
 log = logging.getLogger("softfix")
 

@@ -16,7 +16,6 @@ from typing import Any
 
 import pandas as pd
 
-from . import __version__
 from .analyze import AnalyzeSettings, frame_inputs
 from .crosscheck import cross_check, frame_bounds
 from .errors import RunDirError, SoftfixError
@@ -25,6 +24,7 @@ from .frames import select_frames
 from .rundir import RunDir, earlier_rows, read_frames, read_table, write_table
 from .taskstore import TaskStore, inputs_key
 from .trial import WALL_PER_SIMULATED, PerturbSettings, Trial, run_trial, trial_damage, trial_seed
+from .version import __version__
 from .world import process_world
 
 #: Default kick energies as multiples of the frame's best escape energy.

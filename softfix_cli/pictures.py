@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from .configuration import interpolate_path
+from .files import atomic_write_bytes
 from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns
 from .render import (
     Camera,
@@ -32,7 +33,7 @@ from .render import (
     render,
     side_by_side,
 )  # fmt: skip
-from .rundir import RunDir, atomic_write_bytes, read_frames, read_table
+from .rundir import RunDir, read_frames, read_table
 from .world import World, process_world
 
 PREVIEW_FRAMES = 6

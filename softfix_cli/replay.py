@@ -28,7 +28,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import __version__
 from .config import Scene
 from .configuration import POSITION, QUATERNION, compose_poses
 from .errors import ConfigError, SoftfixError
@@ -43,6 +42,7 @@ from .frames import (
 )
 from .rundir import RUNS_ROOT, RunDir, write_frames
 from .start import resolve_start
+from .version import __version__
 from .world import World
 
 log = logging.getLogger("softfix")

@@ -21,12 +21,9 @@ changed: the frames were simulated with the old geometry.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
-import os
 import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,6 +35,7 @@ import yaml
 
 from .config import Scene, scene_from_dict
 from .errors import ConfigError, RunDirError
+from .files import atomic_write_bytes, file_digest
 from .frames import check_frames
 
 RUNS_ROOT = Path("runs")
@@ -78,31 +76,6 @@ class RunDir:
     @property
     def report(self) -> Path:
         return self.path / "report"
-
-
-def _file_mode() -> int:
-    """The mode a new file gets from the user's umask (mkstemp would make it 0600)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
-FILE_MODE = _file_mode()
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write `data` to `path` through a temporary file and a rename (never half a file), with the
-    permissions the user's umask gives new files."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, FILE_MODE)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def write_table(df: pd.DataFrame, path: Path, meta: dict[str, Any]) -> None:
@@ -152,11 +125,6 @@ def earlier_rows(
     keys = zip(*(old[c] for c in columns))
     replaced = pd.Series([key in redone for key in keys], index=old.index, dtype=bool)
     return old[~replaced], old[replaced]
-
-
-def file_digest(path: Path) -> str:
-    """The hex SHA-256 of a file's bytes."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def write_frames(

@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
 from .bullet import pb
 from .config import Scene
 from .errors import StartInCollisionError
@@ -20,6 +19,7 @@ from .health import Health, check_stiffness
 from .motion import Stepper, scene_scripts
 from .rundir import RUNS_ROOT, RunDir, write_frames
 from .start import resolve_start
+from .version import __version__
 from .world import World
 
 

@@ -39,10 +39,11 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from . import __version__
 from .errors import RunDirError
+from .files import atomic_write_bytes
 from .frames import BASE_COLUMNS
-from .rundir import RunDir, atomic_write_bytes
+from .rundir import RunDir
+from .version import __version__
 
 if TYPE_CHECKING:
     from .analyze import AnalyzeSettings, FrameInput, Task

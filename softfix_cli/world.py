@@ -32,8 +32,8 @@ from .configuration import JOINTS, POSITION, QUATERNION, make_configuration
 from .decomposition import bulge_limit
 from .energy import EnergyModel
 from .errors import ConfigError
+from .files import file_digest
 from .kinematics import Chain, Reach, link_com_frames
-from .rundir import file_digest
 
 REVOLUTE, PRISMATIC, FIXED = pb.JOINT_REVOLUTE, pb.JOINT_PRISMATIC, pb.JOINT_FIXED
 #: The heaviest link an object may have (kg), and the largest collision tolerance against its reach.

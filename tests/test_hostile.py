@@ -683,7 +683,7 @@ def test_a_full_disk_is_one_line(sphere_run, tmp_path, monkeypatch) -> None:
 def test_files_follow_the_umask(sphere_run) -> None:
     import os
 
-    from softfix_cli.rundir import FILE_MODE
+    from softfix_cli.files import FILE_MODE
 
     mode = os.stat(sphere_run / "frames.parquet").st_mode & 0o777
     assert mode == FILE_MODE and mode & 0o044  # readable by others under the usual umask 022
