@@ -12,10 +12,11 @@ naming its frame and columns — it is no orientation, and an analysis of it mea
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 import pandas as pd
 
-from .energy import EnergyModel
 from .errors import RunDirError, SoftfixError
 
 BASE_COLUMNS = ["x", "y", "z", "qx", "qy", "qz", "qw"]
@@ -39,19 +40,20 @@ def obstacle_columns(index: int, n_joints: int) -> list[str]:
 def frames_table(
     times: np.ndarray,
     configs: np.ndarray,
-    energy: EnergyModel,
+    energies: Mapping[str, np.ndarray],
     obstacles: list[list[np.ndarray]] | None = None,
     numbers: np.ndarray | None = None,
 ) -> pd.DataFrame:
-    """Build the frames table from frame times (s), object configurations (N, 7 + nj) and, per
-    frame, every obstacle's configuration (base pose and joint angles); frames are numbered
-    0, 1, … unless `numbers` are given."""
+    """Build the frames table from frame times (s), object configurations (N, 7 + nj), their
+    energies (`ENERGY_COLUMNS` → (N,) J, as `EnergyModel.parts` gives them) and, per frame,
+    every obstacle's configuration (base pose and joint angles); frames are numbered 0, 1, …
+    unless `numbers` are given."""
     nj = configs.shape[1] - len(BASE_COLUMNS)
     frame = np.arange(len(times), dtype=np.int64) if numbers is None else np.asarray(numbers, dtype=np.int64)
     data = {"frame": frame, "time": np.asarray(times, dtype=float)}
     for i, name in enumerate(BASE_COLUMNS + joint_columns(nj)):
         data[name] = configs[:, i]
-    data.update(energy.parts(configs))
+    data.update({name: energies[name] for name in ENERGY_COLUMNS})
     obstacle_frames = obstacles or []
     for k in range(len(obstacle_frames[0]) if obstacle_frames else 0):
         values = np.array([frame[k] for frame in obstacle_frames])

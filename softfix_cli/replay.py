@@ -176,4 +176,4 @@ def _frames(world: World, poses: _Poses, origin: str, max_correction: float) -> 
             raise type(exc)(f"{poses.source}: frame {numbers[r]} (row {r + 1}): {exc}") from None
     times = poses.optional("time")
     times = np.full(n, np.nan) if times is None else times
-    return frames_table(times, configs, world.energy, per_frame or None, numbers=numbers)
+    return frames_table(times, configs, world.energy.parts(configs), per_frame or None, numbers=numbers)

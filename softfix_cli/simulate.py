@@ -80,7 +80,8 @@ def simulate_scene(
             obstacle_configs.append(world.obstacle_configurations())
             if progress:
                 progress(1)
-        table = frames_table(steps * spec.time_step, np.asarray(configs), world.energy, obstacle_configs)
+        recorded = np.asarray(configs)
+        table = frames_table(steps * spec.time_step, recorded, world.energy.parts(recorded), obstacle_configs)
         sources = world.source_digests()
     finally:
         world.close()
