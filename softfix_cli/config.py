@@ -17,7 +17,7 @@ import yaml
 
 from .checks import SettingError, check, check_fields, ranges, setting
 from .errors import ConfigError
-from .planners import DEFAULT, PLANNERS
+from .planner_names import DEFAULT_PLANNERS, PLANNER_NAMES
 
 #: Upper bounds that keep a mistyped setting from running for ever: a day of simulated time or of
 #: planning per run, a million frames.
@@ -177,8 +177,8 @@ class AnalyzeSpec:
     `planner_stall` sets it per planner ((name, s) pairs; the others take `stall`).
     """
 
-    # `planners.DEFAULT` when a scene names none; the shipped configs ask for both.
-    planners: tuple[str, ...] = DEFAULT
+    # `planner_names.DEFAULT_PLANNERS` when a scene names none; the shipped configs ask for both.
+    planners: tuple[str, ...] = DEFAULT_PLANNERS
     runs: int = setting(5, "integer", 1, 10_000)
     time_limit: float = setting(120.0, low=0.0, high=MAX_SECONDS, low_open=True, unit="s")
     budget_states: int = setting(0, "integer", 0, MAX_STATES, unit="states")
@@ -221,8 +221,10 @@ def planner_seconds(value: Any, name: str) -> tuple[tuple[str, float], ...]:
     seconds_range = ranges(AnalyzeSpec)["stall"]
     out: dict[str, float] = {}
     for planner, seconds in pairs:
-        if planner not in PLANNERS:
-            raise SettingError(f"{name}: unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
+        if planner not in PLANNER_NAMES:
+            raise SettingError(
+                f"{name}: unknown planner {planner!r} (choose from {', '.join(PLANNER_NAMES)})"
+            )
         out[planner] = check(seconds, seconds_range, f"{name}.{planner}")
     return tuple(sorted(out.items()))
 
@@ -676,10 +678,10 @@ class _Reader:
         if isinstance(planners, str):
             planners = [planners]
         if not isinstance(planners, list) or not planners:
-            self.fail("analyze.planners", planners, f"expected a list from {list(PLANNERS)}")
+            self.fail("analyze.planners", planners, f"expected a list from {list(PLANNER_NAMES)}")
         for p in planners:
-            if p not in PLANNERS:
-                self.fail("analyze.planners", p, f"unknown planner (choose from {', '.join(PLANNERS)})")
+            if p not in PLANNER_NAMES:
+                self.fail("analyze.planners", p, f"unknown planner (choose from {', '.join(PLANNER_NAMES)})")
         values = self.settings(AnalyzeSpec, {k: v for k, v in data.items() if k != "planners"}, "analyze.")
         if "planner_stall" in values:
             try:

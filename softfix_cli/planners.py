@@ -13,6 +13,8 @@ import importlib
 from dataclasses import dataclass
 from typing import Any
 
+from .planner_names import BITSTAR, BITSTAR_OMPL, DEFAULT_PLANNERS, INCREMENTAL, PLANNER_NAMES
+
 
 @dataclass(frozen=True)
 class PlannerInfo:
@@ -35,7 +37,7 @@ REGISTRY: dict[str, PlannerInfo] = {
     info.name: info
     for info in (
         PlannerInfo(
-            "bitstar",
+            BITSTAR,
             "softfix's BIT* for max-energy paths: batches of informed samples, an energy-ordered "
             "edge queue, lazy edge checks",
             "softfix_cli.planning.bitstar:MaxEnergyBITstar",
@@ -48,7 +50,7 @@ REGISTRY: dict[str, PlannerInfo] = {
             descend_each=False,
         ),
         PlannerInfo(
-            "incremental",
+            INCREMENTAL,
             "the paper's baseline: OMPL's RRT in shrinking energy sublevel sets",
             "softfix_cli.planning.incremental:IncrementalRRT",
             compared=True,
@@ -56,7 +58,7 @@ REGISTRY: dict[str, PlannerInfo] = {
             colour="tab:orange",
         ),
         PlannerInfo(
-            "bitstar-ompl",
+            BITSTAR_OMPL,
             "OMPL's BIT* under a Python max-energy objective (uniform sampling; for comparison)",
             "softfix_cli.planning.bitstar_ompl:OmplBITstar",
             compared=False,
@@ -65,11 +67,12 @@ REGISTRY: dict[str, PlannerInfo] = {
         ),
     )
 }
-PLANNERS: tuple[str, ...] = tuple(REGISTRY)
+if tuple(REGISTRY) != PLANNER_NAMES:  # (a planner added here must be named where configs check names)
+    raise ImportError(f"the planner registry {tuple(REGISTRY)} does not list planner_names' {PLANNER_NAMES}")
+PLANNERS: tuple[str, ...] = PLANNER_NAMES
 COMPARED: tuple[str, ...] = tuple(name for name, info in REGISTRY.items() if info.compared)
-#: The planners a scene without `analyze.planners` runs: the one that converged faster in `make
-#: bench` (benchmarks/RESULTS.md). `softfix validate` judges these unless told otherwise.
-DEFAULT: tuple[str, ...] = ("bitstar",)
+#: The planners a scene without `analyze.planners` runs (`planner_names.DEFAULT_PLANNERS`).
+DEFAULT: tuple[str, ...] = DEFAULT_PLANNERS
 
 
 def planner_names(spec: str) -> tuple[str, ...]:
