@@ -14,19 +14,18 @@ import logging
 import math
 import resource
 from collections.abc import Callable
-from dataclasses import asdict, astuple, dataclass, replace
+from dataclasses import asdict, astuple, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
 
-from .checks import check_fields
-from .config import AnalyzeSpec, Scene, planner_seconds
+from .config import Scene
 from .errors import RunDirError, SoftfixError, interruption
 from .execution import Known, TaskCall, TaskFailure, check_backend, run_chained, worker_count
-from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns, select_frames
-from .planners import PLANNERS
+from .frames import BASE_COLUMNS, joint_columns, select_frames
 from .rundir import RunDir, earlier_rows, read_frames, write_table
+from .tasks import AnalyzeSettings, FrameInput, Task, frame_inputs
 from .taskstore import TaskStore, result_damage, task_key
 from .version import __version__
 from .world import World, process_world
@@ -37,65 +36,6 @@ if TYPE_CHECKING:
     from .planning.warm_start import Hint
 
 log = logging.getLogger("softfix")
-
-
-@dataclass(frozen=True)
-class AnalyzeSettings(AnalyzeSpec):
-    """The settings one analysis runs with: the scene's `analyze:` section (see `AnalyzeSpec`)
-    with the command line's overrides applied and checked."""
-
-    @staticmethod
-    def from_scene(
-        scene: Scene, name_of: Callable[[str], str] | None = None, **overrides: Any
-    ) -> AnalyzeSettings:
-        """The scene's `analyze:` defaults with the given (non-None) overrides applied; an
-        automatic collision tolerance is resolved for the scene's object (`World`)."""
-        settings = AnalyzeSettings(**asdict(scene.analyze)).with_overrides(name_of, **overrides)
-        if settings.collision_tolerance is None:
-            settings = replace(settings, collision_tolerance=process_world(scene, None).tolerance)
-        return settings
-
-    @property
-    def tolerance(self) -> float:
-        """The collision tolerance (m), resolved (see `from_scene`)."""
-        if self.collision_tolerance is None:
-            raise ValueError("an automatic collision tolerance is resolved by AnalyzeSettings.from_scene")
-        return self.collision_tolerance
-
-    def with_overrides(
-        self, name_of: Callable[[str], str] | None = None, **overrides: Any
-    ) -> AnalyzeSettings:
-        """These settings with the given (non-None) overrides applied and checked against the
-        ranges `AnalyzeSpec` declares — the same checks as the YAML reader's. `name_of(field)`
-        names a setting in messages (default: the field name, as the Python API takes it)."""
-        unknown = sorted(set(overrides) - set(AnalyzeSpec.__dataclass_fields__))
-        if unknown:
-            raise SoftfixError(f"unknown analysis setting(s) {', '.join(unknown)}")
-        given = {k: v for k, v in overrides.items() if v is not None}
-        name = name_of or (lambda key: key)
-        if "planner_stall" in given:
-            given["planner_stall"] = planner_seconds(given["planner_stall"], name("planner_stall"))
-        checked = check_fields(AnalyzeSpec, given, name)
-        settings = replace(self, **checked)
-        for p in settings.planners:
-            if p not in PLANNERS:
-                raise SoftfixError(f"unknown planner '{p}' (choose from {', '.join(PLANNERS)} or all)")
-        return settings
-
-
-@dataclass(frozen=True)
-class Task:
-    """One planner run: frame number, planner name, run index and its OMPL seed."""
-
-    frame: int
-    planner: str
-    run: int
-    seed: int
-
-    @property
-    def stem(self) -> str:
-        """The start of its task file's name: f00007-bitstar-r002."""
-        return f"f{self.frame:05d}-{self.planner}-r{self.run:03d}"
 
 
 def task_seed(base_seed: int, frame: int, run: int) -> int:
@@ -112,25 +52,6 @@ def make_tasks(frames: list[int], settings: AnalyzeSettings) -> list[Task]:
         for p in settings.planners
         for r in range(settings.runs)
     ]
-
-
-@dataclass(frozen=True)
-class FrameInput:
-    """What a frame's analysis starts from: the object's configuration and, for scenes whose
-    obstacles were recorded, every obstacle's configuration at that frame."""
-
-    start: np.ndarray
-    obstacles: list[np.ndarray] | None
-
-
-def frame_inputs(table: pd.DataFrame, scene: Scene) -> dict[int, FrameInput]:
-    """FrameInput per frame number of a frames table."""
-    configs = frame_configurations(table)
-    obstacles = frame_obstacles(table, len(scene.obstacles))
-    return {
-        int(f): FrameInput(configs[i], obstacles[i] if obstacles is not None else None)
-        for i, f in enumerate(table["frame"])
-    }
 
 
 def frame_problem(scene: Scene, frame: FrameInput, settings: AnalyzeSettings) -> tuple[World, EscapeProblem]:

@@ -36,7 +36,7 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-from .analyze import AnalyzeSettings, check_stored_results  # noqa: E402
+from .analyze import check_stored_results  # noqa: E402
 from .crosscheck import escape_rates  # noqa: E402
 from .errors import RunDirError  # noqa: E402
 from .escape import STD_DDOF, escape_stats  # noqa: E402
@@ -45,6 +45,7 @@ from .perturb import read_perturb  # noqa: E402
 from .planners import PLANNERS, REGISTRY  # noqa: E402
 from .render import png_bytes  # noqa: E402
 from .rundir import RunDir, read_frames, read_table  # noqa: E402
+from .tasks import AnalyzeSettings  # noqa: E402
 from .version import __version__  # noqa: E402
 from .world import process_world  # noqa: E402
 

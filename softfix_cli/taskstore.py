@@ -46,9 +46,9 @@ from .rundir import RunDir
 from .version import __version__
 
 if TYPE_CHECKING:
-    from .analyze import AnalyzeSettings, FrameInput, Task
     from .config import Scene
     from .energy import EnergyModel
+    from .tasks import AnalyzeSettings, FrameInput, Task
 
 log = logging.getLogger("softfix")
 #: The numeric columns of a stored path state (joint columns are checked by prefix too).
@@ -59,6 +59,11 @@ QUATERNION = BASE_COLUMNS[3:]
 STATE_QUATERNION_SLACK = 1e-6
 #: Energies (J) re-evaluated from stored configurations agree with the stored ones to rounding.
 ENERGY_ROUNDING = 1e-9
+#: Allowed difference (J) between a path's re-evaluated peak and its reported bound, beyond rounding
+#: (a stored result's check here and `softfix verify`): finer sampling may find a slightly higher peak
+#: on an articulated object's edge.
+ENERGY_SLACK = 1e-6
+ENERGY_RELATIVE_SLACK = 1e-3
 
 #: Settings that do not change a task's result (which tasks exist is decided by the task list).
 NOT_IN_KEY = {"planners", "runs"}
@@ -253,8 +258,7 @@ def result_damage(energy: EnergyModel) -> Callable[[Task, Any], str | None]:
     """A task-file check: `damage`, and then whether the result follows from its own path with the
     scene's energy model `energy`: each stored state's energy (J) is its configuration's, the
     start energy is the first waypoint's, and the escape energy is the critical configuration's
-    rise above the start, max(E(ξ_c) − E(ξ_s), 0), within `verify`'s energy slack."""
-    from .verify import ENERGY_RELATIVE_SLACK, ENERGY_SLACK
+    rise above the start, max(E(ξ_c) − E(ξ_s), 0), within the energy slack `verify` allows too."""
 
     def check(task: Task, output: Any) -> str | None:
         problem = damage(task, output)

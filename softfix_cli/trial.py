@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .analyze import AnalyzeSettings, FrameInput, frame_problem
+from .analyze import frame_problem
 from .checks import check_fields, setting
 from .config import Scene
 from .errors import SoftfixError
@@ -31,6 +31,7 @@ from .frames import BASE_COLUMNS, joint_columns
 from .kick import kinetic_energy_now, mass_matrix, random_velocity, set_velocity
 from .motion import ObstacleScript, Stepper, held_scripts, scene_scripts
 from .planning.problem import EscapeProblem, goal_distance
+from .tasks import AnalyzeSettings, FrameInput
 from .world import World
 
 #: Obstacle modes: held at the frame's configuration, or following their script.

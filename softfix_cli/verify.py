@@ -16,7 +16,8 @@ states a tenth of the tolerance of motion apart. This is an independent, finer c
 (PyBullet's distances are a solver's, not exact bounds). (4) evaluates the energy at `REFINE`
 states per OMPL checking segment, 4× as many as certification checks (between them an articulated
 object's energy may peak a little higher: `ENERGY_RELATIVE_SLACK`; a rigid object's energy is
-affine along an edge, so its peak is exact).
+affine along an edge, so its peak is exact). The energy slacks are the task store's
+(`taskstore.ENERGY_SLACK`), which checks a stored result against its own path with them.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .analyze import AnalyzeSettings, FrameInput, frame_inputs, frame_problem
+from .analyze import frame_problem
 from .config import Scene
 from .configuration import POSITION, QUATERNION, interpolate, interpolate_path
 from .frames import BASE_COLUMNS, joint_columns
@@ -36,7 +37,8 @@ from .planning.goal import GOAL_THRESHOLD
 from .planning.problem import EscapeProblem, goal_distance
 from .planning.refine import CERTIFICATE_REFINE
 from .rundir import RunDir, read_frames, read_table
-from .taskstore import STATE_QUATERNION_SLACK
+from .tasks import AnalyzeSettings, FrameInput, frame_inputs
+from .taskstore import ENERGY_RELATIVE_SLACK, ENERGY_SLACK, STATE_QUATERNION_SLACK
 from .world import World, process_world
 
 #: States per OMPL checking segment at which verification evaluates the energy: 4× certification's.
@@ -47,11 +49,6 @@ SWEEP_SLACK = 1e-6
 #: obstacle at nearly the tolerance's depth, and states are checked `FINE_STEP` τ of motion apart.
 STALL_FRACTION = 1e-3
 FINE_STEP = 0.1
-
-#: Allowed difference (J) between the re-evaluated peak and the reported bound, beyond rounding:
-#: finer sampling may find a slightly higher peak on an articulated object's edge.
-ENERGY_SLACK = 1e-6
-ENERGY_RELATIVE_SLACK = 1e-3
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 
-from softfix_cli.analyze import AnalyzeSettings, Task, analyze_run, frame_inputs
+from softfix_cli.analyze import analyze_run
 from softfix_cli.cli import ANALYZE_OPTIONS
 from softfix_cli.config import load_scene
 from softfix_cli.errors import ConfigError, SoftfixError
@@ -21,6 +21,7 @@ from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.probe import probe_paths
 from softfix_cli.rundir import read_frames, read_table
 from softfix_cli.simulate import simulate_scene
+from softfix_cli.tasks import AnalyzeSettings, Task, frame_inputs
 from softfix_cli.taskstore import task_key
 from softfix_cli.validation import CASES
 from softfix_cli.world import World

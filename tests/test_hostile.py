@@ -127,10 +127,11 @@ def test_bad_validate_options(tmp_path) -> None:
 
 
 def test_python_api_checks_what_the_command_line_checks(sphere_run) -> None:
-    from softfix_cli.analyze import AnalyzeSettings, analyze_run
+    from softfix_cli.analyze import analyze_run
     from softfix_cli.config import load_scene
     from softfix_cli.errors import SoftfixError
     from softfix_cli.rundir import RunDir
+    from softfix_cli.tasks import AnalyzeSettings
 
     with pytest.raises(SoftfixError, match="collision_tolerance = -1: must be >= 0"):
         analyze_run(RunDir(sphere_run), jobs=1, collision_tolerance=-1)
@@ -513,8 +514,8 @@ def test_frames_metadata_that_is_not_json(sphere_run, tmp_path, raw, needle) -> 
 
 
 def test_a_nearly_unit_quaternion_is_normalised_not_refused(sphere_run, tmp_path) -> None:
-    from softfix_cli.analyze import frame_inputs
     from softfix_cli.rundir import RunDir, read_frames
+    from softfix_cli.tasks import frame_inputs
 
     rounded = _copy(sphere_run, tmp_path / "rounded")
     frames, meta = read_table(rounded / "frames.parquet", "")

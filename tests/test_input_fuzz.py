@@ -16,11 +16,11 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from softfix_cli.analyze import AnalyzeSettings
 from softfix_cli.checks import ranges
 from softfix_cli.cli import app
 from softfix_cli.config import AnalyzeSpec, scene_from_dict
 from softfix_cli.errors import SoftfixError
+from softfix_cli.tasks import AnalyzeSettings
 from softfix_cli.world import World
 
 runner = CliRunner()

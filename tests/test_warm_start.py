@@ -9,16 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from softfix_cli.analyze import (
-    AnalyzeSettings,
-    FrameInput,
-    Task,
-    _previous_frames,
-    analyze_run,
-    frame_inputs,
-    run_task,
-    same_obstacles,
-)
+from softfix_cli.analyze import _previous_frames, analyze_run, run_task, same_obstacles
 from softfix_cli.checks import SettingError
 from softfix_cli.config import AnalyzeSpec, planner_seconds
 from softfix_cli.configuration import interpolate, make_configuration
@@ -31,6 +22,7 @@ from softfix_cli.planning.run import STEADY_STALL_SHARE, run_planner
 from softfix_cli.planning.warm_start import CARRY_MOVE, STEADY_TOLERANCE, Hint, carried_path, steady
 from softfix_cli.rundir import read_frames
 from softfix_cli.simulate import simulate_scene
+from softfix_cli.tasks import AnalyzeSettings, FrameInput, Task, frame_inputs
 from softfix_cli.taskstore import task_key
 from softfix_cli.world import World
 from tests.conftest import make_scene
