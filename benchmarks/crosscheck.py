@@ -21,9 +21,9 @@ import pandas as pd
 
 from softfix_cli import __version__
 from softfix_cli.analyze import analyze_run
-from softfix_cli.config import load_scene
 from softfix_cli.crosscheck import escape_rates
 from softfix_cli.perturb import perturb_run
+from softfix_cli.scene.config import load_scene
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.validation import CASES
 

@@ -86,7 +86,7 @@ def bench_targets(tmp: Path) -> list[Target]:
     """The benchmark's dynamic frames: the ring-hooks' and the fish's last frame, the chains'."""
     import bench
 
-    from softfix_cli.config import load_scene
+    from softfix_cli.scene.config import load_scene
 
     out = []
     for label, config, frame in bench.SCENES:
@@ -105,8 +105,8 @@ def paper_targets(tmp: Path) -> list[Target]:
     import bench
     import paper
 
-    from softfix_cli.frames import frame_configurations, frame_obstacles
     from softfix_cli.rundir import read_frames
+    from softfix_cli.scene.frames import frame_configurations, frame_obstacles
 
     out = []
     for name in ("ring_hook", "ring_hook_mesh"):

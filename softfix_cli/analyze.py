@@ -20,11 +20,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from .config import Scene
 from .errors import RunDirError, SoftfixError, interruption
 from .execution import Known, TaskCall, TaskFailure, check_backend, run_chained, worker_count
-from .frames import BASE_COLUMNS, joint_columns, select_frames
 from .rundir import RunDir, earlier_rows, read_frames, write_table
+from .scene.config import Scene
+from .scene.frames import BASE_COLUMNS, joint_columns, select_frames
 from .tasks import AnalyzeSettings, FrameInput, Task, frame_inputs
 from .taskstore import TaskStore, result_damage, task_key
 from .version import __version__

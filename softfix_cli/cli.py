@@ -206,8 +206,8 @@ def simulate(
     """
     from dataclasses import replace
 
-    from .checks import check_fields
-    from .config import SimulateSpec, load_scene
+    from .scene.checks import check_fields
+    from .scene.config import SimulateSpec, load_scene
     from .simulate import frame_steps, simulate_scene
 
     spec = load_scene(scene)
@@ -250,8 +250,8 @@ def replay(
     Writes DIR/frames.parquet like `simulate`, so analyze, report and verify work unchanged.
     Example: softfix replay configs/ring_hook.yaml recorded.csv --origin link
     """
-    from .config import load_scene
     from .replay import replay_poses
+    from .scene.config import load_scene
 
     run = replay_poses(load_scene(scene), poses, out, origin=origin)
     typer.echo(f"wrote {run.frames}")
@@ -579,8 +579,8 @@ def validate(
     Exits 1 if a row of a judged planner fails: by default BIT*'s (the incremental baseline's rows
     are the paper's comparison), with --planner the named planners'.
     """
-    from .checks import check_fields
-    from .config import AnalyzeSpec
+    from .scene.checks import check_fields
+    from .scene.config import AnalyzeSpec
     from .validation import failures, planners_of
     from .validation import validate as run_validation
 

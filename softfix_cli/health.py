@@ -34,9 +34,9 @@ import math
 import numpy as np
 
 from .bullet import pb
-from .config import Scene
 from .configuration import JOINTS, POSITION, QUATERNION, interpolate, rotation_angle
 from .errors import SoftfixError
+from .scene.config import Scene
 from .world import World
 
 log = logging.getLogger("softfix")

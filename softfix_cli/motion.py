@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .bullet import pb
-from .config import Scene
 from .errors import ConfigError
+from .scene.config import Scene
 from .world import World
 
 #: Force limit (N·m, or N for a prismatic joint) of an obstacle's position-controlled joints when

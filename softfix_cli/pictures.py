@@ -21,7 +21,6 @@ import pandas as pd
 
 from .configuration import interpolate_path
 from .files import atomic_write_bytes
-from .frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns
 from .render import (
     Camera,
     auto_camera,
@@ -34,6 +33,7 @@ from .render import (
     side_by_side,
 )  # fmt: skip
 from .rundir import RunDir, read_frames, read_table
+from .scene.frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns
 from .world import World, process_world
 
 PREVIEW_FRAMES = 6

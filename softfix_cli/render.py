@@ -17,7 +17,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from .bullet import pb
-from .config import CameraSpec
+from .scene.config import CameraSpec
 from .world import World
 
 WIDTH, HEIGHT = 400, 300

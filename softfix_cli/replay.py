@@ -28,10 +28,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .config import Scene
 from .configuration import POSITION, QUATERNION, compose_poses
 from .errors import ConfigError, SoftfixError
-from .frames import (
+from .rundir import RUNS_ROOT, RunDir, write_frames
+from .scene.config import Scene
+from .scene.frames import (
     BASE_COLUMNS,
     ENERGY_COLUMNS,
     QUATERNION_SLACK,
@@ -40,7 +41,6 @@ from .frames import (
     joint_columns,
     unit_quaternions,
 )
-from .rundir import RUNS_ROOT, RunDir, write_frames
 from .start import resolve_start
 from .version import __version__
 from .world import World

@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 
 from .bullet import pb
-from .config import Scene
 from .errors import StartInCollisionError
-from .frames import frames_table
 from .health import Health, check_stiffness
 from .motion import Stepper, scene_scripts
 from .rundir import RUNS_ROOT, RunDir, write_frames
+from .scene.config import Scene
+from .scene.frames import frames_table
 from .start import resolve_start
 from .version import __version__
 from .world import World

@@ -11,11 +11,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .checks import check_fields
-from .config import AnalyzeSpec, Scene, planner_seconds
 from .errors import SoftfixError
-from .frames import frame_configurations, frame_obstacles
 from .planners import PLANNERS
+from .scene.checks import check_fields
+from .scene.config import AnalyzeSpec, Scene, planner_seconds
+from .scene.frames import frame_configurations, frame_obstacles
 from .world import process_world
 
 

@@ -41,13 +41,13 @@ import numpy as np
 
 from .errors import RunDirError
 from .files import atomic_write_bytes
-from .frames import BASE_COLUMNS
 from .rundir import RunDir
+from .scene.frames import BASE_COLUMNS
 from .version import __version__
 
 if TYPE_CHECKING:
-    from .config import Scene
     from .energy import EnergyModel
+    from .scene.config import Scene
     from .tasks import AnalyzeSettings, FrameInput, Task
 
 log = logging.getLogger("softfix")

@@ -24,13 +24,13 @@ from typing import Any
 import numpy as np
 
 from .analyze import frame_problem
-from .checks import check_fields, setting
-from .config import Scene
 from .errors import SoftfixError
-from .frames import BASE_COLUMNS, joint_columns
 from .kick import kinetic_energy_now, mass_matrix, random_velocity, set_velocity
 from .motion import ObstacleScript, Stepper, held_scripts, scene_scripts
 from .planning.problem import EscapeProblem, goal_distance
+from .scene.checks import check_fields, setting
+from .scene.config import Scene
+from .scene.frames import BASE_COLUMNS, joint_columns
 from .tasks import AnalyzeSettings, FrameInput
 from .world import World
 

@@ -27,10 +27,10 @@ import numpy as np
 import pandas as pd
 
 from .analyze import analyze_run
-from .config import Scene, load_scene
 from .files import atomic_write_bytes
 from .planners import COMPARED, DEFAULT, REGISTRY, planner_names
 from .rundir import read_table, write_table
+from .scene.config import Scene, load_scene
 from .simulate import simulate_scene
 
 SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes" / "validation"

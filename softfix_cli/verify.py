@@ -30,13 +30,13 @@ import numpy as np
 import pandas as pd
 
 from .analyze import frame_problem
-from .config import Scene
 from .configuration import POSITION, QUATERNION, interpolate, interpolate_path
-from .frames import BASE_COLUMNS, joint_columns
 from .planning.goal import GOAL_THRESHOLD
 from .planning.problem import EscapeProblem, goal_distance
 from .planning.refine import CERTIFICATE_REFINE
 from .rundir import RunDir, read_frames, read_table
+from .scene.config import Scene
+from .scene.frames import BASE_COLUMNS, joint_columns
 from .tasks import AnalyzeSettings, FrameInput, frame_inputs
 from .taskstore import ENERGY_RELATIVE_SLACK, ENERGY_SLACK, STATE_QUATERNION_SLACK
 from .world import World, process_world

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, settings
 
-from softfix_cli.config import Scene, scene_from_dict
+from softfix_cli.scene.config import Scene, scene_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 

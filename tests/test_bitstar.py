@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from ompl import util as ou
 
-from softfix_cli.config import load_scene
 from softfix_cli.configuration import (
     interpolate_path,
     make_configuration,
@@ -30,6 +29,7 @@ from softfix_cli.planning.refine import CERTIFICATE_REFINE
 from softfix_cli.planning.result import RunResult
 from softfix_cli.planning.run import PathFound
 from softfix_cli.planning.sampler import InformedSampler, drape, random_quaternions
+from softfix_cli.scene.config import load_scene
 from softfix_cli.validation import CASES
 from softfix_cli.world import World
 from tests.conftest import ROOT, make_scene

@@ -13,13 +13,13 @@ import pytest
 
 from softfix_cli.analyze import analyze_run
 from softfix_cli.cli import ANALYZE_OPTIONS
-from softfix_cli.config import load_scene
 from softfix_cli.errors import ConfigError, SoftfixError
 from softfix_cli.planning import build_problem, run_planner
 from softfix_cli.planning.clock import NOMINAL_STATES_PER_S, allowance_of
 from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.probe import probe_paths
 from softfix_cli.rundir import read_frames, read_table
+from softfix_cli.scene.config import load_scene
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.tasks import AnalyzeSettings, Task, frame_inputs
 from softfix_cli.taskstore import task_key

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from softfix_cli.config import load_scene, scene_from_dict
 from softfix_cli.errors import ConfigError
+from softfix_cli.scene.config import load_scene, scene_from_dict
 from tests.conftest import ROOT
 
 

@@ -10,8 +10,8 @@ import yaml
 from hypothesis import given
 from hypothesis import strategies as st
 
-from softfix_cli.config import Scene, load_scene, scene_from_dict
 from softfix_cli.errors import ConfigError
+from softfix_cli.scene.config import Scene, load_scene, scene_from_dict
 from tests.conftest import ROOT
 
 BASE = yaml.safe_load((ROOT / "configs" / "starfish_gripper.yaml").read_text())

@@ -128,9 +128,9 @@ def test_bad_validate_options(tmp_path) -> None:
 
 def test_python_api_checks_what_the_command_line_checks(sphere_run) -> None:
     from softfix_cli.analyze import analyze_run
-    from softfix_cli.config import load_scene
     from softfix_cli.errors import SoftfixError
     from softfix_cli.rundir import RunDir
+    from softfix_cli.scene.config import load_scene
     from softfix_cli.tasks import AnalyzeSettings
 
     with pytest.raises(SoftfixError, match="collision_tolerance = -1: must be >= 0"):

@@ -14,13 +14,20 @@ import pybullet_data
 import pytest
 import trimesh
 
-from softfix_cli import decomposition, meshes
-from softfix_cli.config import CollisionSpec
 from softfix_cli.configuration import make_configuration
-from softfix_cli.decomposition import bulge_limit, cache_dir, decompose
 from softfix_cli.errors import ConfigError
-from softfix_cli.meshes import SurfaceDistance, bulge, convex_pieces, obj_objects, read_mesh, triangle_count
 from softfix_cli.planning import build_problem, run_planner
+from softfix_cli.scene import decomposition, meshes
+from softfix_cli.scene.config import CollisionSpec
+from softfix_cli.scene.decomposition import bulge_limit, cache_dir, decompose
+from softfix_cli.scene.meshes import (
+    SurfaceDistance,
+    bulge,
+    convex_pieces,
+    obj_objects,
+    read_mesh,
+    triangle_count,
+)
 from softfix_cli.world import World
 from tests.conftest import MESHES, make_scene
 
@@ -247,7 +254,7 @@ def test_a_large_mesh_is_announced_before_it_is_read(tmp_path, caplog, monkeypat
 def basket_world():
     """The cube (0.06 m, 0.1 kg) in the voxel basket of scenes/meshes/basket.yaml, decomposed by
     default: escape energy m g h_s = 0.1 · 9.81 · 0.05 J over the notch's sill."""
-    from softfix_cli.config import load_scene
+    from softfix_cli.scene.config import load_scene
 
     world = World(load_scene(MESHES / "basket.yaml"), tolerance=0.001)
     yield world
@@ -285,12 +292,12 @@ def test_merging_flat_regions_keeps_the_exact_surface() -> None:
 
 
 def test_a_concave_obstacle_checks_its_merged_surface_with_the_same_answers(monkeypatch) -> None:
-    from softfix_cli.assets import user
+    from softfix_cli.scene import bodies
 
     cube = {"asset": "box", "params": {"size_x": 0.06, "size_y": 0.06, "size_z": 0.06, "mass": 0.1}}
     obstacle = {"mesh": str(MESHES / "basket.obj"), "collision": {"mode": "concave"}}
     merged = World(make_scene({**cube, "position": [0, 0, 0.03]}, [obstacle]))
-    monkeypatch.setattr(user, "flat_merged", lambda path: path)
+    monkeypatch.setattr(bodies, "flat_merged", lambda path: path)
     voxels = World(make_scene({**cube, "position": [0, 0, 0.03]}, [obstacle]))
     from softfix_cli.bullet import pb
 
@@ -326,7 +333,7 @@ def test_bad_decomposition_settings_are_one_line_errors(collision, message) -> N
 
 
 def test_a_scene_with_the_default_bulge_limit_round_trips() -> None:
-    from softfix_cli.config import scene_from_dict
+    from softfix_cli.scene.config import scene_from_dict
 
     sphere = {"asset": "sphere", "params": {"radius": 0.05, "mass": 0.2}}
     scene = make_scene(sphere, [{"mesh": str(MESHES / "basket.obj"), "collision": {"decomposer": "vhacd"}}])

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from softfix_cli.configuration import make_configuration
-from softfix_cli.decomposition import cache_dir, decompose
 from softfix_cli.errors import ConfigError, GeometryWarning
-from softfix_cli.meshes import mesh_shape, solid_mass_properties
 from softfix_cli.planning import build_problem, run_planner
+from softfix_cli.scene.decomposition import cache_dir, decompose
+from softfix_cli.scene.meshes import mesh_shape, solid_mass_properties
 from softfix_cli.world import World
 from tests.conftest import MESHES, make_scene
 
@@ -97,7 +97,7 @@ def test_sphere_in_a_mesh_cup_escapes_at_m_g_h(decomposed_cup, planner) -> None:
 
 
 def test_decomposition_is_cached_by_content_and_settings(decomposed_cup, caplog) -> None:
-    from softfix_cli.config import CollisionSpec
+    from softfix_cli.scene.config import CollisionSpec
 
     mesh = MESHES / "round_cup.obj"
     first = decompose(mesh, CollisionSpec())  # decomposed by the fixture's world

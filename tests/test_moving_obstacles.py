@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from softfix_cli.analyze import analyze_run, frame_problem
-from softfix_cli.config import SimulateSpec, load_scene
 from softfix_cli.errors import ConfigError
 from softfix_cli.motion import scripted_angles
 from softfix_cli.rundir import read_frames
+from softfix_cli.scene.config import SimulateSpec, load_scene
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.tasks import AnalyzeSettings, frame_inputs
 from softfix_cli.world import World

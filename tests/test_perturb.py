@@ -11,11 +11,11 @@ import pytest
 from typer.testing import CliRunner
 
 from softfix_cli.cli import app
-from softfix_cli.config import load_scene
 from softfix_cli.crosscheck import cross_check, escape_rates
 from softfix_cli.kick import kinetic_energy, kinetic_energy_now, mass_matrix, random_velocity, set_velocity
 from softfix_cli.perturb import frame_levels, perturb_run
 from softfix_cli.rundir import write_table
+from softfix_cli.scene.config import load_scene
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.trial import PerturbSettings
 from softfix_cli.validation import CASES

@@ -26,8 +26,8 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from softfix_cli.assets.urdf_values import OBJECT_JOINTS
 from softfix_cli.cli import app
+from softfix_cli.scene.assets.urdf_values import OBJECT_JOINTS
 
 DATA = Path(pybullet_data.getDataPath())
 URDFS = sorted(p for p in DATA.rglob("*.urdf") if "random_urdfs" not in p.parts)

@@ -14,9 +14,9 @@ import numpy as np
 import pybullet_data
 import pytest
 
-from softfix_cli.config import load_scene
 from softfix_cli.errors import ConfigError, GeometryWarning
 from softfix_cli.rundir import read_frames
+from softfix_cli.scene.config import load_scene
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.world import World
 

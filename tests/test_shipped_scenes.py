@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from softfix_cli.config import _StrictLoader, load_scene, scene_from_dict
+from softfix_cli.scene.config import _StrictLoader, load_scene, scene_from_dict
 from softfix_cli.world import World
 
 ROOT = Path(__file__).resolve().parent.parent

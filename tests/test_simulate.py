@@ -7,10 +7,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from softfix_cli.config import SimulateSpec
 from softfix_cli.errors import StartInCollisionError
-from softfix_cli.frames import frame_configurations, select_frames
 from softfix_cli.rundir import read_frames
+from softfix_cli.scene.config import SimulateSpec
+from softfix_cli.scene.frames import frame_configurations, select_frames
 from softfix_cli.simulate import frame_steps, simulate_scene
 from tests.conftest import make_scene
 

@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 
 from softfix_cli import validation
 from softfix_cli.cli import app
-from softfix_cli.config import load_scene
+from softfix_cli.scene.config import load_scene
 from softfix_cli.validation import CASES, failures, markdown, planners_of, validate
 
 G = 9.81

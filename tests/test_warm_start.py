@@ -10,8 +10,6 @@ import numpy as np
 import pytest
 
 from softfix_cli.analyze import _previous_frames, analyze_run, run_task, same_obstacles
-from softfix_cli.checks import SettingError
-from softfix_cli.config import AnalyzeSpec, planner_seconds
 from softfix_cli.configuration import interpolate, make_configuration
 from softfix_cli.execution import Known, run_chained
 from softfix_cli.planning import build_problem
@@ -21,6 +19,8 @@ from softfix_cli.planning.refine import certify
 from softfix_cli.planning.run import STEADY_STALL_SHARE, run_planner
 from softfix_cli.planning.warm_start import CARRY_MOVE, STEADY_TOLERANCE, Hint, carried_path, steady
 from softfix_cli.rundir import read_frames
+from softfix_cli.scene.checks import SettingError
+from softfix_cli.scene.config import AnalyzeSpec, planner_seconds
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.tasks import AnalyzeSettings, FrameInput, Task, frame_inputs
 from softfix_cli.taskstore import task_key

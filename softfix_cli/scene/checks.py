@@ -16,7 +16,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from .errors import SoftfixError
+from ..errors import SoftfixError
 
 
 class SettingError(SoftfixError):

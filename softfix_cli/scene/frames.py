@@ -17,7 +17,7 @@ from collections.abc import Mapping
 import numpy as np
 import pandas as pd
 
-from .errors import RunDirError, SoftfixError
+from ..errors import RunDirError, SoftfixError
 
 BASE_COLUMNS = ["x", "y", "z", "qx", "qy", "qz", "qw"]
 QUATERNION_COLUMNS = BASE_COLUMNS[3:]

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pybullet_data
 
-from ..errors import ConfigError
+from ...errors import ConfigError
 
 
 def pybullet_data_folder() -> Path:

@@ -3,7 +3,7 @@
 A body given as `urdf:` or as the short form `mesh:` is rewritten before loading:
 
 - every mesh file name (visual and collision) becomes an absolute path, found as PyBullet finds
-  it and then in the scene's search folders (`search.find_mesh`), so the rewritten URDF can live
+  it and then in the scene's search folders (`assets.search.find_mesh`), so the rewritten URDF can live
   anywhere and pictures show the visual meshes as they are;
 - every collision mesh follows the body's `collision` spec (`CollisionSpec`): a convex mesh, or
   an OBJ of objects that are each convex, is kept (PyBullet's hulls of them are exact); a
@@ -28,14 +28,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..config import BodySpec
-from ..decomposition import decompose, flat_merged
 from ..errors import ConfigError, GeometryWarning
-from ..meshes import convex_pieces, hull_gap, mesh_shape, solid_mass_properties
-from .search import find_mesh
-from .shapes import OBSTACLE_RGBA
-from .urdf import Link, Shape, robot_xml
-from .urdf_values import Role, body_name, check_urdf_values
+from .assets.search import find_mesh
+from .assets.shapes import OBSTACLE_RGBA
+from .assets.urdf import Link, Shape, robot_xml
+from .assets.urdf_values import Role, body_name, check_urdf_values
+from .config import BodySpec
+from .decomposition import decompose, flat_merged
+from .meshes import convex_pieces, hull_gap, mesh_shape, solid_mass_properties
 
 #: A hull asked for explicitly whose volume exceeds the mesh's by more than this factor is warned
 #: about: the body the planner sees is then clearly not the one the user drew.

@@ -15,8 +15,10 @@ from typing import Any, NoReturn
 
 import yaml
 
+from ..errors import ConfigError
+from .assets import ASSETS, check_params
+from .assets.search import first_file, looked_in, scene_folders
 from .checks import SettingError, check, check_fields, ranges, setting
-from .errors import ConfigError
 from .planner_names import DEFAULT_PLANNERS, PLANNER_NAMES
 
 #: Upper bounds that keep a mistyped setting from running for ever: a day of simulated time or of
@@ -64,7 +66,7 @@ class CollisionSpec:
 class BodySpec:
     """Where a body's geometry comes from and where it starts.
 
-    Exactly one of `asset` (a built-in procedural asset, see `softfix_cli.assets`), `urdf` (an
+    Exactly one of `asset` (a built-in procedural asset, see `softfix_cli.scene.assets`), `urdf` (an
     absolute path to a user URDF, or to a `.xacro` file expanded with the arguments `xacro_args`)
     and `mesh` (an absolute path to one OBJ or STL mesh, scaled by `scale`; an object's mesh
     weighs `mass` kg, spread uniformly over its volume) is set.
@@ -468,8 +470,6 @@ class _Reader:
         return tuple(c / norm for c in q)  # type: ignore[return-value]
 
     def body(self, data: dict[str, Any], prefix: str) -> dict[str, Any]:
-        from .assets import ASSETS, check_params
-
         sources = [k for k in ("asset", "urdf", "mesh") if k in data]
         if len(sources) != 1:
             raise ConfigError(f"{self.source}: {prefix} needs exactly one of 'asset', 'urdf' or 'mesh'")
@@ -522,8 +522,6 @@ class _Reader:
     def file(self, value: Any, key: str) -> Path:
         """An existing file named by a config value: absolute, or relative to the config's folder,
         then to each of `search_paths`, then to `pybullet_data` (`assets.search`)."""
-        from .assets.search import first_file, looked_in, scene_folders
-
         path = Path(self.string(value, key)).expanduser()
         folders = scene_folders(self.base_dir, self.search_paths)
         found = first_file(path, folders)

@@ -50,7 +50,7 @@ import warnings
 import xml.etree.ElementTree as ET
 from typing import Literal
 
-from ..errors import ConfigError, GeometryWarning
+from ...errors import ConfigError, GeometryWarning
 
 Role = Literal["object", "obstacle"]
 

@@ -39,9 +39,9 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
+from ..errors import ConfigError
+from ..files import atomic_write_bytes
 from .config import CollisionSpec
-from .errors import ConfigError
-from .files import atomic_write_bytes
 from .meshes import (
     LARGE_MESH_TRIANGLES,
     SurfaceDistance,
