@@ -40,6 +40,7 @@ import references
 from joblib import Parallel, delayed
 
 from softfix_cli.analyze import analyze_run, task_seed
+from softfix_cli.physics.world import process_world
 from softfix_cli.planners import COMPARED
 from softfix_cli.planning import build_problem, run_planner
 from softfix_cli.rundir import read_frames
@@ -47,7 +48,6 @@ from softfix_cli.scene.config import Scene, load_scene, scene_from_dict
 from softfix_cli.scene.frames import frame_configurations, frame_obstacles
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.validation import CASES
-from softfix_cli.world import process_world
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = Path(os.environ.get("BENCH_OUT", ROOT / "benchmarks"))

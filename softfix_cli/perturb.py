@@ -19,13 +19,13 @@ import pandas as pd
 from .crosscheck import cross_check, frame_bounds
 from .errors import RunDirError, SoftfixError
 from .execution import TaskCall, TaskFailure, check_backend, run_tasks, worker_count
+from .physics.world import process_world
 from .rundir import RunDir, earlier_rows, read_frames, read_table, write_table
 from .scene.frames import select_frames
 from .tasks import AnalyzeSettings, frame_inputs
 from .taskstore import TaskStore, inputs_key
 from .trial import WALL_PER_SIMULATED, PerturbSettings, Trial, run_trial, trial_damage, trial_seed
 from .version import __version__
-from .world import process_world
 
 #: Default kick energies as multiples of the frame's best escape energy.
 RELATIVE_LEVELS = (0.25, 0.5, 0.75, 0.9, 1.1, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0)

@@ -19,8 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .configuration import interpolate_path
 from .files import atomic_write_bytes
+from .physics.configuration import interpolate_path
+from .physics.world import World, process_world
 from .render import (
     Camera,
     auto_camera,
@@ -34,7 +35,6 @@ from .render import (
 )  # fmt: skip
 from .rundir import RunDir, read_frames, read_table
 from .scene.frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns
-from .world import World, process_world
 
 PREVIEW_FRAMES = 6
 MAX_GIF_FRAMES = 80

@@ -16,9 +16,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 from PIL import Image, ImageDraw
 
-from .bullet import pb
+from .physics.bullet import pb
+from .physics.world import World
 from .scene.config import CameraSpec
-from .world import World
 
 WIDTH, HEIGHT = 400, 300
 

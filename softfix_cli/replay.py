@@ -28,8 +28,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .configuration import POSITION, QUATERNION, compose_poses
 from .errors import ConfigError, SoftfixError
+from .physics.configuration import POSITION, QUATERNION, compose_poses
+from .physics.start import resolve_start
+from .physics.world import World
 from .rundir import RUNS_ROOT, RunDir, write_frames
 from .scene.config import Scene
 from .scene.frames import (
@@ -41,9 +43,7 @@ from .scene.frames import (
     joint_columns,
     unit_quaternions,
 )
-from .start import resolve_start
 from .version import __version__
-from .world import World
 
 log = logging.getLogger("softfix")
 

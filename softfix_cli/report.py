@@ -42,12 +42,12 @@ from .errors import RunDirError  # noqa: E402
 from .escape import STD_DDOF, escape_stats  # noqa: E402
 from .files import atomic_write_bytes  # noqa: E402
 from .perturb import read_perturb  # noqa: E402
+from .physics.world import process_world  # noqa: E402
 from .planners import PLANNERS, REGISTRY  # noqa: E402
 from .render import png_bytes  # noqa: E402
 from .rundir import RunDir, read_frames, read_table  # noqa: E402
 from .tasks import AnalyzeSettings  # noqa: E402
 from .version import __version__  # noqa: E402
-from .world import process_world  # noqa: E402
 
 ENERGY_PNG = "energy_curves.png"
 CONVERGENCE_PNG = "convergence.png"

@@ -11,16 +11,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .bullet import pb
 from .errors import StartInCollisionError
-from .health import Health, check_stiffness
-from .motion import Stepper, scene_scripts
+from .physics.bullet import pb
+from .physics.health import Health, check_stiffness
+from .physics.motion import Stepper, scene_scripts
+from .physics.start import resolve_start
+from .physics.world import World
 from .rundir import RUNS_ROOT, RunDir, write_frames
 from .scene.config import Scene
 from .scene.frames import frames_table
-from .start import resolve_start
 from .version import __version__
-from .world import World
 
 
 def frame_steps(duration: float, frames: int, time_step: float) -> np.ndarray:

@@ -12,11 +12,11 @@ import numpy as np
 import pandas as pd
 
 from .errors import SoftfixError
+from .physics.world import process_world
 from .planners import PLANNERS
 from .scene.checks import check_fields
 from .scene.config import AnalyzeSpec, Scene, planner_seconds
 from .scene.frames import frame_configurations, frame_obstacles
-from .world import process_world
 
 
 @dataclass(frozen=True)

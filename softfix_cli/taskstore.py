@@ -46,7 +46,7 @@ from .scene.frames import BASE_COLUMNS
 from .version import __version__
 
 if TYPE_CHECKING:
-    from .energy import EnergyModel
+    from .physics.energy import EnergyModel
     from .scene.config import Scene
     from .tasks import AnalyzeSettings, FrameInput, Task
 

@@ -30,7 +30,8 @@ import numpy as np
 import pandas as pd
 
 from .analyze import frame_problem
-from .configuration import POSITION, QUATERNION, interpolate, interpolate_path
+from .physics.configuration import POSITION, QUATERNION, interpolate, interpolate_path
+from .physics.world import World, process_world
 from .planning.goal import GOAL_THRESHOLD
 from .planning.problem import EscapeProblem, goal_distance
 from .planning.refine import CERTIFICATE_REFINE
@@ -39,7 +40,6 @@ from .scene.config import Scene
 from .scene.frames import BASE_COLUMNS, joint_columns
 from .tasks import AnalyzeSettings, FrameInput, frame_inputs
 from .taskstore import ENERGY_RELATIVE_SLACK, ENERGY_SLACK, STATE_QUATERNION_SLACK
-from .world import World, process_world
 
 #: States per OMPL checking segment at which verification evaluates the energy: 4× certification's.
 REFINE = 4 * CERTIFICATE_REFINE

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from ompl import util as ou
 
-from softfix_cli.configuration import (
+from softfix_cli.physics.configuration import (
     interpolate_path,
     make_configuration,
     quat_multiply,
@@ -17,7 +17,8 @@ from softfix_cli.configuration import (
     segment_count,
     segment_counts,
 )
-from softfix_cli.kinematics import link_com_positions
+from softfix_cli.physics.kinematics import link_com_positions
+from softfix_cli.physics.world import World
 from softfix_cli.planning import build_problem
 from softfix_cli.planning.bitstar import MaxEnergyBITstar, _Graph, _Search, check_order
 from softfix_cli.planning.clock import Budget
@@ -31,7 +32,6 @@ from softfix_cli.planning.run import PathFound
 from softfix_cli.planning.sampler import InformedSampler, drape, random_quaternions
 from softfix_cli.scene.config import load_scene
 from softfix_cli.validation import CASES
-from softfix_cli.world import World
 from tests.conftest import ROOT, make_scene
 
 G = 9.81

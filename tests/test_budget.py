@@ -14,6 +14,7 @@ import pytest
 from softfix_cli.analyze import analyze_run
 from softfix_cli.cli import ANALYZE_OPTIONS
 from softfix_cli.errors import ConfigError, SoftfixError
+from softfix_cli.physics.world import World
 from softfix_cli.planning import build_problem, run_planner
 from softfix_cli.planning.clock import NOMINAL_STATES_PER_S, allowance_of
 from softfix_cli.planning.context import PlanningContext
@@ -24,7 +25,6 @@ from softfix_cli.simulate import simulate_scene
 from softfix_cli.tasks import AnalyzeSettings, Task, frame_inputs
 from softfix_cli.taskstore import task_key
 from softfix_cli.validation import CASES
-from softfix_cli.world import World
 
 NOTCHED = next(c for c in CASES if c.name == "sphere_notched_cup")
 

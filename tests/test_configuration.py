@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from ompl import base as ob
 
-from softfix_cli.configuration import distance, interpolate, interpolate_path, quat_from_axis_angle
+from softfix_cli.physics.configuration import distance, interpolate, interpolate_path, quat_from_axis_angle
 
 
 def random_config(rng: np.random.Generator, joints: int) -> np.ndarray:

@@ -8,9 +8,9 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from softfix_cli.configuration import make_configuration, quat_from_axis_angle
-from softfix_cli.kinematics import hold_link, link_com_frames, link_com_positions, tree_link_frames
-from softfix_cli.world import World
+from softfix_cli.physics.configuration import make_configuration, quat_from_axis_angle
+from softfix_cli.physics.kinematics import hold_link, link_com_frames, link_com_positions, tree_link_frames
+from softfix_cli.physics.world import World
 from tests.conftest import make_scene
 
 G = 9.81

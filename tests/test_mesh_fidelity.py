@@ -14,8 +14,9 @@ import pybullet_data
 import pytest
 import trimesh
 
-from softfix_cli.configuration import make_configuration
 from softfix_cli.errors import ConfigError
+from softfix_cli.physics.configuration import make_configuration
+from softfix_cli.physics.world import World
 from softfix_cli.planning import build_problem, run_planner
 from softfix_cli.scene import decomposition, meshes
 from softfix_cli.scene.config import CollisionSpec
@@ -28,7 +29,6 @@ from softfix_cli.scene.meshes import (
     read_mesh,
     triangle_count,
 )
-from softfix_cli.world import World
 from tests.conftest import MESHES, make_scene
 
 G = 9.81
@@ -204,7 +204,7 @@ def test_convex_pieces_made_elsewhere_are_used_as_they_are(name, caplog) -> None
     with caplog.at_level(logging.INFO, logger="softfix"):
         world = World(make_scene(sphere, [{"mesh": str(path)}]))
     assert "decomposing" not in caplog.text
-    from softfix_cli.bullet import pb
+    from softfix_cli.physics.bullet import pb
 
     shapes = pb.getCollisionShapeData(world.obstacles[0], -1, physicsClientId=world.client)
     assert shapes[0][4].decode() == str(path)  # the user's file itself, not a decomposition
@@ -299,7 +299,7 @@ def test_a_concave_obstacle_checks_its_merged_surface_with_the_same_answers(monk
     merged = World(make_scene({**cube, "position": [0, 0, 0.03]}, [obstacle]))
     monkeypatch.setattr(bodies, "flat_merged", lambda path: path)
     voxels = World(make_scene({**cube, "position": [0, 0, 0.03]}, [obstacle]))
-    from softfix_cli.bullet import pb
+    from softfix_cli.physics.bullet import pb
 
     files = [pb.getCollisionShapeData(w.obstacles[0], -1, physicsClientId=w.client)[0][4].decode()
              for w in (merged, voxels)]  # fmt: skip

@@ -10,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from softfix_cli.configuration import make_configuration
 from softfix_cli.errors import ConfigError, GeometryWarning
+from softfix_cli.physics.configuration import make_configuration
+from softfix_cli.physics.world import World
 from softfix_cli.planning import build_problem, run_planner
 from softfix_cli.scene.decomposition import cache_dir, decompose
 from softfix_cli.scene.meshes import mesh_shape, solid_mass_properties
-from softfix_cli.world import World
 from tests.conftest import MESHES, make_scene
 
 G = 9.81

@@ -9,12 +9,12 @@ import pytest
 
 from softfix_cli.analyze import analyze_run, frame_problem
 from softfix_cli.errors import ConfigError
-from softfix_cli.motion import scripted_angles
+from softfix_cli.physics.motion import scripted_angles
+from softfix_cli.physics.world import World
 from softfix_cli.rundir import read_frames
 from softfix_cli.scene.config import SimulateSpec, load_scene
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.tasks import AnalyzeSettings, frame_inputs
-from softfix_cli.world import World
 from tests.conftest import ROOT
 
 
@@ -73,7 +73,7 @@ def test_motion_keyframes_are_validated(tmp_path) -> None:
 def test_kicks_with_the_fingers_held_or_following_their_script(gripper_run) -> None:
     """`perturb --obstacles hold` keeps the fingers where the frame recorded them; `script` lets
     them go on closing (frame 1 at 0.55 s; 0.2 s later the script has them further in)."""
-    from softfix_cli.motion import scene_scripts
+    from softfix_cli.physics.motion import scene_scripts
     from softfix_cli.trial import PerturbSettings, Trial, simulate_trial
 
     frames, scene, _ = read_frames(gripper_run)

@@ -6,9 +6,9 @@ import math
 
 import pytest
 
-from softfix_cli.configuration import make_configuration
+from softfix_cli.physics.configuration import make_configuration
+from softfix_cli.physics.world import World
 from softfix_cli.planning import build_problem, run_planner
-from softfix_cli.world import World
 from tests.conftest import make_scene
 
 G = 9.81

@@ -8,7 +8,8 @@ import time
 import numpy as np
 import pytest
 
-from softfix_cli.configuration import interpolate
+from softfix_cli.physics.configuration import interpolate
+from softfix_cli.physics.world import World
 from softfix_cli.planning import build_problem
 from softfix_cli.planning.clock import Budget
 from softfix_cli.planning.context import PlanningContext
@@ -16,7 +17,6 @@ from softfix_cli.planning.probe import probe_paths
 from softfix_cli.planning.refine import CERTIFICATE_REFINE, PeakDescent, certify
 from softfix_cli.planning.result import RunResult
 from softfix_cli.planning.run import PathFound
-from softfix_cli.world import World
 
 TRUTH = 0.2 * 9.81 * 0.15  # m g H
 FLOOR = TRUTH - 0.2 * 9.81 * 0.001  # the sphere may sink 1 mm (the tolerance) into the rim

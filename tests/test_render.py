@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from softfix_cli.configuration import make_configuration
+from softfix_cli.physics.configuration import make_configuration
+from softfix_cli.physics.world import World
 from softfix_cli.render import auto_camera, contact_sheet, gif_bytes, labelled, render
 from softfix_cli.scene.config import CameraSpec
-from softfix_cli.world import World
 from tests.conftest import make_scene
 
 

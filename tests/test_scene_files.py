@@ -15,10 +15,10 @@ import pybullet_data
 import pytest
 
 from softfix_cli.errors import ConfigError, GeometryWarning
+from softfix_cli.physics.world import World
 from softfix_cli.rundir import read_frames
 from softfix_cli.scene.config import load_scene
 from softfix_cli.simulate import simulate_scene
-from softfix_cli.world import World
 
 DATA = Path(pybullet_data.getDataPath())
 PANDA_JOINTS = [f"panda_joint{i}" for i in range(1, 8)] + ["panda_finger_joint1", "panda_finger_joint2"]

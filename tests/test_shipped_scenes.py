@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from softfix_cli.physics.world import World
 from softfix_cli.scene.config import _StrictLoader, load_scene, scene_from_dict
-from softfix_cli.world import World
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = sorted((ROOT / "configs").glob("*.yaml")) + sorted((ROOT / "scenes").rglob("*.yaml"))

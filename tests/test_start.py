@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from softfix_cli.configuration import make_configuration
 from softfix_cli.errors import StartInCollisionError
-from softfix_cli.start import resolve_start
-from softfix_cli.world import World
+from softfix_cli.physics.configuration import make_configuration
+from softfix_cli.physics.start import resolve_start
+from softfix_cli.physics.world import World
 
 
 def test_small_penetration_is_resolved_by_the_smallest_move(sphere_in_cup) -> None:

@@ -10,7 +10,8 @@ from typer.testing import CliRunner
 
 from softfix_cli.analyze import analyze_run
 from softfix_cli.cli import app
-from softfix_cli.configuration import interpolate
+from softfix_cli.physics.configuration import interpolate
+from softfix_cli.physics.world import World
 from softfix_cli.planning import build_problem
 from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.refine import CERTIFICATE_REFINE, certify
@@ -18,7 +19,6 @@ from softfix_cli.rundir import read_table, write_table
 from softfix_cli.scene.config import load_scene
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.verify import path_certificate, verify_run
-from softfix_cli.world import World
 from tests.conftest import ROOT, make_scene
 
 

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from softfix_cli.analyze import _previous_frames, analyze_run, run_task, same_obstacles
-from softfix_cli.configuration import interpolate, make_configuration
 from softfix_cli.execution import Known, run_chained
+from softfix_cli.physics.configuration import interpolate, make_configuration
+from softfix_cli.physics.world import World
 from softfix_cli.planning import build_problem
 from softfix_cli.planning.clock import NOMINAL_STATES_PER_S, Budget
 from softfix_cli.planning.context import PlanningContext
@@ -24,7 +25,6 @@ from softfix_cli.scene.config import AnalyzeSpec, planner_seconds
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.tasks import AnalyzeSettings, FrameInput, Task, frame_inputs
 from softfix_cli.taskstore import task_key
-from softfix_cli.world import World
 from tests.conftest import make_scene
 
 G = 9.81

@@ -40,7 +40,7 @@ from functools import lru_cache
 import numpy as np
 from ompl import util as ou
 
-from ..configuration import interpolate, interpolate_path, segment_count, segment_counts
+from ..physics.configuration import interpolate, interpolate_path, segment_count, segment_counts
 from .clock import Budget
 from .context import PlanningContext
 from .neighbours import Neighbourhoods, embed

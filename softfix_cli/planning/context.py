@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from ompl import base as ob
 
-from ..energy import peak_along_path
+from ..physics.energy import peak_along_path
 from .goal import EscapeGoal
 from .objective import MaxEnergyObjective
 from .problem import EscapeProblem

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..configuration import JOINTS, POSITION, QUATERNION, quat_to_matrix
+from ..physics.configuration import JOINTS, POSITION, QUATERNION, quat_to_matrix
 
 ROTATION_SCALE = 1.0 / 2.4
 

@@ -15,8 +15,8 @@ from collections.abc import Callable
 import numpy as np
 from ompl import base as ob
 
-from ..configuration import interpolate
-from ..energy import EnergyModel
+from ..physics.configuration import interpolate
+from ..physics.energy import EnergyModel
 from .space import EscapeSpace
 
 

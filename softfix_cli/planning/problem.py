@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..configuration import POSITION
-from ..start import resolve_start
-from ..world import World
+from ..physics.configuration import POSITION
+from ..physics.start import resolve_start
+from ..physics.world import World
 
 #: Energy below which a bound counts as zero: lifting the object by 0.1 mm (J per kg·m/s²·m).
 ZERO_LIFT = 1e-4

@@ -21,9 +21,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..configuration import JOINTS, POSITION, QUATERNION, interpolate, quat_from_axis_angle, quat_multiply
-from ..start import push_out
-from ..world import World
+from ..physics.configuration import (
+    JOINTS,
+    POSITION,
+    QUATERNION,
+    interpolate,
+    quat_from_axis_angle,
+    quat_multiply,
+)
+from ..physics.start import push_out
+from ..physics.world import World
 from .context import PlanningContext
 
 #: Largest number of path states on each side of the peak that one change replaces.

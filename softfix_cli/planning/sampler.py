@@ -25,7 +25,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..configuration import (
+from ..physics.configuration import (
     JOINTS,
     POSITION,
     QUATERNION,
@@ -34,8 +34,8 @@ from ..configuration import (
     quat_from_axis_angle,
     quat_multiply,
 )
-from ..energy import EnergyModel
-from ..kinematics import hold_link, link_com_frames, moment_bound
+from ..physics.energy import EnergyModel
+from ..physics.kinematics import hold_link, link_com_frames, moment_bound
 from .neighbours import embed
 from .problem import EscapeProblem
 

@@ -2,7 +2,7 @@
 
 A rigid object plans in SE(3); an articulated one in the compound SE(3) × Rⁿ with the joint
 bounds. `EscapeSpace.read` / `write` convert between OMPL states and configuration arrays
-(see `softfix_cli.configuration`); `read_height` reads just the base height, the cheapest
+(see `softfix_cli.physics.configuration`); `read_height` reads just the base height, the cheapest
 thing a callback can ask for.
 """
 
@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from ompl import base as ob
 
-from ..configuration import segment_counts
+from ..physics.configuration import segment_counts
 from .problem import EscapeProblem
 
 

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from ompl import base as ob
 
-from ..energy import EnergyModel
-from ..world import World
+from ..physics.energy import EnergyModel
+from ..physics.world import World
 from .space import EscapeSpace
 
 

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..configuration import distance, interpolate_path
-from ..start import push_out
+from ..physics.configuration import distance, interpolate_path
+from ..physics.start import push_out
 from .context import PlanningContext
 from .problem import in_goal
 from .refine import Unfinished, certify

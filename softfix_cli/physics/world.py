@@ -22,18 +22,18 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import ConfigError
+from ..files import file_digest
+from ..scene.assets import asset_urdf
+from ..scene.assets.search import pybullet_data_folder
+from ..scene.assets.urdf_values import Role
+from ..scene.bodies import prepare_body
+from ..scene.config import BodySpec, JointValues, Scene
+from ..scene.decomposition import bulge_limit
 from .bullet import captured, pb, reason
 from .configuration import JOINTS, POSITION, QUATERNION, make_configuration
 from .energy import EnergyModel
-from .errors import ConfigError
-from .files import file_digest
 from .kinematics import Chain, Reach, link_com_frames
-from .scene.assets import asset_urdf
-from .scene.assets.search import pybullet_data_folder
-from .scene.assets.urdf_values import Role
-from .scene.bodies import prepare_body
-from .scene.config import BodySpec, JointValues, Scene
-from .scene.decomposition import bulge_limit
 
 REVOLUTE, PRISMATIC, FIXED = pb.JOINT_REVOLUTE, pb.JOINT_PRISMATIC, pb.JOINT_FIXED
 #: The heaviest link an object may have (kg), and the largest collision tolerance against its reach.

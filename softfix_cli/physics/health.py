@@ -33,10 +33,10 @@ import math
 
 import numpy as np
 
+from ..errors import SoftfixError
+from ..scene.config import Scene
 from .bullet import pb
 from .configuration import JOINTS, POSITION, QUATERNION, interpolate, rotation_angle
-from .errors import SoftfixError
-from .scene.config import Scene
 from .world import World
 
 log = logging.getLogger("softfix")

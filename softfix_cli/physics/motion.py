@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ConfigError
+from ..scene.config import Scene
 from .bullet import pb
-from .errors import ConfigError
-from .scene.config import Scene
 from .world import World
 
 #: Force limit (N·m, or N for a prismatic joint) of an obstacle's position-controlled joints when

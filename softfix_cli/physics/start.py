@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import StartInCollisionError
 from .configuration import JOINTS, POSITION
-from .errors import StartInCollisionError
 from .world import Contact, World
 
 #: How far (rad) a recorded joint angle may overshoot its limit (PyBullet's limits are soft).
