@@ -41,8 +41,9 @@ from joblib import Parallel, delayed
 
 from softfix_cli.analyze import analyze_run, task_seed
 from softfix_cli.physics.world import process_world
-from softfix_cli.planners import COMPARED
-from softfix_cli.planning import build_problem, run_planner
+from softfix_cli.planning.planners import COMPARED
+from softfix_cli.planning.problem import build_problem
+from softfix_cli.planning.run import run_planner
 from softfix_cli.rundir import read_frames
 from softfix_cli.scene.config import Scene, load_scene, scene_from_dict
 from softfix_cli.scene.frames import frame_configurations, frame_obstacles

@@ -46,8 +46,8 @@ import pandas as pd  # noqa: E402
 
 from softfix_cli import __version__  # noqa: E402
 from softfix_cli.analyze import analyze_run  # noqa: E402
-from softfix_cli.escape import escape_stats  # noqa: E402
 from softfix_cli.planning.clock import NOMINAL_STATES_PER_S  # noqa: E402
+from softfix_cli.planning.escape import escape_stats  # noqa: E402
 from softfix_cli.planning.run import STEADY_STALL_SHARE  # noqa: E402
 from softfix_cli.report import plot_energy_curves  # noqa: E402
 from softfix_cli.rundir import RunDir, read_frames, read_table  # noqa: E402

@@ -32,7 +32,7 @@ from .version import __version__
 
 if TYPE_CHECKING:
     from .physics.energy import EnergyModel
-    from .planning import EscapeProblem
+    from .planning.problem import EscapeProblem
     from .planning.warm_start import Hint
 
 log = logging.getLogger("softfix")
@@ -57,7 +57,7 @@ def make_tasks(frames: list[int], settings: AnalyzeSettings) -> list[Task]:
 def frame_problem(scene: Scene, frame: FrameInput, settings: AnalyzeSettings) -> tuple[World, EscapeProblem]:
     """This process's world with the obstacles placed as in the frame, and the frame's escape
     problem."""
-    from .planning import build_problem
+    from .planning.problem import build_problem
 
     world = process_world(scene, settings.tolerance)
     problem = build_problem(world, frame.start, settings.resolution, settings.max_start_correction,
@@ -70,7 +70,7 @@ def run_task(
 ) -> dict[str, Any]:
     """Run one task in this process; returns its escape row, convergence rows and path rows.
     `hint`: an escape path of the previous frame offered as a warm start."""
-    from .planning import run_planner
+    from .planning.run import run_planner
 
     world, problem = frame_problem(scene, frame, settings)
     result = run_planner(

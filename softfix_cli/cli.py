@@ -349,7 +349,7 @@ def analyze(
     Example: softfix analyze --planner bitstar --runs 5 --time-limit 10
     """
     from .analyze import analyze_run
-    from .escape import escape_stats
+    from .planning.escape import escape_stats
     from .rundir import resolve_run
 
     planners = _planners(planner) if planner is not None else None
@@ -616,7 +616,7 @@ def validate(
 
 def _planners(planner: str) -> tuple[str, ...]:
     """The planners a --planner value names ('all': the compared ones)."""
-    from .planners import planner_names
+    from .planning.planners import planner_names
 
     try:
         return planner_names(planner)

@@ -39,11 +39,11 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 from .analyze import check_stored_results  # noqa: E402
 from .crosscheck import escape_rates  # noqa: E402
 from .errors import RunDirError  # noqa: E402
-from .escape import STD_DDOF, escape_stats  # noqa: E402
 from .files import atomic_write_bytes  # noqa: E402
 from .perturb import read_perturb  # noqa: E402
 from .physics.world import process_world  # noqa: E402
-from .planners import PLANNERS, REGISTRY  # noqa: E402
+from .planning.escape import STD_DDOF, escape_stats  # noqa: E402
+from .planning.planners import PLANNERS, REGISTRY  # noqa: E402
 from .render import png_bytes  # noqa: E402
 from .rundir import RunDir, read_frames, read_table  # noqa: E402
 from .tasks import AnalyzeSettings  # noqa: E402

@@ -13,7 +13,7 @@ import pandas as pd
 
 from .errors import SoftfixError
 from .physics.world import process_world
-from .planners import PLANNERS
+from .planning.planners import PLANNERS
 from .scene.checks import check_fields
 from .scene.config import AnalyzeSpec, Scene, planner_seconds
 from .scene.frames import frame_configurations, frame_obstacles

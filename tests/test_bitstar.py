@@ -19,13 +19,13 @@ from softfix_cli.physics.configuration import (
 )
 from softfix_cli.physics.kinematics import link_com_positions
 from softfix_cli.physics.world import World
-from softfix_cli.planning import build_problem
 from softfix_cli.planning.bitstar import MaxEnergyBITstar, _Graph, _Search, check_order
 from softfix_cli.planning.clock import Budget
 from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.neighbours import embed
 from softfix_cli.planning.planner import Incumbent
 from softfix_cli.planning.probe import trivial_escape
+from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.refine import CERTIFICATE_REFINE
 from softfix_cli.planning.result import RunResult
 from softfix_cli.planning.run import PathFound

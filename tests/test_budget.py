@@ -15,10 +15,11 @@ from softfix_cli.analyze import analyze_run
 from softfix_cli.cli import ANALYZE_OPTIONS
 from softfix_cli.errors import ConfigError, SoftfixError
 from softfix_cli.physics.world import World
-from softfix_cli.planning import build_problem, run_planner
 from softfix_cli.planning.clock import NOMINAL_STATES_PER_S, allowance_of
 from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.probe import probe_paths
+from softfix_cli.planning.problem import build_problem
+from softfix_cli.planning.run import run_planner
 from softfix_cli.rundir import read_frames, read_table
 from softfix_cli.scene.config import load_scene
 from softfix_cli.simulate import simulate_scene

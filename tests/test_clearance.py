@@ -10,8 +10,9 @@ import pytest
 from softfix_cli.physics.configuration import interpolate, make_configuration, quat_from_axis_angle
 from softfix_cli.physics.kinematics import link_com_frames
 from softfix_cli.physics.world import World
-from softfix_cli.planning import build_problem, refine
+from softfix_cli.planning import refine
 from softfix_cli.planning.context import PlanningContext
+from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.refine import CERTIFICATE_REFINE, certify, cleared
 from tests.conftest import make_scene
 

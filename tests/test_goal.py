@@ -8,8 +8,8 @@ import pytest
 from softfix_cli.analyze import analyze_run
 from softfix_cli.physics.configuration import make_configuration
 from softfix_cli.physics.world import World
-from softfix_cli.planning import build_problem, run_planner
-from softfix_cli.planning.problem import goal_distance, in_goal
+from softfix_cli.planning.problem import build_problem, goal_distance, in_goal
+from softfix_cli.planning.run import run_planner
 from softfix_cli.rundir import read_frames
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.verify import verify_run

@@ -15,7 +15,7 @@ from scipy.optimize import minimize
 from softfix_cli.physics.configuration import quat_from_axis_angle, quat_multiply
 from softfix_cli.physics.kinematics import Chain, moment_bound, planar_weighted_offset, tree_link_frames
 from softfix_cli.physics.world import World
-from softfix_cli.planning import build_problem
+from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.sampler import InformedSampler
 from softfix_cli.scene.config import load_scene
 from tests.conftest import ROOT, make_scene

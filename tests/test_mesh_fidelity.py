@@ -17,7 +17,8 @@ import trimesh
 from softfix_cli.errors import ConfigError
 from softfix_cli.physics.configuration import make_configuration
 from softfix_cli.physics.world import World
-from softfix_cli.planning import build_problem, run_planner
+from softfix_cli.planning.problem import build_problem
+from softfix_cli.planning.run import run_planner
 from softfix_cli.scene import decomposition, meshes
 from softfix_cli.scene.config import CollisionSpec
 from softfix_cli.scene.decomposition import bulge_limit, cache_dir, decompose

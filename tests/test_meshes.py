@@ -13,7 +13,8 @@ import pytest
 from softfix_cli.errors import ConfigError, GeometryWarning
 from softfix_cli.physics.configuration import make_configuration
 from softfix_cli.physics.world import World
-from softfix_cli.planning import build_problem, run_planner
+from softfix_cli.planning.problem import build_problem
+from softfix_cli.planning.run import run_planner
 from softfix_cli.scene.decomposition import cache_dir, decompose
 from softfix_cli.scene.meshes import mesh_shape, solid_mass_properties
 from tests.conftest import MESHES, make_scene

@@ -10,8 +10,8 @@ from ompl import geometric as og
 
 from softfix_cli.physics.configuration import make_configuration, quat_from_axis_angle
 from softfix_cli.physics.world import World
-from softfix_cli.planning import build_problem
 from softfix_cli.planning.context import PlanningContext
+from softfix_cli.planning.problem import build_problem
 from tests.conftest import make_scene
 
 G = 9.81

@@ -8,7 +8,8 @@ import pytest
 
 from softfix_cli.physics.configuration import make_configuration
 from softfix_cli.physics.world import World
-from softfix_cli.planning import build_problem, run_planner
+from softfix_cli.planning.problem import build_problem
+from softfix_cli.planning.run import run_planner
 from tests.conftest import make_scene
 
 G = 9.81

@@ -10,10 +10,10 @@ import pytest
 
 from softfix_cli.physics.configuration import interpolate
 from softfix_cli.physics.world import World
-from softfix_cli.planning import build_problem
 from softfix_cli.planning.clock import Budget
 from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.probe import probe_paths
+from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.refine import CERTIFICATE_REFINE, PeakDescent, certify
 from softfix_cli.planning.result import RunResult
 from softfix_cli.planning.run import PathFound

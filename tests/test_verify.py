@@ -12,8 +12,8 @@ from softfix_cli.analyze import analyze_run
 from softfix_cli.cli import app
 from softfix_cli.physics.configuration import interpolate
 from softfix_cli.physics.world import World
-from softfix_cli.planning import build_problem
 from softfix_cli.planning.context import PlanningContext
+from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.refine import CERTIFICATE_REFINE, certify
 from softfix_cli.rundir import read_table, write_table
 from softfix_cli.scene.config import load_scene

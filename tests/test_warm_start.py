@@ -13,9 +13,9 @@ from softfix_cli.analyze import _previous_frames, analyze_run, run_task, same_ob
 from softfix_cli.execution import Known, run_chained
 from softfix_cli.physics.configuration import interpolate, make_configuration
 from softfix_cli.physics.world import World
-from softfix_cli.planning import build_problem
 from softfix_cli.planning.clock import NOMINAL_STATES_PER_S, Budget
 from softfix_cli.planning.context import PlanningContext
+from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.refine import certify
 from softfix_cli.planning.run import STEADY_STALL_SHARE, run_planner
 from softfix_cli.planning.warm_start import CARRY_MOVE, STEADY_TOLERANCE, Hint, carried_path, steady

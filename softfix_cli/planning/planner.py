@@ -7,7 +7,7 @@ to prune and its path to sample near, and never writes results itself. Only that
 certified: a planner must not prune with the cost of a path it proposed before the answer comes
 back, since the path may fail its certificate — and then `Incumbent.refused` names the path's
 edges that failed, which the planner must not use again. The registry of planners is
-`softfix_cli.planners`.
+`softfix_cli.planning.planners`.
 """
 
 from __future__ import annotations

@@ -14,10 +14,10 @@ from dataclasses import replace
 import numpy as np
 from ompl import util as ou
 
-from ..planners import REGISTRY, make_planner
 from .clock import Budget
 from .context import PlanningContext
 from .planner import Incumbent
+from .planners import REGISTRY, make_planner
 from .probe import lift_heights, trivial_escape
 from .problem import EscapeProblem, in_goal
 from .refine import PeakDescent, Unfinished, certify_edges
@@ -139,7 +139,7 @@ def run_planner(
     budget_states: int | None = None,
 ) -> RunResult:
     """Estimate an escape-energy upper bound for `problem` with `planner` (a name in
-    `softfix_cli.planners.REGISTRY`) in at most `time_limit` s and, with `budget_states`, at most
+    `softfix_cli.planning.planners.REGISTRY`) in at most `time_limit` s and, with `budget_states`, at most
     that many states checked (`PlanningContext.work`) — whichever comes first.
 
     Every part of the run keeps to that budget: the probe, the warm starts' carry, the planner,

@@ -13,7 +13,7 @@ import importlib
 from dataclasses import dataclass
 from typing import Any
 
-from .scene.planner_names import BITSTAR, BITSTAR_OMPL, DEFAULT_PLANNERS, INCREMENTAL, PLANNER_NAMES
+from ..scene.planner_names import BITSTAR, BITSTAR_OMPL, DEFAULT_PLANNERS, INCREMENTAL, PLANNER_NAMES
 
 
 @dataclass(frozen=True)
