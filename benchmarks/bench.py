@@ -44,7 +44,7 @@ from softfix_cli.physics.world import process_world
 from softfix_cli.planning.planners import COMPARED
 from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.run import run_planner
-from softfix_cli.rundir import read_frames
+from softfix_cli.runs.rundir import read_frames
 from softfix_cli.scene.config import Scene, load_scene, scene_from_dict
 from softfix_cli.scene.frames import frame_configurations, frame_obstacles
 from softfix_cli.simulate import simulate_scene

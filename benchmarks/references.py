@@ -105,7 +105,7 @@ def paper_targets(tmp: Path) -> list[Target]:
     import bench
     import paper
 
-    from softfix_cli.rundir import read_frames
+    from softfix_cli.runs.rundir import read_frames
     from softfix_cli.scene.frames import frame_configurations, frame_obstacles
 
     out = []

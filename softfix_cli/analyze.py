@@ -21,13 +21,13 @@ import numpy as np
 import pandas as pd
 
 from .errors import RunDirError, SoftfixError, interruption
-from .execution import Known, TaskCall, TaskFailure, check_backend, run_chained, worker_count
 from .physics.world import World, process_world
-from .rundir import RunDir, earlier_rows, read_frames, write_table
+from .runs.execution import Known, TaskCall, TaskFailure, check_backend, run_chained, worker_count
+from .runs.rundir import RunDir, earlier_rows, read_frames, write_table
+from .runs.tasks import AnalyzeSettings, FrameInput, Task, frame_inputs
+from .runs.taskstore import TaskStore, result_damage, task_key
 from .scene.config import Scene
 from .scene.frames import BASE_COLUMNS, joint_columns, select_frames
-from .tasks import AnalyzeSettings, FrameInput, Task, frame_inputs
-from .taskstore import TaskStore, result_damage, task_key
 from .version import __version__
 
 if TYPE_CHECKING:

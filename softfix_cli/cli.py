@@ -350,7 +350,7 @@ def analyze(
     """
     from .analyze import analyze_run
     from .planning.escape import escape_stats
-    from .rundir import resolve_run
+    from .runs.rundir import resolve_run
 
     planners = _planners(planner) if planner is not None else None
     _check_jobs(jobs)
@@ -418,7 +418,7 @@ def verify_command(
     planning checked) deeper than the tolerance (m) in an obstacle, and have the reported peak
     energy rise (J, evaluated at 4x the certification's states), with every number finite.
     """
-    from .rundir import resolve_run
+    from .runs.rundir import resolve_run
 
     _verify(resolve_run(run), tolerance)
 
@@ -440,7 +440,7 @@ def report(
     """Write energy curves (J per frame), a convergence plot (J over s), renders of the critical
     configurations and a self-contained index.html to DIR/report/."""
     from .report import write_report
-    from .rundir import resolve_run
+    from .runs.rundir import resolve_run
 
     index = write_report(resolve_run(run), frame=frame, animate=animate, pictures=pictures)
     typer.echo(f"report: {index}")
@@ -505,7 +505,7 @@ def perturb(
     """
     from .crosscheck import escape_rates
     from .perturb import perturb_run
-    from .rundir import resolve_run
+    from .runs.rundir import resolve_run
 
     _check_jobs(jobs)
     rundir = resolve_run(run)

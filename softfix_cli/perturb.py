@@ -18,12 +18,12 @@ import pandas as pd
 
 from .crosscheck import cross_check, frame_bounds
 from .errors import RunDirError, SoftfixError
-from .execution import TaskCall, TaskFailure, check_backend, run_tasks, worker_count
 from .physics.world import process_world
-from .rundir import RunDir, earlier_rows, read_frames, read_table, write_table
+from .runs.execution import TaskCall, TaskFailure, check_backend, run_tasks, worker_count
+from .runs.rundir import RunDir, earlier_rows, read_frames, read_table, write_table
+from .runs.tasks import AnalyzeSettings, frame_inputs
+from .runs.taskstore import TaskStore, inputs_key
 from .scene.frames import select_frames
-from .tasks import AnalyzeSettings, frame_inputs
-from .taskstore import TaskStore, inputs_key
 from .trial import WALL_PER_SIMULATED, PerturbSettings, Trial, run_trial, trial_damage, trial_seed
 from .version import __version__
 

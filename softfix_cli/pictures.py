@@ -33,7 +33,7 @@ from .render import (
     render,
     side_by_side,
 )  # fmt: skip
-from .rundir import RunDir, read_frames, read_table
+from .runs.rundir import RunDir, read_frames, read_table
 from .scene.frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns
 
 PREVIEW_FRAMES = 6

@@ -32,7 +32,7 @@ from .errors import ConfigError, SoftfixError
 from .physics.configuration import POSITION, QUATERNION, compose_poses
 from .physics.start import resolve_start
 from .physics.world import World
-from .rundir import RUNS_ROOT, RunDir, write_frames
+from .runs.rundir import RUNS_ROOT, RunDir, write_frames
 from .scene.config import Scene
 from .scene.frames import (
     BASE_COLUMNS,

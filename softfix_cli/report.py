@@ -45,8 +45,8 @@ from .physics.world import process_world  # noqa: E402
 from .planning.escape import STD_DDOF, escape_stats  # noqa: E402
 from .planning.planners import PLANNERS, REGISTRY  # noqa: E402
 from .render import png_bytes  # noqa: E402
-from .rundir import RunDir, read_frames, read_table  # noqa: E402
-from .tasks import AnalyzeSettings  # noqa: E402
+from .runs.rundir import RunDir, read_frames, read_table  # noqa: E402
+from .runs.tasks import AnalyzeSettings  # noqa: E402
 from .version import __version__  # noqa: E402
 
 ENERGY_PNG = "energy_curves.png"

@@ -17,7 +17,7 @@ from .physics.health import Health, check_stiffness
 from .physics.motion import Stepper, scene_scripts
 from .physics.start import resolve_start
 from .physics.world import World
-from .rundir import RUNS_ROOT, RunDir, write_frames
+from .runs.rundir import RUNS_ROOT, RunDir, write_frames
 from .scene.config import Scene
 from .scene.frames import frames_table
 from .version import __version__

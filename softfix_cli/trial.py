@@ -29,10 +29,10 @@ from .kick import kinetic_energy_now, mass_matrix, random_velocity, set_velocity
 from .physics.motion import ObstacleScript, Stepper, held_scripts, scene_scripts
 from .physics.world import World
 from .planning.problem import EscapeProblem, goal_distance
+from .runs.tasks import AnalyzeSettings, FrameInput
 from .scene.checks import check_fields, setting
 from .scene.config import Scene
 from .scene.frames import BASE_COLUMNS, joint_columns
-from .tasks import AnalyzeSettings, FrameInput
 
 #: Obstacle modes: held at the frame's configuration, or following their script.
 OBSTACLE_MODES = ("hold", "script")

@@ -29,7 +29,7 @@ import pandas as pd
 from .analyze import analyze_run
 from .files import atomic_write_bytes
 from .planning.planners import COMPARED, DEFAULT, REGISTRY, planner_names
-from .rundir import read_table, write_table
+from .runs.rundir import read_table, write_table
 from .scene.config import Scene, load_scene
 from .simulate import simulate_scene
 

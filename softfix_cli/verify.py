@@ -35,11 +35,11 @@ from .physics.world import World, process_world
 from .planning.goal import GOAL_THRESHOLD
 from .planning.problem import EscapeProblem, goal_distance
 from .planning.refine import CERTIFICATE_REFINE
-from .rundir import RunDir, read_frames, read_table
+from .runs.rundir import RunDir, read_frames, read_table
+from .runs.tasks import AnalyzeSettings, FrameInput, frame_inputs
+from .runs.taskstore import ENERGY_RELATIVE_SLACK, ENERGY_SLACK, STATE_QUATERNION_SLACK
 from .scene.config import Scene
 from .scene.frames import BASE_COLUMNS, joint_columns
-from .tasks import AnalyzeSettings, FrameInput, frame_inputs
-from .taskstore import ENERGY_RELATIVE_SLACK, ENERGY_SLACK, STATE_QUATERNION_SLACK
 
 #: States per OMPL checking segment at which verification evaluates the energy: 4× certification's.
 REFINE = 4 * CERTIFICATE_REFINE

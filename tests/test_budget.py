@@ -20,11 +20,11 @@ from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.probe import probe_paths
 from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.run import run_planner
-from softfix_cli.rundir import read_frames, read_table
+from softfix_cli.runs.rundir import read_frames, read_table
+from softfix_cli.runs.tasks import AnalyzeSettings, Task, frame_inputs
+from softfix_cli.runs.taskstore import task_key
 from softfix_cli.scene.config import load_scene
 from softfix_cli.simulate import simulate_scene
-from softfix_cli.tasks import AnalyzeSettings, Task, frame_inputs
-from softfix_cli.taskstore import task_key
 from softfix_cli.validation import CASES
 
 NOTCHED = next(c for c in CASES if c.name == "sphere_notched_cup")

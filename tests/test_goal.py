@@ -10,7 +10,7 @@ from softfix_cli.physics.configuration import make_configuration
 from softfix_cli.physics.world import World
 from softfix_cli.planning.problem import build_problem, goal_distance, in_goal
 from softfix_cli.planning.run import run_planner
-from softfix_cli.rundir import read_frames
+from softfix_cli.runs.rundir import read_frames
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.verify import verify_run
 from tests.conftest import make_scene

@@ -17,7 +17,7 @@ import pytest
 from typer.testing import CliRunner
 
 from softfix_cli.cli import app
-from softfix_cli.rundir import read_table, write_table
+from softfix_cli.runs.rundir import read_table, write_table
 from tests.conftest import MESHES, ROOT
 
 runner = CliRunner()
@@ -129,9 +129,9 @@ def test_bad_validate_options(tmp_path) -> None:
 def test_python_api_checks_what_the_command_line_checks(sphere_run) -> None:
     from softfix_cli.analyze import analyze_run
     from softfix_cli.errors import SoftfixError
-    from softfix_cli.rundir import RunDir
+    from softfix_cli.runs.rundir import RunDir
+    from softfix_cli.runs.tasks import AnalyzeSettings
     from softfix_cli.scene.config import load_scene
-    from softfix_cli.tasks import AnalyzeSettings
 
     with pytest.raises(SoftfixError, match="collision_tolerance = -1: must be >= 0"):
         analyze_run(RunDir(sphere_run), jobs=1, collision_tolerance=-1)
@@ -377,7 +377,7 @@ TASK_DAMAGES = {
 
 
 def _damage_task(task: Path, damage: str) -> None:
-    from softfix_cli.taskstore import _digest
+    from softfix_cli.runs.taskstore import _digest
 
     data = json.loads(task.read_text())
     if damage == "empty":
@@ -514,8 +514,8 @@ def test_frames_metadata_that_is_not_json(sphere_run, tmp_path, raw, needle) -> 
 
 
 def test_a_nearly_unit_quaternion_is_normalised_not_refused(sphere_run, tmp_path) -> None:
-    from softfix_cli.rundir import RunDir, read_frames
-    from softfix_cli.tasks import frame_inputs
+    from softfix_cli.runs.rundir import RunDir, read_frames
+    from softfix_cli.runs.tasks import frame_inputs
 
     rounded = _copy(sphere_run, tmp_path / "rounded")
     frames, meta = read_table(rounded / "frames.parquet", "")
@@ -607,7 +607,7 @@ def test_sigterm_stops_an_analysis_like_ctrl_c(sphere_run, tmp_path) -> None:
     import time
 
     psutil = pytest.importorskip("psutil")
-    from softfix_cli.taskstore import file_count
+    from softfix_cli.runs.taskstore import file_count
 
     stopped = _copy(sphere_run, tmp_path / "stopped")
     args = [sys.executable, "-m", "softfix_cli.cli", "analyze", "--run", str(stopped), "--planner", "all",
@@ -670,13 +670,13 @@ def test_out_naming_an_existing_file(tmp_path) -> None:
 def test_a_full_disk_is_one_line(sphere_run, tmp_path, monkeypatch) -> None:
     import errno
 
-    from softfix_cli import rundir
+    from softfix_cli.runs import rundir
 
     def full(path, data):
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
 
     monkeypatch.setattr(rundir, "atomic_write_bytes", full)
-    monkeypatch.setattr("softfix_cli.taskstore.atomic_write_bytes", full)
+    monkeypatch.setattr("softfix_cli.runs.taskstore.atomic_write_bytes", full)
     one_line_error(run("analyze", "--run", sphere_run, "--planner", "incremental", "--runs", 1,
                        "--time-limit", 0.2, "--jobs", 1), "No space left on device")  # fmt: skip
 

@@ -15,7 +15,7 @@ from softfix_cli.crosscheck import cross_check, escape_rates
 from softfix_cli.kick import kinetic_energy, kinetic_energy_now, mass_matrix, random_velocity, set_velocity
 from softfix_cli.perturb import frame_levels, perturb_run
 from softfix_cli.physics.world import World
-from softfix_cli.rundir import write_table
+from softfix_cli.runs.rundir import write_table
 from softfix_cli.scene.config import load_scene
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.trial import PerturbSettings

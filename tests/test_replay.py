@@ -11,7 +11,7 @@ import pytest
 from softfix_cli.analyze import analyze_run
 from softfix_cli.errors import ConfigError, StartInCollisionError
 from softfix_cli.replay import replay_poses
-from softfix_cli.rundir import read_frames
+from softfix_cli.runs.rundir import read_frames
 from softfix_cli.simulate import simulate_scene
 from tests.conftest import make_scene
 

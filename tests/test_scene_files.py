@@ -16,7 +16,7 @@ import pytest
 
 from softfix_cli.errors import ConfigError, GeometryWarning
 from softfix_cli.physics.world import World
-from softfix_cli.rundir import read_frames
+from softfix_cli.runs.rundir import read_frames
 from softfix_cli.scene.config import load_scene
 from softfix_cli.simulate import simulate_scene
 

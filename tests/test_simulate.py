@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from softfix_cli.errors import StartInCollisionError
-from softfix_cli.rundir import read_frames
+from softfix_cli.runs.rundir import read_frames
 from softfix_cli.scene.config import SimulateSpec
 from softfix_cli.scene.frames import frame_configurations, select_frames
 from softfix_cli.simulate import frame_steps, simulate_scene

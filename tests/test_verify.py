@@ -15,7 +15,7 @@ from softfix_cli.physics.world import World
 from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.refine import CERTIFICATE_REFINE, certify
-from softfix_cli.rundir import read_table, write_table
+from softfix_cli.runs.rundir import read_table, write_table
 from softfix_cli.scene.config import load_scene
 from softfix_cli.simulate import simulate_scene
 from softfix_cli.verify import path_certificate, verify_run

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from softfix_cli.analyze import _previous_frames, analyze_run, run_task, same_obstacles
-from softfix_cli.execution import Known, run_chained
 from softfix_cli.physics.configuration import interpolate, make_configuration
 from softfix_cli.physics.world import World
 from softfix_cli.planning.clock import NOMINAL_STATES_PER_S, Budget
@@ -19,12 +18,13 @@ from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.refine import certify
 from softfix_cli.planning.run import STEADY_STALL_SHARE, run_planner
 from softfix_cli.planning.warm_start import CARRY_MOVE, STEADY_TOLERANCE, Hint, carried_path, steady
-from softfix_cli.rundir import read_frames
+from softfix_cli.runs.execution import Known, run_chained
+from softfix_cli.runs.rundir import read_frames
+from softfix_cli.runs.tasks import AnalyzeSettings, FrameInput, Task, frame_inputs
+from softfix_cli.runs.taskstore import task_key
 from softfix_cli.scene.checks import SettingError
 from softfix_cli.scene.config import AnalyzeSpec, planner_seconds
 from softfix_cli.simulate import simulate_scene
-from softfix_cli.tasks import AnalyzeSettings, FrameInput, Task, frame_inputs
-from softfix_cli.taskstore import task_key
 from tests.conftest import make_scene
 
 G = 9.81

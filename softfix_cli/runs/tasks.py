@@ -11,12 +11,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .errors import SoftfixError
-from .physics.world import process_world
-from .planning.planners import PLANNERS
-from .scene.checks import check_fields
-from .scene.config import AnalyzeSpec, Scene, planner_seconds
-from .scene.frames import frame_configurations, frame_obstacles
+from ..errors import SoftfixError
+from ..physics.world import process_world
+from ..planning.planners import PLANNERS
+from ..scene.checks import check_fields
+from ..scene.config import AnalyzeSpec, Scene, planner_seconds
+from ..scene.frames import frame_configurations, frame_obstacles
 
 
 @dataclass(frozen=True)

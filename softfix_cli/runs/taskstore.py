@@ -39,15 +39,15 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from .errors import RunDirError
-from .files import atomic_write_bytes
+from ..errors import RunDirError
+from ..files import atomic_write_bytes
+from ..scene.frames import BASE_COLUMNS
+from ..version import __version__
 from .rundir import RunDir
-from .scene.frames import BASE_COLUMNS
-from .version import __version__
 
 if TYPE_CHECKING:
-    from .physics.energy import EnergyModel
-    from .scene.config import Scene
+    from ..physics.energy import EnergyModel
+    from ..scene.config import Scene
     from .tasks import AnalyzeSettings, FrameInput, Task
 
 log = logging.getLogger("softfix")

@@ -33,10 +33,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
-from .errors import ConfigError, RunDirError
-from .files import atomic_write_bytes, file_digest
-from .scene.config import Scene, scene_from_dict
-from .scene.frames import check_frames
+from ..errors import ConfigError, RunDirError
+from ..files import atomic_write_bytes, file_digest
+from ..scene.config import Scene, scene_from_dict
+from ..scene.frames import check_frames
 
 RUNS_ROOT = Path("runs")
 log = logging.getLogger("softfix")

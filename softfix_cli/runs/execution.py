@@ -35,7 +35,7 @@ from typing import Any
 from joblib import Parallel, delayed, parallel_config
 from joblib.externals.loky.process_executor import ProcessPoolExecutor
 
-from .errors import GeometryWarning, SoftfixError
+from ..errors import GeometryWarning, SoftfixError
 
 BACKENDS = ("loky", "dask")
 
