@@ -39,7 +39,6 @@ import numpy as np
 import references
 from joblib import Parallel, delayed
 
-from softfix_cli.analyze import analyze_run, task_seed
 from softfix_cli.physics.world import process_world
 from softfix_cli.planning.planners import COMPARED
 from softfix_cli.planning.problem import build_problem
@@ -47,8 +46,9 @@ from softfix_cli.planning.run import run_planner
 from softfix_cli.runs.rundir import read_frames
 from softfix_cli.scene.config import Scene, load_scene, scene_from_dict
 from softfix_cli.scene.frames import frame_configurations, frame_obstacles
-from softfix_cli.simulate import simulate_scene
-from softfix_cli.validation import CASES
+from softfix_cli.stages.analyze import analyze_run, task_seed
+from softfix_cli.stages.simulate import simulate_scene
+from softfix_cli.stages.validation import CASES
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = Path(os.environ.get("BENCH_OUT", ROOT / "benchmarks"))

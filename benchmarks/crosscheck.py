@@ -20,12 +20,12 @@ from pathlib import Path
 import pandas as pd
 
 from softfix_cli import __version__
-from softfix_cli.analyze import analyze_run
 from softfix_cli.crosscheck import escape_rates
 from softfix_cli.perturb import perturb_run
 from softfix_cli.scene.config import load_scene
-from softfix_cli.simulate import simulate_scene
-from softfix_cli.validation import CASES
+from softfix_cli.stages.analyze import analyze_run
+from softfix_cli.stages.simulate import simulate_scene
+from softfix_cli.stages.validation import CASES
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = Path(os.environ.get("CROSSCHECK_OUT", ROOT / "docs" / "perturb"))

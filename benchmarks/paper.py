@@ -45,7 +45,6 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from softfix_cli import __version__  # noqa: E402
-from softfix_cli.analyze import analyze_run  # noqa: E402
 from softfix_cli.planning.clock import NOMINAL_STATES_PER_S  # noqa: E402
 from softfix_cli.planning.escape import escape_stats  # noqa: E402
 from softfix_cli.planning.run import STEADY_STALL_SHARE  # noqa: E402
@@ -53,7 +52,8 @@ from softfix_cli.report import plot_energy_curves  # noqa: E402
 from softfix_cli.runs.rundir import RunDir, read_frames, read_table  # noqa: E402
 from softfix_cli.scene.config import load_scene  # noqa: E402
 from softfix_cli.scene.frames import frame_configurations, frame_obstacles  # noqa: E402
-from softfix_cli.simulate import simulate_scene  # noqa: E402
+from softfix_cli.stages.analyze import analyze_run  # noqa: E402
+from softfix_cli.stages.simulate import simulate_scene  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import references as stored  # noqa: E402

@@ -208,7 +208,7 @@ def simulate(
 
     from .scene.checks import check_fields
     from .scene.config import SimulateSpec, load_scene
-    from .simulate import frame_steps, simulate_scene
+    from .stages.simulate import frame_steps, simulate_scene
 
     spec = load_scene(scene)
     given = {k: v for k, v in {"frames": frames, "duration": duration}.items() if v is not None}
@@ -250,8 +250,8 @@ def replay(
     Writes DIR/frames.parquet like `simulate`, so analyze, report and verify work unchanged.
     Example: softfix replay configs/ring_hook.yaml recorded.csv --origin link
     """
-    from .replay import replay_poses
     from .scene.config import load_scene
+    from .stages.replay import replay_poses
 
     run = replay_poses(load_scene(scene), poses, out, origin=origin)
     typer.echo(f"wrote {run.frames}")
@@ -348,9 +348,9 @@ def analyze(
     task to DIR/tasks/ at once: an interrupted analysis resumes where it stopped when run again.
     Example: softfix analyze --planner bitstar --runs 5 --time-limit 10
     """
-    from .analyze import analyze_run
     from .planning.escape import escape_stats
     from .runs.rundir import resolve_run
+    from .stages.analyze import analyze_run
 
     planners = _planners(planner) if planner is not None else None
     _check_jobs(jobs)
@@ -390,7 +390,7 @@ def analyze(
 
 def _verify(rundir: Any, tolerance: float | None = None) -> None:
     """Verify the stored paths of a run, print the outcome, fail on any bad certificate."""
-    from .verify import verify_run
+    from .stages.verify import verify_run
 
     verdicts = verify_run(rundir, tolerance=tolerance)
     bad = verdicts[~verdicts["ok"]] if len(verdicts) else verdicts
@@ -581,8 +581,8 @@ def validate(
     """
     from .scene.checks import check_fields
     from .scene.config import AnalyzeSpec
-    from .validation import failures, planners_of
-    from .validation import validate as run_validation
+    from .stages.validation import failures, planners_of
+    from .stages.validation import validate as run_validation
 
     try:
         planners, judged = planners_of(planner)

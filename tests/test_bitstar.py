@@ -31,7 +31,7 @@ from softfix_cli.planning.result import RunResult
 from softfix_cli.planning.run import PathFound
 from softfix_cli.planning.sampler import InformedSampler, drape, random_quaternions
 from softfix_cli.scene.config import load_scene
-from softfix_cli.validation import CASES
+from softfix_cli.stages.validation import CASES
 from tests.conftest import ROOT, make_scene
 
 G = 9.81

@@ -11,7 +11,6 @@ import time
 import numpy as np
 import pytest
 
-from softfix_cli.analyze import analyze_run
 from softfix_cli.cli import ANALYZE_OPTIONS
 from softfix_cli.errors import ConfigError, SoftfixError
 from softfix_cli.physics.world import World
@@ -24,8 +23,9 @@ from softfix_cli.runs.rundir import read_frames, read_table
 from softfix_cli.runs.tasks import AnalyzeSettings, Task, frame_inputs
 from softfix_cli.runs.taskstore import task_key
 from softfix_cli.scene.config import load_scene
-from softfix_cli.simulate import simulate_scene
-from softfix_cli.validation import CASES
+from softfix_cli.stages.analyze import analyze_run
+from softfix_cli.stages.simulate import simulate_scene
+from softfix_cli.stages.validation import CASES
 
 NOTCHED = next(c for c in CASES if c.name == "sphere_notched_cup")
 

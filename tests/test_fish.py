@@ -7,14 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from softfix_cli.analyze import analyze_run
 from softfix_cli.physics.configuration import make_configuration
 from softfix_cli.physics.kinematics import link_com_positions
 from softfix_cli.physics.world import World
 from softfix_cli.runs.rundir import read_frames
 from softfix_cli.scene.config import load_scene
 from softfix_cli.scene.frames import frame_configurations
-from softfix_cli.simulate import simulate_scene
+from softfix_cli.stages.analyze import analyze_run
+from softfix_cli.stages.simulate import simulate_scene
 from tests.conftest import ROOT, make_scene
 
 

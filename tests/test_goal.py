@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from softfix_cli.analyze import analyze_run
 from softfix_cli.physics.configuration import make_configuration
 from softfix_cli.physics.world import World
 from softfix_cli.planning.problem import build_problem, goal_distance, in_goal
 from softfix_cli.planning.run import run_planner
 from softfix_cli.runs.rundir import read_frames
-from softfix_cli.simulate import simulate_scene
-from softfix_cli.verify import verify_run
+from softfix_cli.stages.analyze import analyze_run
+from softfix_cli.stages.simulate import simulate_scene
+from softfix_cli.stages.verify import verify_run
 from tests.conftest import make_scene
 
 PLATE = {"asset": "plate", "params": {"width": 0.6, "thickness": 0.02}}  # top face at z = 0

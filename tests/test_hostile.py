@@ -127,11 +127,11 @@ def test_bad_validate_options(tmp_path) -> None:
 
 
 def test_python_api_checks_what_the_command_line_checks(sphere_run) -> None:
-    from softfix_cli.analyze import analyze_run
     from softfix_cli.errors import SoftfixError
     from softfix_cli.runs.rundir import RunDir
     from softfix_cli.runs.tasks import AnalyzeSettings
     from softfix_cli.scene.config import load_scene
+    from softfix_cli.stages.analyze import analyze_run
 
     with pytest.raises(SoftfixError, match="collision_tolerance = -1: must be >= 0"):
         analyze_run(RunDir(sphere_run), jobs=1, collision_tolerance=-1)

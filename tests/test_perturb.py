@@ -17,9 +17,9 @@ from softfix_cli.perturb import frame_levels, perturb_run
 from softfix_cli.physics.world import World
 from softfix_cli.runs.rundir import write_table
 from softfix_cli.scene.config import load_scene
-from softfix_cli.simulate import simulate_scene
+from softfix_cli.stages.simulate import simulate_scene
+from softfix_cli.stages.validation import CASES
 from softfix_cli.trial import PerturbSettings
-from softfix_cli.validation import CASES
 
 CASE = {c.name: c for c in CASES}
 

@@ -8,11 +8,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from softfix_cli.analyze import analyze_run
 from softfix_cli.errors import ConfigError, StartInCollisionError
-from softfix_cli.replay import replay_poses
 from softfix_cli.runs.rundir import read_frames
-from softfix_cli.simulate import simulate_scene
+from softfix_cli.stages.analyze import analyze_run
+from softfix_cli.stages.replay import replay_poses
+from softfix_cli.stages.simulate import simulate_scene
 from tests.conftest import make_scene
 
 G = 9.81

@@ -16,13 +16,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from softfix_cli.analyze import TasksFailed, analyze_run, run_task
 from softfix_cli.errors import RunDirError
 from softfix_cli.runs import execution
 from softfix_cli.runs.execution import _guarded
 from softfix_cli.runs.rundir import RunDir
 from softfix_cli.runs.taskstore import TaskStore, file_count
-from softfix_cli.simulate import simulate_scene
+from softfix_cli.stages.analyze import TasksFailed, analyze_run, run_task
+from softfix_cli.stages.simulate import simulate_scene
 from tests.conftest import ROOT, make_scene
 
 KEYS = ["frame", "planner", "run", "seed"]

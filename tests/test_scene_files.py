@@ -18,7 +18,7 @@ from softfix_cli.errors import ConfigError, GeometryWarning
 from softfix_cli.physics.world import World
 from softfix_cli.runs.rundir import read_frames
 from softfix_cli.scene.config import load_scene
-from softfix_cli.simulate import simulate_scene
+from softfix_cli.stages.simulate import simulate_scene
 
 DATA = Path(pybullet_data.getDataPath())
 PANDA_JOINTS = [f"panda_joint{i}" for i in range(1, 8)] + ["panda_finger_joint1", "panda_finger_joint2"]
@@ -350,7 +350,7 @@ def test_a_box_edge_is_checked_where_the_urdf_puts_it() -> None:
 def test_a_sphere_dropped_into_pybullets_tray_escapes_over_the_rim(tmp_path) -> None:
     # sphere_small.urdf dropped into tray/traybox.urdf, both found in pybullet_data: once it rests
     # on the floor, its escape is m g (z_top + r − z_rest), z_rest its recorded height.
-    from softfix_cli.analyze import analyze_run
+    from softfix_cli.stages.analyze import analyze_run
 
     text = ("name: tray\nobject: {urdf: sphere_small.urdf, position: [0.05, -0.03, 0.3]}\n"
             "obstacles: [{urdf: tray/traybox.urdf}]\nsimulate: {duration: 1.5, frames: 2}\n")  # fmt: skip

@@ -8,10 +8,10 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from softfix_cli import validation
 from softfix_cli.cli import app
 from softfix_cli.scene.config import load_scene
-from softfix_cli.validation import CASES, failures, markdown, planners_of, validate
+from softfix_cli.stages import validation
+from softfix_cli.stages.validation import CASES, failures, markdown, planners_of, validate
 
 G = 9.81
 

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from softfix_cli.analyze import analyze_run
 from softfix_cli.cli import app
 from softfix_cli.physics.configuration import interpolate
 from softfix_cli.physics.world import World
@@ -17,8 +16,9 @@ from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.refine import CERTIFICATE_REFINE, certify
 from softfix_cli.runs.rundir import read_table, write_table
 from softfix_cli.scene.config import load_scene
-from softfix_cli.simulate import simulate_scene
-from softfix_cli.verify import path_certificate, verify_run
+from softfix_cli.stages.analyze import analyze_run
+from softfix_cli.stages.simulate import simulate_scene
+from softfix_cli.stages.verify import path_certificate, verify_run
 from tests.conftest import ROOT, make_scene
 
 

@@ -9,7 +9,6 @@ import math
 import numpy as np
 import pytest
 
-from softfix_cli.analyze import _previous_frames, analyze_run, run_task, same_obstacles
 from softfix_cli.physics.configuration import interpolate, make_configuration
 from softfix_cli.physics.world import World
 from softfix_cli.planning.clock import NOMINAL_STATES_PER_S, Budget
@@ -24,7 +23,8 @@ from softfix_cli.runs.tasks import AnalyzeSettings, FrameInput, Task, frame_inpu
 from softfix_cli.runs.taskstore import task_key
 from softfix_cli.scene.checks import SettingError
 from softfix_cli.scene.config import AnalyzeSpec, planner_seconds
-from softfix_cli.simulate import simulate_scene
+from softfix_cli.stages.analyze import _previous_frames, analyze_run, run_task, same_obstacles
+from softfix_cli.stages.simulate import simulate_scene
 from tests.conftest import make_scene
 
 G = 9.81

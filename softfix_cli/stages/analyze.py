@@ -20,20 +20,20 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from .errors import RunDirError, SoftfixError, interruption
-from .physics.world import World, process_world
-from .runs.execution import Known, TaskCall, TaskFailure, check_backend, run_chained, worker_count
-from .runs.rundir import RunDir, earlier_rows, read_frames, write_table
-from .runs.tasks import AnalyzeSettings, FrameInput, Task, frame_inputs
-from .runs.taskstore import TaskStore, result_damage, task_key
-from .scene.config import Scene
-from .scene.frames import BASE_COLUMNS, joint_columns, select_frames
-from .version import __version__
+from ..errors import RunDirError, SoftfixError, interruption
+from ..physics.world import World, process_world
+from ..runs.execution import Known, TaskCall, TaskFailure, check_backend, run_chained, worker_count
+from ..runs.rundir import RunDir, earlier_rows, read_frames, write_table
+from ..runs.tasks import AnalyzeSettings, FrameInput, Task, frame_inputs
+from ..runs.taskstore import TaskStore, result_damage, task_key
+from ..scene.config import Scene
+from ..scene.frames import BASE_COLUMNS, joint_columns, select_frames
+from ..version import __version__
 
 if TYPE_CHECKING:
-    from .physics.energy import EnergyModel
-    from .planning.problem import EscapeProblem
-    from .planning.warm_start import Hint
+    from ..physics.energy import EnergyModel
+    from ..planning.problem import EscapeProblem
+    from ..planning.warm_start import Hint
 
 log = logging.getLogger("softfix")
 
@@ -57,7 +57,7 @@ def make_tasks(frames: list[int], settings: AnalyzeSettings) -> list[Task]:
 def frame_problem(scene: Scene, frame: FrameInput, settings: AnalyzeSettings) -> tuple[World, EscapeProblem]:
     """This process's world with the obstacles placed as in the frame, and the frame's escape
     problem."""
-    from .planning.problem import build_problem
+    from ..planning.problem import build_problem
 
     world = process_world(scene, settings.tolerance)
     problem = build_problem(world, frame.start, settings.resolution, settings.max_start_correction,
@@ -70,7 +70,7 @@ def run_task(
 ) -> dict[str, Any]:
     """Run one task in this process; returns its escape row, convergence rows and path rows.
     `hint`: an escape path of the previous frame offered as a warm start."""
-    from .planning.run import run_planner
+    from ..planning.run import run_planner
 
     world, problem = frame_problem(scene, frame, settings)
     result = run_planner(
@@ -189,7 +189,7 @@ def _hint(
         return None
     columns = BASE_COLUMNS + joint_columns(sum(c.startswith("joint_") for c in rows[0]))
     path = np.array([[float(r[c]) for c in columns] for r in rows])
-    from .planning.warm_start import Hint
+    from ..planning.warm_start import Hint
 
     before = frames[previous[task.frame]]  # type: ignore[index]  # (_before found it)
     escape = output["escape"]

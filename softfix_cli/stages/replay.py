@@ -28,13 +28,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .errors import ConfigError, SoftfixError
-from .physics.configuration import POSITION, QUATERNION, compose_poses
-from .physics.start import resolve_start
-from .physics.world import World
-from .runs.rundir import RUNS_ROOT, RunDir, write_frames
-from .scene.config import Scene
-from .scene.frames import (
+from ..errors import ConfigError, SoftfixError
+from ..physics.configuration import POSITION, QUATERNION, compose_poses
+from ..physics.start import resolve_start
+from ..physics.world import World
+from ..runs.rundir import RUNS_ROOT, RunDir, write_frames
+from ..scene.config import Scene
+from ..scene.frames import (
     BASE_COLUMNS,
     ENERGY_COLUMNS,
     QUATERNION_SLACK,
@@ -43,7 +43,7 @@ from .scene.frames import (
     joint_columns,
     unit_quaternions,
 )
-from .version import __version__
+from ..version import __version__
 
 log = logging.getLogger("softfix")
 

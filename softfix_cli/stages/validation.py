@@ -26,14 +26,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..files import atomic_write_bytes
+from ..planning.planners import COMPARED, DEFAULT, REGISTRY, planner_names
+from ..runs.rundir import read_table, write_table
+from ..scene.config import Scene, load_scene
 from .analyze import analyze_run
-from .files import atomic_write_bytes
-from .planning.planners import COMPARED, DEFAULT, REGISTRY, planner_names
-from .runs.rundir import read_table, write_table
-from .scene.config import Scene, load_scene
 from .simulate import simulate_scene
 
-SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes" / "validation"
+SCENES_DIR = Path(__file__).resolve().parents[2] / "scenes" / "validation"
 #: How close each planner's mean estimate must come to a finite truth (relative).
 TARGETS = {name: info.validation_target for name, info in REGISTRY.items()}
 

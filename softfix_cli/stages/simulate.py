@@ -11,16 +11,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import StartInCollisionError
-from .physics.bullet import pb
-from .physics.health import Health, check_stiffness
-from .physics.motion import Stepper, scene_scripts
-from .physics.start import resolve_start
-from .physics.world import World
-from .runs.rundir import RUNS_ROOT, RunDir, write_frames
-from .scene.config import Scene
-from .scene.frames import frames_table
-from .version import __version__
+from ..errors import StartInCollisionError
+from ..physics.bullet import pb
+from ..physics.health import Health, check_stiffness
+from ..physics.motion import Stepper, scene_scripts
+from ..physics.start import resolve_start
+from ..physics.world import World
+from ..runs.rundir import RUNS_ROOT, RunDir, write_frames
+from ..scene.config import Scene
+from ..scene.frames import frames_table
+from ..version import __version__
 
 
 def frame_steps(duration: float, frames: int, time_step: float) -> np.ndarray:

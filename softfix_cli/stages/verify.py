@@ -29,17 +29,17 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..physics.configuration import POSITION, QUATERNION, interpolate, interpolate_path
+from ..physics.world import World, process_world
+from ..planning.goal import GOAL_THRESHOLD
+from ..planning.problem import EscapeProblem, goal_distance
+from ..planning.refine import CERTIFICATE_REFINE
+from ..runs.rundir import RunDir, read_frames, read_table
+from ..runs.tasks import AnalyzeSettings, FrameInput, frame_inputs
+from ..runs.taskstore import ENERGY_RELATIVE_SLACK, ENERGY_SLACK, STATE_QUATERNION_SLACK
+from ..scene.config import Scene
+from ..scene.frames import BASE_COLUMNS, joint_columns
 from .analyze import frame_problem
-from .physics.configuration import POSITION, QUATERNION, interpolate, interpolate_path
-from .physics.world import World, process_world
-from .planning.goal import GOAL_THRESHOLD
-from .planning.problem import EscapeProblem, goal_distance
-from .planning.refine import CERTIFICATE_REFINE
-from .runs.rundir import RunDir, read_frames, read_table
-from .runs.tasks import AnalyzeSettings, FrameInput, frame_inputs
-from .runs.taskstore import ENERGY_RELATIVE_SLACK, ENERGY_SLACK, STATE_QUATERNION_SLACK
-from .scene.config import Scene
-from .scene.frames import BASE_COLUMNS, joint_columns
 
 #: States per OMPL checking segment at which verification evaluates the energy: 4× certification's.
 REFINE = 4 * CERTIFICATE_REFINE
@@ -146,7 +146,7 @@ def path_certificate(
     `sweep_edge`)? Returns why not ('' if it is), the number of states whose separations were
     measured, and the path's peak energy rise above the start over `refine` states per OMPL checking
     segment (J; NaN unless it is an escape path)."""
-    from .planning.context import PlanningContext
+    from ..planning.context import PlanningContext
 
     nan = float("nan")
     if len(waypoints) < 2:
