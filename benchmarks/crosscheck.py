@@ -20,8 +20,8 @@ from pathlib import Path
 import pandas as pd
 
 from softfix_cli import __version__
-from softfix_cli.crosscheck import escape_rates
-from softfix_cli.perturb import perturb_run
+from softfix_cli.perturb.crosscheck import escape_rates
+from softfix_cli.perturb.perturb import perturb_run
 from softfix_cli.scene.config import load_scene
 from softfix_cli.stages.analyze import analyze_run
 from softfix_cli.stages.simulate import simulate_scene

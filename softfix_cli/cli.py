@@ -503,8 +503,8 @@ def perturb(
     its trajectory certifies as an escape path). Writes DIR/perturb.parquet; each finished trial
     goes to DIR/perturb_tasks/ at once (resume). Example: softfix perturb --frame 7 --trials 20
     """
-    from .crosscheck import escape_rates
-    from .perturb import perturb_run
+    from .perturb.crosscheck import escape_rates
+    from .perturb.perturb import perturb_run
     from .runs.rundir import resolve_run
 
     _check_jobs(jobs)

@@ -36,10 +36,10 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-from .crosscheck import escape_rates  # noqa: E402
 from .errors import RunDirError  # noqa: E402
 from .files import atomic_write_bytes  # noqa: E402
-from .perturb import read_perturb  # noqa: E402
+from .perturb.crosscheck import escape_rates  # noqa: E402
+from .perturb.perturb import read_perturb  # noqa: E402
 from .physics.world import process_world  # noqa: E402
 from .planning.escape import STD_DDOF, escape_stats  # noqa: E402
 from .planning.planners import PLANNERS, REGISTRY  # noqa: E402

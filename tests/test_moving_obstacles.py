@@ -73,8 +73,8 @@ def test_motion_keyframes_are_validated(tmp_path) -> None:
 def test_kicks_with_the_fingers_held_or_following_their_script(gripper_run) -> None:
     """`perturb --obstacles hold` keeps the fingers where the frame recorded them; `script` lets
     them go on closing (frame 1 at 0.55 s; 0.2 s later the script has them further in)."""
+    from softfix_cli.perturb.trial import PerturbSettings, Trial, simulate_trial
     from softfix_cli.physics.motion import scene_scripts
-    from softfix_cli.trial import PerturbSettings, Trial, simulate_trial
 
     frames, scene, _ = read_frames(gripper_run)
     frame = frame_inputs(frames, scene)[1]
@@ -96,7 +96,7 @@ def test_kicks_with_the_fingers_held_or_following_their_script(gripper_run) -> N
 
 
 def test_the_closed_grip_holds_against_every_kick(gripper_run) -> None:
-    from softfix_cli.perturb import perturb_run
+    from softfix_cli.perturb.perturb import perturb_run
 
     result = perturb_run(gripper_run, frames="last", energies=[0.05, 0.5], trials=3, jobs=2)
     assert not result.trials["escaped"].any()

@@ -11,15 +11,21 @@ import pytest
 from typer.testing import CliRunner
 
 from softfix_cli.cli import app
-from softfix_cli.crosscheck import cross_check, escape_rates
-from softfix_cli.kick import kinetic_energy, kinetic_energy_now, mass_matrix, random_velocity, set_velocity
-from softfix_cli.perturb import frame_levels, perturb_run
+from softfix_cli.perturb.crosscheck import cross_check, escape_rates
+from softfix_cli.perturb.kick import (
+    kinetic_energy,
+    kinetic_energy_now,
+    mass_matrix,
+    random_velocity,
+    set_velocity,
+)
+from softfix_cli.perturb.perturb import frame_levels, perturb_run
+from softfix_cli.perturb.trial import PerturbSettings
 from softfix_cli.physics.world import World
 from softfix_cli.runs.rundir import write_table
 from softfix_cli.scene.config import load_scene
 from softfix_cli.stages.simulate import simulate_scene
 from softfix_cli.stages.validation import CASES
-from softfix_cli.trial import PerturbSettings
 
 CASE = {c.name: c for c in CASES}
 

@@ -23,16 +23,16 @@ from typing import Any
 
 import numpy as np
 
-from .errors import SoftfixError
+from ..errors import SoftfixError
+from ..physics.motion import ObstacleScript, Stepper, held_scripts, scene_scripts
+from ..physics.world import World
+from ..planning.problem import EscapeProblem, goal_distance
+from ..runs.tasks import AnalyzeSettings, FrameInput
+from ..scene.checks import check_fields, setting
+from ..scene.config import Scene
+from ..scene.frames import BASE_COLUMNS, joint_columns
+from ..stages.analyze import frame_problem
 from .kick import kinetic_energy_now, mass_matrix, random_velocity, set_velocity
-from .physics.motion import ObstacleScript, Stepper, held_scripts, scene_scripts
-from .physics.world import World
-from .planning.problem import EscapeProblem, goal_distance
-from .runs.tasks import AnalyzeSettings, FrameInput
-from .scene.checks import check_fields, setting
-from .scene.config import Scene
-from .scene.frames import BASE_COLUMNS, joint_columns
-from .stages.analyze import frame_problem
 
 #: Obstacle modes: held at the frame's configuration, or following their script.
 OBSTACLE_MODES = ("hold", "script")
@@ -201,7 +201,7 @@ def run_trial(
     analysis: AnalyzeSettings,
 ) -> dict[str, Any]:
     """Run one trial in this process; returns its row of `perturb.parquet`."""
-    from .stages.verify import path_certificate
+    from ..stages.verify import path_certificate
 
     _, problem = frame_problem(scene, frame, analysis)
     outcome, path = simulate_trial(problem, frame, frame_time, trial, settings, scene.simulate.joint_damping)

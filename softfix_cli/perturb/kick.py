@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .physics.bullet import pb
-from .physics.configuration import quat_to_matrix
-from .physics.world import World
+from ..physics.bullet import pb
+from ..physics.configuration import quat_to_matrix
+from ..physics.world import World
 
 
 def random_velocity(rng: np.random.Generator, mass_matrix: np.ndarray, energy: float,

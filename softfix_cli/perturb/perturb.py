@@ -16,16 +16,16 @@ from typing import Any
 
 import pandas as pd
 
+from ..errors import RunDirError, SoftfixError
+from ..physics.world import process_world
+from ..runs.execution import TaskCall, TaskFailure, check_backend, run_tasks, worker_count
+from ..runs.rundir import RunDir, earlier_rows, read_frames, read_table, write_table
+from ..runs.tasks import AnalyzeSettings, frame_inputs
+from ..runs.taskstore import TaskStore, inputs_key
+from ..scene.frames import select_frames
+from ..version import __version__
 from .crosscheck import cross_check, frame_bounds
-from .errors import RunDirError, SoftfixError
-from .physics.world import process_world
-from .runs.execution import TaskCall, TaskFailure, check_backend, run_tasks, worker_count
-from .runs.rundir import RunDir, earlier_rows, read_frames, read_table, write_table
-from .runs.tasks import AnalyzeSettings, frame_inputs
-from .runs.taskstore import TaskStore, inputs_key
-from .scene.frames import select_frames
 from .trial import WALL_PER_SIMULATED, PerturbSettings, Trial, run_trial, trial_damage, trial_seed
-from .version import __version__
 
 #: Default kick energies as multiples of the frame's best escape energy.
 RELATIVE_LEVELS = (0.25, 0.5, 0.75, 0.9, 1.1, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0)
