@@ -261,7 +261,7 @@ def replay(
 
 def _preview(run: Any) -> None:
     """Render a run's preview pictures and say where they are."""
-    from .pictures import write_preview
+    from .report.pictures import write_preview
 
     seconds = write_preview(run)
     typer.echo(f"wrote {run.path / 'preview'}/frames.png and drop.gif (rendered in {seconds:.1f} s)")
@@ -439,7 +439,7 @@ def report(
 ) -> None:
     """Write energy curves (J per frame), a convergence plot (J over s), renders of the critical
     configurations and a self-contained index.html to DIR/report/."""
-    from .report import write_report
+    from .report.report import write_report
     from .runs.rundir import resolve_run
 
     index = write_report(resolve_run(run), frame=frame, animate=animate, pictures=pictures)

@@ -19,9 +19,11 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .files import atomic_write_bytes
-from .physics.configuration import interpolate_path
-from .physics.world import World, process_world
+from ..files import atomic_write_bytes
+from ..physics.configuration import interpolate_path
+from ..physics.world import World, process_world
+from ..runs.rundir import RunDir, read_frames, read_table
+from ..scene.frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns
 from .render import (
     Camera,
     auto_camera,
@@ -33,8 +35,6 @@ from .render import (
     render,
     side_by_side,
 )  # fmt: skip
-from .runs.rundir import RunDir, read_frames, read_table
-from .scene.frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns
 
 PREVIEW_FRAMES = 6
 MAX_GIF_FRAMES = 80

@@ -36,18 +36,18 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-from .errors import RunDirError  # noqa: E402
-from .files import atomic_write_bytes  # noqa: E402
-from .perturb.crosscheck import escape_rates  # noqa: E402
-from .perturb.perturb import read_perturb  # noqa: E402
-from .physics.world import process_world  # noqa: E402
-from .planning.escape import STD_DDOF, escape_stats  # noqa: E402
-from .planning.planners import PLANNERS, REGISTRY  # noqa: E402
+from ..errors import RunDirError  # noqa: E402
+from ..files import atomic_write_bytes  # noqa: E402
+from ..perturb.crosscheck import escape_rates  # noqa: E402
+from ..perturb.perturb import read_perturb  # noqa: E402
+from ..physics.world import process_world  # noqa: E402
+from ..planning.escape import STD_DDOF, escape_stats  # noqa: E402
+from ..planning.planners import PLANNERS, REGISTRY  # noqa: E402
+from ..runs.rundir import RunDir, read_frames, read_table  # noqa: E402
+from ..runs.tasks import AnalyzeSettings  # noqa: E402
+from ..stages.analyze import check_stored_results  # noqa: E402
+from ..version import __version__  # noqa: E402
 from .render import png_bytes  # noqa: E402
-from .runs.rundir import RunDir, read_frames, read_table  # noqa: E402
-from .runs.tasks import AnalyzeSettings  # noqa: E402
-from .stages.analyze import check_stored_results  # noqa: E402
-from .version import __version__  # noqa: E402
 
 ENERGY_PNG = "energy_curves.png"
 CONVERGENCE_PNG = "convergence.png"

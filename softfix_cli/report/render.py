@@ -16,9 +16,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 from PIL import Image, ImageDraw
 
-from .physics.bullet import pb
-from .physics.world import World
-from .scene.config import CameraSpec
+from ..physics.bullet import pb
+from ..physics.world import World
+from ..scene.config import CameraSpec
 
 WIDTH, HEIGHT = 400, 300
 
