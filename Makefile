@@ -34,7 +34,8 @@ demo: $(STAMP)
 	$(BIN)/softfix report --run $(RUN)
 	@echo "demo report: $(RUN)/report/index.html"
 
-## The linters (ruff check and format --check; mypy --strict on softfix_cli, configured in pyproject.toml), then the suite.
+## The linters (ruff check and format --check; mypy --strict on softfix_cli, configured in pyproject.toml;
+## the layer check, tests/layers.py: each folder of softfix_cli imports only from those below it), then the suite.
 test: lint
 	$(BIN)/pytest -q
 
@@ -66,6 +67,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check $(LINTED)
 	$(BIN)/ruff format --check $(LINTED)
 	$(BIN)/mypy
+	$(BIN)/python tests/layers.py
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache .mypy_cache
