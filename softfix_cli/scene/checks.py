@@ -3,7 +3,7 @@
 A field made with `setting(default, kind, low=…, high=…, unit=…)` carries a `Range` in its
 metadata; `check(value, rng, name)` enforces it and `check_fields(cls, values, name_of)` checks a
 mapping of field values against a dataclass's declared ranges. The YAML reader (`config`), the
-command line (`cli`) and the Python API (`analyze.AnalyzeSettings`) all call these, so a value is
+command line (`cli`) and the Python API (`runs.tasks.AnalyzeSettings`) all call these, so a value is
 accepted or refused — with the same message, naming the key or option, the value and the unit —
 wherever it comes from. Rules that span several fields (a time step shorter than the duration, a
 tolerance small against the object) stay hand-written where both are known.
