@@ -29,10 +29,11 @@ from pathlib import Path
 from typing import Any
 
 # The modules the pages are made from: the one place to change when the code moves.
-CONFIG_MODULE = "softfix_cli.config"  # Scene and its parts, scene_from_dict, COLLISION_MODES, DECOMPOSERS
+# Scene and its parts, scene_from_dict, COLLISION_MODES, DECOMPOSERS
+CONFIG_MODULE = "softfix_cli.scene.config"
 ERRORS_MODULE = "softfix_cli.errors"  # ConfigError
-ASSETS_MODULE = "softfix_cli.assets"  # ASSETS: name -> function(**params) -> URDF text
-PLANNERS_MODULE = "softfix_cli.planners"  # REGISTRY: name -> PlannerInfo
+ASSETS_MODULE = "softfix_cli.scene.assets"  # ASSETS: name -> function(**params) -> URDF text
+PLANNERS_MODULE = "softfix_cli.planning.planners"  # REGISTRY: name -> PlannerInfo
 CLI_MODULE = "softfix_cli.cli"  # app: the Typer app
 
 ROOT = Path(__file__).resolve().parent.parent

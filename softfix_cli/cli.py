@@ -18,8 +18,8 @@ from typing import Any, NoReturn
 import typer
 from typer.core import TyperGroup
 
-from . import __version__
 from .errors import SoftfixError, interruption, stop_on_sigterm
+from .version import __version__
 
 
 def one_line(text: str) -> str:
@@ -206,9 +206,9 @@ def simulate(
     """
     from dataclasses import replace
 
-    from .checks import check_fields
-    from .config import SimulateSpec, load_scene
-    from .simulate import frame_steps, simulate_scene
+    from .scene.checks import check_fields
+    from .scene.config import SimulateSpec, load_scene
+    from .stages.simulate import frame_steps, simulate_scene
 
     spec = load_scene(scene)
     given = {k: v for k, v in {"frames": frames, "duration": duration}.items() if v is not None}
@@ -250,8 +250,8 @@ def replay(
     Writes DIR/frames.parquet like `simulate`, so analyze, report and verify work unchanged.
     Example: softfix replay configs/ring_hook.yaml recorded.csv --origin link
     """
-    from .config import load_scene
-    from .replay import replay_poses
+    from .scene.config import load_scene
+    from .stages.replay import replay_poses
 
     run = replay_poses(load_scene(scene), poses, out, origin=origin)
     typer.echo(f"wrote {run.frames}")
@@ -261,7 +261,7 @@ def replay(
 
 def _preview(run: Any) -> None:
     """Render a run's preview pictures and say where they are."""
-    from .pictures import write_preview
+    from .report.pictures import write_preview
 
     seconds = write_preview(run)
     typer.echo(f"wrote {run.path / 'preview'}/frames.png and drop.gif (rendered in {seconds:.1f} s)")
@@ -348,9 +348,9 @@ def analyze(
     task to DIR/tasks/ at once: an interrupted analysis resumes where it stopped when run again.
     Example: softfix analyze --planner bitstar --runs 5 --time-limit 10
     """
-    from .analyze import analyze_run
-    from .escape import escape_stats
-    from .rundir import resolve_run
+    from .planning.escape import escape_stats
+    from .runs.rundir import resolve_run
+    from .stages.analyze import analyze_run
 
     planners = _planners(planner) if planner is not None else None
     _check_jobs(jobs)
@@ -390,7 +390,7 @@ def analyze(
 
 def _verify(rundir: Any, tolerance: float | None = None) -> None:
     """Verify the stored paths of a run, print the outcome, fail on any bad certificate."""
-    from .verify import verify_run
+    from .stages.verify import verify_run
 
     verdicts = verify_run(rundir, tolerance=tolerance)
     bad = verdicts[~verdicts["ok"]] if len(verdicts) else verdicts
@@ -418,7 +418,7 @@ def verify_command(
     planning checked) deeper than the tolerance (m) in an obstacle, and have the reported peak
     energy rise (J, evaluated at 4x the certification's states), with every number finite.
     """
-    from .rundir import resolve_run
+    from .runs.rundir import resolve_run
 
     _verify(resolve_run(run), tolerance)
 
@@ -439,8 +439,8 @@ def report(
 ) -> None:
     """Write energy curves (J per frame), a convergence plot (J over s), renders of the critical
     configurations and a self-contained index.html to DIR/report/."""
-    from .report import write_report
-    from .rundir import resolve_run
+    from .report.report import write_report
+    from .runs.rundir import resolve_run
 
     index = write_report(resolve_run(run), frame=frame, animate=animate, pictures=pictures)
     typer.echo(f"report: {index}")
@@ -503,9 +503,9 @@ def perturb(
     its trajectory certifies as an escape path). Writes DIR/perturb.parquet; each finished trial
     goes to DIR/perturb_tasks/ at once (resume). Example: softfix perturb --frame 7 --trials 20
     """
-    from .crosscheck import escape_rates
-    from .perturb import perturb_run
-    from .rundir import resolve_run
+    from .perturb.crosscheck import escape_rates
+    from .perturb.perturb import perturb_run
+    from .runs.rundir import resolve_run
 
     _check_jobs(jobs)
     rundir = resolve_run(run)
@@ -579,10 +579,10 @@ def validate(
     Exits 1 if a row of a judged planner fails: by default BIT*'s (the incremental baseline's rows
     are the paper's comparison), with --planner the named planners'.
     """
-    from .checks import check_fields
-    from .config import AnalyzeSpec
-    from .validation import failures, planners_of
-    from .validation import validate as run_validation
+    from .scene.checks import check_fields
+    from .scene.config import AnalyzeSpec
+    from .stages.validation import failures, planners_of
+    from .stages.validation import validate as run_validation
 
     try:
         planners, judged = planners_of(planner)
@@ -616,7 +616,7 @@ def validate(
 
 def _planners(planner: str) -> tuple[str, ...]:
     """The planners a --planner value names ('all': the compared ones)."""
-    from .planners import planner_names
+    from .planning.planners import planner_names
 
     try:
         return planner_names(planner)

@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 from ompl import util as ou
 
-from softfix_cli.config import load_scene
-from softfix_cli.configuration import (
+from softfix_cli.physics.configuration import (
     interpolate_path,
     make_configuration,
     quat_multiply,
@@ -18,20 +17,21 @@ from softfix_cli.configuration import (
     segment_count,
     segment_counts,
 )
-from softfix_cli.kinematics import link_com_positions
-from softfix_cli.planning import build_problem
+from softfix_cli.physics.kinematics import link_com_positions
+from softfix_cli.physics.world import World
 from softfix_cli.planning.bitstar import MaxEnergyBITstar, _Graph, _Search, check_order
 from softfix_cli.planning.clock import Budget
 from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.neighbours import embed
 from softfix_cli.planning.planner import Incumbent
 from softfix_cli.planning.probe import trivial_escape
+from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.refine import CERTIFICATE_REFINE
 from softfix_cli.planning.result import RunResult
 from softfix_cli.planning.run import PathFound
 from softfix_cli.planning.sampler import InformedSampler, drape, random_quaternions
-from softfix_cli.validation import CASES
-from softfix_cli.world import World
+from softfix_cli.scene.config import load_scene
+from softfix_cli.stages.validation import CASES
 from tests.conftest import ROOT, make_scene
 
 G = 9.81

@@ -7,13 +7,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from softfix_cli.analyze import AnalyzeSettings, analyze_run, frame_inputs, frame_problem
-from softfix_cli.config import SimulateSpec, load_scene
 from softfix_cli.errors import ConfigError
-from softfix_cli.motion import scripted_angles
-from softfix_cli.rundir import read_frames
-from softfix_cli.simulate import simulate_scene
-from softfix_cli.world import World
+from softfix_cli.physics.motion import scripted_angles
+from softfix_cli.physics.world import World
+from softfix_cli.runs.rundir import read_frames
+from softfix_cli.runs.tasks import AnalyzeSettings, frame_inputs
+from softfix_cli.scene.config import SimulateSpec, load_scene
+from softfix_cli.stages.analyze import analyze_run, frame_problem
+from softfix_cli.stages.simulate import simulate_scene
 from tests.conftest import ROOT
 
 
@@ -72,8 +73,8 @@ def test_motion_keyframes_are_validated(tmp_path) -> None:
 def test_kicks_with_the_fingers_held_or_following_their_script(gripper_run) -> None:
     """`perturb --obstacles hold` keeps the fingers where the frame recorded them; `script` lets
     them go on closing (frame 1 at 0.55 s; 0.2 s later the script has them further in)."""
-    from softfix_cli.motion import scene_scripts
-    from softfix_cli.trial import PerturbSettings, Trial, simulate_trial
+    from softfix_cli.perturb.trial import PerturbSettings, Trial, simulate_trial
+    from softfix_cli.physics.motion import scene_scripts
 
     frames, scene, _ = read_frames(gripper_run)
     frame = frame_inputs(frames, scene)[1]
@@ -95,7 +96,7 @@ def test_kicks_with_the_fingers_held_or_following_their_script(gripper_run) -> N
 
 
 def test_the_closed_grip_holds_against_every_kick(gripper_run) -> None:
-    from softfix_cli.perturb import perturb_run
+    from softfix_cli.perturb.perturb import perturb_run
 
     result = perturb_run(gripper_run, frames="last", energies=[0.05, 0.5], trials=3, jobs=2)
     assert not result.trials["escaped"].any()

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from softfix_cli.analyze import task_seed
+from softfix_cli.stages.analyze import task_seed
 from tests.conftest import ROOT
 
 sys.path.insert(0, str(ROOT / "benchmarks"))

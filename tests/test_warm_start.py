@@ -9,30 +9,22 @@ import math
 import numpy as np
 import pytest
 
-from softfix_cli.analyze import (
-    AnalyzeSettings,
-    FrameInput,
-    Task,
-    _previous_frames,
-    analyze_run,
-    frame_inputs,
-    run_task,
-    same_obstacles,
-)
-from softfix_cli.checks import SettingError
-from softfix_cli.config import AnalyzeSpec, planner_seconds
-from softfix_cli.configuration import interpolate, make_configuration
-from softfix_cli.execution import Known, run_chained
-from softfix_cli.planning import build_problem
+from softfix_cli.physics.configuration import interpolate, make_configuration
+from softfix_cli.physics.world import World
 from softfix_cli.planning.clock import NOMINAL_STATES_PER_S, Budget
 from softfix_cli.planning.context import PlanningContext
+from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.refine import certify
 from softfix_cli.planning.run import STEADY_STALL_SHARE, run_planner
 from softfix_cli.planning.warm_start import CARRY_MOVE, STEADY_TOLERANCE, Hint, carried_path, steady
-from softfix_cli.rundir import read_frames
-from softfix_cli.simulate import simulate_scene
-from softfix_cli.taskstore import task_key
-from softfix_cli.world import World
+from softfix_cli.runs.execution import Known, run_chained
+from softfix_cli.runs.rundir import read_frames
+from softfix_cli.runs.tasks import AnalyzeSettings, FrameInput, Task, frame_inputs
+from softfix_cli.runs.taskstore import task_key
+from softfix_cli.scene.checks import SettingError
+from softfix_cli.scene.config import AnalyzeSpec, planner_seconds
+from softfix_cli.stages.analyze import _previous_frames, analyze_run, run_task, same_obstacles
+from softfix_cli.stages.simulate import simulate_scene
 from tests.conftest import make_scene
 
 G = 9.81
