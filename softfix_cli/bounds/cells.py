@@ -73,8 +73,8 @@ def rotation_sine(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     v = corners / np.linalg.norm(corners, axis=-1, keepdims=True)
     dots = np.einsum("nk,nck->nc", c, v)
     perpendicular = v - dots[..., None] * c[:, None, :]
-    sine: np.ndarray = np.max(np.linalg.norm(perpendicular, axis=-1), axis=1) + 1e-12
-    return np.minimum(sine, 1.0)
+    sine: np.ndarray = np.minimum(np.max(np.linalg.norm(perpendicular, axis=-1), axis=1) + 1e-12, 1.0)
+    return sine
 
 
 def on_cube(q: np.ndarray) -> np.ndarray:

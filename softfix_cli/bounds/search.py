@@ -32,9 +32,9 @@ joins a start cell to a goal cell, no escape path exists at all in the model: th
 
 from __future__ import annotations
 
-from collections import deque
 import math
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
