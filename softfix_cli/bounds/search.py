@@ -179,11 +179,11 @@ def lower_bound(
         starts = cells.containing(position, quaternion)
         if outcome == "separated":
             proven = max(proven, level)
+            if level >= top:  # every cell's lowest energy is below the box's top: none reached
+                caged, stopped = True, "caged"
+                break
             if level >= target:
-                if math.isinf(level):
-                    caged, stopped = True, "caged"
-                else:
-                    stopped = "met the upper bound"
+                stopped = "met the upper bound"
                 break
             level = min(target, 0.5 * (level + min(failed, target))) if failed < math.inf else target
         elif outcome == "stuck":
