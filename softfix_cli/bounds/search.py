@@ -125,11 +125,17 @@ def lower_bound(
     time_limit: float = 60.0,
     min_size: float | None = None,
     gap: float = 0.0,
+    drop: float = 0.0,
 ) -> LowerBound:
     """Refine cells of the reach box × S³ until L is within `gap` (a fraction) of `upper` (J),
     the frame is proven caged, or a budget ends (`max_cells`, `time_limit` s, position boxes
     smaller than `min_size` m). `start` is the (resolved) start configuration, `start_energy`
-    E(ξ_s) J, `weight` M g N, `tolerance` tol′ m (see the module's docstring)."""
+    E(ξ_s) J, `weight` M g N, `tolerance` tol′ m (see the module's docstring).
+
+    For an articulated object, `balls` are the base link's alone (a subset of the object escapes
+    whenever the object does) and `drop` = M g D (J), with D the most the object's centre of mass
+    can lie below the base's over the joint box (`kinematics.moment_bound`): then
+    E ≥ M g (z₀ − D) (gravity; elastic energy ≥ 0), and a cell's lowest energy is M g z_lo − drop."""
     t0 = time.perf_counter()
     min_size = tolerance / 8 if min_size is None else min_size
     lo, hi = np.asarray(reach_lower, float), np.asarray(reach_upper, float)
@@ -155,12 +161,12 @@ def lower_bound(
         for i, e, m, g in zip(idx, ex, margin, at_edge):
             cells.excluded[int(i)] = bool(e)
             cells.margin[int(i)] = float(m)
-            cells.lowest[int(i)] = weight * float(cells.pos_lo[int(i), 2])
+            cells.lowest[int(i)] = weight * float(cells.pos_lo[int(i), 2]) - drop
             goal[int(i)] = bool(g)
 
     evaluate(first)
     starts = cells.containing(position, quaternion)
-    top = weight * float(hi[2])
+    top = weight * float(hi[2]) - drop
     target = min(upper, top - start_energy) * (1.0 - gap) + start_energy
     proven = start_energy  # the highest level proven to separate the start from the goal (J)
     level = 0.5 * (start_energy + target)
