@@ -33,6 +33,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("scene", ("softfix_cli.scene",)),
     ("physics", ("softfix_cli.physics",)),
     ("planning", ("softfix_cli.planning",)),
+    ("bounds", ("softfix_cli.bounds",)),
     ("runs", ("softfix_cli.runs",)),
     ("stages", ("softfix_cli.stages",)),
     ("perturb", ("softfix_cli.perturb",)),

@@ -15,7 +15,7 @@ import pytest
 
 from softfix_cli.bounds.cells import Cells, face_boxes, on_cube, rotation_centres, rotation_sine
 from softfix_cli.bounds.search import Balls, excluded_cells, lower_bound
-from softfix_cli.configuration import quat_rotate
+from softfix_cli.physics.configuration import quat_rotate
 
 G = 9.81
 

@@ -41,7 +41,7 @@ from typing import Protocol
 
 import numpy as np
 
-from ..configuration import quat_to_matrix
+from ..physics.configuration import quat_to_matrix
 from .cells import Cells, face_boxes
 
 #: Rounding allowance (m) in an exclusion test.
