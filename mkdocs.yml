@@ -14,6 +14,10 @@ hooks:
 
 theme:
   name: material
+  # The system's fonts: Material's default fetches Roboto from Google Fonts on every page, a request
+  # that fails offline (a console error, seen by tests/test_pages_in_a_browser.py) and tells a third
+  # party who reads the manual.
+  font: false
   features:
     - navigation.sections
     - navigation.top
