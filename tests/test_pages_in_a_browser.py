@@ -111,10 +111,11 @@ def image_problems(images: list[dict[str, Any]]) -> list[str]:
 
 
 @contextmanager
-def opened(browser: Browser, url: str, local: str) -> Iterator[tuple[Page, list[str]]]:
-    """The page at `url`, loaded (and its network quiet), with the list of its problems: console
-    errors, uncaught exceptions, failed requests and HTTP errors, requests that leave the machine
-    (blocked: only `local` URLs, file: and data: go through) and images that did not load."""
+def opened(browser: Browser, url: str, local: str, until: str = "load") -> Iterator[tuple[Page, list[str]]]:
+    """The page at `url`, loaded (its images too; with `until="networkidle"`, also until no request
+    has been open for 0.5 s), with the list of its problems: console errors, uncaught exceptions,
+    failed requests and HTTP errors, requests that leave the machine (blocked: only `local` URLs,
+    file: and data: go through) and images that did not load."""
     page = browser.new_page()
     problems: list[str] = []
 
@@ -140,7 +141,7 @@ def opened(browser: Browser, url: str, local: str) -> Iterator[tuple[Page, list[
     page.on("response", response)
     page.route("**/*", only_local)
     try:
-        page.goto(url, wait_until="networkidle")
+        page.goto(url, wait_until=until)  # type: ignore[arg-type]
         problems += image_problems(page.evaluate(IMAGES_JS))
         yield page, problems
     finally:
@@ -242,11 +243,12 @@ def test_the_report_in_a_browser(browser: Browser, report_run: sf.RunDir) -> Non
 
 def _plant(page: str) -> str:
     """The report with faults planted: the first image's bytes broken, the second linked to a file
-    that is not there, a script that logs an error, one that throws and a stylesheet from off the
-    machine."""
-    first, second = re.findall(r'<img src="(data:[^"]+)"', page)[:2]
+    that is not there, the third hidden, a script that logs an error, one that throws and a
+    stylesheet from off the machine."""
+    first, second, third = re.findall(r'<img src="(data:[^"]+)"', page)[:3]
     page = page.replace(first, first[:40] + "AAAA" + first[60:200], 1)
     page = page.replace(second, "missing.png", 1)
+    page = page.replace(f'src="{third}"', f'style="display: none" src="{third}"', 1)
     planted = (
         '<link rel="stylesheet" href="https://fonts.invalid/roboto.css">'
         "<script>console.error('planted error')</script><script>null.planted()</script>"
@@ -263,6 +265,7 @@ def test_the_checker_reports_planted_faults(browser: Browser, report_run: sf.Run
     said = "\n".join(found)
     assert len([p for p in found if p.startswith("image did not load")]) == 2, said
     assert "image did not load: missing.png" in found
+    assert len([p for p in found if p.startswith("image not shown: data:image/png")]) == 1, said
     assert "console error: planted error" in found
     assert any(p.startswith("uncaught exception:") and "planted" in p for p in found), said
     assert "request off the machine: https://fonts.invalid/roboto.css" in found
@@ -427,7 +430,11 @@ def _api_entries(markdown: str) -> list[str]:
 def test_a_manual_page_in_a_browser(browser: Browser, served: str, site: Path, source: str) -> None:
     markdown = (ROOT / "docs" / source).read_text(encoding="utf-8")
     url = served + _url_path(source)
-    with opened(browser, url, local=served) as (page, problems):
+    # The home page waits until the network is quiet, so that the late requests and errors of the
+    # theme's scripts (its search worker fetches and indexes the site after loading) are seen too;
+    # they are the same on every page, which the others then skip.
+    until = "networkidle" if source == "index.md" else "load"
+    with opened(browser, url, local=served, until=until) as (page, problems):
         assert problems == []
         seen = page.evaluate(PAGE_JS)
         images = page.evaluate(IMAGES_JS)
