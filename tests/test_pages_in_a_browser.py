@@ -31,7 +31,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NoReturn
 from urllib.parse import unquote, urlsplit
 
 import numpy as np
@@ -62,7 +62,7 @@ def find_chromium() -> str | None:
     return shutil.which("chromium") or shutil.which("chromium-browser")
 
 
-def _no_browser(reason: str) -> None:
+def _no_browser(reason: str) -> NoReturn:
     if os.environ.get("SOFTFIX_REQUIRE_BROWSER"):
         pytest.fail(f"{reason} (SOFTFIX_REQUIRE_BROWSER is set)")
     pytest.skip(reason)
