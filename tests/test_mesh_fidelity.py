@@ -22,14 +22,9 @@ from softfix_cli.planning.run import run_planner
 from softfix_cli.scene import decomposition, meshes
 from softfix_cli.scene.config import CollisionSpec
 from softfix_cli.scene.decomposition import bulge_limit, cache_dir, decompose
-from softfix_cli.scene.meshes import (
-    SurfaceDistance,
-    bulge,
-    convex_pieces,
-    obj_objects,
-    read_mesh,
-    triangle_count,
-)
+from softfix_cli.scene.mesh_distance import SurfaceDistance, bulge, hull_gap
+from softfix_cli.scene.mesh_flat_regions import merge_flat_regions
+from softfix_cli.scene.meshes import convex_pieces, obj_objects, read_mesh, triangle_count
 from tests.conftest import MESHES, make_scene
 
 G = 9.81
@@ -276,7 +271,7 @@ def test_the_default_decomposition_keeps_the_basket_notch(basket_world) -> None:
 
 def test_merging_flat_regions_keeps_the_exact_surface() -> None:
     mesh = read_mesh(MESHES / "basket.obj")
-    vertices, faces = meshes.merge_flat_regions(mesh.vertices, mesh.faces)
+    vertices, faces = merge_flat_regions(mesh.vertices, mesh.faces)
     merged = trimesh.Trimesh(vertices, faces, process=False)
     assert len(faces) < len(mesh.faces) / 50
     # The basket's volume by hand: outer block, less the inside, less the notch (m³).
@@ -289,7 +284,7 @@ def test_merging_flat_regions_keeps_the_exact_surface() -> None:
     assert {tuple(v) for v in vertices.tolist()} <= {tuple(v) for v in mesh.vertices.tolist()}
     # A curved surface has nothing to merge.
     torus = read_mesh(MESHES / "torus.obj")
-    assert len(meshes.merge_flat_regions(torus.vertices, torus.faces)[1]) == len(torus.faces)
+    assert len(merge_flat_regions(torus.vertices, torus.faces)[1]) == len(torus.faces)
 
 
 def test_a_concave_obstacle_checks_its_merged_surface_with_the_same_answers(monkeypatch) -> None:
@@ -364,7 +359,7 @@ def test_an_open_surface_that_is_not_convex_is_taken_as_its_hull_with_the_gap_sa
     path = tmp_path / "vee.obj"
     path.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in verts)
                     + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in faces))  # fmt: skip
-    assert meshes.hull_gap(path) == pytest.approx(w * math.sin(math.pi / 4) * math.cos(math.pi / 4), rel=2e-3)
+    assert hull_gap(path) == pytest.approx(w * math.sin(math.pi / 4) * math.cos(math.pi / 4), rel=2e-3)
     scene = make_scene({"asset": "sphere", "position": [0, 0, 1]}, [{"mesh": str(path)}])
     with pytest.warns(Warning, match=r"vee.obj is an open surface and not convex, .* up to 50.0 mm off"):
         World(scene).close()

@@ -2,6 +2,7 @@
 
 The scene config (`config`: YAML → `Scene`, every setting checked by `checks`), the built-in
 assets and URDF handling (`assets/`), user geometry made loadable (`bodies`: URDF or mesh → the
-URDF PyBullet loads; `meshes`, `decomposition`), the frames table (`frames`) and the planner
-names a config may give (`planner_names`). Imports only the base modules (errors, files).
+URDF PyBullet loads; `meshes`, `mesh_distance`, `mesh_flat_regions`, `decomposition`), the
+frames table (`frames`) and the planner names a config may give (`planner_names`). Imports only
+the base modules (errors, files).
 """

@@ -35,7 +35,8 @@ from .assets.urdf import Link, Shape, robot_xml
 from .assets.urdf_values import Role, body_name, check_urdf_values
 from .config import BodySpec
 from .decomposition import decompose, flat_merged
-from .meshes import convex_pieces, hull_gap, mesh_shape, solid_mass_properties
+from .mesh_distance import hull_gap
+from .meshes import convex_pieces, mesh_shape, solid_mass_properties
 
 #: A hull asked for explicitly whose volume exceeds the mesh's by more than this factor is warned
 #: about: the body the planner sees is then clearly not the one the user drew.

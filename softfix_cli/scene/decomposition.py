@@ -3,7 +3,7 @@
 PyBullet checks a collision mesh as the convex hull of each object in the file, so a bowl
 becomes a dome and a ring a disc. `decompose` splits a mesh into convex pieces (one OBJ object
 each) once, and measures what matters for the escape energy: how far the pieces' hulls stand
-outside the mesh (their *bulge*, `meshes.bulge`: a one-sided Hausdorff distance sampled densely
+outside the mesh (their *bulge*, `mesh_distance.bulge`: a one-sided Hausdorff distance sampled densely
 on the hulls). A decomposition that bulges more than the limit (`CollisionSpec.max_bulge`,
 by default `BULGE_FACTOR` × the collision tolerance) is redone with finer settings, and refused
 with a one-line error naming the file and the bulge if the finest still does: an obstacle that
@@ -42,16 +42,9 @@ from typing import Any
 from ..errors import ConfigError
 from ..files import atomic_write_bytes
 from .config import CollisionSpec
-from .meshes import (
-    LARGE_MESH_TRIANGLES,
-    SurfaceDistance,
-    bulge,
-    hull_volume,
-    merge_flat_regions,
-    obj_objects,
-    read_mesh,
-    triangle_count,
-)
+from .mesh_distance import SurfaceDistance, bulge
+from .mesh_flat_regions import merge_flat_regions
+from .meshes import LARGE_MESH_TRIANGLES, hull_volume, obj_objects, read_mesh, triangle_count
 
 log = logging.getLogger("softfix")
 
@@ -98,7 +91,7 @@ class Decomposition:
     """A decomposed mesh: the OBJ `path` of its convex pieces (`pieces` objects, in the input's
     units), made by `method` with `settings` in `seconds`; `bulge`, how far (input units) their
     hulls stand outside the mesh where sampled, and `bulge_bound`, an upper bound on it (see
-    `meshes.Bulge`); their hulls' volume as a multiple of the mesh's (`volume_ratio`, nan for an
+    `mesh_distance.Bulge`); their hulls' volume as a multiple of the mesh's (`volume_ratio`, nan for an
     open surface)."""
 
     path: Path
@@ -300,7 +293,7 @@ def _run(mesh: Path, method: str, settings: dict[str, Any]) -> Decomposition:
 
 def flat_merged(mesh: Path) -> Path:
     """The mesh's exact surface in fewer triangles for PyBullet's triangle-mesh collisions
-    (`meshes.merge_flat_regions`: every flat region re-triangulated from its corners), cached like
+    (`mesh_flat_regions.merge_flat_regions`: every flat region re-triangulated from its corners), cached like
     a decomposition; the file itself when nothing merges. PyBullet tests a convex body against
     every triangle its bounding box overlaps, so a voxel-built face of thousands of small
     triangles costs thousands of tests where its merged version costs a few (16,240 → 44
