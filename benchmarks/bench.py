@@ -44,8 +44,9 @@ from softfix_cli.planning.planners import COMPARED
 from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.run import run_planner
 from softfix_cli.runs.rundir import read_frames
-from softfix_cli.scene.config import Scene, load_scene, scene_from_dict
+from softfix_cli.scene.config import load_scene, scene_from_dict
 from softfix_cli.scene.frames import frame_configurations, frame_obstacles
+from softfix_cli.scene.specs import Scene
 from softfix_cli.stages.analyze import analyze_run, task_seed
 from softfix_cli.stages.simulate import simulate_scene
 from softfix_cli.stages.validation import CASES

@@ -29,8 +29,8 @@ from pathlib import Path
 from typing import Any
 
 # The modules the pages are made from: the one place to change when the code moves.
-# Scene and its parts, scene_from_dict, COLLISION_MODES, DECOMPOSERS
-CONFIG_MODULE = "softfix_cli.scene.config"
+SPECS_MODULE = "softfix_cli.scene.specs"  # Scene and its parts, COLLISION_MODES, DECOMPOSERS
+CONFIG_MODULE = "softfix_cli.scene.config"  # scene_from_dict: the YAML reader
 ERRORS_MODULE = "softfix_cli.errors"  # ConfigError
 ASSETS_MODULE = "softfix_cli.scene.assets"  # ASSETS: name -> function(**params) -> URDF text
 PLANNERS_MODULE = "softfix_cli.planning.planners"  # REGISTRY: name -> PlannerInfo
@@ -131,8 +131,8 @@ SECTIONS = (
 #: Keys whose allowed values are a list kept in a module rather than a declared range:
 #: (dataclass, field) -> (module, attribute).
 CHOICES = {
-    ("CollisionSpec", "mode"): (CONFIG_MODULE, "COLLISION_MODES"),
-    ("CollisionSpec", "decomposer"): (CONFIG_MODULE, "DECOMPOSERS"),
+    ("CollisionSpec", "mode"): (SPECS_MODULE, "COLLISION_MODES"),
+    ("CollisionSpec", "decomposer"): (SPECS_MODULE, "DECOMPOSERS"),
     ("AnalyzeSpec", "planners"): (PLANNERS_MODULE, "PLANNERS"),
     ("AnalyzeSpec", "planner_stall"): (PLANNERS_MODULE, "PLANNERS"),
 }
@@ -200,13 +200,13 @@ def allowed_of(cls_name: str, f: dataclasses.Field[Any]) -> tuple[str, str]:
 
 
 def config_page() -> str:
-    config = module(CONFIG_MODULE)
+    specs = module(SPECS_MODULE)
     out = [
         NOTICE,
         "",
         "# Scene config reference",
         "",
-        f"Every key of a scene file, generated from `{CONFIG_MODULE}`: the dataclass that holds each "
+        f"Every key of a scene file, generated from `{SPECS_MODULE}`: the dataclass that holds each "
         "section, the type and default of each field, and the range and unit the field declares — the "
         "one validation point that the YAML reader, the command line and the Python API all enforce. "
         "A value outside its range ends the command with one line naming the file, the key and the "
@@ -214,13 +214,13 @@ def config_page() -> str:
         "unset, as the section's text says. How to write a scene: [Scenes](../scenes.md).",
     ]
     for section in SECTIONS:
-        cls = getattr(config, section.cls)
+        cls = getattr(specs, section.cls)
         fields = {f.name: f for f in dataclasses.fields(cls)}
         keys = allowed_keys(section)
         ordered = [k for k in fields if k in keys] + [k for k in keys if k not in fields]
         out += ["", f"## `{section.path}`", ""]
         for doc_cls in section.docs:
-            out += [paragraphs(getattr(config, doc_cls).__doc__), ""]
+            out += [paragraphs(getattr(specs, doc_cls).__doc__), ""]
         out += [paragraphs(cls.__doc__), ""]
         rows = []
         for key in ordered:

@@ -35,7 +35,8 @@ if TYPE_CHECKING:
     from .report.report import write_report
     from .runs.rundir import RunDir, read_frames, read_table, resolve_run
     from .runs.tasks import AnalyzeSettings
-    from .scene.config import Scene, load_scene, scene_from_dict
+    from .scene.config import load_scene, scene_from_dict
+    from .scene.specs import Scene
     from .stages.analyze import analyze_run
     from .stages.replay import replay_poses
     from .stages.simulate import simulate_scene
@@ -60,7 +61,7 @@ __all__ = [
 #: The module each public name lives in (below this package).
 _HOMES = {
     "SoftfixError": "errors", "ConfigError": "errors", "RunDirError": "errors",
-    "Scene": "scene.config", "load_scene": "scene.config", "scene_from_dict": "scene.config",
+    "Scene": "scene.specs", "load_scene": "scene.config", "scene_from_dict": "scene.config",
     "simulate_scene": "stages.simulate", "replay_poses": "stages.replay", "AnalyzeSettings": "runs.tasks",
     "analyze_run": "stages.analyze", "verify_run": "stages.verify", "perturb_run": "perturb.perturb",
     "write_report": "report.report", "validate": "stages.validation",

@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, settings
 
-from softfix_cli.scene.config import Scene, scene_from_dict
+from softfix_cli.scene.config import scene_from_dict
+from softfix_cli.scene.specs import Scene
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -11,7 +11,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from softfix_cli.errors import ConfigError
-from softfix_cli.scene.config import Scene, load_scene, scene_from_dict
+from softfix_cli.scene.config import load_scene, scene_from_dict
+from softfix_cli.scene.specs import Scene
 from tests.conftest import ROOT
 
 BASE = yaml.safe_load((ROOT / "configs" / "starfish_gripper.yaml").read_text())

@@ -21,7 +21,8 @@ from softfix_cli.errors import SoftfixError
 from softfix_cli.physics.world import World
 from softfix_cli.runs.tasks import AnalyzeSettings
 from softfix_cli.scene.checks import ranges
-from softfix_cli.scene.config import AnalyzeSpec, scene_from_dict
+from softfix_cli.scene.config import scene_from_dict
+from softfix_cli.scene.specs import AnalyzeSpec
 
 runner = CliRunner()
 

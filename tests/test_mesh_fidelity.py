@@ -20,11 +20,11 @@ from softfix_cli.physics.world import World
 from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.run import run_planner
 from softfix_cli.scene import decomposition, meshes
-from softfix_cli.scene.config import CollisionSpec
 from softfix_cli.scene.decomposition import bulge_limit, cache_dir, decompose
 from softfix_cli.scene.mesh_distance import SurfaceDistance, bulge, hull_gap
 from softfix_cli.scene.mesh_flat_regions import merge_flat_regions
 from softfix_cli.scene.meshes import convex_pieces, obj_objects, read_mesh, triangle_count
+from softfix_cli.scene.specs import CollisionSpec
 from tests.conftest import MESHES, make_scene
 
 G = 9.81

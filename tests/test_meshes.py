@@ -98,7 +98,7 @@ def test_sphere_in_a_mesh_cup_escapes_at_m_g_h(decomposed_cup, planner) -> None:
 
 
 def test_decomposition_is_cached_by_content_and_settings(decomposed_cup, caplog) -> None:
-    from softfix_cli.scene.config import CollisionSpec
+    from softfix_cli.scene.specs import CollisionSpec
 
     mesh = MESHES / "round_cup.obj"
     first = decompose(mesh, CollisionSpec())  # decomposed by the fixture's world

@@ -7,7 +7,7 @@ import numpy as np
 from softfix_cli.physics.configuration import make_configuration
 from softfix_cli.physics.world import World
 from softfix_cli.report.render import auto_camera, contact_sheet, gif_bytes, labelled, render
-from softfix_cli.scene.config import CameraSpec
+from softfix_cli.scene.specs import CameraSpec
 from tests.conftest import make_scene
 
 

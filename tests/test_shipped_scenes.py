@@ -12,7 +12,8 @@ import pytest
 import yaml
 
 from softfix_cli.physics.world import World
-from softfix_cli.scene.config import _StrictLoader, load_scene, scene_from_dict
+from softfix_cli.scene.config import load_scene, scene_from_dict
+from softfix_cli.scene.strict_yaml import StrictLoader
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = sorted((ROOT / "configs").glob("*.yaml")) + sorted((ROOT / "scenes").rglob("*.yaml"))
@@ -50,7 +51,7 @@ def test_the_documents_show_scene_configs() -> None:
 
 @pytest.mark.parametrize(("name", "text"), BLOCKS, ids=[n for n, _ in BLOCKS])
 def test_a_scene_config_shown_in_a_document_is_accepted(name: str, text: str) -> None:
-    data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 (softfix's own safe loader)
+    data = yaml.load(text, Loader=StrictLoader)  # noqa: S506 (softfix's own safe loader)
     scene = scene_from_dict(data, ROOT, source=name)
     if not _uses_meshes(data):
         World(scene, tolerance=scene.analyze.collision_tolerance).close()

@@ -9,8 +9,8 @@ import pytest
 
 from softfix_cli.errors import StartInCollisionError
 from softfix_cli.runs.rundir import read_frames
-from softfix_cli.scene.config import SimulateSpec
 from softfix_cli.scene.frames import frame_configurations, select_frames
+from softfix_cli.scene.specs import SimulateSpec
 from softfix_cli.stages.simulate import frame_steps, simulate_scene
 from tests.conftest import make_scene
 

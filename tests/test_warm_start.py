@@ -22,7 +22,7 @@ from softfix_cli.runs.rundir import read_frames
 from softfix_cli.runs.tasks import AnalyzeSettings, FrameInput, Task, frame_inputs
 from softfix_cli.runs.taskstore import task_key
 from softfix_cli.scene.checks import SettingError
-from softfix_cli.scene.config import AnalyzeSpec, planner_seconds
+from softfix_cli.scene.specs import AnalyzeSpec, planner_seconds
 from softfix_cli.stages.analyze import _previous_frames, analyze_run, run_task, same_obstacles
 from softfix_cli.stages.simulate import simulate_scene
 from tests.conftest import make_scene

@@ -29,8 +29,8 @@ from ..physics.world import World
 from ..planning.problem import EscapeProblem, goal_distance
 from ..runs.tasks import AnalyzeSettings, FrameInput
 from ..scene.checks import check_fields, setting
-from ..scene.config import Scene
 from ..scene.frames import BASE_COLUMNS, joint_columns
+from ..scene.specs import Scene
 from ..stages.analyze import frame_problem
 from .kick import kinetic_energy_now, mass_matrix, random_velocity, set_velocity
 

@@ -34,7 +34,7 @@ import math
 import numpy as np
 
 from ..errors import SoftfixError
-from ..scene.config import Scene
+from ..scene.specs import Scene
 from .bullet import pb
 from .configuration import JOINTS, POSITION, QUATERNION, interpolate, rotation_angle
 from .world import World

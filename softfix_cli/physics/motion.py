@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConfigError
-from ..scene.config import Scene
+from ..scene.specs import Scene
 from .bullet import pb
 from .world import World
 

@@ -28,8 +28,8 @@ from ..scene.assets import asset_urdf
 from ..scene.assets.search import pybullet_data_folder
 from ..scene.assets.urdf_values import Role
 from ..scene.bodies import prepare_body
-from ..scene.config import BodySpec, JointValues, Scene
 from ..scene.decomposition import bulge_limit
+from ..scene.specs import BodySpec, JointValues, Scene
 from .bullet import captured, pb, reason
 from .configuration import JOINTS, POSITION, QUATERNION, make_configuration
 from .energy import EnergyModel

@@ -18,7 +18,7 @@ from PIL import Image, ImageDraw
 
 from ..physics.bullet import pb
 from ..physics.world import World
-from ..scene.config import CameraSpec
+from ..scene.specs import CameraSpec
 
 WIDTH, HEIGHT = 400, 300
 

@@ -35,8 +35,9 @@ import yaml
 
 from ..errors import ConfigError, RunDirError
 from ..files import atomic_write_bytes, file_digest
-from ..scene.config import Scene, scene_from_dict
+from ..scene.config import scene_from_dict
 from ..scene.frames import check_frames
+from ..scene.specs import Scene
 
 RUNS_ROOT = Path("runs")
 log = logging.getLogger("softfix")

@@ -15,8 +15,8 @@ from ..errors import SoftfixError
 from ..physics.world import process_world
 from ..planning.planners import PLANNERS
 from ..scene.checks import check_fields
-from ..scene.config import AnalyzeSpec, Scene, planner_seconds
 from ..scene.frames import frame_configurations, frame_obstacles
+from ..scene.specs import AnalyzeSpec, Scene, planner_seconds
 
 
 @dataclass(frozen=True)

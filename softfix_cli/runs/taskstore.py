@@ -47,7 +47,7 @@ from .rundir import RunDir
 
 if TYPE_CHECKING:
     from ..physics.energy import EnergyModel
-    from ..scene.config import Scene
+    from ..scene.specs import Scene
     from .tasks import AnalyzeSettings, FrameInput, Task
 
 log = logging.getLogger("softfix")

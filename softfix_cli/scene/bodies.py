@@ -33,10 +33,10 @@ from .assets.search import find_mesh
 from .assets.shapes import OBSTACLE_RGBA
 from .assets.urdf import Link, Shape, robot_xml
 from .assets.urdf_values import Role, body_name, check_urdf_values
-from .config import BodySpec
 from .decomposition import decompose, flat_merged
 from .mesh_distance import hull_gap
 from .meshes import convex_pieces, mesh_shape, solid_mass_properties
+from .specs import BodySpec
 
 #: A hull asked for explicitly whose volume exceeds the mesh's by more than this factor is warned
 #: about: the body the planner sees is then clearly not the one the user drew.

@@ -41,10 +41,10 @@ from typing import Any
 
 from ..errors import ConfigError
 from ..files import atomic_write_bytes
-from .config import CollisionSpec
 from .mesh_distance import SurfaceDistance, bulge
 from .mesh_flat_regions import merge_flat_regions
 from .meshes import LARGE_MESH_TRIANGLES, hull_volume, obj_objects, read_mesh, triangle_count
+from .specs import CollisionSpec
 
 log = logging.getLogger("softfix")
 

@@ -33,7 +33,6 @@ from ..physics.configuration import POSITION, QUATERNION, compose_poses
 from ..physics.start import resolve_start
 from ..physics.world import World
 from ..runs.rundir import RUNS_ROOT, RunDir, write_frames
-from ..scene.config import Scene
 from ..scene.frames import (
     BASE_COLUMNS,
     ENERGY_COLUMNS,
@@ -43,6 +42,7 @@ from ..scene.frames import (
     joint_columns,
     unit_quaternions,
 )
+from ..scene.specs import Scene
 from ..version import __version__
 
 log = logging.getLogger("softfix")

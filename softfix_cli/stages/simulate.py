@@ -18,8 +18,8 @@ from ..physics.motion import Stepper, scene_scripts
 from ..physics.start import resolve_start
 from ..physics.world import World
 from ..runs.rundir import RUNS_ROOT, RunDir, write_frames
-from ..scene.config import Scene
 from ..scene.frames import frames_table
+from ..scene.specs import Scene
 from ..version import __version__
 
 

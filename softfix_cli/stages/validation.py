@@ -29,7 +29,8 @@ import pandas as pd
 from ..files import atomic_write_bytes
 from ..planning.planners import COMPARED, DEFAULT, REGISTRY, planner_names
 from ..runs.rundir import read_table, write_table
-from ..scene.config import Scene, load_scene
+from ..scene.config import load_scene
+from ..scene.specs import Scene
 from .analyze import analyze_run
 from .simulate import simulate_scene
 
