@@ -4,7 +4,7 @@ A `Chain` holds what the energy needs from a URDF: link masses, the joint tree a
 between links (as PyBullet reports them: each joint frame relative to its parent link's centre
 of mass frame, each link's centre of mass relative to its joint frame). `link_com_positions`
 maps N configurations to the N × n_links world positions of the links' centres of mass.
-No PyBullet here: `world.chain_from_body` extracts a Chain from a loaded body.
+No PyBullet here: `body_chain.chain_from_body` extracts a Chain from a loaded body.
 """
 
 from __future__ import annotations

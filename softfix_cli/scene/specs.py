@@ -162,7 +162,7 @@ class AnalyzeSpec:
     gives the same bound on any machine however busy (as long as the time limit does not come
     first). `collision_tolerance` the penetration
     depth in m below which a contact does not count as collision (None: automatic, 1 mm or 2 % of
-    the object's reach if that is less — `world.automatic_tolerance`; `simulate` and `replay`
+    the object's reach if that is less — `loading.automatic_tolerance`; `simulate` and `replay`
     store the value they used in the run directory's scene), `max_start_correction` the
     largest move in m allowed to bring a recorded start within that tolerance, `resolution` the
     edge-checking resolution as a fraction of the search space's extent; `probe` tries the
