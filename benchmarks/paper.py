@@ -48,7 +48,7 @@ from softfix_cli import __version__  # noqa: E402
 from softfix_cli.planning.clock import NOMINAL_STATES_PER_S  # noqa: E402
 from softfix_cli.planning.escape import escape_stats  # noqa: E402
 from softfix_cli.planning.run import STEADY_STALL_SHARE  # noqa: E402
-from softfix_cli.report.report import plot_energy_curves  # noqa: E402
+from softfix_cli.report.figures import plot_energy_curves  # noqa: E402
 from softfix_cli.runs.rundir import RunDir, read_frames, read_table  # noqa: E402
 from softfix_cli.scene.config import load_scene  # noqa: E402
 from softfix_cli.scene.frames import frame_configurations, frame_obstacles  # noqa: E402

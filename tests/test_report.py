@@ -12,7 +12,8 @@ import pytest
 
 from softfix_cli import __version__
 from softfix_cli.errors import RunDirError
-from softfix_cli.report.report import default_frame, summary_table, write_report
+from softfix_cli.report.page import summary_table
+from softfix_cli.report.report import default_frame, write_report
 from softfix_cli.runs.rundir import RunDir, read_frames, read_table, write_frames, write_table
 from softfix_cli.scene.config import scene_from_dict
 
