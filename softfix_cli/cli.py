@@ -207,7 +207,8 @@ def simulate(
     from dataclasses import replace
 
     from .scene.checks import check_fields
-    from .scene.config import SimulateSpec, load_scene
+    from .scene.config import load_scene
+    from .scene.specs import SimulateSpec
     from .stages.simulate import frame_steps, simulate_scene
 
     spec = load_scene(scene)
@@ -580,7 +581,7 @@ def validate(
     are the paper's comparison), with --planner the named planners'.
     """
     from .scene.checks import check_fields
-    from .scene.config import AnalyzeSpec
+    from .scene.specs import AnalyzeSpec
     from .stages.validation import failures, planners_of
     from .stages.validation import validate as run_validation
 

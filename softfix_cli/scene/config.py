@@ -22,6 +22,7 @@ from .planner_names import PLANNER_NAMES
 from .specs import (
     COLLISION_MODES,
     DECOMPOSERS,
+    AnalyzeSpec,
     BodySpec,
     CameraSpec,
     CollisionSpec,
@@ -29,14 +30,10 @@ from .specs import (
     Keyframe,
     ObjectSpec,
     ObstacleSpec,
+    Scene,
+    SimulateSpec,
     planner_seconds,
 )
-
-# cli.py and stages/analyze.py, being changed on another branch when this module was split, still
-# take these from here: re-exported until they import them from `specs`.
-from .specs import AnalyzeSpec as AnalyzeSpec
-from .specs import Scene as Scene
-from .specs import SimulateSpec as SimulateSpec
 from .strict_yaml import StrictLoader
 
 #: A scene config is a page of settings; a file larger than this (bytes) is not one.

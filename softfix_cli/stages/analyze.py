@@ -26,8 +26,8 @@ from ..runs.execution import Known, TaskCall, TaskFailure, check_backend, run_ch
 from ..runs.rundir import RunDir, earlier_rows, read_frames, write_table
 from ..runs.tasks import AnalyzeSettings, FrameInput, Task, frame_inputs
 from ..runs.taskstore import TaskStore, result_damage, task_key
-from ..scene.config import Scene
 from ..scene.frames import BASE_COLUMNS, joint_columns, select_frames
+from ..scene.specs import Scene
 from ..version import __version__
 
 if TYPE_CHECKING:
