@@ -1,6 +1,10 @@
 """The `softfix` command: a thin Typer layer over simulate_scene, analyze_run and write_report.
 
 Errors in the user's input end the command with a one-line message and exit code 1.
+
+(Over 400 lines for a reason: it is nine commands' option declarations, each option with its help
+text and unit, and each command a few lines calling the Python API; split by command it would
+scatter the shared options and the one error handler.)
 """
 
 from __future__ import annotations

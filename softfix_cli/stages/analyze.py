@@ -6,6 +6,8 @@ finishes (`taskstore`), skips tasks already stored with the same settings (resum
 rebuilds `escape.parquet`, `convergence.parquet` and `paths.parquet` from them. Rows of frames
 and planners not analysed this time are kept from earlier analyses, so analysing a few frames
 again loses nothing. Parallelism, crashed workers and the watchdog: see `execution`.
+(Over 400 lines because `analyze_run` is one stage: its scheduling, resume and consolidation
+share the task keys and the run's tables.)
 """
 
 from __future__ import annotations
