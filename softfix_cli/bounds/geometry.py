@@ -216,9 +216,10 @@ class ObstaclePiece(ABC):
     solid: bool = True
     lower: np.ndarray
     upper: np.ndarray
-    #: The PyBullet body and link (base −1) it belongs to.
+    #: The PyBullet body and link (base −1) it belongs to, and its shape's index in the link.
     body: int = -1
     link: int = -1
+    shape: int = -1
 
     @abstractmethod
     def _sd(self, points: np.ndarray, cap: float) -> np.ndarray:
@@ -366,9 +367,13 @@ class ConvexPiece(ObstaclePiece):
     cylinder. Inside, sd is the largest face-plane value (exact inside a convex polytope);
     outside, the exact distance: the least point–triangle distance over the boundary triangles
     that face the point (never the face-plane maximum, which underestimates it near edges and
-    corners). A hull that spans no volume is a flat piece: unsigned distance, no inside."""
+    corners). A hull that spans no volume is a flat piece: unsigned distance, no inside.
+    `dilation` (m, default 0): the piece is the hull grown by that much (Minkowski sum with a
+    ball), as PyBullet collides a hull whose margin the checker does not take back; its signed
+    distance is the hull's less the dilation, exactly."""
 
     kind = "convex"
+    dilation = 0.0
 
     def __init__(self, name: str, vertices: np.ndarray) -> None:
         self.name = name
@@ -383,7 +388,19 @@ class ConvexPiece(ObstaclePiece):
             self.normals, self.offsets, self.triangles = hull
         self._triangles = Triangles(self.triangles)
 
+    def dilate(self, amount: float) -> None:
+        """Make the piece the hull grown by `amount` m (see the class docstring)."""
+        self.dilation = float(amount)
+        self.lower, self.upper = self.vertices.min(axis=0) - amount, self.vertices.max(axis=0) + amount
+
     def _sd(self, points: np.ndarray, cap: float) -> np.ndarray:
+        if self.dilation:
+            bare: np.ndarray = self._bare(points, cap + self.dilation) - self.dilation
+            return bare
+        return self._bare(points, cap)
+
+    def _bare(self, points: np.ndarray, cap: float) -> np.ndarray:
+        """`_sd` of the hull itself."""
         if not self.solid:
             least = np.full(len(points), float(cap))
             i, t = np.nonzero(np.ones((len(points), len(self.triangles)), dtype=bool))
@@ -408,7 +425,8 @@ class ConvexPiece(ObstaclePiece):
     def balls(self, count: int) -> tuple[np.ndarray, np.ndarray]:
         if not self.solid:
             return super().balls(count)
-        return polytope_balls(self.normals, self.offsets, self.vertices, count)
+        centres, radii = polytope_balls(self.normals, self.offsets, self.vertices, count)
+        return centres, radii + self.dilation
 
 
 class Triangles:
@@ -584,12 +602,13 @@ def polytope_balls(
 
     Candidate centres: the Chebyshev centre (the largest inscribed ball); along lines parallel
     to the polytope's thinnest axis through a grid over the other two, the centre of the largest
-    ball on each line (for a box, its medial plane: balls of half its smallest extent); and
-    points from the Chebyshev centre towards each vertex and facet centre (ever smaller balls
-    near the corners and faces). From these, balls are picked greedily to bring the piece's
-    surface close to their union (least sum of squared gaps from surface sample points to the
-    nearest ball). `axes` (3, 3): rows longest to thinnest (None: principal axes of the vertices).
-    """
+    ball on each line (for a box, its medial plane: balls of half its smallest extent); for feet
+    on each facet (its centre, and points towards its corners), the largest ball touching the
+    facet there; and points from the Chebyshev centre towards each vertex (ever smaller balls
+    in the corners). From these, balls are picked one by one, each among those that bring the
+    surface point farthest from the balls so far nearly as close as any can, the one that most
+    lowers the sum of squared gaps from surface sample points to the nearest ball. `axes` (3, 3):
+    rows longest to thinnest (None: principal axes of the vertices)."""
     size = float(np.ptp(vertices, axis=0).max())
     centre = _chebyshev_centre(normals, offsets, vertices.mean(axis=0))
     if axes is None:
@@ -604,10 +623,8 @@ def polytope_balls(
     grid = np.array([(a, b) for a in s1 for b in s2])
     starts = centre + grid[:, :1] * axes[0] + grid[:, 1:] * axes[1]
     medial = _best_on_lines(normals, offsets, starts, axes[2], (float(lo[2]), float(hi[2])))
-    facets = _facet_centres(normals, offsets, vertices)
     corners = (centre + np.array([0.5, 0.8, 0.95])[:, None, None] * (vertices - centre)[None]).reshape(-1, 3)
-    faces = (centre + np.array([0.5, 0.9])[:, None, None] * (facets - centre)[None]).reshape(-1, 3)
-    candidates = np.concatenate([centre[None], medial, corners, faces])
+    candidates = np.concatenate([centre[None], medial, _touching(normals, offsets, vertices), corners])
     radii = -(candidates @ normals.T + offsets).max(axis=1)
     keep = radii > 1e-6 * size
     candidates, radii = candidates[keep], radii[keep]
@@ -622,23 +639,41 @@ def polytope_balls(
     chosen: list[int] = []
     for _ in range(min(count, len(candidates))):
         cost = (np.minimum(current, gaps) ** 2).sum(axis=1) if chosen else (gaps**2).sum(axis=1)
+        if chosen:
+            worst = int(np.argmax(current))
+            reach = gaps[:, worst]
+            cost[reach > reach.min() + 0.25 * (current[worst] - reach.min())] = np.inf
         cost[chosen] = np.inf
         best = int(np.argmin(cost))
-        if chosen and not np.isfinite(cost[best]):
+        if not np.isfinite(cost[best]):
             break
         chosen.append(best)
         current = np.minimum(current, gaps[best])
     return candidates[chosen], radii[chosen] - BALL_SHRINK
 
 
-def _facet_centres(normals: np.ndarray, offsets: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    """The mean of the vertices on each facet plane (to 1e-9 of the size), one per distinct plane."""
+def _touching(normals: np.ndarray, offsets: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """Centres of the largest balls inside the polytope that touch a facet at a given foot, for
+    feet at each facet's centre and towards its corners: the ball of radius r at f − r n (n the
+    facet's normal) stays inside plane j while n_j · f + d_j ≤ r (n_j · n − 1)."""
     size = float(np.ptp(vertices, axis=0).max())
     planes = np.unique(np.round(np.hstack([normals, offsets[:, None] / size]), 9), axis=0)
+    planes[:, :3] /= np.linalg.norm(planes[:, :3], axis=1)[:, None]
     on = np.abs(vertices @ planes[:, :3].T + planes[:, 3] * size) <= 1e-8 * size  # (V, F)
-    counts = on.sum(axis=0)
-    out: np.ndarray = (on.T.astype(float) @ vertices)[counts > 0] / counts[counts > 0, None]
-    return out
+    out = []
+    for k in np.flatnonzero(on.any(axis=0)):
+        n, corners = planes[k, :3], vertices[on[:, k]]
+        middle = corners.mean(axis=0)
+        feet = np.concatenate(
+            [middle[None], middle + 0.5 * (corners - middle), middle + 0.85 * (corners - middle)]
+        )
+        slope = normals @ n - 1.0  # (F,) ≤ 0
+        room = feet @ normals.T + offsets  # (P, F) ≤ 0 on the polytope
+        with np.errstate(divide="ignore", invalid="ignore"):
+            limits = np.where(slope < -1e-9, room / slope, np.inf)
+        radius = np.clip(limits.min(axis=1), 0.0, size)
+        out.append(feet - radius[:, None] * n)
+    return np.concatenate(out) if out else np.zeros((0, 3))
 
 
 def _surface_samples(
@@ -775,12 +810,20 @@ def _link_names(client: int, body: int) -> dict[int, str]:
     return names
 
 
+#: The PyBullet shape types modelled (a `GEOM_MESH` as hulls or triangles).
+MODELLED = (pb.GEOM_SPHERE, pb.GEOM_BOX, pb.GEOM_CAPSULE, pb.GEOM_PLANE, pb.GEOM_MESH)
 SHAPE_NAMES = {pb.GEOM_SPHERE: "sphere", pb.GEOM_BOX: "box", pb.GEOM_CAPSULE: "capsule",
                pb.GEOM_CYLINDER: "cylinder", pb.GEOM_MESH: "mesh", pb.GEOM_PLANE: "plane"}  # fmt: skip
 
 
 def _body_pieces(
-    world: World, body: int, label: str, links: Sequence[int], scratch: _Scratch, concave_ok: bool
+    world: World,
+    body: int,
+    label: str,
+    links: Sequence[int],
+    scratch: _Scratch,
+    probe: Probe,
+    concave_ok: bool,
 ) -> list[ObstaclePiece]:
     """The pieces of the given links of a loaded body, in world coordinates (see the module's
     docstring for what each shape is). `label` names the body in the pieces' names."""
@@ -797,6 +840,13 @@ def _body_pieces(
         margin = float(pb.getDynamicsInfo(body, link, physicsClientId=c)[11])
         taken_back = world.margins.get(body, {}).get(link, 0.0)
         kinds = {s[2] for s in shapes}
+        for k, shape in enumerate(shapes):
+            if shape[2] not in MODELLED:
+                what = SHAPE_NAMES.get(shape[2], f"type {shape[2]}")
+                raise GeometryModelError(
+                    f"{where} shape {k} ({what}): PyBullet {what} shapes are not modelled exactly "
+                    f"(dimensions {shape[3]}; softfix loads URDF cylinders as hulls, which are)"
+                )
         if abs(margin - taken_back) > 1e-12 and not kinds <= {pb.GEOM_SPHERE, pb.GEOM_CAPSULE}:
             raise GeometryModelError(
                 f"{where}: PyBullet's collision margin {margin:g} m differs from the {taken_back:g} m the "
@@ -807,6 +857,7 @@ def _body_pieces(
         vertices = np.asarray(reported, dtype=float).reshape(-1, 3)  # every hull's, in shape order
         used = 0
         for k, shape in enumerate(shapes):
+            before = len(pieces)
             kind, dims, filename = shape[2], shape[3], shape[4].decode(errors="replace")
             local = Frame.of(shape[5], shape[6])
             place = frame * local
@@ -846,18 +897,68 @@ def _body_pieces(
                     raise GeometryModelError(
                         f"{name}: {filename}: PyBullet's hulls of it are not where expected"
                     )
-            else:
-                what = SHAPE_NAMES.get(kind, f"type {kind}")
-                raise GeometryModelError(
-                    f"{name}: PyBullet {what} shapes are not modelled exactly (dimensions {dims})"
-                )
+            for piece in pieces[before:]:
+                piece.shape = k
         if used != len(vertices):
             raise GeometryModelError(
                 f"{where}: {len(vertices) - used} hull vertices PyBullet reports belong to no shape"
             )
         for piece in pieces[first:]:
             piece.body, piece.link = body, link
+        in_link = pieces[first:]
+        for k in sorted({p.shape for p in in_link if isinstance(p, ConvexPiece)}):
+            made = [p for p in in_link if isinstance(p, ConvexPiece) and p.shape == k]
+            dilation = _hull_dilation(probe, made, [p for p in in_link if p.shape != k])
+            for hull in made:
+                if dilation:
+                    hull.dilate(dilation)
     return pieces
+
+
+#: Margins (m) PyBullet may leave on a hull that the checker does not add back: none, or the
+#: 1 mm URDF hulls are made with — which `World._sharpen` does not clear on the hulls of a mesh
+#: that shares its link with other shapes (they sit one compound deeper than its reach; measured).
+HULL_MARGINS = (0.0, 0.001)
+#: How far outside a facet (m) the margin of a hull is probed.
+MARGIN_PROBE_GAP = 0.003
+
+
+def _hull_dilation(probe: Probe, hulls: Sequence[ConvexPiece], others: Sequence[ObstaclePiece]) -> float:
+    """How much larger (m) PyBullet's hulls of one shape (made together, with one margin) are, as
+    the checker reads distances, than the bare hulls: PyBullet's distance from probes
+    `MARGIN_PROBE_GAP` outside the centres of their largest facets (where no piece of another
+    shape of the link is within the gap plus 1.5 mm) against the exact one: the largest of
+    `HULL_MARGINS` that the largest difference reaches (to 0.2 mm). Where no probe can be placed,
+    or PyBullet's errors hide the margin, 0 (the bare hulls): PyBullet's margin on a hull is never
+    below the one `World` adds back (hull links keep it on every hull, other links get none added
+    back), so those pieces are at worst smaller than the checker's — the safe side for a proof."""
+    candidates = []
+    for hull in hulls:
+        if hull.solid:
+            t = hull.triangles
+            area = np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+            order = np.argsort(-area)[:8]
+            candidates.append(t[order].mean(axis=1) + MARGIN_PROBE_GAP * hull.normals[order])
+    if not candidates:
+        return 0.0
+    points = np.concatenate(candidates)
+    own = np.min([h._bare(points, math.inf) for h in hulls], axis=0)
+    nearest = (
+        np.min([p.sd_upper(points, 1.0) for p in others], axis=0) if others else np.full(len(points), 1.0)
+    )
+    clear = np.flatnonzero((nearest > own + 0.0015) & (own > 0.5 * MARGIN_PROBE_GAP))[:9]
+    if not len(clear):
+        return 0.0
+    seen = probe.distances(hulls[0].body, hulls[0].link, points[clear], 0.05)
+    # PyBullet's distances to hulls come out too large, never too small (`model_error`): the
+    # largest difference is the best estimate, and an error only lowers it (towards the bare hull).
+    estimate = float((own[clear] - seen).max())
+    if estimate > max(HULL_MARGINS) + 2e-4:
+        raise GeometryModelError(
+            f"{hulls[0].name}: PyBullet collides it {estimate * 1e3:.3f} mm larger than its hull, which no "
+            "known collision margin explains"
+        )
+    return max(m for m in HULL_MARGINS if m <= estimate + 2e-4)
 
 
 def _matches(got: np.ndarray, expected: np.ndarray) -> bool:
@@ -872,17 +973,17 @@ def obstacle_pieces(world: World) -> list[ObstaclePiece]:
     """Every piece of every obstacle (all links with collision geometry, every hull of a
     compound, one `TriangleSoup` per concave mesh) in world coordinates, at the obstacles'
     current configuration in `world` (call `world.set_obstacles` first for a recorded frame)."""
-    scratch = _Scratch()
+    scratch, probe = _Scratch(), Probe(world)
     try:
         out: list[ObstaclePiece] = []
         for name, body in zip(world.obstacle_names, world.obstacles):
             links = range(-1, pb.getNumJoints(body, physicsClientId=world.client))
-            out += _body_pieces(
-                world, body, f"obstacle '{name}'" if name else f"obstacle {body}", links, scratch, True
-            )
+            label = f"obstacle '{name}'" if name else f"obstacle {body}"
+            out += _body_pieces(world, body, label, links, scratch, probe, concave_ok=True)
         return out
     finally:
         scratch.close()
+        probe.close()
 
 
 def _rigid_links(world: World) -> list[int]:
@@ -910,11 +1011,12 @@ def object_pieces(world: World, base_only: bool = False) -> list[ObstaclePiece]:
     saved = world.get_configuration()
     identity = np.concatenate([[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], np.zeros(len(saved) - 7)])
     world.set_configuration(identity)
-    scratch = _Scratch()
+    scratch, probe = _Scratch(), Probe(world)
     try:
-        return _body_pieces(world, world.body, "object", links, scratch, concave_ok=False)
+        return _body_pieces(world, world.body, "object", links, scratch, probe, concave_ok=False)
     finally:
         scratch.close()
+        probe.close()
         world.set_configuration(saved)
 
 
@@ -953,64 +1055,91 @@ def deepest_overlap(balls: Balls, config: np.ndarray, pieces: Sequence[ObstacleP
     return best
 
 
-#: The least model error stated (m): rounding in the exact model, and PyBullet's own closed
-#: forms (spheres, capsules, boxes, planes, triangles), which agreed with it to 1e-12 m.
-MODEL_ERROR_FLOOR = 1e-9
+#: The least model error stated (m). PyBullet's closed forms (spheres, capsules, boxes, planes,
+#: triangles) agree with the model to 1e-12 m, except a sphere whose centre is within about 10 µm
+#: of a box's edge or corner: off by up to 1.4e-6 m (15,000 points measured on box_slot).
+MODEL_ERROR_FLOOR = 3e-6
 #: The largest difference seen when measuring is multiplied by this: the samples are not all points.
 MODEL_ERROR_FACTOR = 2.0
-#: The probe sphere's radius (m): its centre is the point whose distance PyBullet reports (less it).
+#: The probe sphere's radius (m): PyBullet reports its centre's distance less this.
 PROBE_RADIUS = 1e-4
+
+
+class Probe:
+    """A tiny sphere (`PROBE_RADIUS`) loaded in a world's PyBullet client, for PyBullet's distance
+    from points to a link as the collision check reads distances; remove it with `close`."""
+
+    def __init__(self, world: World) -> None:
+        self.world, c = world, world.client
+        shape = pb.createCollisionShape(pb.GEOM_SPHERE, radius=PROBE_RADIUS, physicsClientId=c)
+        self.body = pb.createMultiBody(1.0, shape, basePosition=[0.0, 0.0, 0.0], physicsClientId=c)
+
+    def close(self) -> None:
+        pb.removeBody(self.body, physicsClientId=self.world.client)
+
+    def distances(self, body: int, link: int, points: np.ndarray, cap: float) -> np.ndarray:
+        """Per point (N, 3), PyBullet's least signed distance (m) from it to link `link` of `body`
+        (over the link's pieces: a compound's children, a mesh's triangles), plus the link's margin
+        as `World._distance` adds it: min(that, cap)."""
+        c, margin = self.world.client, self.world.margins.get(body, {}).get(link, 0.0)
+        out = np.empty(len(points))
+        for k, point in enumerate(np.asarray(points, dtype=float)):
+            pb.resetBasePositionAndOrientation(
+                self.body, point.tolist(), [0.0, 0.0, 0.0, 1.0], physicsClientId=c
+            )
+            contacts = pb.getClosestPoints(self.body, body, cap, -1, link, physicsClientId=c)
+            out[k] = min([ct[8] + PROBE_RADIUS + margin for ct in contacts] + [cap])
+        return out
+
+
+def near_points(piece: ObstaclePiece, count: int, rng: np.random.Generator, reach: float) -> np.ndarray:
+    """Points (≤ count, 3) near a piece: on its boundary (`boundary_points`), moved along random
+    directions by distances spread log-uniformly from 1 µm to `reach` m (into it and out of it)."""
+    points = boundary_points(piece, count, rng)
+    directions = rng.normal(size=points.shape)
+    directions /= np.maximum(np.linalg.norm(directions, axis=1), 1e-300)[:, None]
+    lengths = np.exp(rng.uniform(math.log(1e-6), math.log(reach), len(points)))
+    out: np.ndarray = points + directions * lengths[:, None]
+    return out
 
 
 def measure_model_error(world: World, samples: int = 128, seed: int = 0) -> dict[str, float]:
     """The largest |PyBullet's distance − the model's| (m) seen per piece kind, over `samples`
     points near each piece of the obstacles (where they are now) and of the object.
 
-    Each point is a tiny probe sphere (`PROBE_RADIUS`) loaded in the world; PyBullet's distance
-    from it to the piece's link, as the checker reads distances (`World._distance`: plus the
-    link's margin) and plus the probe's radius, is compared with the least `sd_upper` over the
-    link's pieces. The points lie on the pieces' boundaries moved along random directions by
-    distances spread log-uniformly from 1 µm to the largest sphere or capsule radius of the object
-    (at least 1 cm) — which covers what PyBullet computes for a penetrating sphere or capsule,
-    the distance from its centre or axis (its radius is its margin). Seeded."""
-    c, rng = world.client, np.random.default_rng(seed)
+    Each point is a `Probe`; PyBullet's distance from it to the piece's link (as the checker
+    reads it) is compared with the least `sd_upper` over the link's pieces. The points are
+    `near_points` up to the largest sphere or capsule radius of the object (at least 1 cm) —
+    which covers what PyBullet computes for a penetrating sphere or capsule, the distance from its
+    centre or axis (its radius is its margin). Seeded."""
+    rng = np.random.default_rng(seed)
     obstacles = obstacle_pieces(world)
     saved = world.get_configuration()
     rigid = object_pieces(world, base_only=True)
     reach = max([0.01] + [p.radius for p in rigid if isinstance(p, (SpherePiece, CapsulePiece))])
-    shape = pb.createCollisionShape(pb.GEOM_SPHERE, radius=PROBE_RADIUS, physicsClientId=c)
-    probe = pb.createMultiBody(1.0, shape, basePosition=[0.0, 0.0, 0.0], physicsClientId=c)
+    cap = 2 * reach
     worst: dict[str, float] = {}
+    probe = Probe(world)
     try:
-        identity = np.concatenate([[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], np.zeros(len(saved) - 7)])
-        world.set_configuration(identity)
-        cap = 2 * reach
+        world.set_configuration(
+            np.concatenate([[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], np.zeros(len(saved) - 7)])
+        )
         for pieces in (obstacles, rigid):
             for piece in pieces:
-                points = _boundary_points(piece, samples, rng)
+                points = near_points(piece, samples, rng, reach)
                 if not len(points):
                     continue
-                directions = rng.normal(size=points.shape)
-                directions /= np.linalg.norm(directions, axis=1)[:, None]
-                points = (
-                    points
-                    + directions * np.exp(rng.uniform(math.log(1e-6), math.log(reach), len(points)))[:, None]
-                )
                 own = [p for p in pieces if p.body == piece.body and p.link == piece.link]
                 model = np.min([p.sd_upper(points, cap) for p in own], axis=0)
-                margin = world.margins.get(piece.body, {}).get(piece.link, 0.0)
-                for point, expected in zip(points, model):
-                    pb.resetBasePositionAndOrientation(probe, point, [0.0, 0.0, 0.0, 1.0], physicsClientId=c)
-                    contacts = pb.getClosestPoints(probe, piece.body, cap, -1, piece.link, physicsClientId=c)
-                    seen = min([ct[8] + PROBE_RADIUS + margin for ct in contacts], default=cap)
-                    worst[piece.kind] = max(worst.get(piece.kind, 0.0), abs(min(seen, cap) - expected))
+                seen = probe.distances(piece.body, piece.link, points, cap)
+                worst[piece.kind] = max(worst.get(piece.kind, 0.0), float(np.abs(seen - model).max()))
     finally:
-        pb.removeBody(probe, physicsClientId=c)
+        probe.close()
         world.set_configuration(saved)
     return worst
 
 
-def _boundary_points(piece: ObstaclePiece, count: int, rng: np.random.Generator) -> np.ndarray:
+def boundary_points(piece: ObstaclePiece, count: int, rng: np.random.Generator) -> np.ndarray:
     """Random points (≤ count, 3) on a piece's boundary (none for a plane)."""
     if isinstance(piece, SpherePiece):
         d = rng.normal(size=(count, 3))
