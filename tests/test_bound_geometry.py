@@ -413,7 +413,9 @@ def worlds(tmp_path_factory):
             world = World(scene)
             pieces = g.obstacle_pieces(world)
             balls = g.object_balls(world, per_piece=8)
-            cache[name] = (world, pieces, balls, g.model_error(world, samples=64, seed=0))
+            measured = g.measure_model_error(world, samples=64, seed=0)
+            errors = (g.error_bound(measured), g.error_bound(measured, separated=True))
+            cache[name] = (world, pieces, balls, errors)
         return cache[name]
 
     yield get
@@ -470,7 +472,7 @@ def test_ball_overlaps_never_exceed_pybullet_penetrations(worlds, name):
     """The deepest overlap the model claims (some ball inside some piece by r − sd_upper) is never
     more than PyBullet's penetration, as the collision check reads it, plus model_error; for a
     sphere (its own ball) the two agree within model_error."""
-    world, pieces, balls, error = worlds(name)
+    world, pieces, balls, (error, _) = worlds(name)
     rng = np.random.default_rng(21)
     claims = []
     for config in random_poses(world, pieces, balls, 150, rng):
@@ -489,38 +491,44 @@ def test_ball_overlaps_never_exceed_pybullet_penetrations(worlds, name):
 
 
 @pytest.mark.parametrize("name", SHIPPED + MADE)
-def test_sd_upper_agrees_with_pybullet_at_points(worlds, name):
-    """At points near every obstacle piece (and uniformly around the obstacles), the least sd_upper
-    over a link's pieces is PyBullet's distance from a probe sphere to that link, within model_error."""
-    world, pieces, _, error = worlds(name)
-    rng = np.random.default_rng(22)
+def test_sd_upper_agrees_with_pybullet_near_contact(worlds, name):
+    """Near every obstacle piece, at the distances where PyBullet meets the object's pieces (0,
+    and each sphere's or capsule's radius, ± `CONTACT_BAND`), the least sd_upper over a link's
+    pieces is PyBullet's distance from a probe sphere to that link within model_error (the
+    separated side within its own bound)."""
+    world, pieces, _, (penetrating, separated) = worlds(name)
+    radii = {0.0} | {p.radius for p in g.object_pieces(world, base_only=True) if hasattr(p, "radius")}
+    band, rng = g.CONTACT_BAND, np.random.default_rng(22)
     probe = g.Probe(world)
+    checked = 0
     try:
         for body in world.obstacles:
             for link in sorted({p.link for p in pieces if p.body == body}):
                 own = [p for p in pieces if p.body == body and p.link == link]
-                points = np.concatenate([g.near_points(p, 24, rng, 0.02) for p in own])
-                finite = [p for p in own if np.all(np.isfinite(p.lower))]
-                if finite:
-                    lo = np.min([p.lower for p in finite], axis=0) - 0.02
-                    hi = np.max([p.upper for p in finite], axis=0) + 0.02
-                else:  # (a plane: around its point)
-                    lo, hi = own[0].point - 0.3, own[0].point + 0.3
-                points = np.concatenate([points, lo + rng.random((60, 3)) * (hi - lo)])
-                model = np.min([p.sd_upper(points, 0.1) for p in own], axis=0)
-                seen = probe.distances(body, link, points, 0.1)
-                assert np.abs(seen - model).max() <= error, f"{name}: body {body} link {link}"
+                for radius in radii:
+                    points = np.concatenate(
+                        [g.near_points(p, radius + rng.uniform(-band, band, 64), rng) for p in own]
+                    )
+                    if not len(points):  # (a plane)
+                        points = own[0].point + rng.uniform(-band, band, (40, 1)) * own[0].normal
+                    model = np.min([p.sd_upper(points, 1.0) for p in own], axis=0)
+                    near = np.abs(model - radius) <= band
+                    seen = probe.distances(body, link, points[near], 1.0)
+                    bound = np.where(model[near] <= radius, penetrating, separated)
+                    assert (np.abs(seen - model[near]) <= bound).all(), f"{name}: body {body} link {link}"
+                    checked += near.sum()
     finally:
         probe.close()
+    assert checked >= 40
 
 
 def test_model_error_follows_the_shapes(worlds):
     """Primitives and triangles: PyBullet's closed forms agree with the model (tiny model error);
     hulls: PyBullet's GJK distances are measurably off, and the model error says so."""
     for name in SHIPPED + ["box_basket_concave", "ring_hook_concave", "sphere_cup_concave"]:
-        assert worlds(name)[3] <= g.MODEL_ERROR_FLOOR, name
+        assert worlds(name)[3] == (g.MODEL_ERROR_FLOOR, g.MODEL_ERROR_FLOOR), name
     for name in ("lump_stand", "duck_stand", "sphere_hulls"):
-        assert worlds(name)[3] > g.MODEL_ERROR_FLOOR, name
+        assert worlds(name)[3][1] > g.MODEL_ERROR_FLOOR, name
 
 
 def test_hull_margins_the_checker_keeps_are_modelled(worlds):
@@ -540,7 +548,7 @@ def test_hull_margins_the_checker_keeps_are_modelled(worlds):
         world.set_configuration(np.array([0, 0, 0, 0, 0, 0, 1.0]))
         duck = [p for p in objects if "shape 3" in p.name]
         rng = np.random.default_rng(4)
-        points = np.concatenate([g.near_points(p, 40, rng, 0.004) for p in duck])
+        points = np.concatenate([g.near_points(p, rng.uniform(-0.002, 0.004, 40), rng) for p in duck])
         model = np.min([p.sd_upper(points, 0.05) for p in objects], axis=0)
         bare = np.min(
             [p._bare(points, 0.05) if p in duck else p.sd_upper(points, 0.05) for p in objects], axis=0

@@ -3,9 +3,10 @@
 What the checker collides. `World.in_collision` / `World.penetrations` ask PyBullet's
 `getClosestPoints(object, obstacle, 0)` and read each contact's distance through
 `World._distance`: PyBullet's signed distance between one convex piece of the object and one
-piece of an obstacle (a compound's children are collided pair by pair; a concave triangle mesh
-triangle by triangle), plus the collision margins `World.margins` of both links. What each piece
-is, as PyBullet collides it once `World` has loaded it (`exact_edges=True`), and as modelled here:
+piece of an obstacle (a compound's children are collided pair by pair, a concave triangle mesh
+triangle by triangle), plus the collision margins `World.margins` of both links; "in collision"
+when some pair is below −tolerance. What each piece is, as PyBullet collides it once `World` has
+loaded it (`exact_edges=True`), and as modelled here:
 
 - sphere, capsule (`GEOM_SPHERE`, `GEOM_CAPSULE`): exactly themselves (their margin is their
   radius, so no margin rounds anything); a capsule's axis is its local z.
@@ -14,36 +15,42 @@ is, as PyBullet collides it once `World` has loaded it (`exact_edges=True`), and
 - convex mesh (`GEOM_MESH` with a file, not concave): one convex hull per object of the file
   (PyBullet hulls each OBJ object; an STL is one hull). The vertices are PyBullet's own
   (`getMeshData`), which are not the file's: PyBullet's hull computer snaps them to a grid of
-  about 1/10,000 of the piece's extent (up to 0.15 mm on a 1 m piece, measured). The piece is
-  the bare hull of those vertices: PyBullet pads a hull with a margin m (1 mm) and reports
-  distances m too small, and `World` adds the link's margin back — exact when the two agree,
-  which is checked per link here.
+  about 1/10,000 of the piece's extent (up to 0.15 mm on a 1 m piece, measured). PyBullet pads
+  a hull with a margin m (1 mm) and reports distances m too small; `World` adds the link's
+  margin back for links made only of convex meshes, so there the piece is the bare hull. A mesh
+  that shares its link with other shapes keeps its 1 mm on its hulls although `World._sharpen`
+  zeroes the link's margin (they sit in a compound inside the link's compound, one level deeper
+  than the reset reaches; measured): the checker sees those hulls 1 mm larger, and so does the
+  model (`ConvexPiece.dilation`, found by probing each hull, `_hull_dilation`).
 - URDF cylinder (reported as `GEOM_MESH` named `unknown_file`): PyBullet does not load an
   implicit cylinder unless asked (`URDF_USE_IMPLICIT_CYLINDER`, which softfix does not pass); it
   makes the convex hull of 32 points on each end circle, which is what is modelled (a 32-gon
-  prism). An implicit `GEOM_CYLINDER` is refused (`GeometryModelError`).
+  prism, bare: the link's margin reset reaches it).
 - concave mesh (`concave="yes"`, fixed obstacles only): PyBullet's triangles, one piece each
   (two-sided, no inside); read from the file PyBullet names, triangulated as PyBullet's OBJ
-  reader does (fans), vertices rounded to float32 as PyBullet stores them, then scaled. Its
-  distance is the unsigned distance to the triangle. One `TriangleSoup` holds a mesh's triangles
-  and returns the least distance over them: correct for the rule "some ball and some triangle
-  overlap by more than tol′ + δ".
+  reader does (fans), vertices rounded to float32 as PyBullet stores them (without that the
+  model is 3.5e-9 m off; with it 1e-18 m), then scaled. Its distance is the unsigned distance to
+  the triangle. One `TriangleSoup` holds a mesh's triangles and returns the least distance over
+  them: correct for the rule "some ball and some triangle overlap by more than tol′ + δ".
 - plane (`GEOM_PLANE`): the half-space below it, exact.
 
-Anything else (heightfields, implicit cylinders, a margin the checker does not take back) is
-refused with a `GeometryModelError` naming the body, link and shape — never guessed.
+Anything else (heightfields, implicit cylinders, a margin the checker does not take back on a
+box) is refused with a `GeometryModelError` naming the body, link and shape — never guessed.
 
 Frames: `getCollisionShapeData` gives each shape's frame relative to its link's inertial
 (centre-of-mass) frame, and `getMeshData` vertices in that frame (both measured); a link's
 inertial frame is where `getBasePositionAndOrientation` / `getLinkState(…)[0:2]` put it. The
 object's configuration ξ gives its base inertial frame (`World.set_configuration` calls
-`resetBasePositionAndOrientation`), so `Balls` are in that frame.
+`resetBasePositionAndOrientation`), so `Balls` are in that frame. `getMeshData` lists every
+hull of a link in shape order but indexes only the link compound's children, so each mesh is
+loaded alone in a second client to split its hulls (`_Scratch`), and the split is checked
+against the link's own list vertex for vertex.
 
 Every `sd_upper` returns an upper bound on min(sd, cap) (m), where sd is the exact signed distance
 to the piece as modelled (negative inside a solid) and `cap` a value the caller needs no more
 than: exact up to floating-point rounding (≤ 1e-12 m on scenes of metres), and `cap` where the
 piece is at least `cap` away. How far PyBullet's own distances stray from this model is
-`model_error`.
+`model_error` — measured, and not always small: see there.
 """
 
 from __future__ import annotations
@@ -719,27 +726,39 @@ class Balls:
         return len(self.radii)
 
 
+#: Hull vertices of meshes loaded alone (`_Scratch.hulls`), by file, size, change time and scale.
+_HULLS: dict[tuple[str, int, int, tuple[float, ...]], list[np.ndarray]] = {}
+
+
 class _Scratch:
-    """A second PyBullet client that loads one mesh at a time at the identity, where
-    `getMeshData(…, collisionShapeIndex=i)` gives the hull of the mesh's object i."""
+    """A second PyBullet client (opened on first use) that loads one mesh at a time at the
+    identity, where `getMeshData(…, collisionShapeIndex=i)` gives the hull of the mesh's object i.
+    What it reads is kept for the process (`_HULLS`): a mesh is hulled once."""
 
     def __init__(self) -> None:
-        self.client = pb.connect(pb.DIRECT)
-        self._tmp = tempfile.TemporaryDirectory(prefix="softfix-bounds-")
+        self.client = -1
+        self._tmp: tempfile.TemporaryDirectory[str] | None = None
         self._count = itertools.count()
-        self._cache: dict[tuple[str, tuple[float, ...]], list[np.ndarray]] = {}
 
     def close(self) -> None:
-        pb.disconnect(physicsClientId=self.client)
-        self._tmp.cleanup()
+        if self.client >= 0:
+            pb.disconnect(physicsClientId=self.client)
+            self.client = -1
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
 
     def hulls(self, filename: str, scale: Sequence[float]) -> list[np.ndarray]:
         """The vertices (n_i, 3) of each convex hull PyBullet makes of the mesh, scaled, in the
         mesh's frame ([] when PyBullet makes none)."""
-        key = (filename, tuple(float(s) for s in scale))
-        if key not in self._cache:
+        stat = Path(filename).stat()
+        key = (filename, stat.st_size, stat.st_mtime_ns, tuple(float(s) for s in scale))
+        if key not in _HULLS:
+            if self._tmp is None:
+                self.client = pb.connect(pb.DIRECT)
+                self._tmp = tempfile.TemporaryDirectory(prefix="softfix-bounds-")
             path = Path(self._tmp.name) / f"m{next(self._count)}.urdf"  # (PyBullet caches a URDF by path)
-            size = " ".join(f"{s!r}" for s in key[1])
+            size = " ".join(f"{s!r}" for s in key[3])
             path.write_text(
                 '<?xml version="1.0"?><robot name="m"><link name="m"><inertial><mass value="1"/>'
                 '<inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial><collision>'
@@ -761,8 +780,8 @@ class _Scratch:
                 raise GeometryModelError(
                     f"{filename}: PyBullet's hulls of the mesh do not add up to its vertices"
                 )
-            self._cache[key] = blocks
-        return self._cache[key]
+            _HULLS[key] = blocks
+        return _HULLS[key]
 
 
 def read_mesh_triangles(filename: str) -> np.ndarray:
@@ -1092,92 +1111,149 @@ class Probe:
         return out
 
 
-def near_points(piece: ObstaclePiece, count: int, rng: np.random.Generator, reach: float) -> np.ndarray:
-    """Points (≤ count, 3) near a piece: on its boundary (`boundary_points`), moved along random
-    directions by distances spread log-uniformly from 1 µm to `reach` m (into it and out of it)."""
-    points = boundary_points(piece, count, rng)
-    directions = rng.normal(size=points.shape)
-    directions /= np.maximum(np.linalg.norm(directions, axis=1), 1e-300)[:, None]
-    lengths = np.exp(rng.uniform(math.log(1e-6), math.log(reach), len(points)))
-    out: np.ndarray = points + directions * lengths[:, None]
+def near_points(piece: ObstaclePiece, offsets: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Points (≤ len(offsets), 3) near a piece: points of its boundary (`boundary_points`) moved
+    by `offsets` (m; negative: into it) along its outward normal there, tilted at random by up to
+    about 17° (so that edges and corners are approached from many sides)."""
+    points, normals = boundary_points(piece, len(offsets), rng)
+    tilted = normals + 0.3 * rng.normal(size=normals.shape) / math.sqrt(3.0)
+    tilted /= np.maximum(np.linalg.norm(tilted, axis=1), 1e-300)[:, None]
+    out: np.ndarray = points + offsets[: len(points), None] * tilted
     return out
 
 
-def measure_model_error(world: World, samples: int = 128, seed: int = 0) -> dict[str, float]:
-    """The largest |PyBullet's distance − the model's| (m) seen per piece kind, over `samples`
-    points near each piece of the obstacles (where they are now) and of the object.
+#: Around contact, how far (m) from it PyBullet's distances are measured: penetrations and
+#: separations up to this much.
+CONTACT_BAND = 0.005
 
-    Each point is a `Probe`; PyBullet's distance from it to the piece's link (as the checker
-    reads it) is compared with the least `sd_upper` over the link's pieces. The points are
-    `near_points` up to the largest sphere or capsule radius of the object (at least 1 cm) —
-    which covers what PyBullet computes for a penetrating sphere or capsule, the distance from its
-    centre or axis (its radius is its margin). Seeded."""
+
+def measure_model_error(
+    world: World, samples: int = 128, seed: int = 0, band: float = CONTACT_BAND
+) -> dict[str, dict[str, float]]:
+    """The largest |PyBullet's distance − the model's| (m) seen near contact, per piece kind, for
+    pairs that penetrate ("penetrating") and pairs apart ("separated") by up to `band` m.
+
+    PyBullet reduces a sphere or capsule to its centre or axis (its radius is its margin), so a
+    pair of a sphere or capsule of radius R and another piece is at signed distance s when the
+    centre or axis is R + s from that piece; other pairs (hulls, boxes, triangles) are measured at
+    s itself. So for each piece of the obstacles (where they are now) and of the object, points at
+    distances R + s are probed, R over 0 and the radii of the other side's spheres and capsules,
+    s in [−band, band] (`samples` points per piece, seeded): a `Probe`'s distance to the piece's
+    link against the least `sd_upper` over the link's pieces."""
     rng = np.random.default_rng(seed)
-    obstacles = obstacle_pieces(world)
+    sides = (obstacle_pieces(world), object_pieces(world, base_only=True))
+    radii = [sorted({0.0} | {round(p.radius, 9) for p in side if isinstance(p, (SpherePiece, CapsulePiece))})
+             for side in sides]  # fmt: skip
+    worst: dict[str, dict[str, float]] = {"penetrating": {}, "separated": {}}
     saved = world.get_configuration()
-    rigid = object_pieces(world, base_only=True)
-    reach = max([0.01] + [p.radius for p in rigid if isinstance(p, (SpherePiece, CapsulePiece))])
-    cap = 2 * reach
-    worst: dict[str, float] = {}
     probe = Probe(world)
     try:
         world.set_configuration(
             np.concatenate([[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], np.zeros(len(saved) - 7)])
         )
-        for pieces in (obstacles, rigid):
+        for pieces, others in ((sides[0], radii[1]), (sides[1], radii[0])):
+            cap = max(others) + 2 * band
             for piece in pieces:
-                points = near_points(piece, samples, rng, reach)
-                if not len(points):
-                    continue
                 own = [p for p in pieces if p.body == piece.body and p.link == piece.link]
-                model = np.min([p.sd_upper(points, cap) for p in own], axis=0)
-                seen = probe.distances(piece.body, piece.link, points, cap)
-                worst[piece.kind] = max(worst.get(piece.kind, 0.0), float(np.abs(seen - model).max()))
+                for radius in others:
+                    count = max(8, samples // len(others))
+                    near = rng.uniform(-band, band, count)
+                    near[::2] = np.sign(near[::2]) * np.exp(
+                        rng.uniform(math.log(1e-6), math.log(band), len(near[::2]))
+                    )
+                    points = near_points(piece, radius + near, rng)
+                    if not len(points):
+                        continue
+                    model = np.min([p.sd_upper(points, cap) for p in own], axis=0)
+                    keep = np.abs(model - radius) <= band
+                    if not keep.any():
+                        continue
+                    seen = probe.distances(piece.body, piece.link, points[keep], cap)
+                    error = np.abs(seen - model[keep])
+                    for regime, which in (
+                        ("penetrating", model[keep] <= radius),
+                        ("separated", model[keep] > radius),
+                    ):
+                        if which.any():
+                            table = worst[regime]
+                            table[piece.kind] = max(table.get(piece.kind, 0.0), float(error[which].max()))
     finally:
         probe.close()
         world.set_configuration(saved)
     return worst
 
 
-def boundary_points(piece: ObstaclePiece, count: int, rng: np.random.Generator) -> np.ndarray:
-    """Random points (≤ count, 3) on a piece's boundary (none for a plane)."""
+def boundary_points(
+    piece: ObstaclePiece, count: int, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """Random points (≤ count, 3) on a piece's boundary and its outward unit normals there (a
+    triangle's either way; none for a plane); a quarter of them at corners, a quarter on edges."""
     if isinstance(piece, SpherePiece):
         d = rng.normal(size=(count, 3))
-        out: np.ndarray = piece.centre + piece.radius * d / np.linalg.norm(d, axis=1)[:, None]
-        return out
+        d /= np.linalg.norm(d, axis=1)[:, None]
+        return piece.centre + piece.radius * d, d
     if isinstance(piece, CapsulePiece):
+        axis = piece.b - piece.a
+        u = axis / max(float(np.linalg.norm(axis)), 1e-300)
         d = rng.normal(size=(count, 3))
-        axis = piece.a + rng.random((count, 1)) * (piece.b - piece.a)
-        around: np.ndarray = axis + piece.radius * d / np.linalg.norm(d, axis=1)[:, None]
-        return around
+        t = rng.random(count)
+        t[: count // 4] = np.round(t[: count // 4])  # (on the end caps)
+        side = (t > 0) & (t < 1)
+        d[side] -= np.outer(d[side] @ u, u)  # along the cylinder: perpendicular to the axis
+        d[~side] *= np.where((d[~side] @ u > 0) == (t[~side] > 0.5), 1.0, -1.0)[:, None]  # caps: outward
+        d /= np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
+        return piece.a + t[:, None] * axis + piece.radius * d, d
     if isinstance(piece, BoxPiece):
-        triangles = _hull(piece.corners())
-        return _on_triangles(triangles[2], count, rng) if triangles is not None else piece.corners()
+        hull = _hull(piece.corners())
+        if hull is None:
+            return np.zeros((0, 3)), np.zeros((0, 3))
+        points, which = _on_triangles(hull[2], count, rng)
+        return points, hull[0][which]
     if isinstance(piece, (ConvexPiece, TriangleSoup)):
-        return _on_triangles(piece.triangles, count, rng)
-    return np.zeros((0, 3))
+        points, which = _on_triangles(piece.triangles, count, rng)
+        if isinstance(piece, ConvexPiece) and piece.solid:
+            return points, piece.normals[which]
+        t = piece.triangles[which]
+        n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+        n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
+        return points, n * rng.choice([-1.0, 1.0], size=(len(n), 1))
+    return np.zeros((0, 3)), np.zeros((0, 3))
 
 
-def _on_triangles(triangles: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
-    """`count` points on random triangles (uniform in each), half of them at corners and edges."""
-    t = triangles[rng.integers(len(triangles), size=count)]
+def _on_triangles(
+    triangles: np.ndarray, count: int, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """`count` points on random triangles (uniform in each; a quarter at corners, a quarter on
+    edges) and which triangle each is on."""
+    which = rng.integers(len(triangles), size=count)
     w = rng.dirichlet([1.0, 1.0, 1.0], size=count)
     w[: count // 4] = np.eye(3)[rng.integers(3, size=count // 4)]  # corners
     edge = np.arange(count // 4, count // 2)
     w[edge, rng.integers(3, size=len(edge))] = 0.0  # edges
     w /= w.sum(axis=1)[:, None]
-    out: np.ndarray = np.einsum("ij,ijk->ik", w, t)
-    return out
+    out: np.ndarray = np.einsum("ij,ijk->ik", w, triangles[which])
+    return out, which
 
 
-def model_error(world: World, samples: int = 128, seed: int = 0) -> float:
-    """A stated bound (m) on how far PyBullet's distances on this scene's shapes differ from the
-    exact model: `MODEL_ERROR_FACTOR` × the largest difference `measure_model_error` sees, and at
-    least `MODEL_ERROR_FLOOR`. Measured, not proven: PyBullet's closed forms (spheres, capsules,
-    boxes, planes, triangles) and its penetration depths of overlapping convex hulls agree with the
-    model to 1e-12 m, but its GJK distances from a point or segment to a convex hull with many
-    close vertices come out too large by up to 0.2 mm (ring_hook_mesh's CoACD pieces) and 0.5 mm
-    (a 1 cm ball hull of 1,500 vertices) — never too small; a sphere or capsule penetrating a hull
-    less than its radius gets that distance (its radius is its margin)."""
-    worst = max(measure_model_error(world, samples, seed).values(), default=0.0)
-    return max(MODEL_ERROR_FLOOR, MODEL_ERROR_FACTOR * worst)
+def model_error(world: World, samples: int = 128, seed: int = 0, separated: bool = False) -> float:
+    """A stated bound (m) on how far PyBullet's distances between this scene's pieces differ
+    from the exact model where pairs penetrate by up to `CONTACT_BAND` (with `separated`, also
+    where they are apart by up to that): `MODEL_ERROR_FACTOR` × the largest difference
+    `measure_model_error` sees, at least `MODEL_ERROR_FLOOR`. This is the term of tol′ that lets
+    "the model penetrates deeper than tol′" imply "the checker sees deeper than tol".
+
+    Measured, not proven. PyBullet's closed forms (spheres, capsules, boxes, planes, triangles)
+    and its penetration depths of overlapping hulls (EPA) agree with the model to about 1e-12 m;
+    but its GJK distances from a point or segment to a hull with many close vertices come out too
+    large — never too small — by up to 0.5 mm at 0–5 mm (measured on CoACD and V-HACD pieces),
+    and a sphere or capsule meets a hull that way while it penetrates less than its radius. Rare
+    outright failures were seen too: a point 0.7 mm inside a hull, 1 in 30,000 probes on
+    sphere_cup_mesh's pieces, reported 0.8 mm outside."""
+    return error_bound(measure_model_error(world, samples, seed), separated)
+
+
+def error_bound(measured: dict[str, dict[str, float]], separated: bool = False) -> float:
+    """`model_error` from what `measure_model_error` measured (m)."""
+    regimes = ("penetrating", "separated") if separated else ("penetrating",)
+    largest = max((v for r in regimes for v in measured[r].values()), default=0.0)
+    return max(MODEL_ERROR_FLOOR, MODEL_ERROR_FACTOR * largest)
