@@ -205,6 +205,47 @@ def test_a_flat_hull_has_no_inside():
     got = square.sd_upper(np.array([[0.5, 0.5, 0.0], [0.5, 0.5, -0.3], [2.0, 0.5, 0.0]]))
     assert got == pytest.approx([0.0, 0.3, 1.0], abs=1e-15)
     assert square.balls(5)[1].size == 0
+    triangle = g.ConvexPiece("triangle", np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float))
+    got = triangle.sd_upper(np.array([[0.2, 0.2, 0.5], [1.0, 1.0, 0.0], [-1.0, -1.0, 0.0]]))
+    assert got == pytest.approx([0.5, math.sqrt(0.5), math.sqrt(2.0)], abs=1e-15)
+    segment = g.ConvexPiece("segment", np.array([[0, 0, 0], [1, 0, 0], [0.5, 0, 0]], float))
+    assert segment.sd_upper(np.array([[0.5, 0.3, 0.4], [2.0, 0.0, 0.0]])) == pytest.approx(
+        [0.5, 1.0], abs=1e-15
+    )
+    point = g.ConvexPiece("point", np.array([[1.0, 2.0, 3.0]]))
+    assert point.sd_upper(np.array([[1.0, 2.0, 4.0]])) == pytest.approx([1.0], abs=1e-15)
+
+
+def test_pair_distance_is_the_exact_signed_distance_of_two_pieces():
+    """Against closed forms: two spheres, a sphere and a box, two boxes, a point and a triangle, a
+    segment through a triangle (its depth: the least sideways shift that frees it) and a capsule
+    through a box."""
+    sphere = lambda c, r: g.core(g.SpherePiece("s", np.array(c, float), r))  # noqa: E731
+    box = lambda c, h: g.core(g.BoxPiece("b", np.array(c, float), np.eye(3), np.array(h, float)))  # noqa: E731
+    assert g.pair_distance(sphere([0, 0, 0], 1.0), sphere([3, 0, 0], 0.5)) == pytest.approx(1.5, abs=1e-12)
+    assert g.pair_distance(sphere([0, 0, 0], 1.0), sphere([1, 0, 0], 0.5)) == pytest.approx(-0.5, abs=1e-12)
+    assert g.pair_distance(sphere([0, 0, 2.0], 0.5), box([0, 0, 0], [1, 1, 1])) == pytest.approx(
+        0.5, abs=1e-12
+    )
+    assert g.pair_distance(sphere([0, 0, 0.8], 0.5), box([0, 0, 0], [1, 1, 1])) == pytest.approx(
+        -0.7, abs=1e-12
+    )
+    assert g.pair_distance(box([0, 0, 0], [1, 1, 1]), box([2.5, 0, 0], [1, 1, 1])) == pytest.approx(
+        0.5, abs=1e-12
+    )
+    assert g.pair_distance(box([0, 0, 0], [1, 1, 1]), box([1.7, 0.2, 0], [1, 1, 1])) == pytest.approx(
+        -0.3, abs=1e-12
+    )
+    corner = box([2.5, 2.5, 0], [1, 1, 1])  # (corner to corner, diagonally: a 0.5 √2 gap)
+    assert g.pair_distance(box([0, 0, 0], [1, 1, 1]), corner) == pytest.approx(0.5 * math.sqrt(2), abs=1e-12)
+    triangle = (np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float), 0.0)
+    assert g.pair_distance(sphere([0.2, 0.2, 0.3], 0.1), triangle) == pytest.approx(0.2, abs=1e-12)
+    assert g.pair_distance(sphere([0.2, 0.2, 0.05], 0.1), triangle) == pytest.approx(-0.05, abs=1e-12)
+    through = (np.array([[0.2, 0.3, -1.0], [0.2, 0.3, 1.0]]), 0.0)
+    assert g.pair_distance(through, triangle) == pytest.approx(-0.2, abs=1e-12)
+    rod = (np.array([[-2.0, 0.0, 0.0], [2.0, 0.0, 0.0]]), 0.1)
+    assert g.pair_distance(rod, box([0, 0, 0.5], [1, 1, 0.25])) == pytest.approx(0.15, abs=1e-12)
+    assert g.pair_distance(rod, box([0, 0, 0.0], [1, 1, 0.25])) == pytest.approx(-0.35, abs=1e-12)
 
 
 # ---- balls ----------------------------------------------------------------------------------
@@ -413,7 +454,7 @@ def worlds(tmp_path_factory):
             world = World(scene)
             pieces = g.obstacle_pieces(world)
             balls = g.object_balls(world, per_piece=8)
-            measured = g.measure_model_error(world, samples=64, seed=0)
+            measured = g.measure_model_error(world, seed=0)
             errors = (g.error_bound(measured), g.error_bound(measured, separated=True))
             cache[name] = (world, pieces, balls, errors)
         return cache[name]
@@ -467,22 +508,42 @@ def random_poses(world, pieces, balls, count, rng):
         yield np.concatenate([position, q, np.zeros(world.chain.dof_count)])
 
 
+def near_contact(world, pieces, balls, configs, rng, band):
+    """Each configuration slid along a random direction until the model's deepest overlap is a
+    random value in [0, band] (bisection on the overlap; skipped where that fails)."""
+    for config in configs:
+        goal = rng.uniform(0.0, band)
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        at = lambda t, c=config, d=direction: np.concatenate([c[:3] + t * d, c[3:]])  # noqa: E731
+        lo, hi = 0.0, 2 * world.object_radius() + 0.2
+        if g.deepest_overlap(balls, at(lo), pieces) < goal or g.deepest_overlap(balls, at(hi), pieces) > goal:
+            continue
+        for _ in range(16):
+            mid = (lo + hi) / 2
+            lo, hi = (mid, hi) if g.deepest_overlap(balls, at(mid), pieces) > goal else (lo, mid)
+        yield at(lo)
+
+
 @pytest.mark.parametrize("name", SHIPPED + MADE)
 def test_ball_overlaps_never_exceed_pybullet_penetrations(worlds, name):
-    """The deepest overlap the model claims (some ball inside some piece by r − sd_upper) is never
-    more than PyBullet's penetration, as the collision check reads it, plus model_error; for a
-    sphere (its own ball) the two agree within model_error."""
+    """Where the model claims an overlap D (some ball inside some piece by r − sd_upper), PyBullet's
+    penetration as the collision check reads it is at least min(D, CONTACT_BAND) − model_error:
+    the model never claims a penetration, up to the band model_error is measured in, that
+    PyBullet does not see (deeper claims need only be seen that deep). For a sphere (its own ball)
+    the two agree within model_error up to the band."""
     world, pieces, balls, (error, _) = worlds(name)
-    rng = np.random.default_rng(21)
+    band, rng = g.CONTACT_BAND, np.random.default_rng(21)
     claims = []
-    for config in random_poses(world, pieces, balls, 150, rng):
+    poses = list(random_poses(world, pieces, balls, 150, rng))
+    for config in poses[:100] + list(near_contact(world, pieces, balls, poses[100:], rng, band)):
         claimed = g.deepest_overlap(balls, config, pieces)
         seen, _ = world.separations(config, 0.05)
         claims.append((claimed, -seen))
     claims = np.array(claims)
     hit = claims[:, 0] > 0
-    assert hit.sum() >= 30  # (the poses do test something)
-    excess = claims[hit, 0] - np.maximum(claims[hit, 1], 0.0)
+    assert hit.sum() >= 30 and (hit & (claims[:, 0] < band)).sum() >= 20  # (the poses do test something)
+    excess = np.minimum(claims[hit, 0], band) - np.minimum(np.maximum(claims[hit, 1], 0.0), band)
     assert excess.max() <= error, (
         f"{name}: claimed {excess.max():.3g} m deeper than PyBullet (model error {error:.3g} m)"
     )
@@ -490,13 +551,20 @@ def test_ball_overlaps_never_exceed_pybullet_penetrations(worlds, name):
         assert np.abs(excess).max() <= error
 
 
+#: How much larger PyBullet's distance from a point to a hull may come out than the exact one
+#: (its GJK on hulls of many close vertices; measured up to 0.5 mm, see `model_error`).
+POINT_HULL_SLACK = 0.001
+
+
 @pytest.mark.parametrize("name", SHIPPED + MADE)
-def test_sd_upper_agrees_with_pybullet_near_contact(worlds, name):
-    """Near every obstacle piece, at the distances where PyBullet meets the object's pieces (0,
-    and each sphere's or capsule's radius, ± `CONTACT_BAND`), the least sd_upper over a link's
-    pieces is PyBullet's distance from a probe sphere to that link within model_error (the
-    separated side within its own bound)."""
-    world, pieces, _, (penetrating, separated) = worlds(name)
+def test_sd_upper_agrees_with_pybullet_at_points(worlds, name):
+    """Near every obstacle piece (within `CONTACT_BAND` of it, and of the offsets the object's
+    spheres and capsules meet it at), PyBullet's distance from a probe sphere to the piece's link
+    is never below the least sd_upper over the link's pieces (the model is never larger than what
+    PyBullet collides: frames, margins and vertices are read right) and is above it by no more
+    than PyBullet's own error: the model error's floor for primitives and triangles, which it
+    computes in closed form, and `POINT_HULL_SLACK` near hulls."""
+    world, pieces, _, _ = worlds(name)
     radii = {0.0} | {p.radius for p in g.object_pieces(world, base_only=True) if hasattr(p, "radius")}
     band, rng = g.CONTACT_BAND, np.random.default_rng(22)
     probe = g.Probe(world)
@@ -505,6 +573,7 @@ def test_sd_upper_agrees_with_pybullet_near_contact(worlds, name):
         for body in world.obstacles:
             for link in sorted({p.link for p in pieces if p.body == body}):
                 own = [p for p in pieces if p.body == body and p.link == link]
+                slack = POINT_HULL_SLACK if any(p.kind == "convex" for p in own) else g.MODEL_ERROR_FLOOR
                 for radius in radii:
                     points = np.concatenate(
                         [g.near_points(p, radius + rng.uniform(-band, band, 64), rng) for p in own]
@@ -513,9 +582,11 @@ def test_sd_upper_agrees_with_pybullet_near_contact(worlds, name):
                         points = own[0].point + rng.uniform(-band, band, (40, 1)) * own[0].normal
                     model = np.min([p.sd_upper(points, 1.0) for p in own], axis=0)
                     near = np.abs(model - radius) <= band
-                    seen = probe.distances(body, link, points[near], 1.0)
-                    bound = np.where(model[near] <= radius, penetrating, separated)
-                    assert (np.abs(seen - model[near]) <= bound).all(), f"{name}: body {body} link {link}"
+                    if not near.any():
+                        continue
+                    error = probe.distances(body, link, points[near], 1.0) - model[near]
+                    assert error.min() >= -g.MODEL_ERROR_FLOOR, f"{name}: body {body} link {link}"
+                    assert error.max() <= slack, f"{name}: body {body} link {link}"
                     checked += near.sum()
     finally:
         probe.close()
@@ -523,12 +594,13 @@ def test_sd_upper_agrees_with_pybullet_near_contact(worlds, name):
 
 
 def test_model_error_follows_the_shapes(worlds):
-    """Primitives and triangles: PyBullet's closed forms agree with the model (tiny model error);
-    hulls: PyBullet's GJK distances are measurably off, and the model error says so."""
+    """Primitives, triangles and pairs of hulls (whose overlaps PyBullet measures exactly):
+    the floor; a sphere against hulls (PyBullet's GJK from its centre) and pairs of small dense
+    hulls apart: measurably more."""
     for name in SHIPPED + ["box_basket_concave", "ring_hook_concave", "sphere_cup_concave"]:
         assert worlds(name)[3] == (g.MODEL_ERROR_FLOOR, g.MODEL_ERROR_FLOOR), name
-    for name in ("lump_stand", "duck_stand", "sphere_hulls"):
-        assert worlds(name)[3][1] > g.MODEL_ERROR_FLOOR, name
+    assert worlds("duck_stand")[3][0] == g.MODEL_ERROR_FLOOR  # (duck hulls in teddy hulls: EPA)
+    assert worlds("sphere_hulls")[3][0] > g.MODEL_ERROR_FLOOR
 
 
 def test_hull_margins_the_checker_keeps_are_modelled(worlds):

@@ -167,6 +167,48 @@ def foot_inside(points: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray)
     return out
 
 
+def segment_segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """Exact distance (m) between segments p0–p1 and q0–q1 (each (N, 3)): the least over the
+    clamped closest parameters of each and the four endpoint-to-segment distances (which covers
+    parallel and degenerate segments)."""
+    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
+    a, e, b = _dot(d1, d1), _dot(d2, d2), _dot(d1, d2)
+    c, f = _dot(d1, r), _dot(d2, r)
+    denom = a * e - b * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.clip(np.where(denom > 1e-12 * a * e, (b * f - c * e) / denom, 0.0), 0.0, 1.0)
+        t = np.clip(np.where(e > 0, (b * s + f) / np.where(e > 0, e, 1.0), 0.0), 0.0, 1.0)
+        s = np.clip(np.where(a > 0, (b * t - c) / np.where(a > 0, a, 1.0), 0.0), 0.0, 1.0)
+    inner = np.linalg.norm(p0 + s[:, None] * d1 - q0 - t[:, None] * d2, axis=1)
+    ends = np.minimum(
+        np.minimum(segment_distance(p0, q0, q1), segment_distance(p1, q0, q1)),
+        np.minimum(segment_distance(q0, p0, p1), segment_distance(q1, p0, p1)),
+    )
+    out: np.ndarray = np.minimum(inner, ends)
+    return out
+
+
+def segment_triangle_distance(
+    p0: np.ndarray, p1: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
+) -> np.ndarray:
+    """Exact distance (m) between segment p0–p1 and triangle (a, b, c) (each (N, 3)): 0 where the
+    segment crosses the triangle, else the least of its ends' distances to the triangle and its
+    distances to the triangle's edges."""
+    ends = np.minimum(point_triangle_distance(p0, a, b, c), point_triangle_distance(p1, a, b, c))
+    edges = np.minimum(
+        np.minimum(segment_segment_distance(p0, p1, a, b), segment_segment_distance(p0, p1, b, c)),
+        segment_segment_distance(p0, p1, c, a),
+    )
+    n = np.cross(b - a, c - a)
+    h0, h1 = _dot(p0 - a, n), _dot(p1 - a, n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(h0 != h1, h0 / (h0 - h1), 0.0)
+    hit = p0 + t[:, None] * (p1 - p0)
+    crosses = (h0 * h1 <= 0) & (h0 != h1) & foot_inside(hit, a, b, c)
+    out: np.ndarray = np.where(crosses, 0.0, np.minimum(ends, edges))
+    return out
+
+
 def box_distance(points: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """Distance (m) from each point (N, 3) to the axis-aligned box [lower, upper] (0 inside)."""
     gap = np.maximum(np.maximum(lower - points, points - upper), 0.0)
@@ -355,18 +397,27 @@ def _hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | Non
 
 
 def _flat_triangles(points: np.ndarray) -> np.ndarray:
-    """Triangles (T, 3, 3) covering the hull of points that span no volume (a polygon, a segment
-    or a point), made of the points themselves; degenerate triangles stand for segments."""
+    """Triangles (T, 3, 3) covering the hull of points that span no volume — a polygon, a segment
+    or a point — made of the points themselves (a segment or a point as a degenerate triangle)."""
     from scipy.spatial import ConvexHull, QhullError
 
     unique = np.unique(points, axis=0)
+    spread = unique - unique.mean(axis=0)
+    _, sizes, axes = np.linalg.svd(spread, full_matrices=False)
+    if len(unique) == 1 or sizes[0] == 0:
+        return unique[[0, 0, 0]][None]
+    if len(sizes) < 2 or sizes[1] <= 1e-12 * sizes[0]:  # collinear: its two extreme points
+        along = spread @ axes[0]
+        a, b = unique[along.argmin()], unique[along.argmax()]
+        return np.array([[a, b, b]])
+    if len(unique) == 3:
+        return unique[None]
     try:  # (joggled, so that qhull accepts a flat set; the triangles keep the exact points)
         return np.asarray(unique[ConvexHull(unique, qhull_options="QJ").simplices])
-    except (QhullError, ValueError):
-        # Collinear or fewer than 4 points: the segment between the two farthest apart.
-        ends = unique[[0, -1]] if len(unique) > 1 else unique[[0, 0]]
-        far = np.linalg.norm(unique - ends[0], axis=1).argmax()
-        return np.array([[ends[0], unique[far], unique[far]]])
+    except (QhullError, ValueError):  # (a fan over the polygon's corners in the plane, in order)
+        plane = spread @ axes[:2].T
+        corners = unique[ConvexHull(plane).vertices]
+        return np.array([[corners[0], corners[i], corners[i + 1]] for i in range(1, len(corners) - 1)])
 
 
 class ConvexPiece(ObstaclePiece):
@@ -1125,60 +1176,166 @@ def near_points(piece: ObstaclePiece, offsets: np.ndarray, rng: np.random.Genera
 #: Around contact, how far (m) from it PyBullet's distances are measured: penetrations and
 #: separations up to this much.
 CONTACT_BAND = 0.005
+#: Placements per sample when the object is one sphere (cheap: its distances in closed form).
+SPHERE_PLACEMENTS = 32
+
+
+def _checker_distance(world: World, links: Sequence[int], cap: float) -> float:
+    """The least signed distance (m) between the given links of the object and the obstacles as
+    the collision check reads distances (`World._distance`: PyBullet's plus the margins World
+    takes back), or `cap` if none is nearer."""
+    nearest = cap
+    for obstacle in world.obstacles:
+        for link in links:
+            for contact in pb.getClosestPoints(world.body, obstacle, cap, link, physicsClientId=world.client):
+                nearest = min(nearest, world._distance(contact, obstacle))
+    return nearest
+
+
+def core(piece: ObstaclePiece) -> tuple[np.ndarray, float]:
+    """Points (n, 3) and a radius (m) such that the piece is the convex hull of the points grown
+    by the radius: a sphere's centre and radius, a capsule's axis ends and radius, a box's
+    corners, a hull's vertices and dilation. (Not for planes and triangle soups.)"""
+    if isinstance(piece, SpherePiece):
+        return piece.centre[None], piece.radius
+    if isinstance(piece, CapsulePiece):
+        return np.stack([piece.a, piece.b]), piece.radius
+    if isinstance(piece, BoxPiece):
+        return piece.corners(), 0.0
+    if isinstance(piece, ConvexPiece):
+        return piece.vertices, piece.dilation
+    raise TypeError(f"{piece.name}: a {piece.kind} has no core")
+
+
+def pair_distance(a: tuple[np.ndarray, float], b: tuple[np.ndarray, float]) -> float:
+    """The exact signed distance (m) between two convex pieces given by their cores (`core`):
+    their Minkowski difference is the hull of the cores' differences grown by both radii, and the
+    pair's signed distance is minus that body's signed distance at the origin — the distance
+    apart, or minus the penetration depth (the least translation that separates them). A flat
+    difference (a point or segment against a triangle) has no inside: 0 when touching."""
+    differences = (a[0][:, None] - b[0][None]).reshape(-1, 3)
+    sd = float(ConvexPiece("difference", differences).sd_upper(np.zeros((1, 3)))[0])
+    return sd - a[1] - b[1]
+
+
+def least_pair_distance(
+    obstacles: Sequence[ObstaclePiece], cores: Sequence[tuple[np.ndarray, float]], near: float
+) -> float:
+    """The least exact signed distance (m) between the object's pieces, given by their cores
+    (`core`, placed), and the obstacle pieces, or `near` if none is nearer: a sphere's is the
+    piece's signed distance at its centre less its radius, a capsule's from a capsule or a mesh
+    triangle the segment distance less the radii (where the segments or the segment and triangle
+    do not meet), a plane's in closed form, anything else `pair_distance` (a mesh triangle by
+    triangle). Pairs are taken in the order of a lower bound — the distance from the centre of the
+    core's bounding ball to the piece less that ball's radius — while it stays below the least found."""
+    best = near
+    bounds: list[tuple[float, int, int, int]] = []  # (lower bound, obstacle, core, triangle or −1)
+    middles = np.array([(c.min(axis=0) + c.max(axis=0)) / 2 for c, _ in cores])
+    reaches = np.array([float(np.linalg.norm(c - m, axis=1).max()) + r for (c, r), m in zip(cores, middles)])
+    spheres = np.array([len(c) == 1 for c, _ in cores])
+    for i, piece in enumerate(obstacles):
+        if isinstance(piece, PlanePiece):
+            best = min([best] + [float(((c - piece.point) @ piece.normal).min()) - r for c, r in cores])
+            continue
+        if spheres.any():  # (a sphere: exact at once)
+            exact = piece.sd_upper(middles[spheres], near + float(reaches.max())) - reaches[spheres]
+            best = min(best, float(exact.min()))
+        if isinstance(piece, TriangleSoup):
+            t = piece.triangles
+            for j in np.flatnonzero(~spheres).tolist():
+                points, radius = cores[j]
+                m = np.repeat(middles[j][None], len(t), 0)
+                low = point_triangle_distance(m, t[:, 0], t[:, 1], t[:, 2]) - reaches[j]
+                close = np.flatnonzero(low < best)
+                if len(points) == 2 and len(close):  # (a capsule: segment to triangle)
+                    tc, ends = t[close], np.repeat(points[None], len(close), 0)
+                    d = segment_triangle_distance(ends[:, 0], ends[:, 1], tc[:, 0], tc[:, 1], tc[:, 2])
+                    best = min(best, float(d.min()) - radius)
+                    close = close[d <= 0]  # (crossing: the depth, below)
+                bounds += [(float(low[k]), i, j, int(k)) for k in close]
+            continue
+        low = piece.sd_upper(middles, near + float(reaches.max())) - reaches
+        for j in np.flatnonzero(~spheres & (low < best)).tolist():
+            points, radius = cores[j]
+            if len(points) == 2 and isinstance(piece, CapsulePiece):
+                gap = float(segment_segment_distance(points[:1], points[1:], piece.a[None], piece.b[None])[0])
+                if gap > 0:
+                    best = min(best, gap - radius - piece.radius)
+                    continue
+            bounds.append((float(low[j]), i, j, -1))
+    for low, i, j, k in sorted(bounds):
+        if low >= best:
+            break
+        piece = obstacles[i]
+        theirs = (piece.triangles[k], 0.0) if isinstance(piece, TriangleSoup) else core(piece)
+        best = min(best, pair_distance(cores[j], theirs))
+    return best
 
 
 def measure_model_error(
     world: World, samples: int = 128, seed: int = 0, band: float = CONTACT_BAND
 ) -> dict[str, dict[str, float]]:
-    """The largest |PyBullet's distance − the model's| (m) seen near contact, per piece kind, for
-    pairs that penetrate ("penetrating") and pairs apart ("separated") by up to `band` m.
+    """The largest |PyBullet's distance − the exact one| (m) seen between the object and the
+    obstacles (where they are now) at configurations where they penetrate ("penetrating") or are
+    apart ("separated") by up to `band` m, per kind of the pair of pieces placed there.
 
-    PyBullet reduces a sphere or capsule to its centre or axis (its radius is its margin), so a
-    pair of a sphere or capsule of radius R and another piece is at signed distance s when the
-    centre or axis is R + s from that piece; other pairs (hulls, boxes, triangles) are measured at
-    s itself. So for each piece of the obstacles (where they are now) and of the object, points at
-    distances R + s are probed, R over 0 and the radii of the other side's spheres and capsules,
-    s in [−band, band] (`samples` points per piece, seeded): a `Probe`'s distance to the piece's
-    link against the least `sd_upper` over the link's pieces."""
+    Each sample takes an object piece and an obstacle piece (a random triangle of a mesh), turns
+    the object at random and places it so that the pair's exact signed distance (`pair_distance`,
+    from the Minkowski difference of the two pieces) is a random value in [−band, band] (a
+    sphere's centre is put off the piece directly, at 4 such values, `SPHERE_PLACEMENTS` when the
+    object is that sphere alone); the
+    exact distance between object and obstacles is the least over all pairs of pieces near
+    enough, and PyBullet's is what the collision check reads (`_checker_distance`). `samples`
+    samples, seeded. (Of an articulated object, its base and the links fixed to it.)"""
     rng = np.random.default_rng(seed)
-    sides = (obstacle_pieces(world), object_pieces(world, base_only=True))
-    radii = [sorted({0.0} | {round(p.radius, 9) for p in side if isinstance(p, (SpherePiece, CapsulePiece))})
-             for side in sides]  # fmt: skip
+    obstacles = obstacle_pieces(world)
+    rigid = object_pieces(world, base_only=True)
+    links = _rigid_links(world)
+    targets = [p for p in obstacles if not isinstance(p, PlanePiece)]
     worst: dict[str, dict[str, float]] = {"penetrating": {}, "separated": {}}
     saved = world.get_configuration()
-    probe = Probe(world)
     try:
-        world.set_configuration(
-            np.concatenate([[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], np.zeros(len(saved) - 7)])
-        )
-        for pieces, others in ((sides[0], radii[1]), (sides[1], radii[0])):
-            cap = max(others) + 2 * band
-            for piece in pieces:
-                own = [p for p in pieces if p.body == piece.body and p.link == piece.link]
-                for radius in others:
-                    count = max(8, samples // len(others))
-                    near = rng.uniform(-band, band, count)
-                    near[::2] = np.sign(near[::2]) * np.exp(
-                        rng.uniform(math.log(1e-6), math.log(band), len(near[::2]))
-                    )
-                    points = near_points(piece, radius + near, rng)
-                    if not len(points):
-                        continue
-                    model = np.min([p.sd_upper(points, cap) for p in own], axis=0)
-                    keep = np.abs(model - radius) <= band
-                    if not keep.any():
-                        continue
-                    seen = probe.distances(piece.body, piece.link, points[keep], cap)
-                    error = np.abs(seen - model[keep])
-                    for regime, which in (
-                        ("penetrating", model[keep] <= radius),
-                        ("separated", model[keep] > radius),
-                    ):
-                        if which.any():
-                            table = worst[regime]
-                            table[piece.kind] = max(table.get(piece.kind, 0.0), float(error[which].max()))
+        for _ in range(samples if targets and rigid else 0):
+            piece, target = rigid[rng.integers(len(rigid))], targets[rng.integers(len(targets))]
+            q = rng.normal(size=4)
+            q /= np.linalg.norm(q)
+            turned = Frame(np.zeros(3), _rotation(q.tolist()))
+            mine = core(piece)
+            lone = len(rigid) == 1 and isinstance(piece, SpherePiece)
+            goals = rng.uniform(-band, band, SPHERE_PLACEMENTS if lone else 4)
+            tiny = rng.random(len(goals)) < 0.5
+            goals[tiny] = np.sign(goals[tiny]) * band * 10 ** rng.uniform(-3, 0, tiny.sum())
+            if isinstance(piece, SpherePiece):  # (its centre, placed off the target directly)
+                centres = near_points(target, goals + piece.radius, rng)
+                positions = centres - turned.apply(piece.centre[None])
+            else:  # (off the pair's Minkowski difference, at one distance)
+                if isinstance(target, TriangleSoup):
+                    theirs = (target.triangles[rng.integers(len(target.triangles))], 0.0)
+                else:
+                    theirs = core(target)
+                difference = ConvexPiece(
+                    "difference", (turned.apply(mine[0])[:, None] - theirs[0][None]).reshape(-1, 3)
+                )
+                # (the pair's signed distance is the difference's at −position, less the radii)
+                positions = -near_points(difference, goals[:1] + mine[1] + theirs[1], rng)
+            if lone:  # (all placements at once)
+                cap = mine[1] + 2 * band
+                centres = positions + turned.apply(mine[0])
+                exacts = np.min([o.sd_upper(centres, cap) for o in obstacles], axis=0) - mine[1]
+            else:
+                cores = [core(p) for p in rigid]
+                exacts = np.array([least_pair_distance(obstacles, [(Frame(at, turned.rotation).apply(c), r)
+                                                                   for c, r in cores], 2 * band)
+                                   for at in positions])  # fmt: skip
+            for position, exact in zip(positions, exacts):
+                if abs(exact) > band:
+                    continue
+                world.set_configuration(np.concatenate([position, q, np.zeros(len(saved) - 7)]))
+                seen = _checker_distance(world, links, 4 * band)
+                table = worst["penetrating" if exact <= 0 else "separated"]
+                kind = f"{piece.kind}–{target.kind}"
+                table[kind] = max(table.get(kind, 0.0), abs(seen - exact))
     finally:
-        probe.close()
         world.set_configuration(saved)
     return worst
 
