@@ -454,7 +454,7 @@ def worlds(tmp_path_factory):
             world = World(scene)
             pieces = g.obstacle_pieces(world)
             balls = g.object_balls(world, per_piece=8)
-            measured = g.measure_model_error(world, seed=0)
+            measured = g.measure_model_error(world, samples=96, seed=0)
             errors = (g.error_bound(measured), g.error_bound(measured, separated=True))
             cache[name] = (world, pieces, balls, errors)
         return cache[name]
@@ -529,9 +529,10 @@ def near_contact(world, pieces, balls, configs, rng, band):
 def test_ball_overlaps_never_exceed_pybullet_penetrations(worlds, name):
     """Where the model claims an overlap D (some ball inside some piece by r − sd_upper), PyBullet's
     penetration as the collision check reads it is at least min(D, CONTACT_BAND) − model_error:
-    the model never claims a penetration, up to the band model_error is measured in, that
-    PyBullet does not see (deeper claims need only be seen that deep). For a sphere (its own ball)
-    the two agree within model_error up to the band."""
+    the model claims no penetration, up to the band model_error is measured in, that PyBullet
+    does not see (deeper claims need only be seen that deep). For a sphere (its own ball) the two
+    agree within model_error up to the band. (On these samples: PyBullet fails rarely where it
+    should not — test_pybullet_misses_a_box_in_a_triangle_without_margins.)"""
     world, pieces, balls, (error, _) = worlds(name)
     band, rng = g.CONTACT_BAND, np.random.default_rng(21)
     claims = []
@@ -631,6 +632,48 @@ def test_hull_margins_the_checker_keeps_are_modelled(worlds):
     finally:
         probe.close()
         world.set_configuration(saved)
+
+
+def test_pybullet_misses_a_box_in_a_triangle_without_margins(tmp_path):
+    """A known PyBullet failure the exact model does not share: a 6 cm box whose corner is 7 mm
+    into a large triangle (the floor's underside of scenes/meshes/basket.obj, near its edge) — the
+    depth found two ways here (the Minkowski difference and the separating axes of box and
+    triangle) — is reported 14 mm away when the box and the triangle mesh have margin 0, as
+    `World` loads them; with a 1 mm margin on the mesh, taken back, PyBullet gets it right."""
+    triangle = np.array([[0.12, -0.12, -0.02], [-0.12, -0.12, -0.02], [-0.12, 0.12, -0.02]])
+    (tmp_path / "triangle.obj").write_text(
+        "".join(f"v {x} {y} {z}\n" for x, y, z in triangle.tolist()) + "f 1 2 3\n"
+    )
+    box = {"asset": "box", "params": {"size_x": 0.06, "size_y": 0.06, "size_z": 0.06, "mass": 0.1}}
+    mesh = {"mesh": str(tmp_path / "triangle.obj"), "collision": {"mode": "concave"}}
+    scene = scene_from_dict({"name": "t", "simulate": {"duration": 0.0}, "object": box, "obstacles": [mesh]})
+    world = World(scene)
+    try:
+        q = np.array([0.1631, -0.6336, 0.5474, -0.5219])
+        config = np.concatenate([[0.0676, -0.1104, -0.0577], q / np.linalg.norm(q)])
+        (soup,) = g.obstacle_pieces(world)
+        frame = g.Frame.of(config[:3].tolist(), config[3:].tolist())
+        corners = frame.apply(g.core(g.object_pieces(world)[0])[0])
+        exact = g.pair_distance((corners, 0.0), (soup.triangles[0], 0.0))
+        triangle = soup.triangles[0]  # (as PyBullet stores it: float32 corners)
+        axes = [
+            *g._rotation(config[3:].tolist()).T,
+            np.cross(triangle[1] - triangle[0], triangle[2] - triangle[0]),
+        ]
+        axes += [
+            np.cross(a, e)
+            for a in g._rotation(config[3:].tolist()).T
+            for e in triangle - np.roll(triangle, 1, 0)
+        ]
+        gaps = [max((triangle @ a).min() - (corners @ a).max(), (corners @ a).min() - (triangle @ a).max())
+                / np.linalg.norm(a) for a in axes if np.linalg.norm(a) > 1e-12]  # fmt: skip
+        assert exact == pytest.approx(max(gaps), abs=1e-12) and exact == pytest.approx(-0.00702, abs=1e-5)
+        assert world.separations(config, 0.1)[0] > 0.01  # (PyBullet: 14 mm apart)
+        pb.changeDynamics(world.obstacles[0], -1, collisionMargin=0.001, physicsClientId=world.client)
+        world.margins[world.obstacles[0]] = {-1: 0.001}
+        assert world.separations(config, 0.1)[0] == pytest.approx(exact, abs=1e-9)
+    finally:
+        world.close()
 
 
 def test_pieces_follow_the_obstacles_configuration(worlds):

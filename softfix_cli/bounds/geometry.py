@@ -1396,16 +1396,24 @@ def model_error(world: World, samples: int = 128, seed: int = 0, separated: bool
     """A stated bound (m) on how far PyBullet's distances between this scene's pieces differ
     from the exact model where pairs penetrate by up to `CONTACT_BAND` (with `separated`, also
     where they are apart by up to that): `MODEL_ERROR_FACTOR` × the largest difference
-    `measure_model_error` sees, at least `MODEL_ERROR_FLOOR`. This is the term of tol′ that lets
-    "the model penetrates deeper than tol′" imply "the checker sees deeper than tol".
+    `measure_model_error` sees on the scene's own pairs, at least `MODEL_ERROR_FLOOR`. This is
+    the term of tol′ that lets "the model penetrates deeper than tol′" imply "the checker sees
+    deeper than tol".
 
-    Measured, not proven. PyBullet's closed forms (spheres, capsules, boxes, planes, triangles)
-    and its penetration depths of overlapping hulls (EPA) agree with the model to about 1e-12 m;
-    but its GJK distances from a point or segment to a hull with many close vertices come out too
-    large — never too small — by up to 0.5 mm at 0–5 mm (measured on CoACD and V-HACD pieces),
-    and a sphere or capsule meets a hull that way while it penetrates less than its radius. Rare
-    outright failures were seen too: a point 0.7 mm inside a hull, 1 in 30,000 probes on
-    sphere_cup_mesh's pieces, reported 0.8 mm outside."""
+    Measured, not proven; what the measurements showed (PyBullet 3.2.7):
+    - closed forms (sphere, capsule, box pairs; planes; a sphere against triangles) and the
+      penetration depths of overlapping hulls, boxes and triangles (EPA) agree with the model to
+      about 1e-12 m; so most scenes get the floor.
+    - GJK distances from a point or segment to a hull with many close vertices come out too large
+      (never too small) by up to 0.5 mm at 0–5 mm; a sphere or capsule meets a hull that way
+      while it penetrates less than its radius (its radius is its margin): sphere_cup_mesh gets
+      2.8e-5 m, a sphere among pybullet_data's teddy and duck hulls 7.9e-5 m.
+    - Outright failures, which sampling finds only by luck and no sampled bound covers: a point
+      0.7 mm inside a thin hull reported 0.8 mm outside (1 in 30,000 probes, sphere_cup_mesh);
+      and a box penetrating a concave mesh's triangle by 7 mm reported 14 mm away (a box corner
+      near a large triangle's edge, one orientation; 40 of 1,440 poses near it) — with both
+      margins 0, as `World` leaves boxes and concave meshes. With a 1 mm margin on the mesh,
+      added back as for hulls, PyBullet's answers there are exact (5e-17 m)."""
     return error_bound(measure_model_error(world, samples, seed), separated)
 
 
