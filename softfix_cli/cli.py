@@ -74,6 +74,7 @@ ANALYZE_OPTIONS = {
     "budget_states": "--budget-states", "seed": "--seed",
     "probe": "--probe", "descent": "--descent", "collision_tolerance": "--tolerance",
     "warm_start": "--warm-start", "stall": "--stall", "planner_stall": "--planner-stall",
+    "bound_time": "--bound-time", "bound_cells": "--bound-cells",
 }  # fmt: skip
 
 
@@ -334,6 +335,18 @@ def analyze(
         help="The stall of some planners, in s, e.g. bitstar=0.4,incremental=1 "
         "(the others take --stall) [default: analyze.planner_stall].",
     ),
+    bound_time: float = typer.Option(
+        None,
+        "--bound-time",
+        help="Budget in s of each frame's certified lower bound on its escape energy, proven by branch "
+        "and bound over cells after the frame's runs (0 or --no-bound: none) [default: analyze.bound_time].",
+    ),
+    bound_cells: int = typer.Option(
+        None,
+        "--bound-cells",
+        help="Budget of each frame's lower bound in cells [default: analyze.bound_cells].",
+    ),
+    no_bound: bool = typer.Option(False, "--no-bound", help="No certified lower bounds (as --bound-time 0)."),
     verify: bool = typer.Option(
         False, "--verify", help="Verify every escape path found afterwards (see `softfix verify`)."
     ),
@@ -368,7 +381,8 @@ def analyze(
             rundir, frames=frames, jobs=jobs, progress=progress, planners=planners, runs=runs,
             time_limit=time_limit, budget_states=budget_states, seed=seed, probe=probe, descent=descent,
             collision_tolerance=tolerance, warm_start=warm_start, stall=stall, planner_stall=planner_stall,
-            force=force, backend=backend, scheduler=scheduler,
+            bound_time=0.0 if no_bound else bound_time, bound_cells=bound_cells, force=force, backend=backend,
+            scheduler=scheduler,
             name_of=lambda key: ANALYZE_OPTIONS.get(key, key),
         )  # fmt: skip
     finally:
@@ -376,8 +390,9 @@ def analyze(
     summary = escape_stats(escape)
     typer.echo(f"wrote {rundir.escape}")
     works = bool(summary["budget_states"].fillna(1).any())  # (some budget in states, or mixed)
+    bounds = _frame_bounds(escape)
     typer.echo("frame  planner       time limit [s]  " + ("budget [states]  " if works else "")
-               + "escape energy [J]      found")  # fmt: skip
+               + "escape energy [J]      found" + ("  proven lower bound [J]" if bounds else ""))  # fmt: skip
     row: Any  # (a row's fields are the summary's columns, which pandas-stubs cannot know)
     for row in summary.itertuples():
         if row.runs_found:
@@ -388,9 +403,31 @@ def analyze(
         states = f"{row.budget_states:.0f}" if math.isfinite(row.budget_states) else "mixed"
         found = f"{row.runs_found}/{row.runs}"
         work = f"{states:>15s}  " if works else ""
-        typer.echo(f"{row.frame:5d}  {row.planner:<12s}  {limit:>14s}  {work}{value:<21s}  {found}")
+        proof = f"  {bounds.get(int(row.frame), '')}" if bounds else ""
+        typer.echo(
+            f"{row.frame:5d}  {row.planner:<12s}  {limit:>14s}  {work}{value:<21s}  {found:>5s}{proof}"
+        )
     if verify:
         _verify(rundir)
+
+
+def _frame_bounds(escape: Any) -> dict[int, str]:
+    """Each bounded frame's proven lower bound as the table shows it ('caged (proven)', 'L J',
+    'L J (trivial)' for an articulated object's base-only bound, or why there is none)."""
+    if "lower_bound" not in escape or not escape["bound_seconds"].astype(float).gt(0).any():
+        return {}
+    out = {}
+    for frame, rows in escape.groupby("frame"):
+        r = rows.iloc[0]
+        if bool(r["caged"]):
+            out[int(frame)] = "caged (proven)"
+        elif math.isfinite(float(r["lower_bound"])):
+            out[int(frame)] = f"{float(r['lower_bound']):.4f}" + (
+                " (trivial)" if bool(r["bound_trivial"]) else ""
+            )
+        else:
+            out[int(frame)] = f"none: {r['bound_note']}"
+    return out
 
 
 def _verify(rundir: Any, tolerance: float | None = None) -> None:

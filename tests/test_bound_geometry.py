@@ -14,9 +14,9 @@ import pytest
 
 from softfix_cli.bounds import geometry as g
 from softfix_cli.physics.bullet import pb
+from softfix_cli.physics.world import World
 from softfix_cli.scene.config import load_scene, scene_from_dict
 from softfix_cli.scene.mesh_distance import closest_on_triangles
-from softfix_cli.physics.world import World
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(pybullet_data.getDataPath())

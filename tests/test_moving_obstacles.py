@@ -11,10 +11,10 @@ from softfix_cli.errors import ConfigError
 from softfix_cli.physics.motion import scripted_angles
 from softfix_cli.physics.world import World
 from softfix_cli.runs.rundir import read_frames
-from softfix_cli.runs.tasks import AnalyzeSettings, frame_inputs
+from softfix_cli.runs.tasks import AnalyzeSettings, frame_inputs, frame_problem
 from softfix_cli.scene.config import load_scene
 from softfix_cli.scene.specs import SimulateSpec
-from softfix_cli.stages.analyze import analyze_run, frame_problem
+from softfix_cli.stages.analyze import analyze_run
 from softfix_cli.stages.simulate import simulate_scene
 from tests.conftest import ROOT
 

@@ -67,8 +67,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from ..physics.bullet import captured, pb
 from ..errors import ConfigError
+from ..physics.bullet import captured, pb
 
 if TYPE_CHECKING:
     from ..physics.world import World

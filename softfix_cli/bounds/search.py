@@ -169,6 +169,8 @@ def lower_bound(
     top = weight * float(hi[2]) - drop
     target = min(upper, top - start_energy) * (1.0 - gap) + start_energy
     proven = start_energy  # the highest level proven to separate the start from the goal (J)
+    # Levels approach the upper bound (or the box's top) by halves; with no upper bound the last asks
+    # for a cage (separation at the top: no cell reaches the goal at all).
     level = 0.5 * (start_energy + target)
     failed = math.inf  # the lowest level found unprovable at the current resolution (J)
     stopped, caged = "", False
@@ -183,21 +185,25 @@ def lower_bound(
             raise StartExcluded("the start configuration lies in a cell proven to be in collision")
         outcome = _refine_level(cells, starts, goal, level, weight, reach, tolerance, min_size, evaluate)
         starts = cells.containing(position, quaternion)
+        span = max(abs(target - start_energy), 1e-12)
         if outcome == "separated":
             proven = max(proven, level)
             if level >= top:  # every cell's lowest energy is below the box's top: none reached
                 caged, stopped = True, "caged"
                 break
-            if level >= target:
+            if target - proven <= 1e-3 * span:
+                if math.isinf(upper) and level < top:
+                    level = top  # no upper bound: the last level asks for a cage
+                    continue
                 stopped = "met the upper bound"
                 break
-            level = min(target, 0.5 * (level + min(failed, target))) if failed < math.inf else target
+            level = proven + 0.5 * (min(failed, target) - proven)
         elif outcome == "stuck":
             failed = min(failed, level)
-            if level - proven < 1e-3 * max(abs(target - start_energy), 1e-12):
+            if failed - proven < 1e-3 * span:
                 stopped = "resolution"
                 break
-            level = 0.5 * (proven + level)
+            level = proven + 0.5 * (failed - proven)
     bound = proven - start_energy
     alive = np.flatnonzero(np.asarray(cells.alive))
     sides = (cells.pos_hi[alive] - cells.pos_lo[alive]).max(axis=1)

@@ -27,11 +27,10 @@ from ..errors import SoftfixError
 from ..physics.motion import ObstacleScript, Stepper, held_scripts, scene_scripts
 from ..physics.world import World
 from ..planning.problem import EscapeProblem, goal_distance
-from ..runs.tasks import AnalyzeSettings, FrameInput
+from ..runs.tasks import AnalyzeSettings, FrameInput, frame_problem
 from ..scene.checks import check_fields, setting
 from ..scene.frames import BASE_COLUMNS, joint_columns
 from ..scene.specs import Scene
-from ..stages.analyze import frame_problem
 from .kick import kinetic_energy_now, mass_matrix, random_velocity, set_velocity
 
 #: Obstacle modes: held at the frame's configuration, or following their script.

@@ -1,6 +1,7 @@
 """The task types the analysis and its task store share: the settings an analysis runs with
 (`AnalyzeSettings`), one planner run (`Task`) and what a frame's analysis starts from
-(`FrameInput`, read from a frames table by `frame_inputs`)."""
+(`FrameInput`, read from a frames table by `frame_inputs`), and a frame's escape problem
+(`frame_problem`)."""
 
 from __future__ import annotations
 
@@ -12,8 +13,9 @@ import numpy as np
 import pandas as pd
 
 from ..errors import SoftfixError
-from ..physics.world import process_world
+from ..physics.world import World, process_world
 from ..planning.planners import PLANNERS
+from ..planning.problem import EscapeProblem
 from ..scene.checks import check_fields
 from ..scene.frames import frame_configurations, frame_obstacles
 from ..scene.specs import AnalyzeSpec, Scene, planner_seconds
@@ -95,3 +97,14 @@ def frame_inputs(table: pd.DataFrame, scene: Scene) -> dict[int, FrameInput]:
         int(f): FrameInput(configs[i], obstacles[i] if obstacles is not None else None)
         for i, f in enumerate(table["frame"])
     }
+
+
+def frame_problem(scene: Scene, frame: FrameInput, settings: AnalyzeSettings) -> tuple[World, EscapeProblem]:
+    """This process's world with the obstacles placed as in the frame, and the frame's escape
+    problem."""
+    from ..planning.problem import build_problem
+
+    world = process_world(scene, settings.tolerance)
+    problem = build_problem(world, frame.start, settings.resolution, settings.max_start_correction,
+                            frame.obstacles)  # fmt: skip
+    return world, problem

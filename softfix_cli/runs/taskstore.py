@@ -66,7 +66,7 @@ ENERGY_SLACK = 1e-6
 ENERGY_RELATIVE_SLACK = 1e-3
 
 #: Settings that do not change a task's result (which tasks exist is decided by the task list).
-NOT_IN_KEY = {"planners", "runs"}
+NOT_IN_KEY = {"planners", "runs", "bound_time", "bound_cells"}  # (the bound is computed after the tasks)
 
 
 def inputs_key(parts: list[Any], frame: FrameInput, scene: Scene, files: str) -> str:

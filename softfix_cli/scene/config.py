@@ -380,6 +380,7 @@ class _Reader:
         fields = {
             "planners", "runs", "time_limit", "budget_states", "seed", "collision_tolerance",
             "max_start_correction", "resolution", "probe", "descent", "warm_start", "stall", "planner_stall",
+            "bound_time", "bound_cells",
         }  # fmt: skip
         self.known(data, "analyze.", fields)
         planners = data.get("planners", list(AnalyzeSpec().planners))

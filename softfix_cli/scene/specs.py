@@ -171,7 +171,10 @@ class AnalyzeSpec:
     (frames are then analysed in order, a wave of tasks per frame); `stall` ends a run once its
     bound has not improved for that many s (0: every run uses its whole time limit; with warm
     starts the runs of a segment's first frame, offered no path, never stall), and
-    `planner_stall` sets it per planner ((name, s) pairs; the others take `stall`).
+    `planner_stall` sets it per planner ((name, s) pairs; the others take `stall`). `bound_time`
+    is the budget in s of each frame's certified lower bound on its escape energy (0: none;
+    `stages.bound`), computed after the frame's runs, and `bound_cells` its budget in cells (the
+    bound's search ends at whichever comes first; in cells it is the same on any machine).
     """
 
     # `planner_names.DEFAULT_PLANNERS` when a scene names none; the shipped configs ask for both.
@@ -188,6 +191,8 @@ class AnalyzeSpec:
     warm_start: bool = setting(False, "flag")
     stall: float = setting(0.0, low=0.0, high=MAX_SECONDS, unit="s")
     planner_stall: tuple[tuple[str, float], ...] = ()
+    bound_time: float = setting(5.0, low=0.0, high=MAX_SECONDS, unit="s")
+    bound_cells: int = setting(200_000, "integer", 1, 10**8, unit="cells")
 
     def stall_of(self, planner: str) -> float:
         """The stall (s) of `planner`'s runs."""

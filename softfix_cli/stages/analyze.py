@@ -23,10 +23,10 @@ import numpy as np
 import pandas as pd
 
 from ..errors import RunDirError, SoftfixError, interruption
-from ..physics.world import World, process_world
+from ..physics.world import process_world
 from ..runs.execution import Known, TaskCall, TaskFailure, check_backend, run_chained, worker_count
-from ..runs.rundir import RunDir, earlier_rows, read_frames, write_table
-from ..runs.tasks import AnalyzeSettings, FrameInput, Task, frame_inputs
+from ..runs.rundir import RunDir, earlier_rows, read_frames, read_table, write_table
+from ..runs.tasks import AnalyzeSettings, FrameInput, Task, frame_inputs, frame_problem
 from ..runs.taskstore import TaskStore, result_damage, task_key
 from ..scene.frames import BASE_COLUMNS, joint_columns, select_frames
 from ..scene.specs import Scene
@@ -34,7 +34,6 @@ from ..version import __version__
 
 if TYPE_CHECKING:
     from ..physics.energy import EnergyModel
-    from ..planning.problem import EscapeProblem
     from ..planning.warm_start import Hint
 
 log = logging.getLogger("softfix")
@@ -54,17 +53,6 @@ def make_tasks(frames: list[int], settings: AnalyzeSettings) -> list[Task]:
         for p in settings.planners
         for r in range(settings.runs)
     ]
-
-
-def frame_problem(scene: Scene, frame: FrameInput, settings: AnalyzeSettings) -> tuple[World, EscapeProblem]:
-    """This process's world with the obstacles placed as in the frame, and the frame's escape
-    problem."""
-    from ..planning.problem import build_problem
-
-    world = process_world(scene, settings.tolerance)
-    problem = build_problem(world, frame.start, settings.resolution, settings.max_start_correction,
-                            frame.obstacles)  # fmt: skip
-    return world, problem
 
 
 def run_task(
@@ -360,6 +348,8 @@ def analyze_run(
                 "run the same command again to resume", code,
             ) from None  # fmt: skip
         escape = _consolidate(run, tasks, outputs, settings)
+        if settings.bound_time > 0 and not failures:
+            escape = _with_bounds(run, scene, frames_in, settings, escape, n_jobs)
     if failures:
         names = ", ".join(f"frame {t.frame} {t.planner} run {t.run}" for t in sorted(failures, key=astuple))
         error = next(iter(failures.values()))
@@ -417,6 +407,18 @@ def _same(value: Any, stored: Any) -> bool:
     except (TypeError, ValueError):
         return bool(value == stored)
     return a == b or (math.isnan(a) and math.isnan(b))
+
+
+def _with_bounds(run: RunDir, scene: Scene, frames: dict[int, FrameInput], settings: AnalyzeSettings,
+                 escape: pd.DataFrame, jobs: int) -> pd.DataFrame:  # fmt: skip
+    """The escape table with each analysed frame's certified lower bound (`stages.bound`), written."""
+    from .bound import bound_frames
+
+    paths, _ = read_table(run.paths, "escape paths")
+    _, meta = read_table(run.escape, "escape energies")
+    escape = bound_frames(scene, frames, settings, escape, paths, settings.bound_time, jobs)
+    write_table(escape, run.escape, meta)
+    return escape
 
 
 def _consolidate(

@@ -35,11 +35,10 @@ from ..planning.goal import GOAL_THRESHOLD
 from ..planning.problem import EscapeProblem, goal_distance
 from ..planning.refine import CERTIFICATE_REFINE
 from ..runs.rundir import RunDir, read_frames, read_table
-from ..runs.tasks import AnalyzeSettings, FrameInput, frame_inputs
+from ..runs.tasks import AnalyzeSettings, FrameInput, frame_inputs, frame_problem
 from ..runs.taskstore import ENERGY_RELATIVE_SLACK, ENERGY_SLACK, STATE_QUATERNION_SLACK
 from ..scene.frames import BASE_COLUMNS, joint_columns
 from ..scene.specs import Scene
-from .analyze import frame_problem
 
 #: States per OMPL checking segment at which verification evaluates the energy: 4× certification's.
 REFINE = 4 * CERTIFICATE_REFINE
