@@ -70,11 +70,12 @@ def test_a_circle_sideways_fails(tmp_path) -> None:
 
 
 def test_a_circle_between_two_modules_of_a_layer_fails(tmp_path) -> None:
-    # verify imports analyze (frame_problem); analyze importing verify would close a circle
-    text = "\n\ndef planted() -> None:\n    from .verify import verify_run  # noqa\n"
-    problems = check(planted(tmp_path, "stages/analyze.py", text))
+    # analyze imports bound (the lower bounds, inside a function); bound importing analyze would
+    # close a circle
+    text = "\n\ndef planted() -> None:\n    from .analyze import analyze_run  # noqa\n"
+    problems = check(planted(tmp_path, "stages/bound.py", text))
     assert len(problems) == 1, problems
-    circle = " -> ".join(f"softfix_cli.stages.{m}" for m in ("analyze", "verify", "analyze"))
+    circle = " -> ".join(f"softfix_cli.stages.{m}" for m in ("analyze", "bound", "analyze"))
     assert circle in problems[0]
 
 

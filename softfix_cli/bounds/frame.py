@@ -74,6 +74,9 @@ def frame_bound(
     best certified upper bound `upper` (J) and its path (for tol′), within `time_limit` s and
     `max_cells` cells; stops early once L is within `gap` (a fraction) of `upper`."""
     world = problem.world
+    if upper <= 0.0:  # an escape at no rise: 0 J is the bound, nothing to prove
+        zero = LowerBound(0.0, False, 0, 0, 0.0, 0.0, "the upper bound is 0 J", world.tolerance)
+        return FrameBound(zero, trivial=False, sink_m=0.0, model_error_m=0.0)
     problem.place()
     rigid = world.energy.is_rigid
     found = object_balls(world, per_piece=per_piece, base_only=not rigid)

@@ -191,7 +191,7 @@ class AnalyzeSpec:
     warm_start: bool = setting(False, "flag")
     stall: float = setting(0.0, low=0.0, high=MAX_SECONDS, unit="s")
     planner_stall: tuple[tuple[str, float], ...] = ()
-    bound_time: float = setting(5.0, low=0.0, high=MAX_SECONDS, unit="s")
+    bound_time: float = setting(2.0, low=0.0, high=MAX_SECONDS, unit="s")
     bound_cells: int = setting(200_000, "integer", 1, 10**8, unit="cells")
 
     def stall_of(self, planner: str) -> float:
