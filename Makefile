@@ -69,9 +69,11 @@ references: $(STAMP)
 crosscheck: $(STAMP)
 	$(BIN)/python benchmarks/crosscheck.py
 
-## The paper's evaluation at its scale → docs/paper/ (figures, summary.md); PAPER_SCALE=0.1 for a quick look.
+## The paper's evaluation at its scale → docs/paper/ (figures, summary.md; ~15 min on 2 cores); PAPER_SCALE=0.1
+## for a quick look. Every task has a work budget of PAPER_STATES states (PAPER_STATES=0: 4 s time limits instead).
+PAPER_STATES ?= 40000
 paper: $(STAMP)
-	$(BIN)/python benchmarks/paper.py
+	PAPER_STATES=$(PAPER_STATES) $(BIN)/python benchmarks/paper.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check $(LINTED)
