@@ -25,7 +25,7 @@ import numpy as np
 from ..physics.kinematics import moment_bound
 from ..planning.problem import EscapeProblem
 from .geometry import model_error, object_balls, obstacle_pieces
-from .search import Balls, LowerBound, lower_bound
+from .search import LowerBound, lower_bound
 
 
 class BoundAboveUpper(RuntimeError):
@@ -79,8 +79,7 @@ def frame_bound(
         return FrameBound(zero, trivial=False, sink_m=0.0, model_error_m=0.0)
     problem.place()
     rigid = world.energy.is_rigid
-    found = object_balls(world, per_piece=per_piece, base_only=not rigid)
-    balls = Balls(found.centres, found.radii, found.piece)
+    balls = object_balls(world, per_piece=per_piece, base_only=not rigid)
     pieces = obstacle_pieces(world)
     weight = world.energy.weight
     drop = 0.0

@@ -69,6 +69,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..physics.bullet import captured, pb
+from .search import Balls
 
 if TYPE_CHECKING:
     from ..physics.world import World
@@ -757,24 +758,6 @@ def _surface_samples(
 
 
 # ---- reading PyBullet's geometry ------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Balls:
-    """Balls inside the object's convex pieces, in the object's configuration frame: the frame
-    whose pose the configuration ξ gives (the base link's inertial frame: position its centre of
-    mass, orientation its principal axes; `World.set_configuration` → `resetBasePositionAndOrientation`).
-
-    `centres` (K, 3) m, `radii` (K,) m: each ball lies entirely inside piece `piece[k]` (index
-    into `names`, the pieces' names) as PyBullet collides it."""
-
-    centres: np.ndarray
-    radii: np.ndarray
-    piece: np.ndarray
-    names: tuple[str, ...]
-
-    def __len__(self) -> int:
-        return len(self.radii)
 
 
 #: Hull vertices of meshes loaded alone (`_Scratch.hulls`), by file, size, change time and scale.

@@ -42,7 +42,7 @@ from typing import Protocol
 import numpy as np
 
 from ..physics.configuration import quat_to_matrix
-from .cells import Cells, face_boxes
+from .cells import Cells, face_boxes, rotation_sine
 
 #: Rounding allowance (m) in an exclusion test.
 ROUNDING = 1e-9
@@ -58,12 +58,20 @@ class ObstaclePiece(Protocol):
 
 @dataclass(frozen=True)
 class Balls:
-    """Balls inside the object's pieces, in the configuration's frame (centre of mass): centres
-    (K, 3) m, radii (K,) m, and the piece each lies in."""
+    """Balls inside the object's convex pieces, in the object's configuration frame: the frame
+    whose pose the configuration ξ gives (the base link's inertial frame: position its centre of
+    mass, orientation its principal axes; `World.set_configuration` → `resetBasePositionAndOrientation`).
+
+    `centres` (K, 3) m, `radii` (K,) m: each ball lies entirely inside piece `piece[k]` (index
+    into `names`, the pieces' names, as `geometry.object_balls` gives them)."""
 
     centres: np.ndarray
     radii: np.ndarray
     piece: np.ndarray
+    names: tuple[str, ...] = ()
+
+    def __len__(self) -> int:
+        return len(self.radii)
 
 
 @dataclass
@@ -220,8 +228,6 @@ def lower_bound(
 
 
 def _sine(cells: Cells, c: int) -> float:
-    from .cells import rotation_sine
-
     return float(rotation_sine(cells.rot_lo[c : c + 1], cells.rot_hi[c : c + 1])[0])
 
 

@@ -20,9 +20,10 @@ import pandas as pd
 from joblib import Parallel, delayed
 
 from ..errors import SoftfixError
-from ..physics.configuration import BASE_DIMENSION
 from ..runs.tasks import AnalyzeSettings, FrameInput, frame_problem
+from ..scene.frames import BASE_COLUMNS
 from ..scene.specs import Scene
+from .verify import waypoints_of
 
 #: The escape table's columns that `bound_frames` fills.
 BOUND_COLUMNS = ("lower_bound", "caged", "bound_trivial", "bound_cells", "bound_seconds", "bound_tolerance",
@@ -38,13 +39,8 @@ def best_path(paths: pd.DataFrame, escape: pd.DataFrame, frame: int) -> tuple[fl
     mine = paths[
         (paths["frame"] == frame) & (paths["planner"] == best["planner"]) & (paths["run"] == best["run"])
     ]
-    mine = mine[mine["kind"] == "waypoint"].sort_values("index")
-    names = [
-        c for c in mine.columns if c in ("x", "y", "z", "qx", "qy", "qz", "qw") or c.startswith("joint_")
-    ]
-    waypoints = mine[names].to_numpy(dtype=float) if len(mine) else None
-    if waypoints is not None and waypoints.shape[1] < BASE_DIMENSION:
-        waypoints = None
+    names = BASE_COLUMNS + [c for c in mine.columns if str(c).startswith("joint_")]
+    waypoints = waypoints_of(mine, names) if len(mine) else None
     return float(best["escape_energy"]), waypoints
 
 

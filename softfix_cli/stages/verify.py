@@ -96,9 +96,15 @@ def verify_run(run: RunDir, refine: int = REFINE, tolerance: float | None = None
             why = "its frame is not in the frames table"
             verdicts.append(Verdict(*key, False, why, 0, float("nan"), reported))
             continue
-        states = group[group["kind"] == "waypoint"].sort_values("index")[names].to_numpy(dtype=float)
+        states = waypoints_of(group, names)
         verdicts.append(check_path(scene, inputs[key[0]], states, reported, settings, refine, key))
     return pd.DataFrame([v.__dict__ for v in verdicts], columns=list(Verdict.__dataclass_fields__))
+
+
+def waypoints_of(rows: pd.DataFrame, names: list[str]) -> np.ndarray:
+    """The waypoints (K, len(names)) of one stored path's rows of paths.parquet, in order."""
+    states: np.ndarray = rows[rows["kind"] == "waypoint"].sort_values("index")[names].to_numpy(dtype=float)
+    return states
 
 
 def _stored_settings(meta: dict[str, Any]) -> dict[str, Any]:
