@@ -79,7 +79,8 @@ class LowerBound:
     """The result: `lower_J` the proven lower bound on the escape energy (J), `caged` whether no
     escape exists in the model at all, `cells` and `excluded` the cells made and proven empty,
     `seconds` the time taken, `resolution_m` the smallest position-box side reached, and `stopped`
-    why the refinement ended ('caged', 'met the upper bound', 'cells', 'time', 'resolution')."""
+    why the refinement ended ('caged', 'met the upper bound', 'cells', 'time', 'resolution').
+    `trace` is the bound's progress: (seconds, lower bound J, cells) each time it rose."""
 
     lower_J: float
     caged: bool
@@ -89,6 +90,7 @@ class LowerBound:
     resolution_m: float
     stopped: str
     tolerance_m: float
+    trace: tuple[tuple[float, float, int], ...] = ()
 
 
 class StartExcluded(RuntimeError):
@@ -182,6 +184,7 @@ def lower_bound(
     level = 0.5 * (start_energy + target)
     failed = math.inf  # the lowest level found unprovable at the current resolution (J)
     stopped, caged = "", False
+    trace: list[tuple[float, float, int]] = [(time.perf_counter() - t0, 0.0, len(cells))]
     while True:
         if time.perf_counter() - t0 > time_limit:
             stopped = "time"
@@ -195,6 +198,8 @@ def lower_bound(
         starts = cells.containing(position, quaternion)
         span = max(abs(target - start_energy), 1e-12)
         if outcome == "separated":
+            if level > proven:
+                trace.append((time.perf_counter() - t0, level - start_energy, len(cells)))
             proven = max(proven, level)
             if level >= top:  # every cell's lowest energy is below the box's top: none reached
                 caged, stopped = True, "caged"
@@ -213,6 +218,8 @@ def lower_bound(
                 break
             level = proven + 0.5 * (failed - proven)
     bound = proven - start_energy
+    if caged:
+        trace.append((time.perf_counter() - t0, math.inf, len(cells)))
     alive = np.flatnonzero(np.asarray(cells.alive))
     sides = (cells.pos_hi[alive] - cells.pos_lo[alive]).max(axis=1)
     return LowerBound(
@@ -224,6 +231,7 @@ def lower_bound(
         resolution_m=float(sides.min()) if len(sides) else 0.0,
         stopped=stopped,
         tolerance_m=tolerance,
+        trace=tuple(trace),
     )
 
 
