@@ -21,7 +21,9 @@ G = 9.81
 
 
 class BoxPiece:
-    """An axis-aligned box with its exact signed distance (m)."""
+    """An axis-aligned box with its exact signed distance (m): a convex function of the point."""
+
+    convex_distance = True
 
     def __init__(self, name: str, centre: list[float], half: list[float]) -> None:
         self.name, self.c, self.h = name, np.asarray(centre, float), np.asarray(half, float)
@@ -119,16 +121,51 @@ def test_sampled_configurations_of_excluded_cells_are_in_collision() -> None:
                 rlo[axis], rhi[axis] = -1 + 2 * k / 2**depth, -1 + 2 * (k + 1) / 2**depth
         cells.add((centre - half)[None], (centre + half)[None], rlo[None], rhi[None])
     idx = np.arange(len(cells))
-    excluded, _ = excluded_cells(cells, idx, balls, pieces, tol)
+    excluded = excluded_cells(cells, idx, balls, pieces, tol).excluded
     assert 20 < excluded.sum() < len(idx)  # the test exercises both outcomes
     for c in idx[excluded]:
-        for _ in range(30):
-            p = rng.uniform(cells.pos_lo[c], cells.pos_hi[c])
+        for k in range(38):  # the position box's corners (where the corner rule is tightest), then inside
+            corner = np.array([(k >> i) & 1 for i in range(3)], dtype=bool)
+            p = (
+                np.where(corner, cells.pos_hi[c], cells.pos_lo[c])
+                if k < 8
+                else rng.uniform(cells.pos_lo[c], cells.pos_hi[c])
+            )
             x = rng.uniform(cells.rot_lo[c], cells.rot_hi[c])
             q = x / np.linalg.norm(x)
             world = p + quat_rotate(np.repeat(q[None], 3, 0), balls.centres)
             depth = max(float(np.max(balls.radii - piece.sd_upper(world))) for piece in pieces)
             assert depth > tol
+
+
+class TriangleCorners:
+    """Tiny triangles near the eight corners of a box, as one piece whose distance is the least
+    over them (a soup's): not a convex function of the point, so corner values say nothing of the
+    box's inside. `convex_distance` may be set to plant a careless proof."""
+
+    name = "soup"
+
+    def __init__(self, lo: np.ndarray, hi: np.ndarray, convex_distance: bool) -> None:
+        self.convex_distance = convex_distance
+        self.points = np.array([np.where([(k >> i) & 1 for i in range(3)], hi, lo) for k in range(8)])
+
+    def sd_upper(self, points: np.ndarray) -> np.ndarray:  # a triangle of size 0 at each corner: points
+        return np.linalg.norm(points[:, None, :] - self.points[None], axis=2).min(axis=1)
+
+
+@pytest.mark.parametrize("careless", [False, True])
+def test_the_corner_rule_is_not_used_where_distance_is_not_convex(careless: bool) -> None:
+    # A ball of 5 mm in a 10 cm cell with a triangle at each corner: every corner of the cell is in
+    # contact, but the cell's centre is 8.7 cm from them all — free. Read as convex (the careless
+    # proof), the corners would exclude the cell; the soup's own flag keeps it.
+    lo, hi = np.full(3, -0.05), np.full(3, 0.05)
+    cells = Cells()
+    cells.add(lo[None], hi[None], -np.ones((1, 4)), np.ones((1, 4)))
+    balls = Balls(np.zeros((1, 3)), np.array([0.005]), np.zeros(1, int))
+    piece = TriangleCorners(lo, hi, convex_distance=careless)
+    assert piece.sd_upper(np.zeros((1, 3)))[0] - 0.005 > 0.08  # the centre pose is free
+    excluded = excluded_cells(cells, np.arange(1), balls, [piece], 0.001).excluded
+    assert bool(excluded[0]) is careless
 
 
 def test_rotation_cells_cover_every_rotation_and_bound_its_angle() -> None:

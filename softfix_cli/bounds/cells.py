@@ -95,7 +95,8 @@ class Cells:
 
     Arrays grow by `add` (capacity doubling; rows beyond `len` are unused); a split cell stays,
     marked dead. `lowest` is each cell's lowest energy (J), `excluded` whether it is proven to hold
-    no free configuration, `neighbours[i]` the alive cells that meet cell i.
+    no free configuration, `neighbours[i]` the alive cells that meet cell i; `margin`, `axis` and
+    `arm` guide refinement only (`search.Exclusion`).
     """
 
     def __init__(self) -> None:
@@ -108,6 +109,8 @@ class Cells:
         self.excluded: list[bool] = []
         self.lowest: list[float] = []
         self.margin: list[float] = []
+        self.axis: list[int] = []
+        self.arm: list[float] = []
         self.neighbours: list[set[int]] = []
 
     def __len__(self) -> int:
@@ -134,6 +137,8 @@ class Cells:
         self.excluded += [False] * n
         self.lowest += [0.0] * n
         self.margin += [math.inf] * n
+        self.axis += [-1] * n
+        self.arm += [0.0] * n
         self.neighbours += [set() for _ in range(n)]
         return np.arange(start, start + n)
 
@@ -180,14 +185,14 @@ class Cells:
             hits |= np.all((self.rot_lo[alive] - 1e-12 <= x) & (x <= self.rot_hi[alive] + 1e-12), axis=1)
         return [int(i) for i in alive[pos & hits]]
 
-    def split(self, cell: int, rotation: bool) -> np.ndarray:
-        """Split an alive cell in two across its position box's longest side, or (`rotation`) its
-        rotation box's longest free side; the children are linked to each other and to the cell's
-        neighbours that they meet, the cell dies. Returns the children."""
+    def split(self, cell: int, rotation: bool, axis: int | None = None) -> np.ndarray:
+        """Split an alive cell in two across its position box's longest side (or `axis`), or
+        (`rotation`) its rotation box's longest free side; the children are linked to each other
+        and to the cell's neighbours that they meet, the cell dies. Returns the children."""
         pos_lo, pos_hi = self.pos_lo[cell].copy(), self.pos_hi[cell].copy()
         rot_lo, rot_hi = self.rot_lo[cell].copy(), self.rot_hi[cell].copy()
         lo, hi = (rot_lo, rot_hi) if rotation else (pos_lo, pos_hi)
-        axis = int(np.argmax(hi - lo))
+        axis = int(np.argmax(hi - lo)) if axis is None or rotation else axis
         mid = 0.5 * (lo[axis] + hi[axis])
         first_hi, second_lo = hi.copy(), lo.copy()
         first_hi[axis] = second_lo[axis] = mid

@@ -264,6 +264,9 @@ class ObstaclePiece(ABC):
     name: str
     kind: str
     solid: bool = True
+    #: The exact distance is a convex function of the point (a convex set's signed distance, one
+    #: triangle's unsigned distance); not for a soup of triangles (`search.ObstaclePiece`).
+    convex_distance: bool = True
     lower: np.ndarray
     upper: np.ndarray
     #: The PyBullet body and link (base −1) it belongs to, and its shape's index in the link.
@@ -592,6 +595,7 @@ class TriangleSoup(ObstaclePiece):
 
     kind = "triangles"
     solid = False
+    convex_distance = False
 
     def __init__(self, name: str, triangles: np.ndarray) -> None:
         self.name = name

@@ -37,7 +37,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -47,11 +47,23 @@ from .cells import Cells, face_boxes, rotation_sine
 #: Rounding allowance (m) in an exclusion test.
 ROUNDING = 1e-9
 
+#: The most a split may stretch a position box: its longest side over the side split (guides only).
+ASPECT = 8.0
+
+#: The 8 corners of a 3-box as 0/1 choices of (lo, hi) per axis.
+_BOX_CORNERS = np.array([[(k >> i) & 1 for i in range(3)] for k in range(8)], dtype=bool)
+
 
 class ObstaclePiece(Protocol):
-    """An obstacle piece as the proof sees it: an upper bound on the exact signed distance (m)."""
+    """An obstacle piece as the proof sees it: an upper bound on the exact signed distance (m).
+
+    `convex_distance` says that the exact distance sd is a convex function of the point — true
+    of the signed distance to a convex set and of the unsigned distance to one triangle, false of
+    a triangle soup's least distance over many triangles (a union's). Only then may the corner rule
+    of `excluded_cells` use it."""
 
     name: str
+    convex_distance: bool
 
     def sd_upper(self, points: np.ndarray) -> np.ndarray: ...
 
@@ -98,27 +110,82 @@ class StartExcluded(RuntimeError):
     model (an error, never a cage)."""
 
 
+class Exclusion(NamedTuple):
+    """What `excluded_cells` finds of cells: `excluded` (proven to hold no free configuration)
+    and, to guide refinement only (heuristics, read through upper bounds on distances): `margin`
+    (m) min over balls and pieces of sd(c) − r − δ, how near the cell's poses may come to touching;
+    `axis` the position axis across
+    which the nearest ball-piece pair's distance changes most over the box's corners (−1: none);
+    `arm` (m) how far from the centre of mass the ball nearest to excluding the cell lies (its
+    cell's rotations move it by 2 · arm · sin(θ/2))."""
+
+    excluded: np.ndarray
+    margin: np.ndarray
+    axis: np.ndarray
+    arm: np.ndarray
+
+
 def excluded_cells(
     cells: Cells, idx: np.ndarray, balls: Balls, pieces: Sequence[ObstaclePiece], tolerance: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """For cells `idx`: is each proven to hold no free configuration (the exclusion rule above)?
-    Also each cell's margin (m): min over balls and pieces of sd_upper(c) − r − δ, a heuristic of
-    how near the cell comes to touching (it guides refinement only; the proof uses the rule:
-    excluded when some ball has sd_upper(c) − r + δ < −tol′ − 10⁻⁹ m)."""
+) -> Exclusion:
+    """For cells `idx`: is each proven to hold no free configuration (`Exclusion`)?
+
+    A ball k (centre b, radius r) and one piece Q exclude the cell when either rule holds, with
+    ρ = 2 |b| sin(θ/2) the most the cell's rotations move the ball (`Cells.motion`), h the position
+    box's half-diagonal, c the ball's centre at the cell's centre pose and v_j = p_j + R(q_c) b at
+    the position box's eight corners p_j:
+    - **centre**: sd_Q(c) + h + ρ < r − tol′ − 10⁻⁹ m (sd_Q is 1-Lipschitz, see the module);
+    - **corners**, for Q with `convex_distance`: max_j sd_Q(v_j) + ρ < r − tol′ − 10⁻⁹ m. Proof:
+      at a pose (p, q) of the cell the ball's centre is p + R(q) b, within ρ of p + R(q_c) b, a
+      point of the box with corners v_j; a convex function's largest value over a box is at a
+      corner, so sd_Q there ≤ max_j sd_Q(v_j), and sd_Q is 1-Lipschitz. The corner rule is never
+      weaker (sd_Q(v_j) ≤ sd_Q(c) + h) and much stronger where sd_Q changes slowly across the box
+      (a flat face along the box: a thin box near it is excluded however wide it is).
+    Either way the ball, hence its piece, penetrates Q by more than tol′ at every pose of the cell.
+    sd_Q is read through `sd_upper` (an upper bound on it, so the rules stay sound)."""
     if len(idx) == 0:
-        return np.zeros(0, dtype=bool), np.zeros(0)
+        return Exclusion(np.zeros(0, dtype=bool), np.zeros(0), np.zeros(0, dtype=int), np.zeros(0))
     p, q = cells.centres(idx)
     rotations = quat_to_matrix(q)
-    world = p[:, None, :] + np.einsum("nij,kj->nki", rotations, balls.centres)
+    arm = np.einsum("nij,kj->nki", rotations, balls.centres)  # (n, K, 3): R(q_c) b
+    world = p[:, None, :] + arm
     spread = np.linalg.norm(balls.centres, axis=1)
-    motion = cells.motion(idx, spread)
+    turn = 2.0 * spread[None, :] * rotation_sine(cells.rot_lo[idx], cells.rot_hi[idx])[:, None]  # ρ (n, K)
+    half = cells.half_diagonals(idx)[:, None]
+    need = balls.radii[None, :] - tolerance - ROUNDING - turn  # excluded when (a bound on sd) < need
     points = world.reshape(-1, 3)
-    margin = np.full(len(points), math.inf)
+    centre_sd = np.full(len(points), math.inf)
+    hit = np.zeros(len(idx), dtype=bool)
+    slack = np.full(len(idx), math.inf)  # the nearest pair's max_j sd_Q(v_j) − (r − tol′ − ρ) (m)
+    axis = np.full(len(idx), -1)
     for piece in pieces:
-        margin = np.minimum(margin, piece.sd_upper(points))
-    clear = margin.reshape(motion.shape) - balls.radii[None, :]
-    hit: np.ndarray = (clear + motion < -tolerance - ROUNDING).any(axis=1)
-    return hit, (clear - motion).min(axis=1)
+        d = piece.sd_upper(points).reshape(need.shape)
+        centre_sd = np.minimum(centre_sd, d.ravel())
+        hit |= (d + half < need).any(axis=1)
+        if not getattr(piece, "convex_distance", False):
+            continue
+        # the corner rule can hold only where the centre is deep enough (sd_Q(c) ≤ max_j sd_Q(v_j));
+        # a little beyond that the corners still say how to split
+        maybe = (d < need + half) & ~hit[:, None]
+        cell_k, ball_k = np.nonzero(maybe)
+        if len(cell_k) == 0:
+            continue
+        c = idx[cell_k]
+        corners = np.where(_BOX_CORNERS[None, :, :], cells.pos_hi[c][:, None, :], cells.pos_lo[c][:, None, :])
+        v = corners + arm[cell_k, ball_k][:, None, :]  # (m, 8, 3)
+        at = piece.sd_upper(v.reshape(-1, 3)).reshape(-1, 8)
+        over = at.max(axis=1) - need[cell_k, ball_k]
+        hit[cell_k[over < 0]] = True
+        change = np.stack([np.abs(at[:, _BOX_CORNERS[:, i]] - at[:, ~_BOX_CORNERS[:, i]]).mean(axis=1)
+                           for i in range(3)], axis=1)  # fmt: skip
+        order = np.lexsort((over, cell_k))  # per cell, its nearest pair first
+        first = order[np.r_[True, cell_k[order][1:] != cell_k[order][:-1]]]
+        better = over[first] < slack[cell_k[first]]
+        slack[cell_k[first][better]] = over[first][better]
+        axis[cell_k[first][better]] = np.argmax(change[first][better], axis=1)
+    clear = centre_sd.reshape(need.shape) - balls.radii[None, :]
+    nearest = np.argmin(clear + half + turn, axis=1)
+    return Exclusion(hit, (clear - half - turn).min(axis=1), axis, spread[nearest])
 
 
 def lower_bound(
@@ -164,11 +231,18 @@ def lower_bound(
     cells.link_all(first)
     goal: list[bool] = []
 
+    cost = [0.0, 0]  # seconds spent evaluating cells, cells evaluated
+
     def evaluate(idx: np.ndarray) -> None:
-        ex, margin = excluded_cells(cells, idx, balls, pieces, tolerance)
+        began = time.perf_counter()
+        ex, margin, axis, arm = excluded_cells(cells, idx, balls, pieces, tolerance)
+        cost[0] += time.perf_counter() - began
+        cost[1] += len(idx)
         at_edge = np.any(cells.pos_lo[idx] <= lo, axis=1) | np.any(cells.pos_hi[idx] >= hi, axis=1)
         goal.extend([False] * (len(cells) - len(goal)))
-        for i, e, m, g in zip(idx, ex, margin, at_edge):
+        for i, e, m, g, a, b in zip(idx, ex, margin, at_edge, axis, arm):
+            cells.axis[int(i)] = int(a)
+            cells.arm[int(i)] = float(b)
             cells.excluded[int(i)] = bool(e)
             cells.margin[int(i)] = float(m)
             cells.lowest[int(i)] = weight * float(cells.pos_lo[int(i), 2]) - drop
@@ -194,7 +268,10 @@ def lower_bound(
             break
         if any(cells.excluded[s] for s in starts):
             raise StartExcluded("the start configuration lies in a cell proven to be in collision")
-        outcome = _refine_level(cells, starts, goal, level, weight, reach, tolerance, min_size, evaluate)
+        left = time_limit - (time.perf_counter() - t0)  # splits that fit the time left (2 cells each)
+        most = int(left / (2.0 * cost[0] / cost[1])) if cost[0] > 0 else 4096
+        outcome = _refine_level(cells, starts, goal, level, weight, reach, tolerance, min_size, evaluate,
+                                most=max(most, 16))  # fmt: skip
         starts = cells.containing(position, quaternion)
         span = max(abs(target - start_energy), 1e-12)
         if outcome == "separated":
@@ -239,6 +316,22 @@ def _sine(cells: Cells, c: int) -> float:
     return float(rotation_sine(cells.rot_lo[c : c + 1], cells.rot_hi[c : c + 1])[0])
 
 
+def _split_rule(cells: Cells, c: int, level: float, weight: float, tolerance: float, min_size: float) -> int:
+    """How to split cell `c` at this level (J), or 0 if splitting it cannot help: 1 across its
+    height (the level cuts it: its upper part may drop out), 2 across its longest side, 3 + a across
+    position axis a (where the nearest ball-piece distance changes most: `Exclusion.axis`)."""
+    side = cells.pos_hi[c] - cells.pos_lo[c]
+    longest = float(side.max())
+    if longest < min_size:
+        return 0
+    if cells.lowest[c] + weight * float(side[2]) > level:
+        return 1 if side[2] * ASPECT >= longest else 2
+    if cells.margin[c] < -tolerance:  # some of its poses may penetrate beyond tol′
+        a = cells.axis[c]
+        return 3 + a if a >= 0 and side[a] * ASPECT >= longest else 2
+    return 0
+
+
 def _refine_level(
     cells: Cells,
     starts: list[int],
@@ -249,54 +342,63 @@ def _refine_level(
     tolerance: float,
     min_size: float,
     evaluate: Callable[[np.ndarray], None],
-    paths: int = 64,
+    share: float = 0.25,
+    most: int = 4096,
 ) -> str:
     """One round at one energy level (J): search the non-excluded cells whose lowest energy is at
     most `level` from the start cells. 'separated' if no goal cell is reached (no escape path
-    stays below the level); otherwise split the cells that could change that on the search-tree
-    paths to up to `paths` goal cells — those that may touch an obstacle (to be excluded or
-    cleared) and those the level cuts (their upper part lies above it) — and return 'refined', or
-    'stuck' if a path has none left to split (the level is not provable at this resolution)."""
-    parent: dict[int, int] = {}
-    seen = set(s for s in starts if not cells.excluded[s] and cells.lowest[s] <= level)
+    stays below the level); otherwise split the cells that could change that (`_split_rule`) on
+    the search tree's chains from a start cell to the goal cells reached, in the order reached,
+    until about `share` of the cells (at most `most`) are chosen, and return 'refined', or 'stuck'
+    if a chain has none left to split (the level is not provable at this resolution).
+
+    A round costs a search over all the cells, so each splits a share of them, not one chain's."""
+    excluded, lowest = cells.excluded, cells.lowest
+    seen = {s: s for s in starts if not excluded[s] and lowest[s] <= level}
     queue = deque(seen)
     reached: list[int] = []
-    excluded, lowest, neighbours = cells.excluded, cells.lowest, cells.neighbours
     while queue:
         c = queue.popleft()
         if goal[c]:
             reached.append(c)
-            if len(reached) >= paths:
-                break
             continue
-        for n in neighbours[c]:
+        for n in cells.neighbours[c]:
             if n not in seen and not excluded[n] and lowest[n] <= level:
-                seen.add(n)
-                parent[n] = c
+                seen[n] = c
                 queue.append(n)
     if not reached:
         return "separated"
-    chosen: set[int] = set()
+    rule: dict[int, int] = {}
+    helps: dict[int, bool] = {}  # does the chain from a start cell to this one hold a useful cell?
+    quota = min(max(256, min(int(share * len(cells)), 4096)), most)
     stuck = False
     for end in reached:
-        path = [end]
-        while path[-1] in parent:
-            path.append(parent[path[-1]])
-        useful = []
-        for c in path:
-            cut = lowest[c] + weight * float(cells.pos_hi[c, 2] - cells.pos_lo[c, 2]) > level
-            touching = cells.margin[c] < -tolerance  # some of its poses may penetrate beyond tol′
-            if (touching or cut) and float(np.max(cells.pos_hi[c] - cells.pos_lo[c])) >= min_size:
-                useful.append(c)
-        if not useful:
-            stuck = True
-        chosen.update(useful)
-    if stuck and not chosen:
+        trail = []
+        c = end
+        while c not in helps:
+            trail.append(c)
+            if seen[c] == c:
+                break
+            c = seen[c]
+        found = helps.get(c, False)
+        for c in reversed(trail):
+            how = _split_rule(cells, c, level, weight, tolerance, min_size)
+            if how:
+                rule[c] = how
+            found = found or bool(how)
+            helps[c] = found
+        stuck = stuck or not found
+        if len(rule) >= quota:
+            break
+    if not rule:
         return "stuck"
     new: list[np.ndarray] = []
-    for c in sorted(chosen):
+    for c, how in sorted(rule.items()):
         h = 0.5 * float(np.linalg.norm(cells.pos_hi[c] - cells.pos_lo[c]))
-        turn = 2.0 * reach * float(_sine(cells, c)) if reach else 0.0
-        new.append(cells.split(c, turn > h))
+        turn = 2.0 * cells.arm[c] * float(_sine(cells, c)) if reach else 0.0
+        if turn > h:
+            new.append(cells.split(c, True))
+        else:
+            new.append(cells.split(c, False, axis={1: 2, 2: None}.get(how, how - 3)))
     evaluate(np.concatenate(new))
     return "stuck" if stuck else "refined"
