@@ -15,7 +15,8 @@ distance (`ObstaclePiece.sd_upper`) and δ is how far the ball's centre can move
 is 1-Lipschitz, so sd_Q(c′) < r − tol′. The ball then penetrates Q by r − sd_Q(c′) > tol′ (the
 least translation that separates a ball from a convex set, or a triangle, is r − sd), and the piece
 holding it penetrates Q at least as deep (separating the piece separates the ball it contains).
-The 10⁻⁹ m absorbs rounding in the arithmetic.
+The 10⁻⁹ m absorbs rounding in the arithmetic. Where sd_Q is convex, a stronger corner rule
+holds as well (`excluded_cells`).
 
 **Energy.** A cell's lowest energy is M g z_lo of its position box's bottom: every configuration in
 it has at least that energy.
