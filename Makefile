@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 RUN    := runs/ring_hook
 LINTED := softfix_cli tests benchmarks scenes docs
 
-.PHONY: install lock demo test docs fuzz bench references crosscheck paper lint clean
+.PHONY: install lock demo test docs fuzz bench bench-bounds references crosscheck paper lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -55,10 +55,17 @@ fuzz: $(STAMP)
 
 ## Rates, convergence to truths and stored references (5 untuned seeds, BENCH_STATES states checked per
 ## run: a work budget, the same bounds on any machine; BENCH_STATES=0 for 10 s runs instead), the chains,
-## the starfish, jobs 1 vs 2 scaling → benchmarks/RESULTS.md (~30 min).
+## the starfish, jobs 1 vs 2 scaling → benchmarks/RESULTS.md (~30 min); then bench-bounds.
 BENCH_STATES ?= 200000
 bench: $(STAMP)
 	BENCH_STATES=$(BENCH_STATES) $(BIN)/python benchmarks/bench.py
+	@$(MAKE) --no-print-directory bench-bounds
+
+## The certified lower bounds alone → benchmarks/bounds.json, bounds.png and their section of RESULTS.md:
+## each scene's bound in its own process on one core, BOUND_TIME s each (default 60; ~15 min);
+## BOUND_LONG=600 adds 600 s runs of the "600 s" column's scenes (~50 min more).
+bench-bounds: $(STAMP)
+	$(BIN)/python benchmarks/bounds.py
 
 ## The references that bench and paper judge against → benchmarks/references.json: long runs of both
 ## planners with seeds no table uses (~30 min). Refresh only on purpose; `KEYS=bench/fish_bowl` for one.

@@ -525,9 +525,21 @@ def studies() -> str:
     return head + "\n".join(f.read_text().replace("\n## ", "\n### ").replace("## ", "### ", 1) for f in files)
 
 
+def bounds_section(path: Path) -> str:
+    """The section of RESULTS.md that benchmarks/bounds.py writes (between its markers), kept when
+    this rewrites the rest ("" if there is none)."""
+    from bounds import BEGIN, END
+
+    old = path.read_text() if path.exists() else ""
+    if BEGIN not in old or END not in old:
+        return ""
+    return "\n" + BEGIN + old.split(BEGIN, 1)[1].split(END, 1)[0] + END + "\n"
+
+
 def write_results(data: dict, header: str) -> str:
     text = header + markdown(data) + "\n## Targets\n\n" + targets(data) + studies()
-    (OUT / "RESULTS.md").write_text(text)
+    path = OUT / "RESULTS.md"
+    path.write_text(text + bounds_section(path))
     return text
 
 
