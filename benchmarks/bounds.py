@@ -31,7 +31,8 @@ Dynamic scenes are simulated once into BOUND_WORK (default runs/bench_bounds) an
 afterwards (delete the folder after changing a scene or the simulator). Writes benchmarks/bounds.json,
 benchmarks/bounds.png (gap against time) and the section of benchmarks/RESULTS.md between
 `BEGIN` and `END`; `python benchmarks/bounds.py --rewrite` remakes the section and the figure from
-bounds.json. Times are wall-clock on a shared machine: noisy.
+bounds.json; `python benchmarks/bounds.py SCENE ...` measures only those scenes (labels as in
+`CASES`) and keeps the other rows of bounds.json. Times are wall-clock on a shared machine: noisy.
 """
 
 from __future__ import annotations
@@ -156,6 +157,7 @@ def measure(case: Case, seconds: float) -> dict[str, Any]:
     """One case's bound within `seconds` s (run in the child process)."""
     from softfix_cli.bounds.frame import BoundAboveUpper, frame_bound
     from softfix_cli.bounds.search import StartExcluded
+    from softfix_cli.errors import SoftfixError
 
     start = start_of(case)
     world, problem = start.problem()
@@ -166,7 +168,7 @@ def measure(case: Case, seconds: float) -> dict[str, Any]:
     row["setup_peak_memory_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     try:
         found = frame_bound(problem, row["upper_J"], None, time_limit=seconds, max_cells=MAX_CELLS)
-    except (BoundAboveUpper, StartExcluded) as exc:
+    except (BoundAboveUpper, StartExcluded, SoftfixError) as exc:  # (SoftfixError: a shape not modelled)
         return {**row, "error": f"{type(exc).__name__}: {exc}"}
     r = found.result
     return {
@@ -321,8 +323,8 @@ def section(data: dict[str, Any]) -> str:
         "collision tolerance, tol′ the tolerance L is proven at. Peak memory: the child process's "
         "maximum resident set (setup: before the search began).",
         "",
-        "| scene | R [J] (source) | L [J] | gap at 5 s / 30 s / end | caged after | cells | cells/s | "
-        "peak memory [MB] (setup) | stopped | τ / tol′ [mm] | smallest cell [mm] |",
+        "| scene | R [J] (source) | L [J] | gap at 5 s / 30 s / end (search s) | caged after | cells | "
+        "cells/s | peak memory [MB] (setup) | stopped | τ / tol′ [mm] | smallest cell [mm] |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|",
     ]
     for r in [*data["rows"], *data.get("long", [])]:
@@ -330,8 +332,8 @@ def section(data: dict[str, Any]) -> str:
         if "error" in r:
             lines.append(f"| {label} | | | | | | | | {r['error']} | | |")
             continue
-        times = (5.0, 30.0, r["seconds"])
-        gaps = " / ".join(_pct(gap_at(r, t)) if t <= r["budget_s"] else "–" for t in times)
+        gaps = " / ".join(_pct(gap_at(r, t)) if t <= r["budget_s"] else "–" for t in (5.0, 30.0))
+        gaps += f" / {_pct(gap_at(r, r['seconds']))} ({r['seconds']:.0f} s)"
         ref = "–" if math.isinf(r["reference_J"]) else f"{r['reference_J']:.4f}"
         lines.append(
             f"| {label} | {ref} ({r['reference_source']}) | {r['lower_J']:.4f} | {gaps} | "
@@ -395,6 +397,9 @@ def main(argv: list[str]) -> None:
     if argv[:1] == ["--rewrite"]:
         print(write(json.loads((OUT / "bounds.json").read_text())))
         return
+    unknown = set(argv) - set(BY_LABEL)
+    if unknown:
+        raise SystemExit(f"bounds: unknown scene(s) {sorted(unknown)}; known: {list(BY_LABEL)}")
     chosen = [c for c in CASES if not argv or c.label in argv]
     t0 = time.perf_counter()
     for case in chosen:  # simulate what is not in WORK yet (before any child measures memory)
@@ -407,6 +412,14 @@ def main(argv: list[str]) -> None:
         if LONG > 0 and case.label in LONG_SCENES:
             print(f"bounds: {case.label}: {LONG:g} s (long)", file=sys.stderr, flush=True)
             long.append(run_child(case.label, LONG))
+    header = ""
+    if argv and (OUT / "bounds.json").exists():  # some scenes only: the others' rows stay as they were
+        old = json.loads((OUT / "bounds.json").read_text())
+        header = old["header"] + f" Remeasured on {time.strftime('%Y-%m-%d')}: {', '.join(argv)}."
+        rows = [r for r in old["rows"] if r["scene"] not in argv] + rows
+        long = [r for r in old.get("long", []) if r["scene"] not in argv] + long
+        rows.sort(key=lambda r: list(BY_LABEL).index(r["scene"]))
+        long.sort(key=lambda r: list(BY_LABEL).index(r["scene"]))
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
     scenes = ", ".join(LONG_SCENES)
     more = f", and {LONG:g} s runs of {scenes}" if LONG else f" (BOUND_LONG=600 adds 600 s runs of {scenes})"
@@ -417,7 +430,8 @@ def main(argv: list[str]) -> None:
         "long_seconds": LONG,
         "max_cells": MAX_CELLS,
         "softfix": __version__,
-        "header": (
+        "header": header
+        or (
             f"Written by `make bench-bounds` on {time.strftime('%Y-%m-%d')} (softfix {__version__}; "
             f"{machine}) in {time.perf_counter() - t0:.0f} s: each scene's `frame_bound` in its own process "
             f"on one core, {SECONDS:g} s and at most {MAX_CELLS:,} cells each{more}"

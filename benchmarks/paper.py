@@ -10,7 +10,8 @@ Parts (each through the ordinary pipeline: simulate → analyze → figures):
    and a long reference run per planner (Fig. 2 right).
 3. The fish falling into the bowl (Fig. 1 bottom) and the starfish in the closing gripper.
 4. Accuracy: long reference runs at a few hanging frames of each ring-hook against the paper
-   run's per-frame results there.
+   run's per-frame results there, and at the same frames the certified lower bound L
+   (`stages.bound.bound_one`, `BOUND_SECONDS` s each) against the upper bound U: the gap (U − L) / U.
 5. docs/paper/summary.md: the paper's claims beside what softfix measured, wall times, settings,
    versions and the machine.
 
@@ -22,6 +23,11 @@ seconds are more; the time limits are then PAPER_TIME_CAP (default 5) times long
 and the convergence figure's axis is the states checked. (Under a work budget a stall given in s
 counts states at `clock.NOMINAL_STATES_PER_S`: with PAPER_STATES = 40000, 4 s at that rate, each
 stall is the same share of a run's budget as it is of 4 s.)
+
+The lower bound: PAPER_BOUND_SECONDS (default 5 s) per checked frame, two frames at a time; the
+per-frame analyses prove none (PAPER_FRAME_BOUND, default 0 s: analyze's own default of 2 s on every
+frame would add some 4 min on two cores — about 230 frames with a path — and push `make paper` past
+20 min).
 """
 
 from __future__ import annotations
@@ -50,9 +56,11 @@ from softfix_cli.planning.escape import escape_stats  # noqa: E402
 from softfix_cli.planning.run import STEADY_STALL_SHARE  # noqa: E402
 from softfix_cli.report.figures import plot_energy_curves  # noqa: E402
 from softfix_cli.runs.rundir import RunDir, read_frames, read_table  # noqa: E402
+from softfix_cli.runs.tasks import AnalyzeSettings, frame_inputs  # noqa: E402
 from softfix_cli.scene.config import load_scene  # noqa: E402
 from softfix_cli.scene.frames import frame_configurations, frame_obstacles  # noqa: E402
 from softfix_cli.stages.analyze import analyze_run  # noqa: E402
+from softfix_cli.stages.bound import best_path, bound_one  # noqa: E402
 from softfix_cli.stages.simulate import simulate_scene  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -90,6 +98,9 @@ CONVERGE_SECONDS = 10.0 * max(SCALE, 0.3)
 REFERENCE_SECONDS = 30.0 * max(SCALE, 0.5)
 CONVERGE_REFERENCE_SECONDS = 60.0 * max(SCALE, 0.25)
 CHECKED_FRAMES = 4  # hanging frames of each ring-hook checked against a reference
+#: The certified lower bound's time (s) per checked frame, and per frame of the ordinary analyses (0: none).
+BOUND_SECONDS = float(os.environ.get("PAPER_BOUND_SECONDS", "5"))
+FRAME_BOUND = float(os.environ.get("PAPER_FRAME_BOUND", "0"))
 
 #: A work budget per task (states; 0: none, the time limits alone decide), and the time limits' factor
 #: under one (a cap, not the budget).
@@ -138,7 +149,7 @@ def analyse(name: str, run: RunDir) -> pd.DataFrame:
     planner: 5 tasks on 2 workers)."""
     stall = {p: 0.0 for p in STALL} if name in FULL_BUDGET else STALL
     return analyze_run(run, planners=PLANNERS, runs=RUNS_PER_FRAME, warm_start=True, stall=0.0,
-                       planner_stall=stall, **budget(TIME_LIMIT))  # fmt: skip
+                       planner_stall=stall, bound_time=FRAME_BOUND, **budget(TIME_LIMIT))  # fmt: skip
 
 
 def per_frame(escape: pd.DataFrame) -> pd.DataFrame:
@@ -179,7 +190,7 @@ def convergence_runs(source: RunDir, frame: int, name: str) -> tuple[pd.DataFram
     """Fresh runs (no warm start, no stall) at one frame: the convergence table and the escape table."""
     run = frames_copy(source, f"{name}_convergence")
     escape = analyze_run(run, frames=str(frame), planners=PLANNERS, runs=CONVERGE_RUNS,
-                         **budget(CONVERGE_SECONDS))  # fmt: skip
+                         bound_time=FRAME_BOUND, **budget(CONVERGE_SECONDS))  # fmt: skip
     conv, _ = read_table(run.convergence, "")
     return conv, escape
 
@@ -205,7 +216,8 @@ def references(source: RunDir, name: str, frames: list[int], also: pd.DataFrame,
     if missing:
         run = frames_copy(source, f"{name}_reference")
         spec = ",".join(str(f) for f in missing)
-        own = analyze_run(run, frames=spec, planners=("bitstar",), runs=1, seed=7, **budget(seconds))
+        own = analyze_run(run, frames=spec, planners=("bitstar",), runs=1, seed=7, bound_time=FRAME_BOUND,
+                          **budget(seconds))  # fmt: skip
         own = pd.concat([own, also[also["frame"].isin(missing)]], ignore_index=True)
         for frame, value in own.groupby("frame")["escape_energy"].min().items():
             rows[int(frame)] = (float(value), "own runs")
@@ -216,6 +228,36 @@ def references(source: RunDir, name: str, frames: list[int], also: pd.DataFrame,
     below = [at[at["frame"] == f]["escape_energy"] < floor[f] for f in out.index]
     out["runs_below"] = [int(b.sum()) for b in below]
     return out
+
+
+def lower_bounds(source: RunDir, escape: pd.DataFrame, reference: pd.DataFrame,
+                 seconds: float = BOUND_SECONDS) -> list[dict[str, Any]]:  # fmt: skip
+    """Per frame of `reference` (`references`): the certified lower bound L (J) within `seconds` s,
+    given the frame's best run of `escape` (its bound and path, for tol′: `stages.bound.best_path`),
+    and U = the lower of that run's bound and the reference (J); the gap (U − L) / U, and where the
+    search stopped. Two frames at a time."""
+    from joblib import Parallel, delayed
+
+    table, scene, _ = read_frames(source)
+    inputs = frame_inputs(table, scene)
+    settings = AnalyzeSettings.from_scene(scene)
+    paths, _ = read_table(source.paths, "escape paths")
+    frames = [int(f) for f in reference.index]
+    best = {f: best_path(paths, escape, f) for f in frames}
+    cells = settings.bound_cells
+    found = Parallel(n_jobs=min(2, len(frames)))(
+        delayed(bound_one)(scene, f, inputs[f], settings, *best[f], seconds, cells) for f in frames
+    )
+    rows = []
+    for f, bound in zip(frames, found):
+        upper = min(best[f][0], float(reference.loc[f, "reference_J"]))
+        low = float(bound["lower_bound"])
+        rows.append({"frame": f, "lower_J": low, "upper_J": upper, "run_upper_J": best[f][0],
+                     "gap": (upper - low) / upper if upper > 0 and math.isfinite(upper) else math.nan,
+                     "caged": bool(bound["caged"]), "cells": int(bound["bound_cells"]),
+                     "seconds": float(bound["bound_seconds"]), "tolerance_m": float(bound["bound_tolerance"]),
+                     "stopped": str(bound["bound_note"])})  # fmt: skip
+    return rows
 
 
 def plot_convergence_band(conv: pd.DataFrame, escape: pd.DataFrame, reference: float, path: Path,
@@ -296,6 +338,10 @@ def main() -> None:
             log(f"{name}: references at frames {checked}: {', '.join(sorted(set(ref['source'])))}")
             facts[name]["accuracy"] = accuracy(stats, ref)
             wall[f"{name} references"] = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            log(f"{name}: lower bounds at frames {checked}, {BOUND_SECONDS:g} s each")
+            facts[name]["bounds"] = lower_bounds(run, escape, ref)
+            wall[f"{name} lower bounds"] = time.perf_counter() - t0
         if name == "ring_hook":
             t0 = time.perf_counter()
             frame = checked[0]
@@ -437,6 +483,25 @@ def summary(f: dict[str, Any]) -> str:
                 f"| {name} | {row['frame']} | {row['reference_J']:.4f} | {row['source']} | "
                 f"{row['runs_below']} | {row['bitstar_J']:.4f} | {_pct(row['bitstar_error'])} | "
                 f"{row['incremental_J']:.4f} | {_pct(row['incremental_error'])} |"
+            )
+    lines += [
+        "",
+        "## Certified lower bounds at the checked frames",
+        "",
+        f"L: proven by `softfix_cli.bounds` in {BOUND_SECONDS:g} s per frame (two frames at a time, given "
+        "the frame's best run as the upper bound and its path for tol′); U: the lower of that run's bound "
+        "and the reference above. Gap (U − L) / U. Seconds are wall-clock: L depends on the machine.",
+        "",
+        "| scene | frame | L [J] | U [J] | gap | cells | s | tol′ [mm] | stopped |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    for name in ("ring_hook", "ring_hook_mesh"):
+        for row in f[name].get("bounds", []):
+            low = "caged" if row["caged"] else f"{row['lower_J']:.4f}"
+            gap = f"{100 * row['gap']:.1f} %" if math.isfinite(row["gap"]) else "–"
+            lines.append(
+                f"| {name} | {row['frame']} | {low} | {row['upper_J']:.4f} | {gap} | {row['cells']:,} | "
+                f"{row['seconds']:.1f} | {1e3 * row['tolerance_m']:.2f} | {row['stopped']} |"
             )
     lines += ["", "## Wall time (s)", "", "| part | s |", "|---|---:|"]
     lines += [f"| {k} | {v:.0f} |" for k, v in f["wall_s"].items()]
