@@ -693,7 +693,7 @@ def test_pieces_follow_the_obstacles_configuration(worlds):
     assert min(np.linalg.norm(a - b) for a, b in zip(before, after)) > 0.01
 
 
-def test_unmodelled_geometry_is_refused_with_a_clear_error(worlds, tmp_path):
+def test_unmodelled_geometry_is_refused_with_a_clear_error_and_rounded_boxes_are_modelled(worlds, tmp_path):
     world, _, _, _ = worlds("lump_stand")
     # An implicit cylinder (a load flag softfix does not pass).
     (tmp_path / "can.urdf").write_text(
@@ -715,11 +715,11 @@ def test_unmodelled_geometry_is_refused_with_a_clear_error(worlds, tmp_path):
         world.obstacles.pop()
         world.obstacle_names.pop()
         pb.removeBody(can, physicsClientId=world.client)
-    # Rounded edges (the drop simulation's world): the model would be the sharp box.
+    # Rounded edges (the drop simulation's world): boxes are modelled with PyBullet's rounding.
     rounded = World(load_scene(ROOT / "scenes/validation/box_slot.yaml"), exact_edges=False)
     try:
-        with pytest.raises(g.GeometryModelError, match="collision margin"):
-            g.obstacle_pieces(rounded)
+        boxes = [p for p in g.obstacle_pieces(rounded) if isinstance(p, g.BoxPiece)]
+        assert boxes and all(p.rounding == pytest.approx(0.001) for p in boxes)
     finally:
         rounded.close()
     # An articulated object: only its base, and only when asked.
@@ -731,3 +731,39 @@ def test_unmodelled_geometry_is_refused_with_a_clear_error(worlds, tmp_path):
         assert [p.kind for p in base] == ["capsule"]
     finally:
         chain.close()
+
+
+def test_a_child_links_box_keeps_pybullets_margin_and_is_modelled_rounded(tmp_path):
+    # PyBullet's changeDynamics(collisionMargin=0) reaches a body's base but not its child links
+    # (measured): a child link's box keeps its 1 mm margin, i.e. its edges are rounded with radius
+    # 1 mm. Off an edge, diagonally, the rounded box is sqrt(2)(d + m) − m − (d·sqrt(2)) farther.
+    urdf = tmp_path / "two.urdf"
+    box = '<collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>'
+    inertia = '<inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/>'
+    urdf.write_text(
+        f'<robot name="two"><link name="base"><inertial><mass value="0"/>{inertia}</inertial>{box}</link>'
+        f'<link name="child"><inertial><mass value="1"/>{inertia}</inertial>{box}</link>'
+        '<joint name="j" type="revolute"><parent link="base"/><child link="child"/><origin xyz="0.5 0 0"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+    )
+    c = pb.connect(pb.DIRECT)
+    try:
+        body = pb.loadURDF(str(urdf), useFixedBase=True, physicsClientId=c)
+        for link in (-1, 0):
+            pb.changeDynamics(body, link, collisionMargin=0.0, physicsClientId=c)
+        margin = pb.getDynamicsInfo(body, 0, physicsClientId=c)[11]
+        assert pb.getDynamicsInfo(body, -1, physicsClientId=c)[11] == 0.0 and margin == pytest.approx(0.001)
+        probe = pb.createMultiBody(0, pb.createCollisionShape(pb.GEOM_SPHERE, radius=0.01, physicsClientId=c),
+                                   physicsClientId=c)  # fmt: skip
+        pb.changeDynamics(probe, -1, collisionMargin=0.0, physicsClientId=c)
+        d = 0.02 / np.sqrt(2)
+        for link, centre, rounding in ((-1, np.zeros(3), 0.0), (0, np.array([0.5, 0, 0]), margin)):
+            point = centre + np.array([0.05 + d, 0.05 + d, 0.0])
+            pb.resetBasePositionAndOrientation(probe, point.tolist(), [0, 0, 0, 1], physicsClientId=c)
+            got = min(p[8] for p in pb.getClosestPoints(probe, body, 1.0, linkIndexB=link, physicsClientId=c))
+            piece = g.BoxPiece("box", centre, np.eye(3), np.full(3, 0.05), rounding)
+            expected = 0.02 if rounding == 0 else np.sqrt(2) * (d + rounding) - rounding
+            assert piece.sd_upper(point[None])[0] == pytest.approx(expected, abs=1e-12)
+            assert got + 0.01 == pytest.approx(expected, abs=1e-6)
+    finally:
+        pb.disconnect(c)
