@@ -10,6 +10,7 @@ scene, simulate it (or replay recorded poses), analyze the run, verify its escap
     run = sf.simulate_scene(scene, "runs/sphere_cup")             # frames.parquet → a RunDir
     escape = sf.analyze_run(run, planners=("bitstar",), runs=2, budget_states=20_000)
     print(sf.escape_stats(escape))                                # mean ± std escape energy (J)
+    print(sf.frame_intervals(escape))                             # per frame L ≤ escape energy ≤ U (J)
     assert sf.verify_run(run)["ok"].all()                         # every stored path re-checked
     frames, scene, meta = sf.read_frames(run)                     # the frames table (m, rad, J)
     table, meta = sf.read_table(run.escape, "run analyze first")  # escape.parquet, one row a run
@@ -30,7 +31,7 @@ from .version import __version__
 if TYPE_CHECKING:
     from .errors import ConfigError, RunDirError, SoftfixError
     from .perturb.perturb import perturb_run
-    from .planning.escape import escape_stats
+    from .planning.escape import escape_stats, frame_intervals
     from .planning.planners import COMPARED, PLANNERS, REGISTRY, PlannerInfo, planner_names
     from .report.report import write_report
     from .runs.rundir import RunDir, read_frames, read_table, resolve_run
@@ -54,6 +55,7 @@ __all__ = [
     "write_report", "validate",
     # the run directory and its tables
     "RunDir", "resolve_run", "read_frames", "read_table", "escape_stats",
+    "frame_intervals",
     # the planner registry
     "REGISTRY", "PLANNERS", "COMPARED", "PlannerInfo", "planner_names",
 ]  # fmt: skip
@@ -67,6 +69,7 @@ _HOMES = {
     "write_report": "report.report", "validate": "stages.validation",
     "RunDir": "runs.rundir", "resolve_run": "runs.rundir", "read_frames": "runs.rundir",
     "read_table": "runs.rundir", "escape_stats": "planning.escape",
+    "frame_intervals": "planning.escape",
     "REGISTRY": "planning.planners", "PLANNERS": "planning.planners", "COMPARED": "planning.planners",
     "PlannerInfo": "planning.planners", "planner_names": "planning.planners",
 }  # fmt: skip

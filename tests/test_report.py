@@ -12,6 +12,8 @@ import pytest
 
 from softfix_cli import __version__
 from softfix_cli.errors import RunDirError
+from softfix_cli.planning.escape import frame_intervals
+from softfix_cli.report.figures import interval_band
 from softfix_cli.report.page import summary_table
 from softfix_cli.report.report import default_frame, write_report
 from softfix_cli.runs.rundir import RunDir, read_frames, read_table, write_frames, write_table
@@ -37,7 +39,9 @@ ESCAPE = {
 SETTINGS = {"time_limit": 1.0, "note": "<b>&"}
 
 
-def make_run(tmp_path) -> RunDir:
+def make_run(tmp_path, bounds: dict[int, dict] | None = None) -> RunDir:
+    """A run directory of the frames and escape energies above; `bounds` (frame → bound columns,
+    as `analyze` writes them on every row of the frame) adds the lower-bound columns."""
     run = RunDir(tmp_path / "t")
     scene = scene_from_dict({"name": "t", "object": {"asset": "sphere"}, "obstacles": [{"asset": "cup"}]})
     n = 3
@@ -84,6 +88,8 @@ def make_run(tmp_path) -> RunDir:
                 "collision_tolerance": 0.001,
             }
         )
+        if bounds is not None:
+            rows[-1].update(bounded(**bounds.get(frame, {})))
         if found:
             for k, t in enumerate((0.1 * (r + 1), 0.4, 0.7)):
                 bound = energy * (3 - k)  # J, improving to `energy` at the last step
@@ -91,6 +97,15 @@ def make_run(tmp_path) -> RunDir:
     write_table(pd.DataFrame(rows), run.escape, {"settings": SETTINGS})
     write_table(pd.DataFrame(conv), run.convergence, {"settings": SETTINGS})
     return run
+
+
+def bounded(lower: float = math.nan, caged: bool = False, trivial: bool = False,
+            note: str = "not bounded") -> dict:  # fmt: skip
+    """A frame's bound columns as `stages.bound` writes them."""
+    made = not math.isnan(lower)
+    return {"lower_bound": lower, "caged": caged, "bound_trivial": trivial,
+            "bound_cells": 1000 if made else 0, "bound_seconds": 0.5 if made else 0.0,
+            "bound_tolerance": 0.001 if made else math.nan, "bound_note": note}  # fmt: skip
 
 
 def assert_real_image(path) -> None:
@@ -178,3 +193,72 @@ def test_unknown_frame_raises(tmp_path):
     with pytest.raises(RunDirError, match=r"frame 7 .*0-2"):
         write_report(run, frame=7)
     assert not run.report.exists()  # nothing written before the check
+
+
+# Frame 0 bounded (U = 0.10 J, the lowest of its four runs), frame 1 an articulated object's
+# trivial bound, frame 2 (no run found a path) proven caged.
+BOUNDS = {
+    0: {"lower": 0.07, "note": "level 0.0712 J"},
+    1: {"lower": 0.0, "trivial": True, "note": "base only"},
+    2: {"lower": INF, "caged": True, "note": "caged"},
+}
+
+
+def test_the_band_is_the_stored_lower_bound_up_to_the_best_upper_bound(tmp_path):
+    escape, _ = read_table(make_run(tmp_path, BOUNDS).escape, "")
+    band = interval_band(escape).set_index("frame")
+    assert band.loc[0, "band_lower"] == 0.07 and band.loc[0, "band_upper"] == 0.10
+    assert band.loc[0, "label"] == "bounded" and band.loc[0, "mark"] == ""
+    # The trivial 0 J is not drawn as if it said something; the cage is a column, not a band.
+    assert math.isnan(band.loc[1, "band_lower"]) and band.loc[1, "label"] == "trivial"
+    assert math.isnan(band.loc[2, "band_lower"]) and math.isnan(band.loc[2, "band_upper"])
+    assert (band.loc[2, "mark"], band.loc[2, "label"]) == ("caged", "caged (proven)")
+
+    intervals = frame_intervals(escape).set_index("frame")
+    assert intervals.loc[0, "upper_bound"] == 0.10 and intervals.loc[0, "lower_bound"] == 0.07
+    assert intervals.loc[0, "gap"] == pytest.approx((0.10 - 0.07) / 0.10)
+    assert intervals.loc[1, "gap"] == pytest.approx(1.0) and intervals.loc[1, "upper_bound"] == 0.30
+    assert intervals.loc[2, "caged"] and intervals.loc[2, "gap"] == 0.0  # L = U = +inf: exact
+    assert list(intervals["state"]) == ["bounded", "trivial", "caged (proven)"]
+
+
+def test_no_escape_found_is_not_called_caged(tmp_path):
+    bounds = {**BOUNDS, 2: {"lower": 0.15, "note": "time"}}  # frame 2: no path, and no cage proof
+    escape, _ = read_table(make_run(tmp_path, bounds).escape, "")
+    band = interval_band(escape).set_index("frame")
+    assert (band.loc[2, "mark"], band.loc[2, "label"]) == ("lower", "no escape found, L = 0.15 J")
+    assert band.loc[2, "marker_energy"] == 0.15 and math.isnan(band.loc[2, "band_lower"])
+    row = frame_intervals(escape).set_index("frame").loc[2]
+    assert not row.caged and row.state == "no escape found" and row.upper_bound == INF
+    assert math.isnan(row.gap)
+
+    page = write_report(run=RunDir(tmp_path / "t"), pictures=False).read_text()
+    assert_real_image(tmp_path / "t" / "report" / "energy_curves.png")
+    assert '<tr class="interval none"><td>2</td><td>0.15</td><td>+∞</td><td>–</td><td>no escape found' in page
+    assert "interval caged" not in page
+
+
+def test_the_page_lists_each_frames_interval(tmp_path):
+    index = write_report(make_run(tmp_path, BOUNDS), pictures=False)
+    page = index.read_text()
+    assert "<h2>Proven bounds per frame</h2>" in page
+    rows = re.findall(r'<tr class="interval (\w+)"><td>(\d+)</td><td>(.*?)</td><td>(.*?)</td><td>(.*?)</td>'
+                      r"<td>(.*?)</td>", page)  # fmt: skip
+    assert rows == [
+        ("bounded", "0", "0.07", "0.1", "30 %", "bounded"),
+        ("bounded", "1", "0", "0.3", "100 %", "trivial"),
+        ("caged", "2", "+∞", "+∞", "0 %", "caged (proven)"),
+    ]
+    # The summary table is unchanged by the bounds: frame 2 is still "no escape found" per planner.
+    summary = re.findall(r"<tr><td>(\d+)</td><td>(\w+)</td>(.*?)</tr>", page)
+    assert len(summary) == 6 and all(("no escape found" in rest) == (f == "2") for f, _, rest in summary)
+
+
+def test_a_table_without_bounds_reports_without_a_band(tmp_path):
+    run = make_run(tmp_path)  # (as an escape.parquet of softfix ≤ 0.3.12 or `--no-bound`)
+    escape, _ = read_table(run.escape, "")
+    band = interval_band(escape)
+    assert band["band_lower"].isna().all() and set(band["mark"]) == {""}
+    assert list(band["label"]) == ["not bounded", "not bounded", "no escape found"]
+    page = write_report(run, pictures=False).read_text()
+    assert "This run has no lower bounds" in page and "interval bounded" not in page

@@ -1,7 +1,8 @@
 """The report's figures (matplotlib, headless): energy curves, convergence, perturbation trials.
 
-- `plot_energy_curves`: potential energy per frame (total, gravitational, elastic) and the escape
-  energy per planner as mean ± std over runs (cf. Fig. 1 of the Soft Fixtures paper);
+- `plot_energy_curves`: potential energy per frame (total, gravitational, elastic), the escape
+  energy per planner as mean ± std over runs (cf. Fig. 1 of the Soft Fixtures paper), and each
+  frame's proven interval L ≤ escape energy ≤ U (`interval_band`);
 - `plot_convergence`: the best escape-energy upper bound over time of every run for one frame
   (cf. Fig. 2 right);
 - `plot_escape_probability`: the escape probability of random kicks against their kinetic energy.
@@ -31,12 +32,18 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from ..files import atomic_write_bytes  # noqa: E402
 from ..perturb.crosscheck import escape_rates  # noqa: E402
-from ..planning.escape import escape_stats  # noqa: E402
+from ..planning.escape import CAGED, NONE_FOUND, escape_stats, frame_intervals  # noqa: E402
 from ..planning.planners import PLANNERS, REGISTRY  # noqa: E402
 
 DPI = 120
 FIGSIZE = (9.0, 4.5)
 NO_ESCAPE_LEGEND = "no escape found within budget"
+BAND_LEGEND = "proven interval: lower bound L to best upper bound U [J]"
+CAGED_LEGEND = "caged (proven): no escape path exists"
+LOWER_LEGEND = "no escape found: proven lower bound L [J]"
+BAND_COLOUR, CAGED_COLOUR = "0.45", "0.3"
+#: The width of a frame's band and cage column, in frames.
+BAND_WIDTH = 0.9
 
 ENERGY_LINES = (
     ("energy_total", "total potential energy", "tab:green"),
@@ -95,12 +102,61 @@ def _time_axis(ax: Axes, frames: pd.DataFrame) -> None:
     top.set_xlabel("time [s]")
 
 
+def interval_band(escape: pd.DataFrame) -> pd.DataFrame:
+    """What the energy-curve figure draws of each frame's interval (`frame_intervals`).
+
+    Columns: `frame`; `band_lower`, `band_upper` (J: the shaded band from L up to the best upper
+    bound U, NaN where none is drawn: no L, a trivial L — an articulated object's base-only 0 J,
+    which says nothing about the frame — or no finite U); `mark`: `caged` (a shaded column: the
+    frame is proven caged), `lower` (a marker at L, `marker_energy` J: no escape was found, L is
+    finite) or empty;
+    `label`, the frame's state as the figure and the page name it (`caged (proven)`, `no escape
+    found, L = … J`, `bounded`, `trivial`, `not bounded`, `no escape found`).
+    """
+    rows = []
+    r: Any  # (a row's fields are frame_intervals' columns, which pandas-stubs cannot know)
+    for r in frame_intervals(escape).itertuples(index=False):
+        band = r.state not in (CAGED, NONE_FOUND) and not r.trivial and math.isfinite(r.lower_bound)
+        lower = r.state == NONE_FOUND and math.isfinite(r.lower_bound)
+        rows.append({
+            "frame": int(r.frame),
+            "band_lower": float(r.lower_bound) if band else math.nan,
+            "band_upper": float(r.upper_bound) if band else math.nan,
+            "marker_energy": float(r.lower_bound) if lower else math.nan,
+            "mark": "caged" if r.caged else "lower" if lower else "",
+            "label": f"{NONE_FOUND}, L = {r.lower_bound:.4g} J" if lower else str(r.state),
+        })  # fmt: skip
+    return pd.DataFrame(rows, columns=["frame", "band_lower", "band_upper", "marker_energy", "mark", "label"])
+
+
+def _draw_intervals(ax: Axes, escape: pd.DataFrame) -> None:
+    """Each frame's interval (`interval_band`) under the curves: a grey band from L to U, a
+    cross-hatched column over a proven cage, a bar marker at L where no escape was found."""
+    band = interval_band(escape)
+    shown = band[np.isfinite(band["band_lower"].to_numpy(dtype=float))]
+    if len(shown):
+        lo = shown["band_lower"].to_numpy(dtype=float)
+        height = shown["band_upper"].to_numpy(dtype=float) - lo
+        ax.bar(shown["frame"].to_numpy(dtype=float), height, bottom=lo, width=BAND_WIDTH, color=BAND_COLOUR,
+               alpha=0.28, lw=0, zorder=0.5, label=BAND_LEGEND)  # fmt: skip
+    for k, f in enumerate(band.loc[band["mark"] == "caged", "frame"]):
+        ax.axvspan(f - BAND_WIDTH / 2, f + BAND_WIDTH / 2, facecolor="none", edgecolor=CAGED_COLOUR,
+                   alpha=0.5, hatch="xx", lw=0, zorder=0.4, label=None if k else CAGED_LEGEND)  # fmt: skip
+    found_none = band[band["mark"] == "lower"]
+    if len(found_none):
+        ax.plot(found_none["frame"].to_numpy(dtype=float), found_none["marker_energy"].to_numpy(dtype=float),
+                ls="none", marker="_", ms=16, mew=2.5, color="black", label=LOWER_LEGEND)  # fmt: skip
+
+
 def plot_energy_curves(frames: pd.DataFrame, escape: pd.DataFrame, path: Path, title: str = "") -> None:
-    """Energy per frame: potential energies (J) and escape energy mean ± std (J) per planner.
+    """Energy per frame: potential energies (J), escape energy mean ± std (J) per planner, and
+    each frame's proven interval (`interval_band`: L to the best U, J).
 
     The escape energy is the energy rise above the start energy a path needs; it shares the J
     axis with the potential energies. Frames where every run of a planner is +inf (no escape
-    path within the budget) get a "^" marker at the top of the plot area.
+    path within the budget) get a "^" marker at the top of the plot area; a frame proven caged
+    gets a cross-hatched column instead of a band. A table without bounds (`--no-bound`, or written
+    before them) draws no band.
     """
     fig, ax = plt.subplots(figsize=FIGSIZE, layout="constrained")
     ordered = frames.sort_values("frame")
@@ -125,6 +181,7 @@ def plot_energy_curves(frames: pd.DataFrame, escape: pd.DataFrame, path: Path, t
         all_inf = s[(s["runs"] > 0) & (s["runs_found"] == 0)].index.to_numpy(dtype=float)
         if len(all_inf):
             none_found.append((planner, all_inf))
+    _draw_intervals(ax, escape)  # (under the curves by its zorder, after them in the legend)
 
     ax.set_xlabel("frame")
     ax.set_ylabel("energy [J]")

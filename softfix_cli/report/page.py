@@ -1,8 +1,9 @@
 """The report's HTML page: one self-contained index.html (images as data: URIs).
 
 `render_html` lays out the title, the images, the summary table (`summary_table`: one row per
-frame × planner, J and s, the start shift in mm), the perturbation cross-check
-(`cross_check_html`) and the settings. Standard deviations are population standard deviations
+frame × planner, J and s, the start shift in mm), each frame's proven interval (`intervals_html`:
+L, U in J, the gap, the state), the perturbation cross-check (`cross_check_html`) and the
+settings. Standard deviations are population standard deviations
 (ddof = 0) over the runs that found an escape path.
 """
 
@@ -17,7 +18,7 @@ from typing import Any
 
 import pandas as pd
 
-from ..planning.escape import STD_DDOF, escape_stats
+from ..planning.escape import CAGED, STD_DDOF, escape_stats, frame_intervals
 from ..version import __version__
 from .figures import planner_order
 
@@ -45,6 +46,63 @@ def cross_check_html(check: pd.DataFrame) -> str:
         "proves nothing. A violation: a kick below the bound by more than m g × tolerance escaped along a "
         "path that certifies (collision-free within the tolerance). Unphysical: trials whose energy rose "
         "above what the kick gave (left out).</p>\n<table>\n<thead><tr>"
+        + "".join(f"<th>{e(h)}</th>" for h in head)
+        + "</tr></thead>\n<tbody>\n"
+        + "\n".join(rows)
+        + "\n</tbody>\n</table>"
+    )
+
+
+def interval_table(escape: pd.DataFrame) -> pd.DataFrame:
+    """One row per frame: `frame_intervals` (L, U in J, gap, caged, trivial, state, note) with the
+    bound's `bound_seconds` (s) and `bound_cells` (NaN for a table without bounds)."""
+    out = frame_intervals(escape)
+    for column in ("bound_seconds", "bound_cells"):
+        if column in escape.columns:
+            firsts = escape.groupby("frame", sort=True)[column].first()
+            out[column] = out["frame"].map(firsts.astype(float)).to_numpy(dtype=float)
+        else:
+            out[column] = math.nan
+    return out
+
+
+def _energy(value: float) -> str:
+    """An energy bound (J) for the HTML table: '+∞' for +inf, '–' for NaN."""
+    return "+∞" if value == math.inf else _num(value)
+
+
+def intervals_html(escape: pd.DataFrame) -> str:
+    """Each frame's interval L ≤ escape energy ≤ U as an HTML table (`interval_table`), with what
+    each state means; for a table without bounds (`--no-bound`, or written before them) a line
+    saying so."""
+    e = html.escape
+    title = "<h2>Proven bounds per frame</h2>\n"
+    if "lower_bound" not in escape.columns:
+        return title + (
+            "<p>This run has no lower bounds: it was analysed with <code>--no-bound</code> or by a "
+            "softfix before them. Every escape energy above is an upper bound.</p>"
+        )
+    head = ["frame", "lower bound L [J]", "best upper bound U [J]", "gap (U − L) / U", "state",
+            "bound time [s]", "cells", "note"]  # fmt: skip
+    rows = []
+    r: Any
+    for r in interval_table(escape).itertuples(index=False):
+        kind = "caged" if r.state == CAGED else "none" if r.upper_bound == math.inf else "bounded"
+        gap = "–" if math.isnan(r.gap) else f"{100 * r.gap:.3g} %"
+        cells = "–" if math.isnan(r.bound_cells) else f"{r.bound_cells:.0f}"
+        rows.append(
+            f'<tr class="interval {kind}"><td>{int(r.frame)}</td>'
+            f"<td>{_energy(r.lower_bound)}</td><td>{_energy(r.upper_bound)}</td>"
+            f"<td>{gap}</td><td>{e(str(r.state))}</td><td>{_num(r.bound_seconds, '.3g')}</td><td>{cells}</td>"
+            f"<td>{e(str(r.note))}</td></tr>"
+        )
+    return (
+        title + "<p>L is a certified lower bound on the frame's escape energy, U the lowest escape energy "
+        "any run found (an upper bound): L ≤ escape energy ≤ U. <i>caged (proven)</i>: no escape path "
+        "exists in the model at any energy (L = +∞). <i>no escape found</i>: no run found a path within "
+        "its budget — the planners' failure, not a cage (L may still be finite). <i>trivial</i>: an "
+        "articulated object's base-only bound, which could only be 0 J. <i>not bounded</i>: no bound "
+        "was made (the note says why).</p>\n<table>\n<thead><tr>"
         + "".join(f"<th>{e(h)}</th>" for h in head)
         + "</tr></thead>\n<tbody>\n"
         + "\n".join(rows)
@@ -174,6 +232,8 @@ th {{ background: #f0f0f0; }}
 td.none {{ text-align: center; color: #a00; font-style: italic; }}
 tr.bad td {{ background: #fdd; color: #a00; font-weight: bold; }}
 tr.warn td {{ background: #ffe9c4; }}
+tr.interval.caged td {{ background: #fde8e8; font-weight: bold; }}
+tr.interval.none td {{ color: #a00; font-style: italic; }}
 tbody tr:nth-child(even) {{ background: #fafafa; }}
 footer {{ margin-top: 2em; color: #777; font-size: 0.85em; }}
 </style>

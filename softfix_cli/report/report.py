@@ -3,11 +3,14 @@
 `write_report(run)` reads `frames.parquet`, `escape.parquet` and `convergence.parquet` and writes
 into `run.report`:
 
-- `energy_curves.png`: potential energy per frame (total, gravitational, elastic) and the escape
-  energy per planner as mean ± std over runs (cf. Fig. 1 of the Soft Fixtures paper),
+- `energy_curves.png`: potential energy per frame (total, gravitational, elastic), the escape
+  energy per planner as mean ± std over runs (cf. Fig. 1 of the Soft Fixtures paper) and each
+  frame's proven interval: a band from the certified lower bound L to the best upper bound U, a
+  cross-hatched column over a frame proven caged (`figures.interval_band`),
 - `convergence.png`: the best escape-energy upper bound over time of every run for one frame
   (cf. Fig. 2 right),
-- `index.html`: both figures and a summary table, one row per frame × planner.
+- `index.html`: the figures, a summary table (one row per frame × planner) and the proven bounds
+  per frame (L, U, the gap (U − L)/U and the state: `page.intervals_html`).
 
 The figures are drawn by `figures`, the page laid out by `page`.
 
@@ -33,7 +36,7 @@ from ..runs.rundir import RunDir, read_frames, read_table
 from ..runs.tasks import AnalyzeSettings
 from ..stages.analyze import check_stored_results
 from .figures import plot_convergence, plot_energy_curves, plot_escape_probability
-from .page import cross_check_html, data_uri, render_html, summary_table
+from .page import cross_check_html, data_uri, intervals_html, render_html, summary_table
 from .render import png_bytes
 
 ENERGY_PNG = "energy_curves.png"
@@ -117,7 +120,8 @@ def write_report(
             settings[key] = meta[key]
     images = [
         (data_uri((out / ENERGY_PNG).read_bytes()),
-         "Potential energies and escape energy (mean ± std over runs) per frame."),
+         "Potential energies and escape energy (mean ± std over runs) per frame; grey: the proven "
+         "interval from the lower bound L to the best upper bound U; cross-hatched: proven caged."),
         (data_uri((out / CONVERGENCE_PNG).read_bytes()),
          f"Best escape-energy upper bound over time, frame {chosen}."),
     ]  # fmt: skip
@@ -139,7 +143,7 @@ def write_report(
             atomic_write_bytes(out / f"escape_{animate}.gif", gif)
             images.append((data_uri(gif), f"The best escape path of frame {animate}."))
         settings["rendering_time_s"] = round(time.perf_counter() - t0, 2)
-    extra = ""
+    extra = intervals_html(escape)
     perturbed = read_perturb(run)
     if perturbed is not None and len(perturbed[0]):
         trials, check = perturbed
@@ -147,7 +151,7 @@ def write_report(
         images.append((data_uri((out / PERTURB_PNG).read_bytes()),
                        "Escape probability of random kicks against their kinetic energy (95 % intervals); "
                        "dashed: the frame's escape-energy bound."))  # fmt: skip
-        extra = cross_check_html(check)
+        extra += "\n" + cross_check_html(check)
     page = render_html(scene.name, summary_table(frames, escape), settings, images, extra=extra)
     index = out / INDEX_HTML
     atomic_write_bytes(index, page.encode())
