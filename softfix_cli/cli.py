@@ -617,9 +617,11 @@ def validate(
     """Run the planners on scenes with closed-form escape energies (J) and score them.
 
     Prints and writes OUT/validation.{csv,parquet,md}: truth, estimate, relative error, time to
-    first solution and to within 5 % and 1 % of the truth (s), with peak descent on and off.
-    Exits 1 if a row of a judged planner fails: by default BIT*'s (the incremental baseline's rows
-    are the paper's comparison), with --planner the named planners'.
+    first solution and to within 5 % and 1 % of the truth (s), with peak descent on and off, and
+    each scene's certified lower bound L (J). Exits 1 if a row of a judged planner fails: by
+    default BIT*'s (the incremental baseline's rows are the paper's comparison), with --planner
+    the named planners'; a row fails on its estimate or on its lower bound (L above the truth or
+    the row's upper bound, or a scene of finite truth proven caged).
     """
     from .scene.checks import check_fields
     from .scene.specs import AnalyzeSpec

@@ -7,6 +7,14 @@ object may sink that deep into an edge, so the floor is truth − m g · toleran
 geometric factor where a slanted contact lets it sink further). `validate` runs
 the planners on every case through the ordinary simulate → analyze pipeline and scores them.
 
+The analysis also proves each frame's certified lower bound L (`stages.bound`, analyze's default
+budget), and `bound_verdict` checks it against the truth: L ≤ truth (for a finite truth, within
+`BOUND_ROUNDING`; in theory L ≤ m g (H − τ) ≤ m g H on a cup, the bound being one for the
+tolerance τ model, where the object may sink τ), L ≤ U (every run's upper bound), and a frame
+proven caged only where the truth is +∞. On the caged case a cage proof that does not finish
+within the budget (L finite) is no failure: the check is that no bound claims too much, not
+how tight it is.
+
 The cup cases rest on one fact: every chord of a sphere or capsule through its centre is at
 least its smallest width w. While the centre is above a wall's footprint, the vertical chord
 through it must clear the wall (or pass its opening), so the centre is at least w/2 above the
@@ -27,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 from ..files import atomic_write_bytes
+from ..planning.escape import frame_intervals
 from ..planning.planners import COMPARED, DEFAULT, REGISTRY, planner_names
 from ..runs.rundir import read_table, write_table
 from ..scene.config import load_scene
@@ -37,6 +46,8 @@ from .simulate import simulate_scene
 SCENES_DIR = Path(__file__).resolve().parents[2] / "scenes" / "validation"
 #: How close each planner's mean estimate must come to a finite truth (relative).
 TARGETS = {name: info.validation_target for name, info in REGISTRY.items()}
+#: How far (J) a lower bound may lie above the truth or an upper bound: rounding only.
+BOUND_ROUNDING = 1e-9
 
 
 def _weight(scene: Scene) -> float:
@@ -156,8 +167,16 @@ def score(case: ValidationCase, scene: Scene, escape: pd.DataFrame, convergence:
           tolerance: float, descent: bool = True) -> pd.DataFrame:  # fmt: skip
     """One row per planner: truth, estimate mean/std, relative error, times to 5 % and 1 %, and
     `ok`: within the planner's target (`TARGETS`) and never below the floor. `descent` says
-    whether peak descent was on (it labels the rows)."""
+    whether peak descent was on (it labels the rows). The scene's certified lower bound beside
+    it: `lower_bound` (J: the highest L over the scene's frames — a static scene has one —,
+    +inf when proven caged, NaN when none was made), `caged` (proven), and `bound_verdict`'s
+    `bound_ok` and `bound_detail` against the truth and the planner's best upper bound."""
     truth = case.truth(scene)
+    intervals = frame_intervals(escape)
+    lowers = intervals["lower_bound"].to_numpy(dtype=float)
+    lower = float(np.nanmax(lowers)) if (~np.isnan(lowers)).any() else math.nan
+    caged = bool(intervals["caged"].any())
+    note = "; ".join(dict.fromkeys(str(n) for n in intervals["note"]))
     weight = _weight(scene)
     floor = truth - weight * tolerance * case.sink(scene) if math.isfinite(truth) else math.inf
     rows = []
@@ -191,8 +210,35 @@ def score(case: ValidationCase, scene: Scene, escape: pd.DataFrame, convergence:
             "time_to_5pct": float(np.median(hits["5%"])),
             "time_to_1pct": float(np.median(hits["1%"])),
             "ok": _ok(truth, mean, floor, finite, len(values), TARGETS.get(str(planner), 0.05), weight),
+            "lower_bound": lower,
+            "caged": caged,
+            **dict(zip(("bound_ok", "bound_detail"),
+                       bound_verdict(truth, lower, caged, float(values.min()) if len(values) else math.inf,
+                                     note))),
         })  # fmt: skip
     return pd.DataFrame(rows)
+
+
+def bound_verdict(truth: float, lower: float, caged: bool, upper: float, note: str = "") -> tuple[bool, str]:
+    """Whether a scene's certified lower bound stands against its truth (J) and a planner's best
+    upper bound U (J, +inf: none found), and what was checked (`note`: the bound's own, for a
+    missing L). Fails (said in this order): a frame proven caged whose truth is finite; L > truth
+    for a finite truth; L > U (each beyond `BOUND_ROUNDING`). Passes: a proven cage of a caged truth; a missing L (no
+    bound made: nothing claimed); a finite L on a caged truth (the cage proof did not finish in
+    its budget); L ≤ truth."""
+    if caged:
+        if math.isfinite(truth):
+            return False, f"proven caged, but the truth is finite ({truth:.4g} J)"
+        return True, "caged (proven)"
+    if math.isnan(lower):
+        return True, f"not bounded ({note})" if note else "not bounded"
+    if math.isfinite(truth) and lower > truth + BOUND_ROUNDING:
+        return False, f"L = {lower:.6g} J is above the truth {truth:.6g} J"
+    if lower > upper + BOUND_ROUNDING:
+        return False, f"L = {lower:.6g} J is above the upper bound U = {upper:.6g} J"
+    if not math.isfinite(truth):
+        return True, f"cage not proven within the budget (L = {lower:.4g} J)"
+    return True, f"L = {lower:.4g} J ≤ truth"
 
 
 def _ok(truth: float, mean: float, floor: float, finite: np.ndarray, runs: int, target: float,
@@ -218,13 +264,19 @@ def planners_of(spec: str | None) -> tuple[tuple[str, ...], tuple[str, ...]]:
 
 
 def failures(table: pd.DataFrame, judged: tuple[str, ...]) -> tuple[list[str], list[str]]:
-    """The rows of a validation table that are not ok, as 'scene/planner' ('… (no descent)' when
-    peak descent was off): those of the `judged` planners, and those of the others."""
+    """The rows of a validation table that are not ok — the estimate (`ok`) or the lower bound
+    (`bound_ok`; a table without it: ok) —, as 'scene/planner' ('… (no descent)' when peak
+    descent was off; '… (lower bound: why)' when the bound fails): those of the `judged` planners,
+    and those of the others."""
     bad: tuple[list[str], list[str]] = ([], [])
+    bound_ok = table["bound_ok"].astype(bool) if "bound_ok" in table else pd.Series(True, index=table.index)
     r: Any
-    for r in table[~table["ok"].astype(bool)].itertuples():
+    for r, bound_fine in zip(table.itertuples(), bound_ok):
+        if r.ok and bound_fine:
+            continue
+        why = "" if bound_fine else f" (lower bound: {r.bound_detail})"
         bad[0 if r.planner in judged else 1].append(
-            f"{r.scene}/{r.planner}{'' if r.descent else ' (no descent)'}"
+            f"{r.scene}/{r.planner}{'' if r.descent else ' (no descent)'}{why}"
         )
     return bad
 
@@ -290,14 +342,22 @@ def _fmt(value: float, digits: int = 4) -> str:
     return f"{value:.{digits}g}"
 
 
+def _lower(row: Any) -> str:
+    """A row's lower bound for the Markdown table (J; 'caged (proven)'; '–' when none was made)."""
+    if getattr(row, "caged", False):
+        return "caged (proven)"
+    return _fmt(getattr(row, "lower_bound", math.nan))
+
+
 def markdown(table: pd.DataFrame, time_limit: float, runs: int, budget_states: int = 0,
              judged: tuple[str, ...] | None = None) -> str:  # fmt: skip
     """The validation table as Markdown (energies in J, times in s, medians over runs), and which
     planners' rows the exit status judges (`judged`, default: every planner in the table)."""
     head = (
         "| scene | planner | descent | truth [J] | estimate [J] (mean ± std) | rel. error | found | "
-        "first solution [s] | within 5 % [s] | within 1 % [s] | ok | planner alone [J] |\n"
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|:---:|---:|\n"
+        "first solution [s] | within 5 % [s] | within 1 % [s] | ok | planner alone [J] | lower bound [J] | "
+        "bound ok |\n"
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|:---:|---:|---:|:---:|\n"
     )
     lines = []
     r: Any  # (a row's fields are the table's columns, which pandas-stubs cannot know)
@@ -312,7 +372,8 @@ def markdown(table: pd.DataFrame, time_limit: float, runs: int, budget_states: i
             f"| {r.scene} | {r.planner} | {'on' if r.descent else 'off'} | {_fmt(r.truth)} | {estimate} | "
             f"{rel} | {r.found}/{r.runs} | "
             f"{_fmt(r.time_to_first_solution, 3)} | {_fmt(r.time_to_5pct, 3)} | {_fmt(r.time_to_1pct, 3)} | "
-            f"{'yes' if r.ok else 'NO'} | {_fmt(r.planner_only_median)} |"
+            f"{'yes' if r.ok else 'NO'} | {_fmt(r.planner_only_median)} | {_lower(r)} | "
+            f"{'yes' if getattr(r, 'bound_ok', True) else 'NO'} |"
         )
     each = f"{time_limit:g} s"
     if budget_states:
@@ -321,7 +382,10 @@ def markdown(table: pd.DataFrame, time_limit: float, runs: int, budget_states: i
         f"\n{runs} runs of {each} per scene, planner and descent setting (on: the full "
         "pipeline as `softfix analyze` runs it; off: `--no-descent`, the planner alone after the "
         "trivial-escape probe); times are medians over runs. 'planner alone' is the median best "
-        "bound of the planner's own paths (∞: the planner never beat the probe's path). "
+        "bound of the planner's own paths (∞: the planner never beat the probe's path). 'lower bound' "
+        "is the scene's certified lower bound L (analyze's default budget; the same for every planner "
+        "of a descent setting), 'bound ok' that L ≤ truth, L ≤ the planner's best upper bound, and that "
+        "only a scene whose truth is ∞ is called caged (a cage not proven within the budget is ok). "
     )
     planners = tuple(str(p) for p in dict.fromkeys(table["planner"]))
     note += judgement(planners, planners if judged is None else judged) + "\n"
