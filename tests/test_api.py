@@ -63,5 +63,15 @@ def test_the_docstring_example_runs_and_finds_the_closed_form_escape_energy(tmp_
     truth = 0.2 * 9.81 * 0.15
     mean = float(namespace["escape"]["escape_energy"].mean())  # type: ignore[index]
     assert abs(mean - truth) <= 0.02 * truth  # (BIT*'s validation target)
+    # Each frame's interval: the certified L (the bound stage's, analyze's default budget) at most the
+    # truth, U the lowest escape energy of the frame's runs, and the gap (U − L) / U between them.
+    intervals = softfix_cli.frame_intervals(namespace["escape"])  # type: ignore[arg-type]
+    columns = ["frame", "lower_bound", "upper_bound", "gap", "caged", "trivial", "note", "state"]
+    assert list(intervals.columns) == columns
+    (row,) = intervals.itertuples()
+    lowest = float(namespace["escape"]["escape_energy"].min())  # type: ignore[index]
+    assert row.upper_bound == lowest and 0 < row.lower_bound <= truth and row.state == "bounded"
+    assert row.gap == (lowest - row.lower_bound) / lowest and not row.caged
+    assert "lower_bound" in printed.getvalue() and "upper_bound" in printed.getvalue()
     assert (tmp_path / "sphere_cup" / "report" / "index.html").is_file()
     assert str(tmp_path / "sphere_cup" / "report" / "index.html") in printed.getvalue()
