@@ -223,9 +223,9 @@ def bound_verdict(truth: float, lower: float, caged: bool, upper: float, note: s
     """Whether a scene's certified lower bound stands against its truth (J) and a planner's best
     upper bound U (J, +inf: none found), and what was checked (`note`: the bound's own, for a
     missing L). Fails (said in this order): a frame proven caged whose truth is finite; L > truth
-    for a finite truth; L > U (each beyond `BOUND_ROUNDING`). Passes: a proven cage of a caged truth; a missing L (no
-    bound made: nothing claimed); a finite L on a caged truth (the cage proof did not finish in
-    its budget); L ≤ truth."""
+    for a finite truth; L > U (each beyond `BOUND_ROUNDING`). Passes: a proven cage of a caged
+    truth; a missing L (no bound made: nothing claimed); a finite L on a caged truth (the cage
+    proof did not finish in its budget); L ≤ truth."""
     if caged:
         if math.isfinite(truth):
             return False, f"proven caged, but the truth is finite ({truth:.4g} J)"
