@@ -414,19 +414,19 @@ def analyze(
 def _frame_bounds(escape: Any) -> dict[int, str]:
     """Each bounded frame's proven lower bound as the table shows it ('caged (proven)', 'L J',
     'L J (trivial)' for an articulated object's base-only bound, or why there is none)."""
+    from .planning.escape import CAGED, frame_intervals
+
     if "lower_bound" not in escape or not escape["bound_seconds"].astype(float).gt(0).any():
         return {}
     out = {}
-    for frame, rows in escape.groupby("frame"):
-        r = rows.iloc[0]
-        if bool(r["caged"]):
-            out[int(frame)] = "caged (proven)"
-        elif math.isfinite(float(r["lower_bound"])):
-            out[int(frame)] = f"{float(r['lower_bound']):.4f}" + (
-                " (trivial)" if bool(r["bound_trivial"]) else ""
-            )
+    r: Any  # (a row's fields are frame_intervals' columns, which pandas-stubs cannot know)
+    for r in frame_intervals(escape).itertuples(index=False):
+        if r.caged:
+            out[int(r.frame)] = CAGED
+        elif math.isfinite(r.lower_bound):
+            out[int(r.frame)] = f"{r.lower_bound:.4f}" + (" (trivial)" if r.trivial else "")
         else:
-            out[int(frame)] = f"none: {r['bound_note']}"
+            out[int(r.frame)] = f"none: {r.note}"
     return out
 
 
