@@ -414,19 +414,19 @@ def analyze(
 def _frame_bounds(escape: Any) -> dict[int, str]:
     """Each bounded frame's proven lower bound as the table shows it ('caged (proven)', 'L J',
     'L J (trivial)' for an articulated object's base-only bound, or why there is none)."""
+    from .planning.escape import CAGED, frame_intervals
+
     if "lower_bound" not in escape or not escape["bound_seconds"].astype(float).gt(0).any():
         return {}
     out = {}
-    for frame, rows in escape.groupby("frame"):
-        r = rows.iloc[0]
-        if bool(r["caged"]):
-            out[int(frame)] = "caged (proven)"
-        elif math.isfinite(float(r["lower_bound"])):
-            out[int(frame)] = f"{float(r['lower_bound']):.4f}" + (
-                " (trivial)" if bool(r["bound_trivial"]) else ""
-            )
+    r: Any  # (a row's fields are frame_intervals' columns, which pandas-stubs cannot know)
+    for r in frame_intervals(escape).itertuples(index=False):
+        if r.caged:
+            out[int(r.frame)] = CAGED
+        elif math.isfinite(r.lower_bound):
+            out[int(r.frame)] = f"{r.lower_bound:.4f}" + (" (trivial)" if r.trivial else "")
         else:
-            out[int(frame)] = f"none: {r['bound_note']}"
+            out[int(r.frame)] = f"none: {r.note}"
     return out
 
 
@@ -617,9 +617,11 @@ def validate(
     """Run the planners on scenes with closed-form escape energies (J) and score them.
 
     Prints and writes OUT/validation.{csv,parquet,md}: truth, estimate, relative error, time to
-    first solution and to within 5 % and 1 % of the truth (s), with peak descent on and off.
-    Exits 1 if a row of a judged planner fails: by default BIT*'s (the incremental baseline's rows
-    are the paper's comparison), with --planner the named planners'.
+    first solution and to within 5 % and 1 % of the truth (s), with peak descent on and off, and
+    each scene's certified lower bound L (J). Exits 1 if a row of a judged planner fails: by
+    default BIT*'s (the incremental baseline's rows are the paper's comparison), with --planner
+    the named planners'; a row fails on its estimate or on its lower bound (L above the truth or
+    the row's upper bound, or a scene of finite truth proven caged).
     """
     from .scene.checks import check_fields
     from .scene.specs import AnalyzeSpec
