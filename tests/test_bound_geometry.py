@@ -738,11 +738,10 @@ def test_a_child_links_box_keeps_pybullets_margin_and_is_modelled_rounded(tmp_pa
     # (measured): a child link's box keeps its 1 mm margin, i.e. its edges are rounded with radius
     # 1 mm. Off an edge, diagonally, the rounded box is sqrt(2)(d + m) − m − (d·sqrt(2)) farther.
     urdf = tmp_path / "two.urdf"
-    box = '<collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>'
-    inertia = '<inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/>'
+    box = collision("0 0 0", "0 0 0", '<box size="0.1 0.1 0.1"/>')
     urdf.write_text(
-        f'<robot name="two"><link name="base"><inertial><mass value="0"/>{inertia}</inertial>{box}</link>'
-        f'<link name="child"><inertial><mass value="1"/>{inertia}</inertial>{box}</link>'
+        f'<robot name="two"><link name="base">{inertial("0 0 0", "0 0 0", 0.0, 0.001)}{box}</link>'
+        f'<link name="child">{inertial("0 0 0", "0 0 0", 1.0, 0.001)}{box}</link>'
         '<joint name="j" type="revolute"><parent link="base"/><child link="child"/><origin xyz="0.5 0 0"/>'
         '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
     )

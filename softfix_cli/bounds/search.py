@@ -163,7 +163,7 @@ def excluded_cells(
         d = piece.sd_upper(points).reshape(need.shape)
         centre_sd = np.minimum(centre_sd, d.ravel())
         hit |= (d + half < need).any(axis=1)
-        if not getattr(piece, "convex_distance", False):
+        if not piece.convex_distance:
             continue
         # the corner rule can hold only where the centre is deep enough (sd_Q(c) ≤ max_j sd_Q(v_j));
         # a little beyond that the corners still say how to split
@@ -271,7 +271,7 @@ def lower_bound(
             raise StartExcluded("the start configuration lies in a cell proven to be in collision")
         left = time_limit - (time.perf_counter() - t0)  # splits that fit the time left (2 cells each)
         most = int(left / (2.0 * cost[0] / cost[1])) if cost[0] > 0 else 4096
-        outcome = _refine_level(cells, starts, goal, level, weight, reach, tolerance, min_size, evaluate,
+        outcome = _refine_level(cells, starts, goal, level, weight, tolerance, min_size, evaluate,
                                 most=max(most, 16))  # fmt: skip
         starts = cells.containing(position, quaternion)
         span = max(abs(target - start_energy), 1e-12)
@@ -317,20 +317,28 @@ def _sine(cells: Cells, c: int) -> float:
     return float(rotation_sine(cells.rot_lo[c : c + 1], cells.rot_hi[c : c + 1])[0])
 
 
-def _split_rule(cells: Cells, c: int, level: float, weight: float, tolerance: float, min_size: float) -> int:
-    """How to split cell `c` at this level (J), or 0 if splitting it cannot help: 1 across its
-    height (the level cuts it: its upper part may drop out), 2 across its longest side, 3 + a across
-    position axis a (where the nearest ball-piece distance changes most: `Exclusion.axis`)."""
+#: `_split_axis`'s answer for "across the position box's longest side".
+LONGEST = -1
+
+
+def _split_axis(
+    cells: Cells, c: int, level: float, weight: float, tolerance: float, min_size: float
+) -> int | None:
+    """The position axis to split cell `c` across at this level (J), `LONGEST`, or None if splitting
+    it cannot help: across its height if the level cuts it (its upper part may drop out), across
+    the axis where the nearest ball-piece distance changes most if it may touch (`Exclusion.axis`),
+    each unless that stretches the box beyond `ASPECT`."""
     side = cells.pos_hi[c] - cells.pos_lo[c]
     longest = float(side.max())
     if longest < min_size:
-        return 0
+        return None
     if cells.lowest[c] + weight * float(side[2]) > level:
-        return 1 if side[2] * ASPECT >= longest else 2
-    if cells.margin[c] < -tolerance:  # some of its poses may penetrate beyond tol′
-        a = cells.axis[c]
-        return 3 + a if a >= 0 and side[a] * ASPECT >= longest else 2
-    return 0
+        axis = 2
+    elif cells.margin[c] < -tolerance:  # some of its poses may penetrate beyond tol′
+        axis = cells.axis[c]
+    else:
+        return None
+    return axis if axis >= 0 and side[axis] * ASPECT >= longest else LONGEST
 
 
 def _refine_level(
@@ -339,7 +347,6 @@ def _refine_level(
     goal: list[bool],
     level: float,
     weight: float,
-    reach: float,
     tolerance: float,
     min_size: float,
     evaluate: Callable[[np.ndarray], None],
@@ -348,7 +355,7 @@ def _refine_level(
 ) -> str:
     """One round at one energy level (J): search the non-excluded cells whose lowest energy is at
     most `level` from the start cells. 'separated' if no goal cell is reached (no escape path
-    stays below the level); otherwise split the cells that could change that (`_split_rule`) on
+    stays below the level); otherwise split the cells that could change that (`_split_axis`) on
     the search tree's chains from a start cell to the goal cells reached, in the order reached,
     until about `share` of the cells (at most `most`) are chosen, and return 'refined', or 'stuck'
     if a chain has none left to split (the level is not provable at this resolution).
@@ -369,9 +376,9 @@ def _refine_level(
                 queue.append(n)
     if not reached:
         return "separated"
-    rule: dict[int, int] = {}
+    rule: dict[int, int] = {}  # cell → the position axis to split it across (or LONGEST)
     helps: dict[int, bool] = {}  # does the chain from a start cell to this one hold a useful cell?
-    quota = min(max(256, min(int(share * len(cells)), 4096)), most)
+    quota = min(max(256, int(share * len(cells))), 4096, most)
     stuck = False
     for end in reached:
         trail = []
@@ -383,10 +390,10 @@ def _refine_level(
             c = seen[c]
         found = helps.get(c, False)
         for c in reversed(trail):
-            how = _split_rule(cells, c, level, weight, tolerance, min_size)
-            if how:
-                rule[c] = how
-            found = found or bool(how)
+            axis = _split_axis(cells, c, level, weight, tolerance, min_size)
+            if axis is not None:
+                rule[c] = axis
+            found = found or axis is not None
             helps[c] = found
         stuck = stuck or not found
         if len(rule) >= quota:
@@ -394,12 +401,11 @@ def _refine_level(
     if not rule:
         return "stuck"
     new: list[np.ndarray] = []
-    for c, how in sorted(rule.items()):
+    for c, axis in sorted(rule.items()):
         h = 0.5 * float(np.linalg.norm(cells.pos_hi[c] - cells.pos_lo[c]))
-        turn = 2.0 * cells.arm[c] * float(_sine(cells, c)) if reach else 0.0
-        if turn > h:
+        if 2.0 * cells.arm[c] * float(_sine(cells, c)) > h:  # the nearest ball's turn moves it more
             new.append(cells.split(c, True))
         else:
-            new.append(cells.split(c, False, axis={1: 2, 2: None}.get(how, how - 3)))
+            new.append(cells.split(c, False, axis=None if axis == LONGEST else axis))
     evaluate(np.concatenate(new))
     return "stuck" if stuck else "refined"
