@@ -28,7 +28,7 @@ class BoxPiece:
     def __init__(self, name: str, centre: list[float], half: list[float]) -> None:
         self.name, self.c, self.h = name, np.asarray(centre, float), np.asarray(half, float)
 
-    def sd_upper(self, points: np.ndarray) -> np.ndarray:
+    def sd_upper(self, points: np.ndarray, cap: float = math.inf) -> np.ndarray:
         q = np.abs(points - self.c) - self.h
         return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
 
@@ -139,31 +139,34 @@ def test_sampled_configurations_of_excluded_cells_are_in_collision() -> None:
 
 
 class TriangleCorners:
-    """Tiny triangles near the eight corners of a box, as one piece whose distance is the least
-    over them (a soup's): not a convex function of the point, so corner values say nothing of the
-    box's inside. `convex_distance` may be set to plant a careless proof."""
+    """Triangles of size 0 (points) at the eight corners and the centre of a box, as one piece
+    whose distance is the least over them (a soup's): not a convex function of the point, so its
+    values at the corners and the centre say nothing of the rest of the box. `convex_distance`
+    may be set to plant a careless proof."""
 
     name = "soup"
 
     def __init__(self, lo: np.ndarray, hi: np.ndarray, convex_distance: bool) -> None:
         self.convex_distance = convex_distance
-        self.points = np.array([np.where([(k >> i) & 1 for i in range(3)], hi, lo) for k in range(8)])
+        corners = [np.where([(k >> i) & 1 for i in range(3)], hi, lo) for k in range(8)]
+        self.points = np.array([*corners, 0.5 * (lo + hi)])
 
-    def sd_upper(self, points: np.ndarray) -> np.ndarray:  # a triangle of size 0 at each corner: points
+    def sd_upper(self, points: np.ndarray, cap: float = math.inf) -> np.ndarray:
         return np.linalg.norm(points[:, None, :] - self.points[None], axis=2).min(axis=1)
 
 
 @pytest.mark.parametrize("careless", [False, True])
 def test_the_corner_rule_is_not_used_where_distance_is_not_convex(careless: bool) -> None:
-    # A ball of 5 mm in a 10 cm cell with a triangle at each corner: every corner of the cell is in
-    # contact, but the cell's centre is 8.7 cm from them all — free. Read as convex (the careless
-    # proof), the corners would exclude the cell; the soup's own flag keeps it.
+    # A ball of 5 mm in a 10 cm cell with a triangle at each corner and at the centre: the centre
+    # pose and every corner are in contact, but at a face's centre the ball is 5 cm from them all —
+    # free. Read as convex (the careless proof), the corners would exclude the cell; the soup's own
+    # flag keeps it.
     lo, hi = np.full(3, -0.05), np.full(3, 0.05)
     cells = Cells()
     cells.add(lo[None], hi[None], -np.ones((1, 4)), np.ones((1, 4)))
     balls = Balls(np.zeros((1, 3)), np.array([0.005]), np.zeros(1, int))
     piece = TriangleCorners(lo, hi, convex_distance=careless)
-    assert piece.sd_upper(np.zeros((1, 3)))[0] - 0.005 > 0.08  # the centre pose is free
+    assert piece.sd_upper(np.array([[0.05, 0.0, 0.0]]))[0] - 0.005 > 0.04  # a free pose of the cell
     excluded = excluded_cells(cells, np.arange(1), balls, [piece], 0.001).excluded
     assert bool(excluded[0]) is careless
 

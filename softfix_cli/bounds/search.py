@@ -66,7 +66,7 @@ class ObstaclePiece(Protocol):
     name: str
     convex_distance: bool
 
-    def sd_upper(self, points: np.ndarray) -> np.ndarray: ...
+    def sd_upper(self, points: np.ndarray, cap: float = math.inf) -> np.ndarray: ...
 
 
 @dataclass(frozen=True)
@@ -155,26 +155,29 @@ def excluded_cells(
     half = cells.half_diagonals(idx)[:, None]
     need = balls.radii[None, :] - tolerance - ROUNDING - turn  # excluded when (a bound on sd) < need
     points = world.reshape(-1, 3)
+    # Distances at or beyond `cap` decide nothing here (no rule, and no margin below −tol′): pieces
+    # may skip points that far (`sd_upper`'s cap), which keeps far pieces cheap.
+    cap = float(balls.radii.max() + half.max() + turn.max()) + tolerance
     centre_sd = np.full(len(points), math.inf)
     hit = np.zeros(len(idx), dtype=bool)
     slack = np.full(len(idx), math.inf)  # the nearest pair's max_j sd_Q(v_j) − (r − tol′ − ρ) (m)
     axis = np.full(len(idx), -1)
     for piece in pieces:
-        d = piece.sd_upper(points).reshape(need.shape)
+        d = piece.sd_upper(points, cap).reshape(need.shape)
         centre_sd = np.minimum(centre_sd, d.ravel())
         hit |= (d + half < need).any(axis=1)
         if not piece.convex_distance:
             continue
-        # the corner rule can hold only where the centre is deep enough (sd_Q(c) ≤ max_j sd_Q(v_j));
-        # a little beyond that the corners still say how to split
-        maybe = (d < need + half) & ~hit[:, None]
+        # the corner rule can hold only where the centre is deep enough (sd_Q(c) ≤ max_j sd_Q(v_j):
+        # c is the corners' mean); the corners then also say how to split
+        maybe = (d < need) & ~hit[:, None]
         cell_k, ball_k = np.nonzero(maybe)
         if len(cell_k) == 0:
             continue
         c = idx[cell_k]
         corners = np.where(_BOX_CORNERS[None, :, :], cells.pos_hi[c][:, None, :], cells.pos_lo[c][:, None, :])
         v = corners + arm[cell_k, ball_k][:, None, :]  # (m, 8, 3)
-        at = piece.sd_upper(v.reshape(-1, 3)).reshape(-1, 8)
+        at = piece.sd_upper(v.reshape(-1, 3), cap).reshape(-1, 8)
         over = at.max(axis=1) - need[cell_k, ball_k]
         hit[cell_k[over < 0]] = True
         change = np.stack([np.abs(at[:, _BOX_CORNERS[:, i]] - at[:, ~_BOX_CORNERS[:, i]]).mean(axis=1)
