@@ -80,7 +80,10 @@ class LoadedScene:
         self._load_object()
         if tolerance is None:
             self.tolerance = automatic_tolerance(self.object_radius())
-            if bulge_limit(self.tolerance) < bulge_limit(DEFAULT_TOLERANCE) and scene.object.asset is None:
+            if (
+                bulge_limit(self.tolerance) < bulge_limit(DEFAULT_TOLERANCE)
+                and scene.chain_object.asset is None
+            ):
                 self._load_object()  # (its own pieces, within the smaller object's tighter limit)
         self.obstacles = [
             self._load(o, f"obstacles[{i}]", role="obstacle") for i, o in enumerate(scene.obstacles)
@@ -107,20 +110,20 @@ class LoadedScene:
             del self.margins[self.body]
             self.sources = self.sources[: self._object_sources]
         self._object_sources = len(self.sources)
-        self.body = self._load(scene.object, "object", role="object")
-        self.chain = chain_from_body(self.body, self.client, scene.object.joint_limit)
+        self.body = self._load(scene.chain_object, "object", role="object")
+        self.chain = chain_from_body(self.body, self.client, scene.chain_object.joint_limit)
         self.dof_joints = self._joints_of(self.body, (REVOLUTE,))
-        if scene.object.joint_limit is not None:
+        if scene.chain_object.joint_limit is not None:
             for j in self.dof_joints:
                 pb.changeDynamics(
                     self.body,
                     j,
-                    jointLowerLimit=-scene.object.joint_limit,
-                    jointUpperLimit=scene.object.joint_limit,
+                    jointLowerLimit=-scene.chain_object.joint_limit,
+                    jointUpperLimit=scene.chain_object.joint_limit,
                     physicsClientId=self.client,
                 )
         try:
-            self.energy = EnergyModel.build(self.chain, scene.gravity, scene.object.stiffness)
+            self.energy = EnergyModel.build(self.chain, scene.gravity, scene.chain_object.stiffness)
         except ValueError as exc:
             raise ConfigError(f"object.stiffness: {exc}") from None
         self._radius: float | None = None
@@ -200,7 +203,7 @@ class LoadedScene:
         """ConfigError unless every link of the object has a positive, finite mass (at most
         `MAX_MASS`) and inertia, some link has a collision shape, and the collision tolerance is
         small against the object."""
-        c, spec = self.client, self.scene.object
+        c, spec = self.client, self.scene.chain_object
         what = f"object ({spec.urdf or spec.mesh or f'asset {spec.asset}'})"
         for link in range(-1, pb.getNumJoints(self.body, physicsClientId=c)):
             name = self.chain.link_names[link + 1]

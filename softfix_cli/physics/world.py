@@ -47,7 +47,7 @@ class World(LoadedScene):
     def start_configuration(self) -> np.ndarray:
         """The configuration the scene config gives for the object (joints not given: 0 rad, or the
         limit nearest 0 where 0 is outside a joint's limits)."""
-        spec = self.scene.object
+        spec = self.scene.chain_object
         joints = np.clip(np.zeros(self.chain.dof_count), self.chain.lower, self.chain.upper)
         if spec.joints:
             if len(spec.joints) != self.chain.dof_count:

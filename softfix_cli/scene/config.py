@@ -23,6 +23,7 @@ from .specs import (
     COLLISION_MODES,
     DECOMPOSERS,
     AnalyzeSpec,
+    BandSpec,
     BodySpec,
     CameraSpec,
     CollisionSpec,
@@ -274,8 +275,11 @@ class _Reader:
             self.fail(f"{key}.decomposer", decomposer, f"choose from {', '.join(DECOMPOSERS)}")
         return CollisionSpec(**self.settings(CollisionSpec, data, f"{key}."))
 
-    def object(self, value: Any) -> ObjectSpec:
+    def object(self, value: Any) -> ObjectSpec | BandSpec:
         data = self.mapping(value, "object")
+        if "band" in data:
+            self.known(data, "object.", {"band"})
+            return self.band(data["band"])
         self.known(
             data,
             "object.",
@@ -307,6 +311,53 @@ class _Reader:
             stiffness=stiffness,
             joint_limit=limit,
         )
+
+    def band(self, value: Any) -> BandSpec:
+        """`object: {band: {...}}`: an elastic band or a chain loop (`BandSpec`)."""
+        data = self.mapping(value, "object.band")
+        self.known(data, "object.band.", set(BandSpec.__dataclass_fields__))
+        closed = data.get("closed", True)
+        if not isinstance(closed, bool):
+            self.fail("object.band.closed", closed, "expected true or false")
+        points = self.points(self.required(data, "points", "object.band."), "object.band.points")
+        least = 3 if closed else 1
+        if len(points) < least:
+            kind = "a closed band" if closed else "an open band"
+            self.fail("object.band.points", data["points"], f"{kind} needs at least {least} points")
+        ends: tuple[tuple[float, float, float], ...] = ()
+        if closed and "ends" in data:
+            self.fail("object.band.ends", data["ends"], "a closed band has no fixed ends (closed: false)")
+        if not closed:
+            ends = self.points(self.required(data, "ends", "object.band."), "object.band.ends")
+            if len(ends) != 2:
+                self.fail("object.band.ends", data["ends"], "expected two points [[x, y, z], [x, y, z]]")
+        declared = ranges(BandSpec)
+        segments = len(points) if closed else len(points) + 1
+        rest_raw = data.get("rest_length", BandSpec.__dataclass_fields__["rest_length"].default)
+        values: dict[str, Any] = {
+            k: data[k] for k in ("stiffness", "radius", "mass", "inextensible") if k in data
+        }
+        try:
+            if isinstance(rest_raw, list):
+                if len(rest_raw) != segments:
+                    why = f"expected one length or {segments} (one per segment)"
+                    self.fail("object.band.rest_length", rest_raw, why)
+                rest: float | tuple[float, ...] = tuple(
+                    check(v, declared["rest_length"], f"object.band.rest_length[{i}]")
+                    for i, v in enumerate(rest_raw)
+                )
+            else:
+                rest = check(rest_raw, declared["rest_length"], "object.band.rest_length")
+            values = check_fields(BandSpec, values, lambda key: f"object.band.{key}")
+        except SettingError as exc:
+            raise ConfigError(f"{self.source}: {exc}") from None
+        return BandSpec(points=points, closed=closed, ends=ends, rest_length=rest, **values)
+
+    def points(self, value: Any, key: str) -> tuple[tuple[float, float, float], ...]:
+        """A list of [x, y, z] points (m)."""
+        if not isinstance(value, list):
+            self.fail(key, value, "expected a list of points [[x, y, z], ...]")
+        return tuple(self.vector(v, f"{key}[{i}]", 3) for i, v in enumerate(value))  # type: ignore[misc]
 
     def obstacle(self, value: Any, index: int) -> ObstacleSpec:
         prefix = f"obstacles[{index}]"

@@ -98,6 +98,43 @@ class ObjectSpec(BodySpec):
     joint_limit: float | None = setting(None, low=0.0, high=math.pi - 1e-6, low_open=True, unit="rad")
 
 
+@dataclass(frozen=True)
+class BandSpec:
+    """An elastic band (or a chain loop): N control points joined in a polyline by springs that
+    pull only when stretched (`physics.band`).
+
+    `points` are the start positions of the N free control points in m. A `closed` band (a loop:
+    a rubber band round an hourglass) joins the last point back to the first; an open band has
+    two `ends` fixed in the world (m; a mask's band hooked behind an ear), joined to the first and
+    the last free point: its segments are ends[0] → points[0] → … → points[-1] → ends[1].
+    `stiffness` k (N/m) and `rest_length` ℓ₀ (m; one value for every segment, or one per
+    segment) give each segment of length L the energy ½ k max(0, L − ℓ₀)²; with `inextensible`
+    a segment may not be longer than ℓ₀ at all (a chain of interlocking links or a rope: its
+    points may come closer, never farther) and has no elastic energy. `radius` (m) is the band's
+    thickness: every segment collides as a capsule of that radius. `mass` (kg) is spread equally
+    over the free control points.
+    """
+
+    points: tuple[tuple[float, float, float], ...]
+    closed: bool = True
+    ends: tuple[tuple[float, float, float], ...] = ()
+    stiffness: float = setting(10.0, low=0.0, high=1e7, unit="N/m")
+    rest_length: float | tuple[float, ...] = setting(0.01, low=0.0, high=100.0, low_open=True, unit="m")
+    radius: float = setting(0.002, low=0.0, high=1.0, low_open=True, unit="m")
+    mass: float = setting(0.01, low=0.0, high=1e4, unit="kg")
+    inextensible: bool = setting(False, "flag")
+
+    @property
+    def point_count(self) -> int:
+        """N, the free control points."""
+        return len(self.points)
+
+    @property
+    def segment_count(self) -> int:
+        """The springs: N for a closed band, N + 1 for an open one (its two ends included)."""
+        return len(self.points) if self.closed else len(self.points) + 1
+
+
 #: Joint values of an obstacle as a scene gives them (rad for revolute joints, m for prismatic):
 #: one number for every joint, one per joint in order, or a mapping from joint names (or PyBullet
 #: joint indices, as strings) to values.
@@ -238,13 +275,25 @@ class Scene:
     own folder and before `pybullet_data` (see `assets.search`)."""
 
     name: str
-    object: ObjectSpec
+    object: ObjectSpec | BandSpec
     obstacles: tuple[ObstacleSpec, ...]
     search_paths: tuple[str, ...] = ()
     gravity: float = setting(9.81, low=0.0, high=1000.0, unit="m/s²")
     simulate: SimulateSpec = SimulateSpec()
     analyze: AnalyzeSpec = AnalyzeSpec()
     camera: CameraSpec = CameraSpec()
+
+    @property
+    def is_band(self) -> bool:
+        """True when the object is a band (`BandSpec`), not a chain of rigid links."""
+        return isinstance(self.object, BandSpec)
+
+    @property
+    def chain_object(self) -> ObjectSpec:
+        """The object of a scene whose object is a chain of rigid links (TypeError for a band)."""
+        if isinstance(self.object, BandSpec):
+            raise TypeError(f"scene {self.name!r}: the object is a band, not a chain of rigid links")
+        return self.object
 
     def with_tolerance(self, tolerance: float) -> Scene:
         """This scene with `analyze.collision_tolerance` (m) set where it was automatic (None)."""
@@ -255,7 +304,12 @@ class Scene:
     def to_dict(self) -> dict[str, Any]:
         """A plain dict that `scene_from_dict` turns back into an equal Scene."""
         data = asdict(self)
-        for body in [data["object"], *data["obstacles"]]:
+        if isinstance(self.object, BandSpec):
+            data["object"] = {"band": data["object"]}
+            if self.object.closed:
+                del data["object"]["band"]["ends"]
+        bodies = [] if isinstance(self.object, BandSpec) else [data["object"]]
+        for body in [*bodies, *data["obstacles"]]:
             for key in [k for k, v in body.items() if v is None or (k == "motion" and not v)]:
                 del body[key]
             if "mesh" not in body:

@@ -52,9 +52,9 @@ BOUND_ROUNDING = 1e-9
 
 def _weight(scene: Scene) -> float:
     """m g of the object in N (from its asset parameters, or its URDF's masses)."""
-    if scene.object.urdf is not None:
-        return urdf_mass(scene.object.urdf) * scene.gravity
-    return scene.object.params["mass"] * scene.gravity
+    if scene.chain_object.urdf is not None:
+        return urdf_mass(scene.chain_object.urdf) * scene.gravity
+    return scene.chain_object.params["mass"] * scene.gravity
 
 
 def _wall(scene: Scene) -> dict[str, float]:
@@ -79,14 +79,14 @@ def caged_truth(scene: Scene) -> float:
 def ring_peg_truth(scene: Scene) -> float:
     """m g (r_k − r_p) / cos(π/n): lifting the ring (an n-gon of capsules) over the knob."""
     hook = _wall(scene)
-    n = scene.object.params.get("segments", 16)
+    n = scene.chain_object.params.get("segments", 16)
     return _weight(scene) * (hook["knob_radius"] - hook["peg_radius"]) / math.cos(math.pi / n)
 
 
 def ring_peg_sink(scene: Scene) -> float:
     """1/cos(π/n): the chords at the ring's top vertex lean π/n from horizontal, so a contact
     allowed to be t deep lets the ring hang t/cos(π/n) lower over the knob."""
-    return 1.0 / math.cos(math.pi / scene.object.params.get("segments", 16))
+    return 1.0 / math.cos(math.pi / scene.chain_object.params.get("segments", 16))
 
 
 def slot_truth(scene: Scene) -> float:
