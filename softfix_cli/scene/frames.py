@@ -2,7 +2,8 @@
 
 Columns: `frame`, `time` (s), `x`, `y`, `z` (m, base centre of mass), `qx`, `qy`, `qz`, `qw`
 (base orientation), `joint_0` … `joint_{n-1}` (rad) and `energy_gravitational`,
-`energy_elastic`, `energy_total` (J).
+`energy_elastic`, `energy_total` (J). A band's frames hold its free control points instead of
+the base and joints: `x_0`, `y_0`, `z_0` … `x_{N-1}`, `y_{N-1}`, `z_{N-1}` (m).
 
 A table read back (`check_frames`) must have at least one row, a `frame` column of distinct
 whole numbers ≥ 0 (one pose per frame), and unit quaternions: a quaternion whose norm is within
@@ -32,6 +33,16 @@ def joint_columns(n: int) -> list[str]:
     return [f"joint_{i}" for i in range(n)]
 
 
+def band_columns(n: int) -> list[str]:
+    """Names of the coordinate columns of a band's n control points: x_0, y_0, z_0, x_1, …"""
+    return [f"{axis}_{i}" for i in range(n) for axis in "xyz"]
+
+
+def is_band_table(frames: pd.DataFrame) -> bool:
+    """True when a frames table holds a band's control points (`band_columns`)."""
+    return "x_0" in frames.columns
+
+
 def obstacle_columns(index: int, n_joints: int) -> list[str]:
     """Columns of obstacle `index`'s base pose and joint angles: obstacle_0_x … obstacle_0_joint_2."""
     return [f"obstacle_{index}_{c}" for c in BASE_COLUMNS + joint_columns(n_joints)]
@@ -43,15 +54,19 @@ def frames_table(
     energies: Mapping[str, np.ndarray],
     obstacles: list[list[np.ndarray]] | None = None,
     numbers: np.ndarray | None = None,
+    band: bool = False,
 ) -> pd.DataFrame:
-    """Build the frames table from frame times (s), object configurations (N, 7 + nj), their
-    energies (`ENERGY_COLUMNS` → (N,) J, as `EnergyModel.parts` gives them) and, per frame,
-    every obstacle's configuration (base pose and joint angles); frames are numbered 0, 1, …
-    unless `numbers` are given."""
-    nj = configs.shape[1] - len(BASE_COLUMNS)
+    """Build the frames table from frame times (s), object configurations (N, 7 + nj; a band's
+    (N, 3 n) with `band`), their energies (`ENERGY_COLUMNS` → (N,) J, as `EnergyModel.parts`
+    gives them) and, per frame, every obstacle's configuration (base pose and joint angles);
+    frames are numbered 0, 1, … unless `numbers` are given."""
+    if band:
+        columns = band_columns(configs.shape[1] // 3)
+    else:
+        columns = BASE_COLUMNS + joint_columns(configs.shape[1] - len(BASE_COLUMNS))
     frame = np.arange(len(times), dtype=np.int64) if numbers is None else np.asarray(numbers, dtype=np.int64)
     data = {"frame": frame, "time": np.asarray(times, dtype=float)}
-    for i, name in enumerate(BASE_COLUMNS + joint_columns(nj)):
+    for i, name in enumerate(columns):
         data[name] = configs[:, i]
     data.update({name: energies[name] for name in ENERGY_COLUMNS})
     obstacle_frames = obstacles or []
@@ -107,7 +122,9 @@ def check_frames(frames: pd.DataFrame, source: str) -> pd.DataFrame:
         raise RunDirError(f"{source}: the frames table has no rows")
     checked = frames.copy()
     checked["frame"] = check_frame_numbers(frames["frame"], source, RunDirError)
-    poses = [c for c in frames.columns if c in BASE_COLUMNS or str(c).startswith(("joint_", "obstacle_"))]
+    points = band_columns(sum(1 for c in frames.columns if str(c).startswith("x_")))
+    poses = [c for c in frames.columns if c in BASE_COLUMNS or c in points
+             or str(c).startswith(("joint_", "obstacle_"))]  # fmt: skip
     _finite(checked, poses, source)
     prefixes = [""] + sorted({c[: -len("qw")] for c in frames.columns if c.startswith("obstacle_")
                               and c.endswith("_qw")})  # fmt: skip
@@ -143,10 +160,14 @@ def frame_obstacles(frames: pd.DataFrame, count: int) -> list[list[np.ndarray]] 
 
 
 def frame_configurations(frames: pd.DataFrame) -> np.ndarray:
-    """The configurations (N, 7 + nj) stored in a frames table, in row order; RunDirError for a
-    missing column or a number that is not finite (naming the frame)."""
-    nj = sum(1 for c in frames.columns if c.startswith("joint_"))  # the object's own joints
-    cols = BASE_COLUMNS + joint_columns(nj)
+    """The configurations (N, 7 + nj) stored in a frames table (a band's: (N, 3 n), its control
+    points), in row order; RunDirError for a missing column or a number that is not finite
+    (naming the frame)."""
+    if is_band_table(frames):
+        cols = band_columns(sum(1 for c in frames.columns if str(c).startswith("x_")))
+    else:
+        nj = sum(1 for c in frames.columns if c.startswith("joint_"))  # the object's own joints
+        cols = BASE_COLUMNS + joint_columns(nj)
     missing = [c for c in cols if c not in frames.columns]
     if missing:
         raise RunDirError(f"frames table lacks columns {missing}")
