@@ -335,7 +335,7 @@ class _Reader:
         segments = len(points) if closed else len(points) + 1
         rest_raw = data.get("rest_length", BandSpec.__dataclass_fields__["rest_length"].default)
         values: dict[str, Any] = {
-            k: data[k] for k in ("stiffness", "radius", "mass", "inextensible") if k in data
+            k: data[k] for k in ("stiffness", "radius", "mass", "inextensible", "damping") if k in data
         }
         try:
             if isinstance(rest_raw, list):

@@ -112,7 +112,9 @@ class BandSpec:
     a segment may not be longer than ℓ₀ at all (a chain of interlocking links or a rope: its
     points may come closer, never farther) and has no elastic energy. `radius` (m) is the band's
     thickness: every segment collides as a capsule of that radius. `mass` (kg) is spread equally
-    over the free control points.
+    over the free control points. `damping` γ (1/s) is the rate at which a point's velocity
+    decays in `softfix simulate` (a drag force −γ m v on each point, as air would give; the
+    band's contacts are frictionless, so this is what settles it); the analysis ignores it.
     """
 
     points: tuple[tuple[float, float, float], ...]
@@ -123,6 +125,7 @@ class BandSpec:
     radius: float = setting(0.002, low=0.0, high=1.0, low_open=True, unit="m")
     mass: float = setting(0.01, low=0.0, high=1e4, unit="kg")
     inextensible: bool = setting(False, "flag")
+    damping: float = setting(1.0, low=0.0, high=1e3, unit="1/s")
 
     @property
     def point_count(self) -> int:
