@@ -1,10 +1,12 @@
 """One scene loaded into a PyBullet client: the object and the obstacles, checked to be physics.
 
-`LoadedScene` loads every body (a built-in asset's URDF, or the user's URDF or mesh made loadable
-by `scene.bodies`), reads the object's chain (`body_chain`) and energy model, and records each
-link's collision margin: PyBullet pads convex meshes with a hidden margin (1 mm), which the
-collision queries (`world`) add back to every distance; every other link gets a margin of 0, so
-that boxes keep their sharp edges (`_sharpen`). It refuses an object that is not physics (a link
+`ObstacleScene` loads the obstacles alone (`band_world.BandWorld` adds a band's capsules to it);
+`LoadedScene` extends it with a chain object of rigid links. Every body is loaded from a
+built-in asset's URDF, or the user's URDF or mesh made loadable by `scene.bodies`; `LoadedScene`
+reads the object's chain (`body_chain`) and energy model. Each link's collision margin is
+recorded: PyBullet pads convex meshes with a hidden margin (1 mm), which the collision queries
+(`world`, `band_world`) add back to every distance; every other link gets a margin of 0, so that
+boxes keep their sharp edges (`_sharpen`). It refuses an object that is not physics (a link
 without mass or inertia, no collision geometry, a tolerance not small against the object) and a
 scripted obstacle PyBullet would not move, picks the object's link pairs that can touch, sets
 obstacle joints from the scene's values and places the object. Lengths in m, angles in rad,
@@ -46,17 +48,24 @@ SELF_MARGIN = 0.005
 SELF_SAMPLES = 300
 
 
-class LoadedScene:
-    """A PyBullet DIRECT client holding one scene's object and obstacles (`world.World` adds the
-    collision queries).
+class ObstacleScene:
+    """A PyBullet DIRECT client holding one scene's obstacles, without an object: their loading,
+    joints, convex-mesh margins and digests. `LoadedScene` adds a chain object of rigid links,
+    `band_world.BandWorld` a band.
 
-    `tolerance` (m) is the penetration depth that still counts as free (None: automatic, see
-    `automatic_tolerance`). `exact_edges` gives boxes and cylinders their sharp edges for checking
-    (`_sharpen`); the drop simulation leaves PyBullet's rounded ones, which its contacts are tuned
-    for.
+    `tolerance` (m) is the penetration depth that still counts as free (None: `DEFAULT_TOLERANCE`;
+    a subclass settles an automatic one from its object's size before the obstacles load, as the
+    obstacles' mesh decompositions follow it: `bulge_limit`). `exact_edges` gives boxes and
+    cylinders their sharp edges for checking (`_sharpen`); the drop simulation leaves PyBullet's
+    rounded ones, which its contacts are tuned for.
     """
 
     def __init__(self, scene: Scene, tolerance: float | None = None, exact_edges: bool = True) -> None:
+        self._connect(scene, tolerance, exact_edges)
+        self._load_obstacles()
+
+    def _connect(self, scene: Scene, tolerance: float | None, exact_edges: bool) -> None:
+        """Open the client (gravity set) and the records the bodies' loading fills in."""
         self.scene = scene
         self.exact_edges = exact_edges
         self.tolerance = DEFAULT_TOLERANCE if tolerance is None else float(tolerance)
@@ -74,17 +83,11 @@ class LoadedScene:
         self.sources: list[Path] = []
         #: Per obstacle, the URDF `<mimic>` of its joints: follower name → (leader, multiplier, offset).
         self.mimic: list[dict[str, tuple[str, float, float]]] = []
-        # The object first: an automatic tolerance follows its size, and the obstacles' mesh
-        # decompositions follow the tolerance (`bulge_limit`).
-        self.body, self._object_sources = -1, 0
-        self._load_object()
-        if tolerance is None:
-            self.tolerance = automatic_tolerance(self.object_radius())
-            if (
-                bulge_limit(self.tolerance) < bulge_limit(DEFAULT_TOLERANCE)
-                and scene.chain_object.asset is None
-            ):
-                self._load_object()  # (its own pieces, within the smaller object's tighter limit)
+
+    def _load_obstacles(self) -> None:
+        """Load every obstacle, read its movable joints, set them from the scene's values, and
+        check that a scripted obstacle's moving links can move."""
+        scene = self.scene
         self.obstacles = [
             self._load(o, f"obstacles[{i}]", role="obstacle") for i, o in enumerate(scene.obstacles)
         ]
@@ -95,41 +98,8 @@ class LoadedScene:
                              self.obstacle_targets(i, spec.joints, f"obstacles[{i}].joints"))  # fmt: skip
             if spec.motion:
                 self._check_moving(i)
-        self._check_physics()
-        self.self_pairs = self._non_adjacent_link_pairs()
-        #: Per obstacle, the least margins (m) a distance between it and the object leaves out.
-        own = self._least_margin(self.body)
-        self._least_margins = {o: own + self._least_margin(o) for o in self.obstacles}
 
     # ---- loading ---------------------------------------------------------------------------
-    def _load_object(self) -> None:
-        """Load the object (again, replacing an earlier load) and read its chain and energy."""
-        scene = self.scene
-        if self.body >= 0:
-            pb.removeBody(self.body, physicsClientId=self.client)
-            del self.margins[self.body]
-            self.sources = self.sources[: self._object_sources]
-        self._object_sources = len(self.sources)
-        self.body = self._load(scene.chain_object, "object", role="object")
-        self.chain = chain_from_body(self.body, self.client, scene.chain_object.joint_limit)
-        self.dof_joints = self._joints_of(self.body, (REVOLUTE,))
-        if scene.chain_object.joint_limit is not None:
-            for j in self.dof_joints:
-                pb.changeDynamics(
-                    self.body,
-                    j,
-                    jointLowerLimit=-scene.chain_object.joint_limit,
-                    jointUpperLimit=scene.chain_object.joint_limit,
-                    physicsClientId=self.client,
-                )
-        try:
-            self.energy = EnergyModel.build(self.chain, scene.gravity, scene.chain_object.stiffness)
-        except ValueError as exc:
-            raise ConfigError(f"object.stiffness: {exc}") from None
-        self._radius: float | None = None
-        self._link_radii: np.ndarray | None = None
-        self._reach: Reach | None = None
-
     def _load(self, spec: BodySpec, key: str, role: Role) -> int:
         fixed = role == "obstacle"
         # (a fresh name per body and world: PyBullet caches a URDF by its path within a client)
@@ -198,71 +168,6 @@ class LoadedScene:
         """The smallest collision margin (m) of a body's links (0 if one has none)."""
         links = range(-1, pb.getNumJoints(body, physicsClientId=self.client))
         return min(self.margins[body].get(link, 0.0) for link in links)
-
-    def _check_physics(self) -> None:
-        """ConfigError unless every link of the object has a positive, finite mass (at most
-        `MAX_MASS`) and inertia, some link has a collision shape, and the collision tolerance is
-        small against the object."""
-        c, spec = self.client, self.scene.chain_object
-        what = f"object ({spec.urdf or spec.mesh or f'asset {spec.asset}'})"
-        for link in range(-1, pb.getNumJoints(self.body, physicsClientId=c)):
-            name = self.chain.link_names[link + 1]
-            mass, _, inertia, *_ = pb.getDynamicsInfo(self.body, link, physicsClientId=c)
-            if not (math.isfinite(mass) and 0 < mass <= MAX_MASS):
-                why = f"expected > 0 and <= {MAX_MASS:g} kg: every link of the object has weight"
-                raise ConfigError(f"{what}: link '{name}' has mass {mass!r} kg ({why})")
-            if not all(math.isfinite(i) and i > 0 for i in inertia):
-                why = "expected > 0; PyBullet computes it from the link's mass and collision shapes"
-                raise ConfigError(f"{what}: link '{name}' has inertia {tuple(inertia)} kg·m² ({why})")
-        links = range(-1, pb.getNumJoints(self.body, physicsClientId=c))
-        if not any(pb.getCollisionShapeData(self.body, link, physicsClientId=c) for link in links):
-            # (a link without collision geometry is fine in a body that has some: a motor's mass)
-            why = "it would fall through everything; give a link a <collision> element"
-            raise ConfigError(f"{what}: the object has no collision geometry ({why})")
-        reach = self.object_radius()
-        if self.tolerance > TOLERANCE_SHARE * reach:
-            raise ConfigError(
-                f"collision tolerance {self.tolerance:g} m is not small against the object (its reach is "
-                f"{reach:.3g} m; at most {TOLERANCE_SHARE:g} of it: set analyze.collision_tolerance, or "
-                "leave it out for the automatic one)"
-            )
-
-    def _non_adjacent_link_pairs(self) -> list[tuple[int, int]]:
-        """Link pairs (PyBullet numbering, base = −1) that are not parent and child and that the
-        joint limits let come within `SELF_MARGIN` of each other.
-
-        Whether a pair can touch is decided by sampling the joint space: all joints at one limit
-        together (the tightest curls of a planar chain), alternating limits, and `SELF_SAMPLES`
-        random configurations. A pair that never comes near is not checked: a 12-link fish with
-        ±0.5 rad joints has no such pair, and skipping its 55 pairs makes a check much cheaper.
-        """
-        parent = {j: int(self.chain.parent[j]) - 1 for j in range(self.chain.link_count - 1)}
-        links = [-1, *parent]
-        pairs = [(a, b) for i, a in enumerate(links) for b in links[i + 1:]
-                 if parent.get(b) != a and parent.get(a) != b]  # fmt: skip
-        if not pairs:
-            return []
-        reach = SELF_MARGIN + self.tolerance
-        near: set[tuple[int, int]] = set()
-        for joints in self.joint_samples():
-            self.set_configuration(make_configuration([0.0, 0.0, 0.0], [0, 0, 0, 1], joints))
-            for a, b in pairs:
-                if (a, b) not in near and pb.getClosestPoints(
-                    self.body, self.body, reach, a, b, physicsClientId=self.client
-                ):
-                    near.add((a, b))
-        return [p for p in pairs if p in near]
-
-    def joint_samples(self, count: int = SELF_SAMPLES) -> list[np.ndarray]:
-        """Joint configurations that explore the joint range: all joints at one limit together
-        (the tightest curls of a planar chain), alternating limits, and `count` random ones
-        (seeded); none for a rigid object."""
-        lo, hi = self.chain.lower, self.chain.upper
-        if not len(lo):
-            return []
-        odd = np.arange(len(lo)) % 2 == 1
-        samples = [lo, hi, np.where(odd, lo, hi), np.where(odd, hi, lo)]
-        return samples + list(np.random.default_rng(0).uniform(lo, hi, size=(count, len(lo))))
 
     def _joints_of(self, body: int, types: tuple[int, ...]) -> list[int]:
         """Indices of a body's joints of the given PyBullet types."""
@@ -347,6 +252,163 @@ class LoadedScene:
             pb.disconnect(physicsClientId=self.client)
             self.client = -1
         self._tmp.cleanup()
+
+    # ---- placing and extents ----------------------------------------------------------------
+    def obstacle_configurations(self) -> list[np.ndarray]:
+        """Every obstacle's base pose and joint angles, as configuration arrays."""
+        out = []
+        for body, joints in zip(self.obstacles, self.obstacle_joints):
+            pos, orn = pb.getBasePositionAndOrientation(body, physicsClientId=self.client)
+            angles = (
+                [s[0] for s in pb.getJointStates(body, joints, physicsClientId=self.client)] if joints else []
+            )
+            out.append(make_configuration(pos, orn, angles))
+        return out
+
+    def set_obstacles(self, configs: list[np.ndarray]) -> None:
+        """Place every obstacle at a recorded configuration (base pose and joint angles)."""
+        for body, joints, config in zip(self.obstacles, self.obstacle_joints, configs):
+            pb.resetBasePositionAndOrientation(
+                body, config[POSITION], config[QUATERNION], physicsClientId=self.client
+            )
+            self._set_joints(body, joints, config[JOINTS])
+
+    def obstacle_aabb(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned bounds (lower, upper corner, m) of all obstacles together."""
+        lows, highs = [], []
+        for body in self.obstacles:
+            for link in range(-1, pb.getNumJoints(body, physicsClientId=self.client)):
+                lo, hi = pb.getAABB(body, link, physicsClientId=self.client)
+                lows.append(lo)
+                highs.append(hi)
+        if not lows:
+            return np.zeros(3), np.zeros(3)
+        return np.min(lows, axis=0), np.max(highs, axis=0)
+
+
+class LoadedScene(ObstacleScene):
+    """A PyBullet DIRECT client holding one scene's object and obstacles (`world.World` adds the
+    collision queries).
+
+    `tolerance` (m) is the penetration depth that still counts as free (None: automatic, see
+    `automatic_tolerance`). `exact_edges` gives boxes and cylinders their sharp edges for checking
+    (`_sharpen`); the drop simulation leaves PyBullet's rounded ones, which its contacts are tuned
+    for.
+    """
+
+    def __init__(self, scene: Scene, tolerance: float | None = None, exact_edges: bool = True) -> None:
+        self._connect(scene, tolerance, exact_edges)
+        # The object first: an automatic tolerance follows its size, and the obstacles' mesh
+        # decompositions follow the tolerance (`bulge_limit`).
+        self.body, self._object_sources = -1, 0
+        self._load_object()
+        if tolerance is None:
+            self.tolerance = automatic_tolerance(self.object_radius())
+            if (
+                bulge_limit(self.tolerance) < bulge_limit(DEFAULT_TOLERANCE)
+                and scene.chain_object.asset is None
+            ):
+                self._load_object()  # (its own pieces, within the smaller object's tighter limit)
+        self._load_obstacles()
+        self._check_physics()
+        self.self_pairs = self._non_adjacent_link_pairs()
+        #: Per obstacle, the least margins (m) a distance between it and the object leaves out.
+        own = self._least_margin(self.body)
+        self._least_margins = {o: own + self._least_margin(o) for o in self.obstacles}
+
+    # ---- loading ---------------------------------------------------------------------------
+    def _load_object(self) -> None:
+        """Load the object (again, replacing an earlier load) and read its chain and energy."""
+        scene = self.scene
+        if self.body >= 0:
+            pb.removeBody(self.body, physicsClientId=self.client)
+            del self.margins[self.body]
+            self.sources = self.sources[: self._object_sources]
+        self._object_sources = len(self.sources)
+        self.body = self._load(scene.chain_object, "object", role="object")
+        self.chain = chain_from_body(self.body, self.client, scene.chain_object.joint_limit)
+        self.dof_joints = self._joints_of(self.body, (REVOLUTE,))
+        if scene.chain_object.joint_limit is not None:
+            for j in self.dof_joints:
+                pb.changeDynamics(
+                    self.body,
+                    j,
+                    jointLowerLimit=-scene.chain_object.joint_limit,
+                    jointUpperLimit=scene.chain_object.joint_limit,
+                    physicsClientId=self.client,
+                )
+        try:
+            self.energy = EnergyModel.build(self.chain, scene.gravity, scene.chain_object.stiffness)
+        except ValueError as exc:
+            raise ConfigError(f"object.stiffness: {exc}") from None
+        self._radius: float | None = None
+        self._link_radii: np.ndarray | None = None
+        self._reach: Reach | None = None
+
+    def _check_physics(self) -> None:
+        """ConfigError unless every link of the object has a positive, finite mass (at most
+        `MAX_MASS`) and inertia, some link has a collision shape, and the collision tolerance is
+        small against the object."""
+        c, spec = self.client, self.scene.chain_object
+        what = f"object ({spec.urdf or spec.mesh or f'asset {spec.asset}'})"
+        for link in range(-1, pb.getNumJoints(self.body, physicsClientId=c)):
+            name = self.chain.link_names[link + 1]
+            mass, _, inertia, *_ = pb.getDynamicsInfo(self.body, link, physicsClientId=c)
+            if not (math.isfinite(mass) and 0 < mass <= MAX_MASS):
+                why = f"expected > 0 and <= {MAX_MASS:g} kg: every link of the object has weight"
+                raise ConfigError(f"{what}: link '{name}' has mass {mass!r} kg ({why})")
+            if not all(math.isfinite(i) and i > 0 for i in inertia):
+                why = "expected > 0; PyBullet computes it from the link's mass and collision shapes"
+                raise ConfigError(f"{what}: link '{name}' has inertia {tuple(inertia)} kg·m² ({why})")
+        links = range(-1, pb.getNumJoints(self.body, physicsClientId=c))
+        if not any(pb.getCollisionShapeData(self.body, link, physicsClientId=c) for link in links):
+            # (a link without collision geometry is fine in a body that has some: a motor's mass)
+            why = "it would fall through everything; give a link a <collision> element"
+            raise ConfigError(f"{what}: the object has no collision geometry ({why})")
+        reach = self.object_radius()
+        if self.tolerance > TOLERANCE_SHARE * reach:
+            raise ConfigError(
+                f"collision tolerance {self.tolerance:g} m is not small against the object (its reach is "
+                f"{reach:.3g} m; at most {TOLERANCE_SHARE:g} of it: set analyze.collision_tolerance, or "
+                "leave it out for the automatic one)"
+            )
+
+    def _non_adjacent_link_pairs(self) -> list[tuple[int, int]]:
+        """Link pairs (PyBullet numbering, base = −1) that are not parent and child and that the
+        joint limits let come within `SELF_MARGIN` of each other.
+
+        Whether a pair can touch is decided by sampling the joint space: all joints at one limit
+        together (the tightest curls of a planar chain), alternating limits, and `SELF_SAMPLES`
+        random configurations. A pair that never comes near is not checked: a 12-link fish with
+        ±0.5 rad joints has no such pair, and skipping its 55 pairs makes a check much cheaper.
+        """
+        parent = {j: int(self.chain.parent[j]) - 1 for j in range(self.chain.link_count - 1)}
+        links = [-1, *parent]
+        pairs = [(a, b) for i, a in enumerate(links) for b in links[i + 1:]
+                 if parent.get(b) != a and parent.get(a) != b]  # fmt: skip
+        if not pairs:
+            return []
+        reach = SELF_MARGIN + self.tolerance
+        near: set[tuple[int, int]] = set()
+        for joints in self.joint_samples():
+            self.set_configuration(make_configuration([0.0, 0.0, 0.0], [0, 0, 0, 1], joints))
+            for a, b in pairs:
+                if (a, b) not in near and pb.getClosestPoints(
+                    self.body, self.body, reach, a, b, physicsClientId=self.client
+                ):
+                    near.add((a, b))
+        return [p for p in pairs if p in near]
+
+    def joint_samples(self, count: int = SELF_SAMPLES) -> list[np.ndarray]:
+        """Joint configurations that explore the joint range: all joints at one limit together
+        (the tightest curls of a planar chain), alternating limits, and `count` random ones
+        (seeded); none for a rigid object."""
+        lo, hi = self.chain.lower, self.chain.upper
+        if not len(lo):
+            return []
+        odd = np.arange(len(lo)) % 2 == 1
+        samples = [lo, hi, np.where(odd, lo, hi), np.where(odd, hi, lo)]
+        return samples + list(np.random.default_rng(0).uniform(lo, hi, size=(count, len(lo))))
 
     # ---- placing ---------------------------------------------------------------------------
     def set_configuration(self, config: np.ndarray) -> None:

@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..scene.specs import Scene
 from .bullet import pb
-from .configuration import JOINTS, POSITION, QUATERNION, make_configuration
+from .configuration import make_configuration
 from .kinematics import Reach, link_com_frames
 from .loading import LoadedScene
 
@@ -75,25 +75,6 @@ class World(LoadedScene):
             else []
         )
         return make_configuration(pos, orn, joints)
-
-    def obstacle_configurations(self) -> list[np.ndarray]:
-        """Every obstacle's base pose and joint angles, as configuration arrays."""
-        out = []
-        for body, joints in zip(self.obstacles, self.obstacle_joints):
-            pos, orn = pb.getBasePositionAndOrientation(body, physicsClientId=self.client)
-            angles = (
-                [s[0] for s in pb.getJointStates(body, joints, physicsClientId=self.client)] if joints else []
-            )
-            out.append(make_configuration(pos, orn, angles))
-        return out
-
-    def set_obstacles(self, configs: list[np.ndarray]) -> None:
-        """Place every obstacle at a recorded configuration (base pose and joint angles)."""
-        for body, joints, config in zip(self.obstacles, self.obstacle_joints, configs):
-            pb.resetBasePositionAndOrientation(
-                body, config[POSITION], config[QUATERNION], physicsClientId=self.client
-            )
-            self._set_joints(body, joints, config[JOINTS])
 
     def base_inertial_offset(self, body: int) -> tuple[np.ndarray, np.ndarray]:
         """Where a body's base centre-of-mass frame sits in its URDF base link frame: position (m)
@@ -200,18 +181,6 @@ class World(LoadedScene):
                 for name, c, d in self._contacts(include_self) if d < -self.tolerance]  # fmt: skip
 
     # ---- extents ---------------------------------------------------------------------------
-    def obstacle_aabb(self) -> tuple[np.ndarray, np.ndarray]:
-        """Axis-aligned bounds (lower, upper corner, m) of all obstacles together."""
-        lows, highs = [], []
-        for body in self.obstacles:
-            for link in range(-1, pb.getNumJoints(body, physicsClientId=self.client)):
-                lo, hi = pb.getAABB(body, link, physicsClientId=self.client)
-                lows.append(lo)
-                highs.append(hi)
-        if not lows:
-            return np.zeros(3), np.zeros(3)
-        return np.min(lows, axis=0), np.max(highs, axis=0)
-
     def link_radii(self) -> np.ndarray:
         """Per link (base first), the radius (m) of a ball about its centre of mass that holds its
         collision geometry: the farthest corner of its bounding box. Computed once."""
