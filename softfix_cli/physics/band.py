@@ -17,6 +17,9 @@ capsules of the band's radius against the obstacles) is `band_world`'s business.
 
 from __future__ import annotations
 
+import bisect
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -202,13 +205,24 @@ def capsule_cover(start: np.ndarray, end: np.ndarray, pieces: np.ndarray) -> tup
     except a segment shorter than the shortest piece, checked as that piece centred on it: it
     overhangs each end by at most half the shortest piece (conservative: it can only find more
     collision; `band_world` keeps that under the collision tolerance)."""
-    start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
-    length = float(np.linalg.norm(end - start))
-    k = max(int(np.searchsorted(pieces, length * (1 + 1e-12), side="right")) - 1, 0)
-    piece = float(pieces[k])
-    count = max(int(np.ceil(length / piece - 1e-9)), 1)
+    k, centres = cover_centres(*(np.asarray(v, dtype=float).tolist() for v in (start, end, pieces)))
+    return k, np.array(centres, dtype=float).reshape(-1, 3)
+
+
+def cover_centres(
+    start: Sequence[float], end: Sequence[float], pieces: Sequence[float]
+) -> tuple[int, list[list[float]]]:
+    """`capsule_cover` in plain floats (the collision checks' hot path: a few segments at a time,
+    where numpy's per-call cost would dominate): the piece index k and the centres [x, y, z] m."""
+    length = math.dist(start, end)
+    k = max(bisect.bisect_right(pieces, length * (1 + 1e-12)) - 1, 0)
+    piece = pieces[k]
+    count = max(math.ceil(length / piece - 1e-9), 1)
     if count == 1:
-        return k, (0.5 * (start + end))[None]
-    t = (0.5 * piece + np.arange(count) * (length - piece) / (count - 1)) / length
-    centres: np.ndarray = start[None] + t[:, None] * (end - start)[None]
+        return k, [[0.5 * (s + e) for s, e in zip(start, end)]]
+    step = (length - piece) / (count - 1)
+    centres = []
+    for i in range(count):
+        t = (0.5 * piece + i * step) / length
+        centres.append([s + t * (e - s) for s, e in zip(start, end)])
     return k, centres

@@ -4,8 +4,8 @@ A band (`band.BandModel`) collides as a chain of capsules, one per segment, of t
 (m) about the segment. PyBullet cannot resize a capsule, so each segment's capsule is laid out of
 capsule bodies from a pool of a few fixed axis lengths (`piece_lengths`: the longest rest length
 ℓ₀ halved again and again down to at most 2 × the collision tolerance), placed by
-`band.capsule_cover` along the segment with its orientation (a PyBullet capsule lies along its
-local z). The union of capsules of radius r whose axes cover a segment is exactly the segment's
+`band.capsule_cover` (`cover_centres`) along the segment with its orientation (a PyBullet capsule
+lies along its local z). The union of capsules of radius r whose axes cover a segment is exactly the segment's
 capsule, so a segment at least as long as the shortest piece is checked exactly; a shorter one is
 checked as the shortest piece centred on it, which overhangs each of its ends by at most half the
 shortest piece, ≤ the tolerance: the checked shape holds the true one and lies within the tolerance
@@ -40,7 +40,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..scene.specs import BandSpec, Scene
-from .band import BandModel, capsule_cover
+from .band import BandModel, cover_centres
 from .bullet import pb
 from .loading import ObstacleScene, automatic_tolerance
 
@@ -77,17 +77,18 @@ def piece_lengths(longest: float, tolerance: float) -> np.ndarray:
     return lengths
 
 
-def axis_quaternions(directions: np.ndarray) -> np.ndarray:
-    """Quaternions (S, 4), PyBullet's x, y, z, w, that turn +z onto each of `directions` (S, 3)
-    (any length; a zero direction gets the identity)."""
-    d = np.asarray(directions, dtype=float)
-    length = np.linalg.norm(d, axis=1, keepdims=True)
-    u = np.where(length > 0, d / np.where(length > 0, length, 1.0), [0.0, 0.0, 1.0])
-    # The half-way rotation: axis z × u, w = 1 + z · u (normalized); about x where u = −z.
-    q = np.stack([-u[:, 1], u[:, 0], np.zeros(len(u)), 1.0 + u[:, 2]], axis=1)
-    q[q[:, 3] < 1e-12] = [1.0, 0.0, 0.0, 0.0]
-    out: np.ndarray = q / np.linalg.norm(q, axis=1, keepdims=True)
-    return out
+def axis_quaternion(dx: float, dy: float, dz: float) -> list[float]:
+    """The quaternion [x, y, z, w] (PyBullet's order) that turns +z onto the direction (dx, dy, dz)
+    (any length; a zero direction gets the identity): the half-way rotation about z × u."""
+    length = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if length == 0.0:
+        return [0.0, 0.0, 0.0, 1.0]
+    ux, uy, uz = dx / length, dy / length, dz / length
+    w = 1.0 + uz
+    if w < 1e-12:  # (u = −z: half a turn about x)
+        return [1.0, 0.0, 0.0, 0.0]
+    norm = math.sqrt(2.0 * w)  # |(−uy, ux, 0, 1 + uz)|
+    return [-uy / norm, ux / norm, 0.0, w / norm]
 
 
 class BandWorld(ObstacleScene):
@@ -125,6 +126,7 @@ class BandWorld(ObstacleScene):
             raise
         #: The pool's capsule axis lengths (m, ascending; `piece_lengths`).
         self.pieces = piece_lengths(float(np.max(self.model.rest_length)), self.tolerance)
+        self._pieces: list[float] = self.pieces.tolist()
         self._shapes = [-1] * len(self.pieces)
         self._pool: list[list[int]] = [[] for _ in self.pieces]
         self._invisible = pb.createVisualShape(
@@ -134,7 +136,7 @@ class BandWorld(ObstacleScene):
         #: Per obstacle, the least convex-mesh margin (m) a distance to it leaves out.
         self._least_margins = {o: self._least_margin(o) for o in self.obstacles}
         self._moving = [i for i, joints in enumerate(self.obstacle_joints) if joints]
-        self._boxes: np.ndarray | None = None
+        self._boxes: list[tuple[list[float], list[float]]] | None = None
 
     # ---- the band --------------------------------------------------------------------------
     def start_configuration(self) -> np.ndarray:
@@ -155,22 +157,22 @@ class BandWorld(ObstacleScene):
         super().set_obstacles(configs)
         self._boxes = None
 
-    def _obstacle_boxes(self) -> np.ndarray:
-        """Each obstacle's axis-aligned bounds over all its links (O, 2, 3) m: kept for obstacles
-        without movable joints until `set_obstacles`, read afresh for the others (a simulation
-        step moves them)."""
+    def _obstacle_boxes(self) -> list[tuple[list[float], list[float]]]:
+        """Each obstacle's axis-aligned bounds over all its links (lower, upper corner (3,) m):
+        kept for obstacles without movable joints until `set_obstacles`, read afresh for the
+        others (a simulation step moves them)."""
         if self._boxes is None:
-            self._boxes = np.array([self._body_box(b) for b in self.obstacles]).reshape(-1, 2, 3)
+            self._boxes = [self._body_box(b) for b in self.obstacles]
         else:
             for i in self._moving:
                 self._boxes[i] = self._body_box(self.obstacles[i])
         return self._boxes
 
-    def _body_box(self, body: int) -> np.ndarray:
-        """A body's axis-aligned bounds over all its links (2, 3) m."""
+    def _body_box(self, body: int) -> tuple[list[float], list[float]]:
+        """A body's axis-aligned bounds over all its links (lower, upper corner [x, y, z] m)."""
         links = range(-1, pb.getNumJoints(body, physicsClientId=self.client))
         boxes = np.array([pb.getAABB(body, link, physicsClientId=self.client) for link in links])
-        return np.stack([boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)])
+        return boxes[:, 0].min(axis=0).tolist(), boxes[:, 1].max(axis=0).tolist()
 
     # ---- placing the pieces ----------------------------------------------------------------
     def _piece(self, size: int, index: int) -> int:
@@ -191,26 +193,28 @@ class BandWorld(ObstacleScene):
         """Lay the band at x out of pool pieces, segment by segment, lazily: per piece of a segment
         whose box (grown by r, the overhang and `reach` m) meets an obstacle's box, (segment j,
         the piece's body, placed, and the indices of those obstacles). Segments near nothing get
-        no pieces."""
-        vertices = self.model.vertices(config)[0]
-        a, b = vertices[:-1], vertices[1:]
-        grow = self.model.radius + 0.5 * float(self.pieces[0]) + reach
-        lo, hi = np.minimum(a, b) - grow, np.maximum(a, b) + grow
-        boxes = self._obstacle_boxes()
-        near = np.all((lo[:, None] <= boxes[None, :, 1]) & (hi[:, None] >= boxes[None, :, 0]), axis=2)
-        rows = np.flatnonzero(near.any(axis=1))
-        if not rows.size:
-            return
-        quaternions = axis_quaternions(b[rows] - a[rows]).tolist()
-        used = [0] * len(self.pieces)
-        for row, quaternion in zip(rows.tolist(), quaternions):
-            size, centres = capsule_cover(a[row], b[row], self.pieces)
-            obstacles = np.flatnonzero(near[row]).tolist()
-            for centre in centres.tolist():
+        no pieces. (Plain floats: with a few segments numpy's per-call cost would dominate.)"""
+        vertices = self.model.vertices(config)[0].tolist()
+        grow = self.model.radius + 0.5 * self._pieces[0] + reach
+        boxes = [(o, lo[0] - grow, lo[1] - grow, lo[2] - grow, hi[0] + grow, hi[1] + grow, hi[2] + grow)
+                 for o, (lo, hi) in enumerate(self._obstacle_boxes())]  # fmt: skip
+        used, c, place = [0] * len(self._pieces), self.client, pb.resetBasePositionAndOrientation
+        for j in range(len(vertices) - 1):
+            (ax, ay, az), (bx, by, bz) = a, b = vertices[j], vertices[j + 1]
+            x0, x1 = (ax, bx) if ax < bx else (bx, ax)
+            y0, y1 = (ay, by) if ay < by else (by, ay)
+            z0, z1 = (az, bz) if az < bz else (bz, az)
+            near = [o for o, lx, ly, lz, hx, hy, hz in boxes
+                    if x0 <= hx and x1 >= lx and y0 <= hy and y1 >= ly and z0 <= hz and z1 >= lz]  # fmt: skip
+            if not near:
+                continue
+            size, centres = cover_centres(a, b, self._pieces)
+            quaternion = axis_quaternion(bx - ax, by - ay, bz - az)
+            for centre in centres:
                 body = self._piece(size, used[size])
                 used[size] += 1
-                pb.resetBasePositionAndOrientation(body, centre, quaternion, physicsClientId=self.client)
-                yield row, body, obstacles
+                place(body, centre, quaternion, physicsClientId=c)
+                yield j, body, near
 
     def _distance(self, contact: tuple[Any, ...], obstacle: int) -> float:
         """The true signed distance (m) of a contact between a piece and body `obstacle`: the
@@ -303,8 +307,9 @@ class BandWorld(ObstacleScene):
         vertices = self.model.vertices(config)[0]
         a, b = vertices[:-1], vertices[1:]
         c, colour = self.client, [float(v) for v in rgba]
-        for start, end, quaternion in zip(a, b, axis_quaternions(b - a).tolist()):
+        for start, end in zip(a, b):
             length = float(np.linalg.norm(end - start))
+            quaternion = axis_quaternion(*(end - start).tolist())
             shape = pb.createVisualShape(
                 pb.GEOM_CAPSULE, radius=self.model.radius, length=length, rgbaColor=colour, physicsClientId=c
             )
