@@ -52,53 +52,167 @@ energy is numerical and not reported.
 
 from __future__ import annotations
 
+import logging
 import math
-from collections.abc import Callable, Sequence
-from typing import Protocol
+from collections.abc import Callable
 
 import numpy as np
 
-from .band import STRETCH_SLACK, BandModel
-from .health import SimulationError
+from ..errors import ConfigError, StartInCollisionError
+from ..scene.specs import Scene
+from .band import BandModel
+from .band_world import BandWorld
+from .health import SimulationError, energy_limit, speed_limit
+from .loading import ObstacleScene
+from .motion import scene_scripts, scripted_angles
+
+log = logging.getLogger("softfix")
 
 #: ω h of the stiffest spring mode in one substep (symplectic Euler is stable below 2; the
 #: springs' kink at L = ℓ₀ makes it drift in energy well before that: see the module docstring).
 SWING = 0.25
 #: The most substeps one time step may need before the springs are refused as too stiff for it.
 MAX_SUBSTEPS = 10_000
-#: Rounds of contact projection per substep (each re-asks the obstacles for penetrations).
-CONTACT_ROUNDS = 4
+#: Rounds of contact projection (each asks the obstacles again) per substep, before a frame is
+#: recorded (`BandMotion.settle`), and for freeing a start.
+SUBSTEP_ROUNDS = 1
+SETTLE_ROUNDS = 8
+FREEING_ROUNDS = 100
 #: Gauss–Seidel sweeps of the length constraints per projection, and when they may stop (a share
 #: of ℓ₀ a segment may still be too long by; the exact blend removes the rest).
 LENGTH_SWEEPS = 200
 LENGTH_PRECISION = 1e-10
 #: Relaxation substeps per time step of a band of mass 0.
 RELAX_SUBSTEPS = 8
-#: The share of its allowed length a substep's largest move may use near obstacles.
+#: The share of its allowed length a shortened substep's largest move aims at.
 MOVE_SHARE = 0.9
 
 
-class BandContact(Protocol):
-    """A penetration of the band by an obstacle, as `BandWorld.penetrations` gives it."""
+class BandProjection:
+    """The position-based corrections of one band (see the module docstring): contacts pushed out
+    along their normals, velocities' inward parts taken off, segments kept within ℓ₀. Points
+    are (N, 3) arrays in m (velocities in m/s)."""
 
-    @property
-    def depth(self) -> float: ...  # m, > 0
-    @property
-    def normal(self) -> np.ndarray: ...  # (3,) unit, from the obstacle into the band
-    @property
-    def segment(self) -> int: ...  # the segment j (vertex j to j + 1 of `BandModel.vertices`)
-    @property
-    def point(self) -> np.ndarray: ...  # (3,) m, the contact point on the band
+    def __init__(self, model: BandModel) -> None:
+        self.model = model
+        n = model.point_count
+        # Segment j joins vertex j and j + 1: which free points those are (−1: a fixed end).
+        vertex = np.arange(model.segment_count + 1)
+        points = vertex % n if model.closed else np.where((vertex >= 1) & (vertex <= n), vertex - 1, -1)
+        self.start_point, self.end_point = points[:-1], points[1:]
+        segments = np.arange(model.segment_count)
+        colour = segments % 2
+        if model.closed and model.segment_count % 2:
+            colour[-1] = 2  # (the closing segment shares point 0 with segment 0)
+        #: Segments in groups that share no point (one Gauss–Seidel sweep is one pass per group).
+        self.colours = [segments[colour == c] for c in range(3) if np.any(colour == c)]
 
+    def along(self, values: np.ndarray, segment: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Per-point values (N, 3) interpolated at fraction t of each segment (fixed ends: 0)."""
+        a, b = self.start_point[segment], self.end_point[segment]
+        at_a = np.where((a >= 0)[:, None], values[np.maximum(a, 0)], 0.0)
+        at_b = np.where((b >= 0)[:, None], values[np.maximum(b, 0)], 0.0)
+        out: np.ndarray = (1.0 - t)[:, None] * at_a + t[:, None] * at_b
+        return out
 
-class BandObstacles(Protocol):
-    """What the motion asks of the obstacles (a `BandWorld`)."""
+    def push(
+        self, values: np.ndarray, segment: np.ndarray, t: np.ndarray, normal: np.ndarray, amount: np.ndarray
+    ) -> np.ndarray:
+        """Per-point values (N, 3) changed so that at fraction t of each segment they move by
+        `amount` along `normal`: the two ends by λ (1 − t) and λ t, λ = amount / ((1 − t)² + t²)
+        (a fixed end takes no share), contacts sharing a point averaged."""
+        a, b = self.start_point[segment], self.end_point[segment]
+        wa, wb = np.where(a >= 0, 1.0 - t, 0.0), np.where(b >= 0, t, 0.0)
+        denominator = wa * wa + wb * wb
+        usable = denominator > 1e-12
+        lam = np.where(usable, amount / np.where(usable, denominator, 1.0), 0.0)
+        delta, count = np.zeros_like(values), np.zeros(len(values))
+        for ends, w in ((a, wa), (b, wb)):
+            used = (ends >= 0) & (w > 0) & (lam > 0)
+            np.add.at(delta, ends[used], (w * lam)[used][:, None] * normal[used])
+            np.add.at(count, ends[used], 1.0)
+        out: np.ndarray = values + delta / np.maximum(count, 1.0)[:, None]
+        return out
 
-    @property
-    def tolerance(self) -> float: ...  # m, the collision tolerance
+    def resolve(
+        self, x: np.ndarray, v: np.ndarray | None, obstacles: BandWorld, rounds: int
+    ) -> tuple[np.ndarray, np.ndarray | None, int]:
+        """Up to `rounds` rounds of contact projection of points x (each asks `obstacles` for the
+        penetrations deeper than their tolerance and pushes each out to half the tolerance), the
+        inward part of velocities v taken off at each, segments kept within ℓ₀ for an
+        inextensible band. Returns x, v and the contacts the last round found (0: none left)."""
+        target = 0.5 * obstacles.tolerance
+        left = 0
+        for _ in range(rounds):
+            contacts = obstacles.penetrations(x.reshape(-1))
+            left = len(contacts)
+            if not contacts:
+                break
+            segment = np.array([c.segment for c in contacts], dtype=int)
+            normal = np.array([c.normal for c in contacts], dtype=float).reshape(-1, 3)
+            depth = np.array([c.depth for c in contacts], dtype=float)
+            t = np.array([c.t for c in contacts], dtype=float)
+            x = self.push(x, segment, t, normal, np.maximum(depth - target, 0.0))
+            if v is not None:
+                inward = np.einsum("kj,kj->k", self.along(v, segment, t), normal)
+                v = self.push(v, segment, t, normal, np.maximum(-inward, 0.0))
+            if self.model.inextensible:
+                x = self.limit_lengths(x)
+        return x, v, left
 
-    def penetrations(self, x: np.ndarray) -> Sequence[BandContact]: ...
-    def clearance(self, x: np.ndarray, cap: float) -> float: ...
+    def limit_lengths(self, x: np.ndarray) -> np.ndarray:
+        """Points (N, 3) m moved so that no segment is longer than ℓ₀ (see the module docstring)."""
+        model, rest = self.model, self.model.rest_length
+        p = np.array(x, dtype=float)
+        free_a, free_b = self.start_point >= 0, self.end_point >= 0
+        for _ in range(LENGTH_SWEEPS):
+            worst = 0.0
+            for segs in self.colours:
+                a, b = model.segments(p.reshape(1, -1))
+                d = b[0, segs] - a[0, segs]
+                length = np.linalg.norm(d, axis=1)
+                excess = length - rest[segs]
+                worst = max(worst, float(np.max(excess / rest[segs])))
+                long = excess > 0
+                if not np.any(long):
+                    continue
+                segs, d, length, excess = segs[long], d[long], length[long], excess[long]
+                both = free_a[segs].astype(float) + free_b[segs].astype(float)
+                share = (excess / both / length)[:, None] * d
+                ia, ib = self.start_point[segs], self.end_point[segs]
+                p[ia[ia >= 0]] += share[ia >= 0]
+                p[ib[ib >= 0]] -= share[ib >= 0]
+            if worst <= LENGTH_PRECISION:
+                break
+        return self.blend_within(p)
+
+    def blend_within(self, p: np.ndarray) -> np.ndarray:
+        """Points p (N, 3) m blended towards a state q whose segments are all within ℓ₀ (a closed
+        band's centroid; the straight line between an open band's ends, cut in proportion to ℓ₀,
+        which must not be farther apart than Σ ℓ₀), by the largest share s with every segment of
+        q + s (p − q) within ℓ₀; p itself if it already is."""
+        model, rest = self.model, self.model.rest_length
+        lengths = model.segment_lengths(p.reshape(1, -1))[0]
+        if np.all(lengths <= rest):
+            return p
+        if model.closed:
+            q = np.broadcast_to(p.mean(axis=0), p.shape).copy()
+        else:
+            e0, e1 = model.ends
+            share = np.cumsum(rest)[:-1] / np.sum(rest)  # (where each free point sits along the line)
+            q = e0[None] + share[:, None] * (e1 - e0)[None]
+        a_p, b_p = model.segments(p.reshape(1, -1))
+        a_q, b_q = model.segments(q.reshape(1, -1))
+        dp, dq = (b_p - a_p)[0], (b_q - a_q)[0]
+        step = dp - dq
+        qa = np.einsum("sj,sj->s", step, step)
+        qb = 2.0 * np.einsum("sj,sj->s", dq, step)
+        qc = np.minimum(np.einsum("sj,sj->s", dq, dq) - rest * rest, 0.0)
+        root = (-qb + np.sqrt(np.maximum(qb * qb - 4.0 * qa * qc, 0.0))) / np.where(qa > 0, 2.0 * qa, 1.0)
+        s = float(np.min(np.where((qa > 0) & (lengths > rest), root, 1.0)))
+        s = min(max(s * (1.0 - 1e-12), 0.0), 1.0)
+        blended: np.ndarray = q + s * (p - q)
+        return blended
 
 
 class BandMotion:
@@ -113,11 +227,12 @@ class BandMotion:
         x0: np.ndarray,
         time_step: float,
         damping: float,
-        obstacles: BandObstacles | None = None,
+        obstacles: BandWorld | None = None,
         place_obstacles: Callable[[float], None] | None = None,
         t0: float = 0.0,
     ) -> None:
         self.model, self.obstacles, self.place_obstacles = model, obstacles, place_obstacles
+        self.projection = BandProjection(model)
         self.time_step, self.t0, self.steps = float(time_step), float(t0), 0
         n = model.point_count
         self.x = np.array(x0, dtype=float).reshape(n, 3)
@@ -126,36 +241,26 @@ class BandMotion:
         #: A band of mass 0 relaxes quasi-statically (see the module docstring).
         self.quasi_static = model.point_mass <= 0.0
         if self.quasi_static:
-            self.mass = 4.0 * k * self.time_step**2 / SWING**2 if k > 0 else 1.0
+            self.mass = 4.0 * k * self.time_step**2 if k > 0 else 1.0
             self.damping = 1.0 / self.time_step
             self.substeps = RELAX_SUBSTEPS
         else:
             self.mass, self.damping = model.point_mass, float(damping)
-            need = self.time_step * 2.0 * math.sqrt(k / self.mass) / SWING
-            self.substeps = max(1, math.ceil(need - 1e-9))
+            omega = 2.0 * math.sqrt(k / self.mass)
+            self.substeps = max(1, math.ceil(self.time_step * omega / SWING - 1e-9))
             if self.substeps > MAX_SUBSTEPS:
                 raise SimulationError(
                     f"object.band.stiffness = {k:g} N/m on points of {self.mass:.3g} kg swings at "
-                    f"{2 * math.sqrt(k / self.mass):.3g} rad/s and would need {self.substeps} substeps "
-                    f"per simulate.time_step = {self.time_step:g} s (at most {MAX_SUBSTEPS}): use a "
-                    "shorter time step, a softer band or a heavier one"
+                    f"{omega:.3g} rad/s and would need {self.substeps} substeps per simulate.time_step = "
+                    f"{self.time_step:g} s (at most {MAX_SUBSTEPS}): use a shorter time step, a softer "
+                    "band or a heavier one"
                 )
-        #: The substep h (s) of the springs' rule.
+        #: The substep h (s) of the springs' rule (near obstacles a substep may be shorter).
         self.substep = self.time_step / self.substeps
-        # Segment j joins vertex j and j + 1; which free points those are (−1: a fixed end).
-        vertex = np.arange(model.segment_count + 1)
-        points = vertex % n if model.closed else np.where((vertex >= 1) & (vertex <= n), vertex - 1, -1)
-        self.start_point, self.end_point = points[:-1], points[1:]
-        segments = np.arange(model.segment_count)
-        colour = segments % 2
-        if model.closed and model.segment_count % 2:
-            colour[-1] = 2  # (the closing segment shares point 0 with segment 0)
-        self.colours = [segments[colour == c] for c in range(3) if np.any(colour == c)]
         #: A lower bound (m) on the band's distance to the obstacles where it is now (−inf: unknown).
         self.clear = -math.inf
         self.substeps_taken = 0
         self.last_substep = 0.0
-        self.queries = 0
 
     # ---- the clock and the state -----------------------------------------------------------
     @property
@@ -191,8 +296,8 @@ class BandMotion:
         return self.model.total_one(self.configuration) + self.kinetic()
 
     def speed(self) -> float:
-        """The fastest point's speed, m/s."""
-        return float(np.max(np.linalg.norm(self.v, axis=1)))
+        """The fastest point's speed, m/s (0 for a band of mass 0)."""
+        return 0.0 if self.quasi_static else float(np.max(np.linalg.norm(self.velocities(), axis=1)))
 
     # ---- stepping --------------------------------------------------------------------------
     def step(self) -> None:
@@ -217,17 +322,21 @@ class BandMotion:
             h *= MOVE_SHARE * allowed / move
         else:
             raise SimulationError(
-                f"t = {t:.4f} s: the band moves {move:.3g} m in a substep of {h:.3g} s, more than its "
-                f"clearance allows: the simulation diverged — use a shorter simulate.time_step"
+                f"t = {t:.4f} s: the band's points move {move:.3g} m in a substep of {h:.3g} s, more than "
+                "they may near the obstacles: the simulation diverged — use a shorter simulate.time_step"
             )
         if self.model.inextensible:
-            x = self.limit_lengths(x)
+            x = self.projection.limit_lengths(x)
             v = (x - x0) / h
         if self.place_obstacles is not None:
             self.place_obstacles(t + h)
             self.clear = -math.inf
         if self.obstacles is not None and move >= self.clear:
-            x, v = self._resolve_contacts(x, v, h)
+            x, moved, left = self.projection.resolve(x, v, self.obstacles, SUBSTEP_ROUNDS)
+            assert moved is not None
+            v = moved
+            # (no contact deeper than the tolerance found: the band is at most that deep)
+            self.clear = -self.obstacles.tolerance if not left else -math.inf
         else:
             self.clear -= move
         self.x, self.v = x, v
@@ -235,135 +344,136 @@ class BandMotion:
         self.last_substep = h
         return h
 
+    def settle(self) -> int:
+        """Finish the contacts of the last substep (which projects once and leaves what remains
+        to the next): more rounds, until no contact is deeper than the tolerance or
+        `SETTLE_ROUNDS` have run; returns the contacts still deeper (0: the band is free as the
+        collision check sees it). Done before a frame is recorded."""
+        if self.obstacles is None:
+            return 0
+        self.x, v, left = self.projection.resolve(self.x, self.v, self.obstacles, SETTLE_ROUNDS)
+        assert v is not None
+        self.v = v
+        self.clear = -self.obstacles.tolerance if not left else -math.inf
+        return left
+
     def _allowed_move(self, move: float) -> float:
         """How far (m) a point may move in this substep: anything in free space; near obstacles
-        the clearance (asked again when the bound kept is too small) plus half the radius."""
+        its clearance (asked again when the bound kept is too small) plus half the radius."""
         if self.obstacles is None:
             return math.inf
         half = 0.5 * self.model.radius
         if move > max(self.clear, 0.0) + half:
-            self.queries += 1
             self.clear = self.obstacles.clearance(self.configuration, max(8.0 * move, 4.0 * half))
         return max(self.clear, 0.0) + half
 
-    # ---- contacts --------------------------------------------------------------------------
-    def _resolve_contacts(self, x: np.ndarray, v: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-        """Project the band out of the obstacles and take the inward part off its velocities."""
-        assert self.obstacles is not None
-        target = 0.5 * self.obstacles.tolerance
-        touched = False
-        for _ in range(CONTACT_ROUNDS):
-            self.queries += 1
-            contacts = self.obstacles.penetrations(x.reshape(-1))
-            if not contacts:
-                break
-            touched = True
-            segment = np.array([c.segment for c in contacts], dtype=int)
-            normal = np.array([c.normal for c in contacts], dtype=float).reshape(-1, 3)
-            depth = np.array([c.depth for c in contacts], dtype=float)
-            t = self.fractions(x, segment, np.array([c.point for c in contacts], dtype=float).reshape(-1, 3))
-            x = self.push(x, segment, t, normal, np.maximum(depth - target, 0.0))
-            inward = np.einsum("kj,kj->k", self.along(v, segment, t), normal)
-            v = self.push(v, segment, t, normal, np.maximum(-inward, 0.0))
-            if self.model.inextensible:
-                moved = self.limit_lengths(x)
-                v = v + (moved - x) / h
-                x = moved
-        # (no contact deeper than the tolerance is left: the band is at most that deep)
-        self.clear = -math.inf if touched else -self.obstacles.tolerance
-        return x, v
 
-    def fractions(self, x: np.ndarray, segment: np.ndarray, point: np.ndarray) -> np.ndarray:
-        """Where (t ∈ [0, 1]) along each segment the point nearest to `point` (K, 3) m lies."""
-        a, b = self.model.segments(x.reshape(1, -1))
-        a, b = a[0, segment], b[0, segment]
-        d = b - a
-        squared = np.einsum("kj,kj->k", d, d)
-        t = np.einsum("kj,kj->k", point - a, d) / np.where(squared > 0, squared, 1.0)
-        fraction: np.ndarray = np.clip(np.where(squared > 0, t, 0.5), 0.0, 1.0)
-        return fraction
+def overstretched_message(model: BandModel, x: np.ndarray) -> str | None:
+    """Why configuration x (3N,) m is no state of an inextensible band (its longest segment
+    against its ℓ₀), or None when it is one."""
+    if not model.overstretched(x)[0]:
+        return None
+    lengths = model.segment_lengths(x)[0]
+    j = int(np.argmax(lengths / model.rest_length))
+    rest = model.rest_length[j]
+    return (f"segment {j} is {lengths[j]:.6g} m long, longer than its rest_length {rest:.6g} m (an "
+            "inextensible band's segments may not stretch)")  # fmt: skip
 
-    def along(self, values: np.ndarray, segment: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Per-point values (N, 3) (velocities) interpolated at fraction t of each segment (fixed
-        ends count as 0)."""
-        a, b = self.start_point[segment], self.end_point[segment]
-        at_a = np.where((a >= 0)[:, None], values[np.maximum(a, 0)], 0.0)
-        at_b = np.where((b >= 0)[:, None], values[np.maximum(b, 0)], 0.0)
-        out: np.ndarray = (1.0 - t)[:, None] * at_a + t[:, None] * at_b
-        return out
 
-    def push(
-        self, values: np.ndarray, segment: np.ndarray, t: np.ndarray, normal: np.ndarray, amount: np.ndarray
-    ) -> np.ndarray:
-        """Per-point values (N, 3) changed so that at fraction t of each segment they move by
-        `amount` along `normal`: the two ends by λ (1 − t) and λ t, λ = amount / ((1 − t)² + t²)
-        (a fixed end takes no share), contacts sharing a point averaged."""
-        a, b = self.start_point[segment], self.end_point[segment]
-        wa, wb = np.where(a >= 0, 1.0 - t, 0.0), np.where(b >= 0, t, 0.0)
-        denominator = wa * wa + wb * wb
-        lam = np.where(denominator > 1e-12, amount / np.where(denominator > 1e-12, denominator, 1.0), 0.0)
-        delta, count = np.zeros_like(values), np.zeros(len(values))
-        for ends, w in ((a, wa), (b, wb)):
-            used = (ends >= 0) & (w > 0) & (lam > 0)
-            np.add.at(delta, ends[used], (w * lam)[used][:, None] * normal[used])
-            np.add.at(count, ends[used], 1.0)
-        out: np.ndarray = values + delta / np.maximum(count, 1.0)[:, None]
-        return out
+def free_band(
+    model: BandModel, obstacles: BandWorld, x: np.ndarray, max_correction: float
+) -> tuple[np.ndarray, float]:
+    """A band configuration x (3N,) m that rests slightly inside the obstacles (a recorded pose)
+    pushed out by contact projection until no contact is deeper than the collision tolerance;
+    returns it and the farthest any point moved (m). StartInCollisionError when it cannot be
+    freed, or only by moving a point more than `max_correction` m (more than resting contact
+    explains), or (ConfigError) when it is no state of an inextensible band."""
+    x = np.asarray(x, dtype=float).reshape(-1)
+    why = overstretched_message(model, x)
+    if why:
+        raise ConfigError(why)
+    projection = BandProjection(model)
+    points = x.reshape(-1, 3)
+    freed, _, left = projection.resolve(points, None, obstacles, FREEING_ROUNDS)
+    shift = float(np.max(np.linalg.norm(freed - points, axis=1)))
+    if left or shift > max_correction:
+        contacts = obstacles.penetrations(x)
+        deepest = max(contacts, key=lambda c: c.depth, default=None)
+        depth, name = (deepest.depth, deepest.obstacle) if deepest else (0.0, "?")
+        raise StartInCollisionError(
+            f"the band penetrates obstacle '{name}' by {depth:.4g} m; freeing it needs more than "
+            f"max_start_correction = {max_correction:g} m (more than a resting contact explains)"
+        )
+    return freed.reshape(-1), shift
 
-    # ---- inextensible bands ----------------------------------------------------------------
-    def limit_lengths(self, x: np.ndarray) -> np.ndarray:
-        """Points (N, 3) m moved so that no segment is longer than ℓ₀ (see the module docstring)."""
-        model, rest = self.model, self.model.rest_length
-        p = np.array(x, dtype=float)
-        free_a, free_b = self.start_point >= 0, self.end_point >= 0
-        for _ in range(LENGTH_SWEEPS):
-            worst = 0.0
-            for segs in self.colours:
-                a, b = model.segments(p.reshape(1, -1))
-                d = b[0, segs] - a[0, segs]
-                length = np.linalg.norm(d, axis=1)
-                excess = length - rest[segs]
-                worst = max(worst, float(np.max(excess / rest[segs])))
-                long = excess > 0
-                if not np.any(long):
-                    continue
-                segs, d, length, excess = segs[long], d[long], length[long], excess[long]
-                fa, fb = free_a[segs].astype(float), free_b[segs].astype(float)
-                share = (excess / (fa + fb))[:, None] * d / length[:, None]
-                ia, ib = self.start_point[segs], self.end_point[segs]
-                p[ia[ia >= 0]] += share[ia >= 0]
-                p[ib[ib >= 0]] -= share[ib >= 0]
-            if worst <= LENGTH_PRECISION:
-                break
-        return self._blend_within(p)
 
-    def _blend_within(self, p: np.ndarray) -> np.ndarray:
-        """p blended towards a state q whose segments are all within ℓ₀, by the largest share s
-        with every segment of q + s (p − q) within ℓ₀ (p itself if it already is)."""
-        model, rest = self.model, self.model.rest_length
-        lengths = model.segment_lengths(p.reshape(1, -1))[0]
-        if np.all(lengths <= rest):
-            return p
-        if model.closed:
-            q = np.broadcast_to(p.mean(axis=0), p.shape)
-        else:
-            e0, e1 = model.ends
-            share = np.cumsum(rest)[:-1] / np.sum(rest)  # (where each free point sits along the line)
-            q = e0[None] + share[:, None] * (e1 - e0)[None]
-        a_p, b_p = model.segments(p.reshape(1, -1))
-        a_q, b_q = model.segments(np.ascontiguousarray(q).reshape(1, -1))
-        dp, dq = (b_p - a_p)[0], (b_q - a_q)[0]
-        step = dp - dq
-        qa = np.einsum("sj,sj->s", step, step)
-        qb = 2.0 * np.einsum("sj,sj->s", dq, step)
-        qc = np.minimum(np.einsum("sj,sj->s", dq, dq) - rest * rest, 0.0)
-        root = (-qb + np.sqrt(np.maximum(qb * qb - 4.0 * qa * qc, 0.0))) / np.where(qa > 0, 2.0 * qa, 1.0)
-        s = float(np.min(np.where((qa > 0) & (lengths > rest), root, 1.0)))
-        s = min(max(s * (1.0 - 1e-12), 0.0), 1.0)
-        blended: np.ndarray = q + s * (p - q)
-        return blended
+def obstacle_script(world: ObstacleScene, scene: Scene) -> Callable[[float], None] | None:
+    """What places the scene's moving obstacles at time t s (None: none moves): their joints on
+    their script (`motion.scripted_angles` of `motion.scene_scripts`), set directly — a band
+    cannot push an obstacle, so nothing makes it lag its script as PyBullet's motors do."""
+    scripts = scene_scripts(world, scene, hold_others=False)
+    if not scripts:
+        return None
+    configs = world.obstacle_configurations()
+    index = [world.obstacles.index(script.body) for script in scripts]
 
-    def overstretched(self) -> bool:
-        """True if a segment is longer than ℓ₀ (by more than `band.STRETCH_SLACK`) now."""
-        limit = self.model.rest_length * (1 + STRETCH_SLACK)
-        return bool(np.any(self.model.segment_lengths(self.x.reshape(1, -1))[0] > limit))
+    def place(t: float) -> None:
+        for i, script in zip(index, scripts):
+            configs[i][7:] = scripted_angles(script.start, script.keys, t)
+        world.set_obstacles(configs)
+
+    return place
+
+
+class BandHealth:
+    """Is this band simulation physics? Checked at every recorded frame: the points are finite
+    and no faster than falling from the start explains (`health.speed_limit`); the mechanical
+    energy has not grown beyond `health.energy_limit` when no obstacle moves (nothing else does
+    work on the band); no contact is deeper than `analyze.max_start_correction`; an
+    inextensible band is within its lengths. Tunnelling within a step cannot happen (see the
+    substep rule), so no step is swept."""
+
+    def __init__(self, motion: BandMotion, world: BandWorld, scene: Scene, moving: bool) -> None:
+        self.motion, self.world, self.scene, self.moving = motion, world, scene, moving
+        x = motion.configuration
+        lowest = float(world.obstacle_aabb()[0][2]) if world.obstacles else float(np.min(x[2::3]))
+        self.radius = world.object_radius()
+        self.max_speed = speed_limit(scene.gravity, float(np.max(x[2::3])) - lowest, self.radius)
+        self.energy0 = motion.mechanical()
+        self.fallen = False
+
+    def frame(self, number: int, time: float) -> None:
+        """SimulationError if recorded frame `number` (at `time` s) is not physics."""
+        motion, at = self.motion, f"frame {number} (t = {time:.3f} s)"
+        speed = motion.speed()
+        if not (np.all(np.isfinite(motion.x)) and math.isfinite(speed)) or speed > self.max_speed:
+            raise SimulationError(
+                f"{at}: the band's points move at {speed:.3g} m/s, faster than anything in the scene "
+                f"explains (< {self.max_speed:.3g} m/s): the simulation diverged — check object.band's "
+                "stiffness and mass and simulate.time_step"
+            )
+        energy = motion.mechanical()
+        if not self.moving and energy > energy_limit(self.energy0):
+            raise SimulationError(
+                f"{at}: the band's energy grew from {self.energy0:.4g} J to {energy:.4g} J with no work "
+                "done on it: the simulation diverged — use a shorter simulate.time_step or a softer band"
+            )
+        x = motion.configuration
+        why = overstretched_message(motion.model, x)
+        if why:
+            raise SimulationError(f"{at}: {why}: the length projection failed")
+        if not self.fallen and self.world.obstacles:
+            top = float(np.max(x[2::3])) + motion.model.radius
+            lowest = float(self.world.obstacle_aabb()[0][2])
+            if top < lowest:  # (physics, not an error: it may have slid off; said once)
+                self.fallen = True
+                log.warning("%s: the band is below every obstacle (its top at z = %.3g m, their lowest point "
+                            "z = %.3g m): it fell off or through them, and its escape energy is 0 J",
+                            at, top, lowest)  # fmt: skip
+        depth, name = self.world.deepest(x)
+        if depth > self.scene.analyze.max_start_correction:
+            raise SimulationError(
+                f"{at}: the band is {depth:.3g} m inside obstacle '{name}', deeper than a resting contact "
+                f"(analyze.max_start_correction = {self.scene.analyze.max_start_correction:g} m): the "
+                "simulation let it through — use a shorter simulate.time_step"
+            )

@@ -78,6 +78,20 @@ def check_stiffness(world: World, scene: Scene) -> None:
             )
 
 
+def speed_limit(gravity: float, height: float, radius: float) -> float:
+    """The fastest (m/s) an object of `radius` m whose centre starts `height` m above the lowest
+    obstacle may move: falling the whole height (and its size, and a metre), three times over and
+    10 m/s more for being flung by a moving obstacle."""
+    drop = max(height, 0.0) + 2 * radius + 1.0
+    return 3.0 * math.sqrt(2 * max(gravity, 1e-9) * drop) + 10.0
+
+
+def energy_limit(start: float) -> float:
+    """The most mechanical energy (J) an object that started with `start` J may have when nothing
+    but fixed obstacles does work on it: the start plus `ENERGY_SLACK` of it (and of 1 J)."""
+    return start + ENERGY_SLACK * (abs(start) + 1.0)
+
+
 class Health:
     """Watches one drop simulation frame by frame."""
 
@@ -89,9 +103,7 @@ class Health:
         lowest = world.obstacle_aabb()[0][2] if world.obstacles else start[2]
         self.radius = world.object_radius()
         self.fallen = False
-        drop = max(start[2] - lowest, 0.0) + 2 * self.radius + 1.0
-        # Falling the whole height, with room for being flung by a moving obstacle.
-        self.max_speed = 3.0 * math.sqrt(2 * max(scene.gravity, 1e-9) * drop) + 10.0
+        self.max_speed = speed_limit(scene.gravity, start[2] - lowest, self.radius)
         self.previous = world.get_configuration()
         self.time_step = scene.simulate.time_step
         self._probe: World | None = None
@@ -138,7 +150,7 @@ class Health:
                 "object.stiffness and simulate.time_step"
             )
         energy = self.mechanical()
-        if not self.moving and energy > self.energy0 + ENERGY_SLACK * (abs(self.energy0) + 1.0):
+        if not self.moving and energy > energy_limit(self.energy0):
             raise SimulationError(
                 f"{at}: the object's energy grew from {self.energy0:.4g} J to {energy:.4g} J with no work "
                 "done on it: the simulation diverged — use a shorter simulate.time_step or a softer spring"

@@ -15,6 +15,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..scene.specs import Scene
 from .bullet import pb
+from .loading import ObstacleScene
 from .world import World
 
 #: Force limit (N·m, or N for a prismatic joint) of an obstacle's position-controlled joints when
@@ -54,7 +55,7 @@ class ObstacleScript:
     forces: list[float]
 
 
-def scene_scripts(world: World, scene: Scene, hold_others: bool = True) -> list[ObstacleScript]:
+def scene_scripts(world: ObstacleScene, scene: Scene, hold_others: bool = True) -> list[ObstacleScript]:
     """The scripts of the scene's moving obstacles (those with a `motion`) and, with
     `hold_others`, scripts holding every other articulated obstacle at its start angles (left to
     itself a robot sags under gravity: PyBullet's default joint motors are weak or absent);
@@ -79,7 +80,7 @@ def scene_scripts(world: World, scene: Scene, hold_others: bool = True) -> list[
     return scripts
 
 
-def joint_forces(world: World, body: int, joints: list[int]) -> list[float]:
+def joint_forces(world: ObstacleScene, body: int, joints: list[int]) -> list[float]:
     """The force limit (N·m or N) of each of a body's joints: its URDF effort, else `OBSTACLE_FORCE`."""
     efforts = [pb.getJointInfo(body, j, physicsClientId=world.client)[10] for j in joints]
     return [float(e) if e > 0 else OBSTACLE_FORCE for e in efforts]
