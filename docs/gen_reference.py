@@ -116,6 +116,8 @@ def _scene(**top: Any) -> dict[str, Any]:
 SECTIONS = (
     Section("(top level)", "Scene", lambda k: _scene(**k)),
     Section("object", "ObjectSpec", lambda k: _scene(object={"asset": "sphere", **k}), ("BodySpec",)),
+    Section("object.band", "BandSpec",
+            lambda k: _scene(object={"band": {"points": [[0, 0, 0], [1, 0, 0], [0, 1, 0]], **k}})),
     Section("obstacles[]", "ObstacleSpec", lambda k: _scene(obstacles=[{"asset": "cup", **k}]),
             ("BodySpec",)),
     # (collision is read before the file is looked for: a file name that is not there will do)

@@ -3,21 +3,25 @@
 The band of `physics.band` moves as N point masses m = M / N (kg) at its free control points
 (the fixed ends of an open band never move). Each point feels the force −∇E (`BandModel.gradient`:
 gravity m g along −z and the pull k (L − ℓ₀) of each stretched segment) and a damping force
-−γ m v, γ = `BandSpec.damping` (1/s: air drag, not the torsion springs' `simulate.joint_damping`,
+−γ m v, γ = `BandSpec.damping` (1/s: a drag, not the torsion springs' `simulate.joint_damping`,
 whose N·m·s/rad mean nothing for a point; it is what settles a band on frictionless obstacles).
-A substep of h s is semi-implicit (symplectic) Euler, the damping taken implicitly:
+A substep of h s is velocity Verlet (kick–drift–kick: symplectic, second order, exact for a free
+fall), the damping taken implicitly in each half kick, a = −∇E / m:
 
-    v ← (v − h ∇E(x) / m) / (1 + h γ),    x ← x + h v.
+    v½ = (v + ½ h a(x)) / (1 + ½ h γ),    x ← x + h v½,    v = (v½ + ½ h a(x)) / (1 + ½ h γ).
 
 **Substeps.** ∇E's Jacobian (the springs' Hessian) has no eigenvalue above 4 k: each segment adds
 a block [[K, −K], [−K, K]] with ‖K‖ ≤ k (k along the segment, k (1 − ℓ₀/L) across it) and a point
-is in at most two segments (Gershgorin). Its fastest mode swings at ω ≤ 2 √(k / m), and symplectic
-Euler is stable for ω h < 2; a substep keeps ω h ≤ `SWING` = 1 (half that limit, as `health`
-asks of the torsion springs), so a time step `simulate.time_step` = Δt is cut into
-⌈Δt · 2 √(k / m)⌉ equal substeps (one for an inextensible band, which has no springs). Near the
-obstacles a substep is shortened further so that no point moves further than the band's clearance
-plus half its radius: the band's axis then never enters an obstacle within a substep, so no
-contact is missed (no tunnelling) and each contact's normal points out of the side it came from.
+is in at most two segments (Gershgorin), so the fastest mode swings at ω ≤ 2 √(k / m). Verlet is
+stable for ω h < 2, but the springs' kink at L = ℓ₀ (they pull only when stretched) makes any
+fixed step drift in energy long before that. Measured (a 4-point band released at 1.5 ℓ₀, no
+damping, 50 s): the energy strays by up to 48 % at ω h = 1, 12 % at 0.5 and 8 % at 0.25 (2 % in
+the first 8 s). A substep keeps ω h ≤ `SWING` = 0.25: a time step `simulate.time_step` = Δt is cut
+into ⌈Δt · 2 √(k / m) / 0.25⌉ equal substeps (one for an inextensible band, which has no
+springs). Near the obstacles a substep is shortened further so that no point moves further than
+the band's clearance (`BandWorld.clearance`, asked again when the bound kept runs out) plus half
+its radius: the band's axis then stays out of the obstacles within a substep, so no contact is
+missed (no tunnelling) and each contact's normal points out of the side it came from.
 
 **Contacts** come from the obstacles' penetrations of the band's capsules (`BandWorld.penetrations`:
 depth, normal from the obstacle into the band, the segment j and where along it, t ∈ [0, 1]).
@@ -25,21 +29,26 @@ A contact is resolved as a position-based projection: the segment's two end poin
 along the normal in proportion to (1 − t, t), by λ (1 − t) and λ t with
 λ = (depth − tolerance / 2) / ((1 − t)² + t²), which moves the contact point out to half the
 collision tolerance (where `start.resolve_start` frees a rigid start); a fixed end takes no share.
-Contacts sharing a point are averaged (Jacobi), and a few rounds re-ask the obstacles. Velocities
-lose only the part that points into the obstacle, distributed the same way (an inelastic contact:
-the position correction itself adds no velocity, so resting contact does not jitter energy in).
-Contacts are frictionless; a moving obstacle pushes the band by position only (its own velocity
-is not passed on) and is not pushed back (the band is far lighter than what moves the obstacles).
+Contacts sharing a point are averaged (Jacobi). A substep projects once and leaves what remains
+to the next; before a frame is recorded more rounds run until no contact is deeper than the
+tolerance (`BandMotion.settle`), so recorded frames are free as the analysis's check sees them.
+Velocities lose only the part that points into the obstacle, distributed the same way (an
+inelastic contact: the position correction itself adds no velocity, so resting contact does not
+pump energy in). Contacts are frictionless; a moving obstacle pushes the band by position only
+(its own velocity is not passed on) and is not pushed back (its script moves it, as a robot's
+motors would against a band this light).
 
 **Inextensible** bands (no springs) keep every segment at most ℓ₀ by one-sided distance
-projection (position-based dynamics): Gauss–Seidel sweeps over the segments (coloured so a sweep
-is vectorised), each too long segment shortened to ℓ₀ by moving its free ends equally, and the
-velocities set from the corrected positions, v = (x − x_old) / h. Sweeps end when no segment is
-longer than ℓ₀ by more than `LENGTH_PRECISION` of it; what remains is removed exactly by blending
-the band towards a state where every segment is short enough (the centroid of a closed band; for
-an open one the straight line between its ends, cut in proportion to ℓ₀), by the largest share
-that keeps every segment within ℓ₀ (each segment's length is convex along the blend, so that share
-is the smallest root of one quadratic per segment). No segment is ever longer than ℓ₀ afterwards.
+constraints, projected after each drift (position-based dynamics) by Newton steps on the
+segments too long (fast projection: the constraints' Jacobian J, the step −Jᵀ λ with
+J Jᵀ λ = L − ℓ₀ over the active segments, a segment whose λ would be negative — which would have
+to push — let go), the velocities set from the corrected positions, v½ = (x − x_old) / h. The
+steps end when no segment is longer than ℓ₀ by more than `LENGTH_PRECISION` of it; what remains
+is removed exactly by blending the band towards a state whose segments are all short enough (a
+closed band's centroid; for an open one the straight line between its ends, cut in proportion to
+ℓ₀), by the largest share that keeps every segment within ℓ₀ (each segment's length is convex
+along the blend, so that share is the smallest root of one quadratic per segment). No segment is
+ever longer than ℓ₀ afterwards.
 
 **A band of mass 0** has no dynamics of its own: its state at each instant relaxes its elastic
 energy against the obstacles (quasi-statically; gravity does nothing to it). It is simulated as
@@ -78,10 +87,10 @@ MAX_SUBSTEPS = 10_000
 SUBSTEP_ROUNDS = 1
 SETTLE_ROUNDS = 8
 FREEING_ROUNDS = 100
-#: Gauss–Seidel sweeps of the length constraints per projection, and when they may stop (a share
-#: of ℓ₀ a segment may still be too long by; the exact blend removes the rest).
-LENGTH_SWEEPS = 200
-LENGTH_PRECISION = 1e-10
+#: Newton steps of the length projection, and when they may stop (a share of ℓ₀ a segment may
+#: still be too long by; the exact blend removes the rest).
+LENGTH_ITERATIONS = 20
+LENGTH_PRECISION = 1e-12
 #: Relaxation substeps per time step of a band of mass 0.
 RELAX_SUBSTEPS = 8
 #: The share of its allowed length a shortened substep's largest move aims at.
@@ -100,12 +109,6 @@ class BandProjection:
         vertex = np.arange(model.segment_count + 1)
         points = vertex % n if model.closed else np.where((vertex >= 1) & (vertex <= n), vertex - 1, -1)
         self.start_point, self.end_point = points[:-1], points[1:]
-        segments = np.arange(model.segment_count)
-        colour = segments % 2
-        if model.closed and model.segment_count % 2:
-            colour[-1] = 2  # (the closing segment shares point 0 with segment 0)
-        #: Segments in groups that share no point (one Gauss–Seidel sweep is one pass per group).
-        self.colours = [segments[colour == c] for c in range(3) if np.any(colour == c)]
 
     def along(self, values: np.ndarray, segment: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Per-point values (N, 3) interpolated at fraction t of each segment (fixed ends: 0)."""
@@ -163,27 +166,33 @@ class BandProjection:
     def limit_lengths(self, x: np.ndarray) -> np.ndarray:
         """Points (N, 3) m moved so that no segment is longer than ℓ₀ (see the module docstring)."""
         model, rest = self.model, self.model.rest_length
+        n, count = model.point_count, model.segment_count
         p = np.array(x, dtype=float)
-        free_a, free_b = self.start_point >= 0, self.end_point >= 0
-        for _ in range(LENGTH_SWEEPS):
-            worst = 0.0
-            for segs in self.colours:
-                a, b = model.segments(p.reshape(1, -1))
-                d = b[0, segs] - a[0, segs]
-                length = np.linalg.norm(d, axis=1)
-                excess = length - rest[segs]
-                worst = max(worst, float(np.max(excess / rest[segs])))
-                long = excess > 0
-                if not np.any(long):
-                    continue
-                segs, d, length, excess = segs[long], d[long], length[long], excess[long]
-                both = free_a[segs].astype(float) + free_b[segs].astype(float)
-                share = (excess / both / length)[:, None] * d
-                ia, ib = self.start_point[segs], self.end_point[segs]
-                p[ia[ia >= 0]] += share[ia >= 0]
-                p[ib[ib >= 0]] -= share[ib >= 0]
-            if worst <= LENGTH_PRECISION:
+        rows, starts, ends = np.arange(count), self.start_point, self.end_point
+        free_start, free_end = starts >= 0, ends >= 0
+        active = np.zeros(count, dtype=bool)
+        for _ in range(LENGTH_ITERATIONS):
+            a, b = model.segments(p.reshape(1, -1))
+            d = (b - a)[0]
+            length = np.linalg.norm(d, axis=1)
+            excess = length - rest
+            if float(np.max(excess / rest)) <= LENGTH_PRECISION:
                 break
+            active |= excess > 0
+            u = d / np.where(length > 0, length, 1.0)[:, None]
+            # ∂(L_j − ℓ₀)/∂p: −u_j at the segment's start, +u_j at its end (fixed ends: none)
+            by_point = np.zeros((count, n, 3))
+            by_point[rows[free_start], starts[free_start]] -= u[free_start]
+            by_point[rows[free_end], ends[free_end]] += u[free_end]
+            jacobian = by_point.reshape(count, 3 * n)
+            for _ in range(count):  # (a constraint that would have to push is let go)
+                used = np.flatnonzero(active)
+                rows_used = jacobian[used]
+                lam = np.linalg.lstsq(rows_used @ rows_used.T, excess[used], rcond=None)[0]
+                if np.all(lam >= 0):
+                    break
+                active[used[lam < 0]] = False
+            p -= (rows_used.T @ lam).reshape(n, 3)
         return self.blend_within(p)
 
     def blend_within(self, p: np.ndarray) -> np.ndarray:
@@ -260,7 +269,7 @@ class BandMotion:
         #: A lower bound (m) on the band's distance to the obstacles where it is now (−inf: unknown).
         self.clear = -math.inf
         self.substeps_taken = 0
-        self.last_substep = 0.0
+        self._kick: np.ndarray | None = None  # (the acceleration at x, kept for the next substep)
 
     # ---- the clock and the state -----------------------------------------------------------
     @property
@@ -274,22 +283,9 @@ class BandMotion:
         flat: np.ndarray = self.x.reshape(-1).copy()
         return flat
 
-    def velocities(self) -> np.ndarray:
-        """The points' velocities (N, 3) m/s at their positions' instant. Symplectic Euler's v
-        belongs half a substep earlier (between the last two positions); half a kick of the
-        forces here brings it level, so that the energy it gives has an error of second order
-        in ω h, not first."""
-        half = 0.5 * self.last_substep
-        kick = -self.model.gradient(self.x.reshape(1, -1))[0].reshape(-1, 3) / self.mass
-        out: np.ndarray = (self.v + half * kick) / (1.0 + half * self.damping)
-        return out
-
     def kinetic(self) -> float:
         """½ Σ m v² (J; 0 for a band of mass 0, whose velocities are numerical)."""
-        if self.quasi_static:
-            return 0.0
-        v = self.velocities()
-        return 0.5 * self.mass * float(np.sum(v * v))
+        return 0.0 if self.quasi_static else 0.5 * self.mass * float(np.sum(self.v * self.v))
 
     def mechanical(self) -> float:
         """Potential + elastic + kinetic energy now, J."""
@@ -297,7 +293,7 @@ class BandMotion:
 
     def speed(self) -> float:
         """The fastest point's speed, m/s (0 for a band of mass 0)."""
-        return 0.0 if self.quasi_static else float(np.max(np.linalg.norm(self.velocities(), axis=1)))
+        return 0.0 if self.quasi_static else float(np.max(np.linalg.norm(self.v, axis=1)))
 
     # ---- stepping --------------------------------------------------------------------------
     def step(self) -> None:
@@ -308,13 +304,19 @@ class BandMotion:
             remaining -= self._substep(h, start + self.time_step - remaining)
         self.steps += 1
 
+    def _acceleration(self, x: np.ndarray) -> np.ndarray:
+        """−∇E(x) / m (N, 3) m/s² at points x (N, 3) m."""
+        out: np.ndarray = -self.model.gradient(x.reshape(1, -1))[0].reshape(-1, 3) / self.mass
+        return out
+
     def _substep(self, h: float, t: float) -> float:
         """One substep of at most h s from time t s; returns the length (s) it took."""
         x0 = self.x
-        acceleration = -self.model.gradient(x0.reshape(1, -1))[0].reshape(-1, 3) / self.mass
+        if self._kick is None:
+            self._kick = self._acceleration(x0)
         for _ in range(60):
-            v = (self.v + h * acceleration) / (1.0 + h * self.damping)
-            x = x0 + h * v
+            half = (self.v + 0.5 * h * self._kick) / (1.0 + 0.5 * h * self.damping)
+            x = x0 + h * half
             move = float(np.max(np.linalg.norm(x - x0, axis=1)))
             allowed = self._allowed_move(move)
             if move <= allowed:
@@ -327,21 +329,22 @@ class BandMotion:
             )
         if self.model.inextensible:
             x = self.projection.limit_lengths(x)
-            v = (x - x0) / h
+            half = (x - x0) / h
         if self.place_obstacles is not None:
             self.place_obstacles(t + h)
             self.clear = -math.inf
         if self.obstacles is not None and move >= self.clear:
-            x, moved, left = self.projection.resolve(x, v, self.obstacles, SUBSTEP_ROUNDS)
+            x, moved, left = self.projection.resolve(x, half, self.obstacles, SUBSTEP_ROUNDS)
             assert moved is not None
-            v = moved
+            half = moved
             # (no contact deeper than the tolerance found: the band is at most that deep)
             self.clear = -self.obstacles.tolerance if not left else -math.inf
         else:
             self.clear -= move
-        self.x, self.v = x, v
+        self._kick = self._acceleration(x)
+        self.x = x
+        self.v = (half + 0.5 * h * self._kick) / (1.0 + 0.5 * h * self.damping)
         self.substeps_taken += 1
-        self.last_substep = h
         return h
 
     def settle(self) -> int:

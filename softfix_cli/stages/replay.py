@@ -11,6 +11,11 @@ unchanged. The table is CSV or Parquet with frames.parquet's column names:
 - `time` (s) and `frame` (distinct whole numbers ≥ 0: one pose per frame), optional (default: no
   times, frames 0, 1, …).
 
+A band's table (`scene.is_band`) holds its control points `x_0, y_0, z_0 … x_{N-1}, y_{N-1},
+z_{N-1}` (m) instead of the base pose and joints (required, all N of them), with the same optional
+columns; an inextensible band's frame with a segment longer than ℓ₀ is refused, and a band has no
+link frame (`origin="com"` only).
+
 Other columns (energies, a recorder's timestamps) are ignored. Which point the poses mean:
 `origin="com"` (default, as in frames.parquet: the base link's centre-of-mass frame) or
 `origin="link"` (the URDF base link frame — what ROS tf, MuJoCo bodies or PyBullet's
@@ -23,12 +28,15 @@ pushed out at analysis, as for simulated frames); the first that is not is an er
 from __future__ import annotations
 
 import logging
+import re
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from ..errors import ConfigError, SoftfixError
+from ..physics.band_motion import free_band
+from ..physics.band_world import BandWorld
 from ..physics.configuration import POSITION, QUATERNION, compose_poses
 from ..physics.start import resolve_start
 from ..physics.world import World
@@ -37,6 +45,7 @@ from ..scene.frames import (
     BASE_COLUMNS,
     ENERGY_COLUMNS,
     QUATERNION_SLACK,
+    band_columns,
     check_frame_numbers,
     frames_table,
     joint_columns,
@@ -122,10 +131,20 @@ def replay_poses(
     table = read_poses(poses)
     source = str(poses)
     run = RunDir(Path(out) if out is not None else RUNS_ROOT / scene.name)
-    world = World(scene, tolerance=scene.analyze.collision_tolerance)
+    if scene.is_band and origin != "com":
+        raise SoftfixError(f"--origin {origin}: a band's poses are its control points (x_0, y_0, z_0, …), "
+                           "which have no link frame: leave --origin out")  # fmt: skip
+    world: World | BandWorld
+    if scene.is_band:
+        world = BandWorld(scene, tolerance=scene.analyze.collision_tolerance)
+    else:
+        world = World(scene, tolerance=scene.analyze.collision_tolerance)
     scene = scene.with_tolerance(world.tolerance)
     try:
-        frames = _frames(world, _Poses(table, source), origin, scene.analyze.max_start_correction)
+        if isinstance(world, BandWorld):
+            frames = _band_frames(world, _Poses(table, source), scene.analyze.max_start_correction)
+        else:
+            frames = _frames(world, _Poses(table, source), origin, scene.analyze.max_start_correction)
         sources = world.source_digests()
     finally:
         world.close()
@@ -150,23 +169,8 @@ def _frames(world: World, poses: _Poses, origin: str, max_correction: float) -> 
         configs[:, POSITION], configs[:, QUATERNION] = compose_poses(
             configs[:, POSITION], configs[:, QUATERNION], *world.base_inertial_offset(world.body)
         )
-    moving = any(str(c).startswith("obstacle_") for c in poses.table.columns)
-    obstacles = []
-    for k, body in enumerate(world.obstacles):
-        if moving:
-            count = len(world.obstacle_joints[k])
-            pose = poses.pose(f"obstacle_{k}_")
-            if origin == "link":
-                pose[:, POSITION], pose[:, QUATERNION] = compose_poses(
-                    pose[:, POSITION], pose[:, QUATERNION], *world.base_inertial_offset(body)
-                )
-            values = np.concatenate([pose, poses.joints(f"obstacle_{k}_", count, f"obstacle {k}")], axis=1)
-        else:
-            values = np.repeat(world.obstacle_configurations()[k][None], n, axis=0)
-        obstacles.append(values)
-    per_frame = [[o[r] for o in obstacles] for r in range(n)]
-    given = poses.table["frame"] if "frame" in poses.table.columns else None
-    numbers = np.arange(n) if given is None else check_frame_numbers(given, poses.source, ConfigError)
+    per_frame = _obstacle_frames(world, poses, origin)
+    numbers = _frame_numbers(poses)
     for r in range(n):
         if per_frame[r]:
             world.set_obstacles(per_frame[r])
@@ -177,3 +181,61 @@ def _frames(world: World, poses: _Poses, origin: str, max_correction: float) -> 
     times = poses.optional("time")
     times = np.full(n, np.nan) if times is None else times
     return frames_table(times, configs, world.energy.parts(configs), per_frame or None, numbers=numbers)
+
+
+def _obstacle_frames(world: World | BandWorld, poses: _Poses, origin: str) -> list[list[np.ndarray]]:
+    """Per row, every obstacle's configuration: the table's `obstacle_K_*` columns (link-frame
+    poses moved to the centre-of-mass frame with `origin="link"`), or where the scene puts them."""
+    n = len(poses.table)
+    moving = any(str(c).startswith("obstacle_") for c in poses.table.columns)
+    obstacles = []
+    for k, body in enumerate(world.obstacles):
+        if moving:
+            count = len(world.obstacle_joints[k])
+            pose = poses.pose(f"obstacle_{k}_")
+            if origin == "link" and isinstance(world, World):
+                pose[:, POSITION], pose[:, QUATERNION] = compose_poses(
+                    pose[:, POSITION], pose[:, QUATERNION], *world.base_inertial_offset(body)
+                )
+            values = np.concatenate([pose, poses.joints(f"obstacle_{k}_", count, f"obstacle {k}")], axis=1)
+        else:
+            values = np.repeat(world.obstacle_configurations()[k][None], n, axis=0)
+        obstacles.append(values)
+    return [[o[r] for o in obstacles] for r in range(n)]
+
+
+def _frame_numbers(poses: _Poses) -> np.ndarray:
+    """The table's frame numbers (its `frame` column, checked), or 0, 1, … without one."""
+    given = poses.table["frame"] if "frame" in poses.table.columns else None
+    return (
+        np.arange(len(poses.table))
+        if given is None
+        else check_frame_numbers(given, poses.source, ConfigError)
+    )
+
+
+def _band_frames(world: BandWorld, poses: _Poses, max_correction: float) -> pd.DataFrame:
+    """The frames table of a band's poses table (`x_0, y_0, z_0, …` per control point, m), each
+    frame checked to be a state of the band (an inextensible one's segments within ℓ₀) and free
+    up to resting contact (`band_motion.free_band`)."""
+    n, count = len(poses.table), world.model.point_count
+    extra = [
+        c for c in poses.table.columns if re.fullmatch(r"[xyz]_\d+", str(c)) and int(str(c)[2:]) >= count
+    ]
+    if extra:
+        raise ConfigError(f"{poses.source}: column {extra[0]}: the band has {count} control points "
+                          f"(x_0 … z_{count - 1})")  # fmt: skip
+    configs = poses.values(band_columns(count))
+    per_frame = _obstacle_frames(world, poses, "com")
+    numbers = _frame_numbers(poses)
+    for r in range(n):
+        if per_frame[r]:
+            world.set_obstacles(per_frame[r])
+        try:
+            free_band(world.model, world, configs[r], max_correction)
+        except SoftfixError as exc:
+            raise type(exc)(f"{poses.source}: frame {numbers[r]} (row {r + 1}): {exc}") from None
+    times = poses.optional("time")
+    times = np.full(n, np.nan) if times is None else times
+    parts = world.model.parts(configs)
+    return frames_table(times, configs, parts, per_frame or None, numbers=numbers, band=True)
