@@ -214,15 +214,13 @@ def cover_centres(
 ) -> tuple[int, list[list[float]]]:
     """`capsule_cover` in plain floats (the collision checks' hot path: a few segments at a time,
     where numpy's per-call cost would dominate): the piece index k and the centres [x, y, z] m."""
-    length = math.dist(start, end)
+    ax, ay, az = start
+    dx, dy, dz = end[0] - ax, end[1] - ay, end[2] - az
+    length = math.sqrt(dx * dx + dy * dy + dz * dz)
     k = max(bisect.bisect_right(pieces, length * (1 + 1e-12)) - 1, 0)
     piece = pieces[k]
     count = max(math.ceil(length / piece - 1e-9), 1)
     if count == 1:
-        return k, [[0.5 * (s + e) for s, e in zip(start, end)]]
-    step = (length - piece) / (count - 1)
-    centres = []
-    for i in range(count):
-        t = (0.5 * piece + i * step) / length
-        centres.append([s + t * (e - s) for s, e in zip(start, end)])
-    return k, centres
+        return k, [[ax + 0.5 * dx, ay + 0.5 * dy, az + 0.5 * dz]]
+    step, first = (length - piece) / ((count - 1) * length), 0.5 * piece / length
+    return k, [[ax + t * dx, ay + t * dy, az + t * dz] for t in (first + i * step for i in range(count))]

@@ -175,19 +175,18 @@ class BandWorld(ObstacleScene):
         return boxes[:, 0].min(axis=0).tolist(), boxes[:, 1].max(axis=0).tolist()
 
     # ---- placing the pieces ----------------------------------------------------------------
-    def _piece(self, size: int, index: int) -> int:
-        """The pool's `index`-th capsule body of axis length `pieces[size]`, created on first use."""
+    def _grow(self, size: int, count: int) -> list[int]:
+        """The pool of capsule bodies of axis length `pieces[size]`, grown to at least `count`."""
         pool, c = self._pool[size], self.client
-        while len(pool) <= index:
-            if self._shapes[size] < 0:
-                self._shapes[size] = pb.createCollisionShape(
-                    pb.GEOM_CAPSULE, radius=self.model.radius, height=float(self.pieces[size]),
-                    physicsClientId=c,
-                )  # fmt: skip
+        if self._shapes[size] < 0:
+            self._shapes[size] = pb.createCollisionShape(
+                pb.GEOM_CAPSULE, radius=self.model.radius, height=float(self.pieces[size]), physicsClientId=c
+            )
+        while len(pool) < count:
             body = pb.createMultiBody(0.0, self._shapes[size], self._invisible, physicsClientId=c)
             pb.setCollisionFilterGroupMask(body, -1, 0, 0, physicsClientId=c)
             pool.append(body)
-        return pool[index]
+        return pool
 
     def _near(self, config: np.ndarray, reach: float) -> Iterator[tuple[int, int, list[int]]]:
         """Lay the band at x out of pool pieces, segment by segment, lazily: per piece of a segment
@@ -210,9 +209,10 @@ class BandWorld(ObstacleScene):
                 continue
             size, centres = cover_centres(a, b, self._pieces)
             quaternion = axis_quaternion(bx - ax, by - ay, bz - az)
-            for centre in centres:
-                body = self._piece(size, used[size])
-                used[size] += 1
+            first = used[size]
+            used[size] = last = first + len(centres)
+            pool = self._pool[size] if len(self._pool[size]) >= last else self._grow(size, last)
+            for body, centre in zip(pool[first:last], centres):
                 place(body, centre, quaternion, physicsClientId=c)
                 yield j, body, near
 
