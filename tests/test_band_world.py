@@ -181,10 +181,17 @@ def test_a_short_segment_overhangs_by_at_most_the_tolerance() -> None:
     world = BandWorld(make_scene(open_band([[0.0, 0.0, low + length]], ends, rest_length=0.05), [block]))
     p = world.pieces[0]
     assert length < p <= 2 * world.tolerance
-    assert world.clearance(world.start_configuration(), 1.0) == pytest.approx(
-        gap - (p - length) / 2, abs=1e-9
-    )
-    assert gap - world.clearance(world.start_configuration(), 1.0) <= world.tolerance
+    clearance = world.clearance(world.start_configuration(), 1.0)
+    assert clearance == pytest.approx(gap - (p - length) / 2, abs=1e-9)
+    assert gap - clearance <= world.tolerance
+    # Two points at one place: a segment of length 0, checked as the shortest piece about it.
+    x = np.array([0.0, 0.0, low])
+    assert world.clearance(x, 1.0) == pytest.approx(gap - p / 2, abs=1e-9)
+    assert not world.in_collision(x)
+    # The free point 1 mm into the block: the ends of both segments there, 1 mm deep.
+    sunk = {c.segment: c for c in world.penetrations(x - [0, 0, gap + 0.001])}
+    assert sorted(sunk) == [0, 1] and sunk[0].t == 1.0 and sunk[1].t == 0.0
+    assert sunk[0].depth == pytest.approx(0.001, abs=1e-9) == sunk[1].depth
     world.close()
 
 
@@ -306,3 +313,37 @@ def test_pieces_are_invisible_and_the_tube_is_drawn(line_over_ball) -> None:
     assert not world.in_collision(line_at(0.06))  # the tube is no obstacle
     world.hide_tube()
     assert np.array_equal(image(), before)
+
+
+ARM = """<?xml version="1.0"?>
+<robot name="arm">
+  <link name="base">
+    <inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>
+    <collision><origin xyz="0 0 -0.5"/><geometry><box size="0.05 0.05 0.05"/></geometry></collision>
+  </link>
+  <link name="arm">
+    <inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>
+    <collision><origin xyz="0.05 0 0"/><geometry><box size="0.1 0.01 0.01"/></geometry></collision>
+  </link>
+  <joint name="turn" type="revolute">
+    <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="10" velocity="1"/>
+  </joint>
+</robot>
+"""
+
+
+def test_a_moving_obstacle_link_is_followed_between_set_obstacles(tmp_path) -> None:
+    # An arm 0.1 m long (x ∈ [0, 0.1], 1 cm square) turning about z at the origin, the band
+    # straight along y = 0.05. Turned a quarter by its joint alone (as a simulation step turns it,
+    # without set_obstacles), it crosses the band: 5 mm + r deep across its width.
+    (tmp_path / "arm.urdf").write_text(ARM)
+    band = open_band([[0.0, 0.05, 0.0]], [[-0.2, 0.05, 0.0], [0.2, 0.05, 0.0]], rest_length=0.2)
+    world = BandWorld(make_scene(band, [{"urdf": str(tmp_path / "arm.urdf"), "name": "arm"}]))
+    x = world.start_configuration()
+    assert not world.in_collision(x) and world.clearance(x, 1.0) == pytest.approx(0.05 - 0.005 - R_BAND)
+    body, (joint,) = world.obstacles[0], world.obstacle_joints[0]
+    pb.resetJointState(body, joint, math.pi / 2, physicsClientId=world.client)
+    assert world.in_collision(x)
+    assert world.deepest(x) == (pytest.approx(0.005 + R_BAND, abs=1e-6), "arm")
+    world.close()
