@@ -269,8 +269,10 @@ def test_softfix_simulate_writes_a_band_run_end_to_end(tmp_path) -> None:
     path = tmp_path / "band.yaml"
     path.write_text(yaml.safe_dump(config))
     out = tmp_path / "run"
-    result = CliRunner().invoke(app, ["simulate", str(path), "--out", str(out), "--no-preview"])
+    result = CliRunner().invoke(app, ["simulate", str(path), "--out", str(out)])
     assert result.exit_code == 0, result.output
+    assert (out / "preview" / "frames.png").stat().st_size > 0  # (the band drawn as a tube)
+    assert (out / "preview" / "drop.gif").stat().st_size > 0
     frames, stored, meta = read_frames(RunDir(out))
     assert stored.is_band and meta["pybullet_time_step"] == pytest.approx(DT)
     assert list(frames.columns[2:17]) == band_columns(5)

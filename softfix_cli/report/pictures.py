@@ -20,10 +20,11 @@ import numpy as np
 import pandas as pd
 
 from ..files import atomic_write_bytes
+from ..physics.band_world import BandWorld, process_band_world
 from ..physics.configuration import interpolate_path
 from ..physics.world import World, process_world
 from ..runs.rundir import RunDir, read_frames, read_table
-from ..scene.frames import BASE_COLUMNS, frame_configurations, frame_obstacles, joint_columns
+from ..scene.frames import BASE_COLUMNS, band_columns, frame_configurations, frame_obstacles, joint_columns
 from .render import (
     Camera,
     auto_camera,
@@ -45,7 +46,7 @@ ANIMATION_FRAMES = 60
 class Scenery:
     """A run's world and camera, able to show any recorded frame."""
 
-    world: World
+    world: World | BandWorld
     camera: Camera
     frames: pd.DataFrame
     obstacles: list[list[np.ndarray]] | None
@@ -53,7 +54,9 @@ class Scenery:
     @staticmethod
     def of(run: RunDir) -> Scenery:
         frames, scene, _ = read_frames(run)
-        world = process_world(scene, scene.analyze.collision_tolerance)
+        tolerance = scene.analyze.collision_tolerance
+        world: World | BandWorld
+        world = process_band_world(scene, tolerance) if scene.is_band else process_world(scene, tolerance)
         return Scenery(
             world, auto_camera(world, scene.camera), frames, frame_obstacles(frames, len(scene.obstacles))
         )
@@ -135,7 +138,11 @@ class EscapePictures:
         p = self.paths
         mine = p[(p["frame"] == row.frame) & (p["planner"] == row.planner) & (p["run"] == row.run)]
         mine = mine[mine["kind"] == kind].sort_values("index")
-        columns = BASE_COLUMNS + joint_columns(self.scenery.world.chain.dof_count)
+        world = self.scenery.world
+        if isinstance(world, BandWorld):
+            columns = band_columns(world.model.point_count)
+        else:
+            columns = BASE_COLUMNS + joint_columns(world.chain.dof_count)
         return row, mine[columns].to_numpy(dtype=float)
 
     def critical(self, frames: list[int]) -> list[tuple[int, np.ndarray, str]]:

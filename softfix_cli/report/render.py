@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from PIL import Image, ImageDraw
 
+from ..physics.band_world import BandWorld
 from ..physics.bullet import pb
 from ..physics.world import World
 from ..scene.specs import CameraSpec
@@ -37,10 +38,13 @@ class Camera:
     height: int = HEIGHT
 
 
-def auto_camera(world: World, spec: CameraSpec | None = None, positions: np.ndarray | None = None) -> Camera:
-    """A camera that sees the obstacles and the object at its start and at every base position
-    (m, shape (N, 3)) in `positions`; `spec`'s fields override."""
-    places = world.start_configuration()[None, :3]
+def auto_camera(
+    world: World | BandWorld, spec: CameraSpec | None = None, positions: np.ndarray | None = None
+) -> Camera:
+    """A camera that sees the obstacles and the object at its start (a band: all its points) and
+    at every base position (m, shape (N, 3)) in `positions`; `spec`'s fields override."""
+    start = world.start_configuration()
+    places = start.reshape(-1, 3) if isinstance(world, BandWorld) else start[None, :3]
     if positions is not None and len(positions):
         places = np.concatenate([places, np.asarray(positions, dtype=float)[:, :3]])
     reach = world.object_radius()
@@ -60,8 +64,9 @@ def auto_camera(world: World, spec: CameraSpec | None = None, positions: np.ndar
     return camera
 
 
-def render(world: World, config: np.ndarray | None, camera: Camera) -> np.ndarray:
-    """An RGB image of the world with the object at `config` (None: where it is)."""
+def render(world: World | BandWorld, config: np.ndarray | None, camera: Camera) -> np.ndarray:
+    """An RGB image of the world with the object at `config` (None: where it is; a band is drawn
+    as a tube, `BandWorld.show_tube`)."""
     if config is not None:
         world.set_configuration(config)
     client = world.client
