@@ -15,8 +15,9 @@ from typer.testing import CliRunner
 from softfix_cli.cli import app
 from softfix_cli.errors import ConfigError, SoftfixError, StartInCollisionError
 from softfix_cli.physics.band import BandModel
-from softfix_cli.physics.band_motion import SWING, BandMotion, BandProjection
+from softfix_cli.physics.band_motion import SWING, BandHealth, BandMotion, BandProjection
 from softfix_cli.physics.band_world import BandWorld
+from softfix_cli.physics.health import SimulationError
 from softfix_cli.runs.rundir import RunDir, read_frames
 from softfix_cli.scene.frames import band_columns, frame_configurations
 from softfix_cli.scene.specs import BandSpec
@@ -253,6 +254,48 @@ def test_an_overstretched_inextensible_start_is_refused(tmp_path) -> None:
         match=r"object.band.points: segment \d is 0.05 m long, longer than its rest_length 0.04 m",
     ):
         simulate_scene(scene, tmp_path / "run")
+
+
+def test_springs_too_stiff_for_any_substep_count_are_refused() -> None:
+    # k = 10⁷ N/m on points of 1/30 g: ω = 2 √(k / m) ≈ 1.1 × 10⁶ rad/s needs ⌈18,257.4⌉ substeps
+    # of 1/240 s (ω h ≤ 0.25), more than the 10,000 allowed.
+    model = model_of(points=tuple(map(tuple, ring(3, 0.01, 0.0))), stiffness=1e7, mass=1e-4)
+    with pytest.raises(SimulationError, match=r"object.band.stiffness = 1e\+07 N/m.*18258 substeps"):
+        BandMotion(model, np.ravel(ring(3, 0.01, 0.0)), DT, damping=0.0)
+
+
+def test_the_health_checks_refuse_a_band_that_left_physics(tmp_path) -> None:
+    r = 0.003
+    band = {"points": ring(6, 0.05, 0.05), "stiffness": 50.0, "rest_length": 0.05, "radius": r, "mass": 0.01}
+    scene = band_scene(tmp_path, BOX, band).with_tolerance(0.02 * r)
+    world = BandWorld(scene)
+    try:
+        x0 = world.start_configuration()
+        motion = BandMotion(world.model, x0, DT, 1.0, world)
+        health = BandHealth(motion, world, scene, moving=False)
+        health.frame(1, DT)  # (at rest where it started: physics)
+        motion.v[:] = [0.0, 0.0, 500.0]  # (faster than a fall from 5 cm, ×3, + 10 m/s explains)
+        with pytest.raises(SimulationError, match="frame 2.*500 m/s.*diverged"):
+            health.frame(2, 2 * DT)
+        # Raised 1 m with no work done: m g h = 0.098 J more than at the start (> 5 % of 1 J + E0).
+        motion.v[:] = 0.0
+        motion.x[:, 2] += 1.0
+        with pytest.raises(SimulationError, match="frame 3.*energy grew.*diverged"):
+            health.frame(3, 3 * DT)
+        motion.x[:, 2] -= 1.05 + 0.025  # (its axis 2.5 cm inside the box: more than 2 cm explains)
+        with pytest.raises(SimulationError, match="frame 4.*inside obstacle 'obstacle'"):
+            health.frame(4, 4 * DT)
+    finally:
+        world.close()
+
+
+def test_a_zero_duration_records_the_start_as_given(tmp_path) -> None:
+    r = 0.003
+    band = {"points": ring(6, 0.05, r - 0.001), "stiffness": 50.0, "rest_length": 0.05, "radius": r}
+    scene = band_scene(tmp_path, BOX, band, simulate={"duration": 0.0})
+    frames, _, _ = read_frames(simulate_scene(scene, tmp_path / "run"))
+    assert len(frames) == 1  # (1 mm inside the box, as given: the analysis frees it)
+    assert np.array_equal(frame_configurations(frames)[0], np.ravel(band["points"]))
 
 
 # ---- the stage end to end ---------------------------------------------------------------------
