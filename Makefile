@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 RUN    := runs/ring_hook
 LINTED := softfix_cli tests benchmarks scenes docs
 
-.PHONY: install lock demo test docs fuzz bench bench-bounds references crosscheck paper lint clean
+.PHONY: install lock demo test docs fuzz bench bench-planners bench-bounds references crosscheck paper lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -55,11 +55,18 @@ fuzz: $(STAMP)
 
 ## Rates, convergence to truths and stored references (5 untuned seeds, BENCH_STATES states checked per
 ## run: a work budget, the same bounds on any machine; BENCH_STATES=0 for 10 s runs instead), the chains,
-## the starfish, jobs 1 vs 2 scaling → benchmarks/RESULTS.md (~30 min); then bench-bounds.
+## the starfish, jobs 1 vs 2 scaling → benchmarks/RESULTS.md (~30 min); then bench-planners and bench-bounds.
 BENCH_STATES ?= 200000
 bench: $(STAMP)
 	BENCH_STATES=$(BENCH_STATES) $(BIN)/python benchmarks/bench.py
+	@$(MAKE) --no-print-directory bench-planners
 	@$(MAKE) --no-print-directory bench-bounds
+
+## Every planner of the registry (the paper's two and OMPL's for comparison) alone in the same time
+## budget, PLANNERS_SECONDS s (default 10) × PLANNERS_SEEDS seeds (default 3) on three scenes →
+## benchmarks/planners.json and its section of RESULTS.md (~8 min on 2 cores).
+bench-planners: $(STAMP)
+	$(BIN)/python benchmarks/bench.py --planners
 
 ## The certified lower bounds alone → benchmarks/bounds.json, bounds.png and their section of RESULTS.md:
 ## each scene's bound in its own process on one core, BOUND_TIME s each (default 60; ~15 min);

@@ -348,11 +348,7 @@ def section(data: dict[str, Any]) -> str:
 
 def write_section(text: str, path: Path) -> None:
     """Put `text` between the markers of `path` (replacing what was there; appended if none)."""
-    old = path.read_text() if path.exists() else ""
-    if BEGIN in old and END in old:
-        head, rest = old.split(BEGIN, 1)
-        old = head + rest.split(END, 1)[1].lstrip("\n")
-    path.write_text(old.rstrip("\n") + "\n\n" + text if old.strip() else text)
+    bench.write_section(path, BEGIN, END, text)
 
 
 def plot(data: dict[str, Any], path: Path) -> None:

@@ -23,6 +23,7 @@ import typer
 from typer.core import TyperGroup
 
 from .errors import SoftfixError, interruption, stop_on_sigterm
+from .scene.planner_names import PLANNER_NAMES
 from .version import __version__
 
 
@@ -68,6 +69,8 @@ app = typer.Typer(
 
 
 RUN_HELP = "Run directory [default: the most recently simulated under runs/]."
+#: The `--planner` values (the registry's names, `planning.planners`; "all": the paper's comparison).
+PLANNER_HELP = f"{', '.join(PLANNER_NAMES)} or all (bitstar and incremental)"
 #: The command-line option of each analysis setting (messages name what the user typed).
 ANALYZE_OPTIONS = {
     "planners": "--planner", "runs": "--runs", "time_limit": "--time-limit",
@@ -280,8 +283,7 @@ def analyze(
     planner: str = typer.Option(
         None,
         "--planner",
-        help="bitstar, incremental, bitstar-ompl or all (bitstar and incremental) "
-        "[default: the scene's analyze.planners].",
+        help=f"{PLANNER_HELP} [default: the scene's analyze.planners].",
     ),
     runs: int = typer.Option(
         None, "--runs", help="Independent seeded runs per frame and planner [default: analyze.runs]."
@@ -600,8 +602,8 @@ def validate(
     planner: str = typer.Option(
         None,
         "--planner",
-        help="bitstar, incremental, bitstar-ompl or all (bitstar and incremental), each judged by the "
-        "exit status [default: bitstar and incremental, the exit status judging bitstar only].",
+        help=f"{PLANNER_HELP}, each judged by the exit status [default: bitstar and incremental, the "
+        "exit status judging bitstar only].",
     ),
     time_limit: float = typer.Option(10.0, "--time-limit", help="Planning budget per run in s."),
     budget_states: int = typer.Option(

@@ -52,3 +52,20 @@ def test_the_targets_table_judges_each_target_by_its_own_time() -> None:
     assert table["sphere_box: proven caged within 5 s"] == ("caged after 0.40 s", "met")
     assert table["starfish_gripper/19: proven caged within 60 s"][1] == "MISSED"
     assert "trivial" in table["chain2 (articulated): the base-only bound"][0]
+
+
+def test_each_generated_section_of_results_survives_the_others_rewrites(tmp_path) -> None:
+    import bench
+
+    path = tmp_path / "RESULTS.md"
+    path.write_text("# head\n\nold tables\n")
+    bench.write_section(path, bench.PLANNERS_BEGIN, bench.PLANNERS_END,
+                        f"{bench.PLANNERS_BEGIN}\nplanners 1\n{bench.PLANNERS_END}\n")  # fmt: skip
+    bounds.write_section(f"{bounds.BEGIN}\nbounds 1\n{bounds.END}\n", path)
+    bench.write_section(path, bench.PLANNERS_BEGIN, bench.PLANNERS_END,
+                        f"{bench.PLANNERS_BEGIN}\nplanners 2\n{bench.PLANNERS_END}\n")  # fmt: skip
+    text = path.read_text()
+    assert text.startswith("# head\n\nold tables\n") and text.count(bench.PLANNERS_BEGIN) == 1
+    assert "planners 2" in text and "planners 1" not in text and "bounds 1" in text
+    kept = bench.kept_sections(path)  # what bench.py keeps when it rewrites the rest
+    assert "planners 2" in kept and "bounds 1" in kept and "old tables" not in kept

@@ -2,18 +2,17 @@
 
 OMPL 2.0.1's Python bindings cannot hand BIT* a sampler, so it samples uniformly in the whole
 search box and rejects by its heuristic; `softfix_cli.planning.bitstar` is softfix's own BIT*
-that samples the informed set directly. Selectable as `--planner bitstar-ompl`.
+that samples the informed set directly. Selectable as `--planner bitstar-ompl`; it runs as the
+other OMPL planners do (`ompl_optimal.OmplOptimal`: every solution it improves to is proposed as
+soon as BIT* has it).
 """
 
 from __future__ import annotations
 
-import math
-
+from ompl import base as ob
 from ompl import geometric as og
 
-from .clock import Budget
-from .context import PlanningContext
-from .planner import Incumbent, Propose
+from .ompl_optimal import OmplOptimal
 
 SAMPLES_PER_BATCH = 1000
 REWIRE_FACTOR = 1.2
@@ -23,31 +22,17 @@ REWIRE_FACTOR = 1.2
 PRUNING = False
 
 
-class OmplBITstar:
-    """OMPL's BIT*; every solution it improves to is proposed as soon as BIT* has it."""
+def configured_bitstar(si: ob.SpaceInformation) -> og.BITstar:
+    """OMPL's BIT* on `si` with softfix's settings (batch size, rewire factor, no pruning, exact
+    solutions only)."""
+    planner = og.BITstar(si)
+    planner.setSamplesPerBatch(SAMPLES_PER_BATCH)
+    planner.setRewireFactor(REWIRE_FACTOR)
+    planner.setPruning(PRUNING)
+    planner.setConsiderApproximateSolutions(False)
+    return planner
 
-    def solve(self, ctx: PlanningContext, budget: Budget, propose: Propose, incumbent: Incumbent) -> None:
-        pdef = ctx.problem_definition(with_objective=True)
-        planner = og.BITstar(ctx.space.si)
-        planner.setSamplesPerBatch(SAMPLES_PER_BATCH)
-        planner.setRewireFactor(REWIRE_FACTOR)
-        planner.setPruning(PRUNING)
-        planner.setConsiderApproximateSolutions(False)
-        planner.setProblemDefinition(pdef)
-        planner.setup()
-        # BIT* publishes its solution to the problem definition only when `solve` returns, so each
-        # solve stops as soon as the best cost improves; the next solve resumes the same search.
-        best_cost = planner.bestCost
-        seen = math.inf
-        while budget.remaining() > 0:
 
-            def improved(seen: float = seen) -> bool:
-                cost: float = best_cost().value()
-                return cost < seen
-
-            planner.solve(budget.condition(stop_when=improved))
-            path = ctx.solution_path(pdef)
-            if path is None or best_cost().value() >= seen:
-                break
-            seen = best_cost().value()
-            propose(path)
+def bitstar_ompl() -> OmplOptimal:
+    """OMPL's BIT*, run as an anytime planner."""
+    return OmplOptimal(configured_bitstar)

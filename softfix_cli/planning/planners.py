@@ -4,7 +4,8 @@ benchmarks all read.
 Each entry names a planner, says what it is, and where its implementation lives — imported only
 when a run needs it, so reading a config or printing `--help` never imports OMPL.
 `--planner all` means the planners of the paper's comparison (`COMPARED`), a scene without
-`analyze.planners` the default one (`DEFAULT`); `bitstar-ompl` runs only when named.
+`analyze.planners` the default one (`DEFAULT`); OMPL's planners (`bitstar-ompl`, `rrtstar`,
+`informed-rrtstar`, `sorrtstar`, `prmstar`: `ompl_optimal`) run only when named.
 """
 
 from __future__ import annotations
@@ -13,16 +14,26 @@ import importlib
 from dataclasses import dataclass
 from typing import Any
 
-from ..scene.planner_names import BITSTAR, BITSTAR_OMPL, DEFAULT_PLANNERS, INCREMENTAL, PLANNER_NAMES
+from ..scene.planner_names import (
+    BITSTAR,
+    BITSTAR_OMPL,
+    DEFAULT_PLANNERS,
+    INCREMENTAL,
+    INFORMED_RRTSTAR,
+    PLANNER_NAMES,
+    PRMSTAR,
+    RRTSTAR,
+    SORRTSTAR,
+)
 
 
 @dataclass(frozen=True)
 class PlannerInfo:
-    """A planner: its `name`, a one-line `summary`, the `module:attribute` of its class (an
-    `EscapePlanner` made with no arguments), whether it is part of the paper's comparison, the
-    relative accuracy `softfix validate` asks of its mean estimate on a finite truth, its plot
-    colour, and when peak descent polishes its paths: every new best one as it is found
-    (`descend_each`), or only the best at the end, in the budget's last 10 %."""
+    """A planner: its `name`, a one-line `summary`, the `module:attribute` of its class or factory
+    (called with no arguments, it returns an `EscapePlanner`), whether it is part of the paper's
+    comparison, the relative accuracy `softfix validate` asks of its mean estimate on a finite
+    truth, its plot colour, and when peak descent polishes its paths: every new best one as it is
+    found (`descend_each`), or only the best at the end, in the budget's last 10 %."""
 
     name: str
     summary: str
@@ -60,10 +71,45 @@ REGISTRY: dict[str, PlannerInfo] = {
         PlannerInfo(
             BITSTAR_OMPL,
             "OMPL's BIT* under a Python max-energy objective (uniform sampling; for comparison)",
-            "softfix_cli.planning.bitstar_ompl:OmplBITstar",
+            "softfix_cli.planning.bitstar_ompl:bitstar_ompl",
             compared=False,
             validation_target=0.02,
             colour="tab:purple",
+        ),
+        PlannerInfo(
+            RRTSTAR,
+            "OMPL's RRT* under the same objective (uniform sampling, k-nearest rewiring; for comparison)",
+            "softfix_cli.planning.ompl_optimal:rrtstar",
+            compared=False,
+            validation_target=0.05,
+            colour="tab:brown",
+        ),
+        PlannerInfo(
+            INFORMED_RRTSTAR,
+            "OMPL's Informed RRT* under the same objective (rejection-sampled informed set, pruning; "
+            "for comparison)",
+            "softfix_cli.planning.ompl_optimal:informed_rrtstar",
+            compared=False,
+            validation_target=0.05,
+            colour="tab:pink",
+        ),
+        PlannerInfo(
+            SORRTSTAR,
+            "OMPL's SORRT* (Informed RRT* with heuristically ordered batches) under the same objective "
+            "(for comparison)",
+            "softfix_cli.planning.ompl_optimal:sorrtstar",
+            compared=False,
+            validation_target=0.05,
+            colour="tab:olive",
+        ),
+        PlannerInfo(
+            PRMSTAR,
+            "OMPL's PRM* roadmap under the same objective, queried for its least-peak path by softfix "
+            "(for comparison)",
+            "softfix_cli.planning.ompl_optimal:prmstar",
+            compared=False,
+            validation_target=0.05,
+            colour="tab:cyan",
         ),
     )
 }

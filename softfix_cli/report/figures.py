@@ -51,7 +51,9 @@ ENERGY_LINES = (
     ("energy_elastic", "elastic potential energy", "tab:blue"),
 )
 PLANNER_COLOURS = {name: info.colour for name, info in REGISTRY.items()}
-_SPARE_COLOURS = ("tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray")
+#: Colours for planners the registry does not know (an old run's), none of the registry's.
+_SPARE_COLOURS = tuple(c for c in ("tab:gray", "teal", "navy", "goldenrod", "magenta", "lime")
+                       if c not in PLANNER_COLOURS.values())  # fmt: skip
 
 
 def planner_order(planners: Any) -> list[str]:
