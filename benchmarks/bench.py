@@ -249,8 +249,9 @@ def bench_convergence(label: str, start: Start, settings: list[tuple[str, str]],
     the stored reference (`references.py`; if none applies to this frame, the lowest bound of two
     `REFERENCE_SECONDS` runs and all runs, said as "own runs"), and how many runs ended below a
     stored reference."""
-    calls = [delayed(converge_run)(start, p, task_seed(0, 0, k), seconds, m, by_work) for p, m in settings
-             for k in (seeds or SEED_RANGE)]  # fmt: skip
+    # (seed by seed, every setting in turn: a change in the machine's load falls on all settings alike)
+    calls = [delayed(converge_run)(start, p, task_seed(0, 0, k), seconds, m, by_work)
+             for k in (seeds or SEED_RANGE) for p, m in settings]  # fmt: skip
     stored = None
     if label in TRUTHS or label in MESH_TRUTHS:
         reference = MESH_TRUTHS[label] if label in MESH_TRUTHS else TRUTHS[label].truth(start.scene)
@@ -327,13 +328,14 @@ def bench_planners(tmp: Path) -> dict:
     time budget and seeds for each (`bench_convergence`)."""
     seeds = range(FIRST_SEED, FIRST_SEED + PLANNERS_SEEDS)
     settings = [(p, "none") for p in REGISTRY]
-    rows = []
+    rows, load, t0 = [], os.getloadavg()[0], time.perf_counter()
     for label, config, frame in SCENES:
         if label in PLANNER_SCENES:
             start = prepare(load_scene(config), frame, tmp)
             rows.append(bench_convergence(label, start, settings, PLANNERS_SECONDS, seeds, by_work=False))
     return {"seconds": PLANNERS_SECONDS, "seeds": [seeds.start, seeds.stop - 1], "rows": rows,
-            "date": time.strftime("%Y-%m-%d")}  # fmt: skip
+            "date": time.strftime("%Y-%m-%d"), "wall_s": time.perf_counter() - t0,
+            "load": [load, os.getloadavg()[0]]}  # fmt: skip
 
 
 def planners_section(data: dict) -> str:
@@ -343,6 +345,9 @@ def planners_section(data: dict) -> str:
         PLANNERS_BEGIN,
         f"## Every planner in the same budget (runs of {data['seconds']:g} s, seeds k = {first}–{last}; "
         f"{data['date']})\n",
+        f"Written by `make bench-planners` in {data['wall_s']:.0f} s; the machine's 1-minute load "
+        f"average was {data['load'][0]:.1f} when it started and {data['load'][1]:.1f} when it ended "
+        "(2 cores: above 2, other work shared them).\n",
         "Each planner of the registry really alone — no trivial-escape probe, no peak descent — for "
         "the same wall-clock time: softfix's BIT* and the paper's incremental baseline (`--planner "
         "all`), and OMPL's planners under the same max-energy objective, which run only when named "
