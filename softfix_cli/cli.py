@@ -393,7 +393,8 @@ def analyze(
     typer.echo(f"wrote {rundir.escape}")
     works = bool(summary["budget_states"].fillna(1).any())  # (some budget in states, or mixed)
     bounds = _frame_bounds(escape)
-    typer.echo("frame  planner       time limit [s]  " + ("budget [states]  " if works else "")
+    width = max(len(name) for name in PLANNER_NAMES)  # (the planner column fits every name)
+    typer.echo(f"frame  {'planner':<{width}s}  time limit [s]  " + ("budget [states]  " if works else "")
                + "escape energy [J]      found" + ("  proven lower bound [J]" if bounds else ""))  # fmt: skip
     row: Any  # (a row's fields are the summary's columns, which pandas-stubs cannot know)
     for row in summary.itertuples():
@@ -407,7 +408,7 @@ def analyze(
         work = f"{states:>15s}  " if works else ""
         proof = f"  {bounds.get(int(row.frame), '')}" if bounds else ""
         typer.echo(
-            f"{row.frame:5d}  {row.planner:<12s}  {limit:>14s}  {work}{value:<21s}  {found:>5s}{proof}"
+            f"{row.frame:5d}  {row.planner:<{width}s}  {limit:>14s}  {work}{value:<21s}  {found:>5s}{proof}"
         )
     if verify:
         _verify(rundir)
