@@ -114,9 +114,8 @@ def _grow_and_query(
     """PRM*: grow the roadmap in doubling slices, query it after each (`_query`) and propose its
     path when it beats the last one."""
     slice_length, seen, query_cost = SLICE_FIRST * budget.limit, math.inf, 0.0
-    while budget.remaining() > 0:
-        start = budget.now()
-        end = start + slice_length
+    while budget.remaining() > QUERY_MARGIN * query_cost:  # (else the last query was the final one)
+        end = budget.now() + slice_length
         margin = QUERY_MARGIN * query_cost
 
         def over(end: float = end, margin: float = margin) -> bool:
