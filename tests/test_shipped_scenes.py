@@ -41,7 +41,10 @@ def _uses_meshes(path_or_data: dict) -> bool:
 @pytest.mark.parametrize("config", CONFIGS, ids=[str(c.relative_to(ROOT)) for c in CONFIGS])
 def test_a_shipped_config_loads(config: Path) -> None:
     scene = load_scene(config)
-    if not _uses_meshes(yaml.safe_load(config.read_text())):  # (mesh scenes: tests/test_meshes.py)
+    if scene.is_band:  # (their obstacles and starts: tests/test_band_scenes.py)
+        band_world = pytest.importorskip("softfix_cli.physics.band_world")
+        band_world.BandWorld(scene, tolerance=scene.analyze.collision_tolerance).close()
+    elif not _uses_meshes(yaml.safe_load(config.read_text())):  # (mesh scenes: tests/test_meshes.py)
         World(scene, tolerance=scene.analyze.collision_tolerance).close()
 
 

@@ -9,6 +9,7 @@ from collections.abc import Callable, Mapping
 from .shapes import (
     bowl,
     box,
+    capped_post,
     capsule,
     chain,
     cup,
@@ -36,6 +37,7 @@ ASSETS: dict[str, Callable[..., str]] = {
     "bowl": bowl,
     "starfish": starfish,
     "gripper": gripper,
+    "capped_post": capped_post,
 }
 
 

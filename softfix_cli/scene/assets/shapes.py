@@ -356,3 +356,40 @@ def fish(
     weights = [r * r for r in radii]
     masses = [mass * w / sum(weights) for w in weights]
     return _serial_chain("fish", link_length, radii, masses, joint_limit)
+
+
+def capped_post(
+    plate_width: float = 0.5,
+    plate_thickness: float = 0.02,
+    post_radius: float = 0.01,
+    post_height: float = 0.1,
+    cap_radius: float = 0.06,
+    cap_height: float = 0.24,
+) -> str:
+    """A vertical post with a round cap on top, standing on a square base plate (a fixed obstacle).
+
+    The origin is the centre of the plate's top face; the plate is `plate_width` m square and
+    `plate_thickness` m thick. The post is a vertical capsule of `post_radius` m rising from the
+    plate into the cap; the cap is a vertical capsule of `cap_radius` m whose lowest point is
+    `post_height` m above the plate and whose cylindrical part is `cap_height` m long: it spans
+    z = `post_height` + `cap_radius` … `post_height` + `cap_radius` + `cap_height`, where every
+    horizontal section of the cap is a disc of radius `cap_radius` — exactly, since PyBullet's
+    capsules are implicit shapes (a URDF cylinder would load as a 32-gon prism). The top is
+    `post_height` + 2 `cap_radius` + `cap_height` m above the plate.
+    """
+    if not post_radius < cap_radius:
+        raise ValueError("need post_radius < cap_radius")
+    if post_radius > plate_thickness:
+        raise ValueError("need post_radius <= plate_thickness (the post's rounded foot stays in the plate)")
+    if 2 * cap_radius > plate_width:
+        raise ValueError("need 2 cap_radius <= plate_width")
+    t = plate_thickness
+    cap_bottom = post_height + cap_radius  # the lower end of the cap's axis
+    shapes = (
+        Shape("box", size=(plate_width, plate_width, t), xyz=(0.0, 0.0, -t / 2)),
+        capsule_between((0.0, 0.0, 0.0), (0.0, 0.0, cap_bottom), post_radius),
+        capsule_between((0.0, 0.0, cap_bottom), (0.0, 0.0, cap_bottom + cap_height), cap_radius),
+    )
+    return robot_xml(
+        "capped_post", [Link("capped_post", 1.0, (1.0, 1.0, 1.0), shapes=shapes, rgba=OBSTACLE_RGBA)]
+    )

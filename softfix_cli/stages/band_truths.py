@@ -1,0 +1,127 @@
+"""Closed forms and hand estimates of the band scenes' escape energies (J), from the scenes' own
+parameters.
+
+`capped_band_truth` is a proven closed form (the validation scene
+`scenes/validation/band_capped_cylinder.yaml`); the others are hand estimates along one explicit
+escape route each, the derivations in their docstrings and in the configs' headers: a planner may
+find a cheaper route (tilting, peeling), so they are references to compare with, not truths.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..scene.band_shapes import enclosing_perimeter, total_rest_length
+from ..scene.specs import BandSpec, ObstacleSpec, Scene
+
+
+def least_stretch_energy(length: float, rest_total: float, segments: int, stiffness: float) -> float:
+    """min Σⱼ ½ k max(0, Lⱼ − ℓ₀ⱼ)² over segment lengths with Σ Lⱼ = `length` (J): the stretches
+    sⱼ = Lⱼ − ℓ₀ⱼ sum to L − Λ (Λ = `rest_total`, m), and g(s) = max(0, s)² is convex, so by Jensen
+    Σ g(sⱼ) ≥ S g((L − Λ)/S), with equality for equal stretches. `segments` S, `stiffness` k N/m."""
+    stretch = max(0.0, (length - rest_total) / segments)
+    return segments * 0.5 * stiffness * stretch**2
+
+
+def _band(scene: Scene) -> BandSpec:
+    if not isinstance(scene.object, BandSpec):
+        raise ValueError(f"scene {scene.name!r}: the object is not a band")
+    return scene.object
+
+
+def _obstacle(scene: Scene, asset: str) -> ObstacleSpec:
+    for obstacle in scene.obstacles:
+        if obstacle.asset == asset:
+            if not np.allclose(obstacle.orientation, (0.0, 0.0, 0.0, 1.0)):
+                why = "must stand upright (orientation [0, 0, 0, 1])"
+                raise ValueError(f"scene {scene.name!r}: the {asset} {why}")
+            return obstacle
+    raise ValueError(f"scene {scene.name!r}: no obstacle is the asset {asset!r}")
+
+
+def _params(obstacle: ObstacleSpec, defaults: dict[str, float]) -> dict[str, float]:
+    return {**defaults, **obstacle.params}
+
+
+def winding_number(points: np.ndarray, centre: np.ndarray) -> int:
+    """The winding number of the closed polygon `points` (N, 2) m about `centre` (2,) m (the sum of
+    the signed angles its edges subtend, over 2π)."""
+    a = points - centre
+    b = np.roll(a, -1, axis=0)
+    angles = np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], np.einsum("ij,ij->i", a, b))
+    return int(round(float(angles.sum()) / (2 * math.pi)))
+
+
+CAPPED_POST_DEFAULTS = {"plate_width": 0.5, "plate_thickness": 0.02, "post_radius": 0.01,
+                        "post_height": 0.1, "cap_radius": 0.06, "cap_height": 0.24}  # fmt: skip
+
+
+def capped_band_truth(scene: Scene, tolerance: float = 0.0) -> float:
+    """The escape energy (J) of a massless closed band around a capped post (asset `capped_post`):
+
+        E* = N · ½ k · max(0, (2 N ρ tan(π/N) − Λ) / N)²,   ρ = R_c + r − τ,
+
+    for N control points, stiffness k (N/m), total rest length Λ = Σ ℓ₀ⱼ (m), cap radius R_c,
+    band radius r and collision tolerance τ (m; 0: the exact geometry, the truth; the tolerance
+    the analysis used: the least energy a correct upper bound may reach, its floor).
+
+    Assumptions (checked: ValueError otherwise): the band is closed and has no mass; the post
+    stands upright; at the start every point lies below the cap's cylindrical part and the band's
+    projection on the plate winds once round the post's axis; the cap's cylindrical part is at
+    least P/2 long and the plate at least P wide, P = 2 N (R_c + r) tan(π/N). Collision as the
+    band's model has it: every segment is a capsule of radius r, a state is free when no capsule
+    penetrates an obstacle deeper than τ; the band may pass through itself.
+
+    Lower bound. Along any continuous escape path whose energy stays below E*, the band's length
+    L = Σ Lⱼ stays below P_τ = 2 N ρ tan(π/N) (E ≥ N ½ k max(0, (L − Λ)/N)² by Jensen,
+    `least_stretch_energy`; E* > 0 makes that strict), hence below P ≤ 2 h and ≤ W (h the
+    cylinder's length, W the plate's width). The axis is inside the obstacles (plate, post, cap)
+    from the plate's bottom z_p to the cap's top, so the projection's winding number w about the
+    axis can change only when a point is above the cap's cylinder top z_t or below z_p. Every goal
+    state (beyond a side face: w = 0; beyond the top or bottom face) has a point above z_t or below
+    z_p; let t₁ be the first moment one point reaches z_t or z_p: until then w = 1.
+    (i) A point at z_p, being free, lies outside the plate's footprint, at least W/2 from the
+    axis; a closed curve winding round the axis through a point W/2 from it also crosses the
+    opposite ray, so L > W — excluded. (ii) A point at z_t: a closed curve of length L spans at
+    most L/2 < h in height, so every point lies in the cap's cylindrical slab, where being free
+    means being at least ρ from the axis (the nearest cap point of a point in the slab is level
+    with it). The projected polygon (segments do not lengthen under projection, and segments
+    between points in the slab stay in it) avoids the disc of radius ρ and winds once round its
+    centre, so once round every point of it: its convex hull, a convex polygon of at most N
+    vertices, contains the disc, and a closed polygon is at least as long as its convex hull:
+    L ≥ P_τ (`enclosing_perimeter`) — excluded. So every escape path reaches E*.
+
+    Attained (for τ = 0): stretch the band horizontally below the cap into the regular N-gon
+    whose sides touch the circle of radius R_c + r (E rises monotonically to E*), lift it over the
+    cap (E stays E*) until it is above the obstacles' box (the goal), let go.
+
+    Why the cap must be tall: over a thin disc cap (thickness t) the band can pass through states
+    far shorter than P — one strand straight across the cap's top face, the rest under it round
+    the post: about 2ρ + 2 (t + 2r) + 2 √(ρ² + (R + r)²) (0.27 m for these numbers against
+    P = 0.43 m) — so there the horizontal N-gon is no bound.
+    """
+    band = _band(scene)
+    if not band.closed:
+        raise ValueError(f"scene {scene.name!r}: capped_band_truth needs a closed band")
+    if band.mass != 0:
+        raise ValueError(f"scene {scene.name!r}: capped_band_truth holds for a massless band (mass: 0)")
+    post = _obstacle(scene, "capped_post")
+    p = _params(post, CAPPED_POST_DEFAULTS)
+    n = band.point_count
+    exact = enclosing_perimeter(p["cap_radius"] + band.radius, n)
+    if p["cap_height"] < exact / 2 or p["plate_width"] < exact:
+        raise ValueError(
+            f"scene {scene.name!r}: the proof needs cap_height >= {exact / 2:.6g} m and plate_width >= "
+            f"{exact:.6g} m (half and all of the enclosing perimeter 2 N (R_c + r) tan(pi/N))"
+        )
+    origin = np.asarray(post.position, dtype=float)
+    points = np.asarray(band.points, dtype=float)
+    slab_bottom = origin[2] + p["post_height"] + p["cap_radius"]
+    if np.any(points[:, 2] >= slab_bottom) or np.any(points[:, 2] <= origin[2] - p["plate_thickness"]):
+        raise ValueError(f"scene {scene.name!r}: the band must start between the plate and the cap")
+    if winding_number(points[:, :2], origin[:2]) not in (1, -1):
+        raise ValueError(f"scene {scene.name!r}: the band must start wound once round the post")
+    perimeter = enclosing_perimeter(p["cap_radius"] + band.radius - tolerance, n)
+    return least_stretch_energy(perimeter, total_rest_length(band), n, band.stiffness)

@@ -1,0 +1,171 @@
+"""The band scenes and their assets: every config loads, the assets are the shapes their
+parameters say (probed with PyBullet capsules laid along a band's segments, independently of the
+band's own collision code), each band's start is free, and the closed form and hand estimates
+agree with numbers computed by hand."""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from collections.abc import Iterator, Sequence
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+import pytest
+
+from softfix_cli.scene.assets import asset_urdf
+from softfix_cli.scene.band_shapes import circumradius, enclosing_perimeter, inradius, ring_points
+from softfix_cli.scene.config import load_scene
+from softfix_cli.scene.specs import BandSpec
+from softfix_cli.stages import band_truths
+from tests.conftest import ROOT
+
+BAND_CONFIGS = [ROOT / "scenes" / "validation" / "band_capped_cylinder.yaml"]
+
+
+@pytest.fixture
+def client() -> Iterator[int]:
+    c = pb.connect(pb.DIRECT)
+    yield c
+    pb.disconnect(c)
+
+
+def load_asset(client: int, name: str, params: dict[str, float], position: Sequence[float] = (0, 0, 0),
+               orientation: Sequence[float] = (0, 0, 0, 1)) -> int:  # fmt: skip
+    """A built-in asset as a fixed body with collision margin 0 (as softfix checks it)."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / f"{name}.urdf"
+        path.write_text(asset_urdf(name, params))
+        body = pb.loadURDF(str(path), position, orientation, useFixedBase=True, physicsClientId=client)
+    for link in range(-1, pb.getNumJoints(body, physicsClientId=client)):
+        pb.changeDynamics(body, link, collisionMargin=0.0, physicsClientId=client)
+    return body
+
+
+def _z_to(direction: np.ndarray) -> tuple[float, float, float, float]:
+    """The quaternion turning +z onto `direction`."""
+    d = direction / np.linalg.norm(direction)
+    axis = np.cross([0.0, 0.0, 1.0], d)
+    s = float(np.linalg.norm(axis))
+    if s < 1e-12:
+        return (0.0, 0.0, 0.0, 1.0) if d[2] > 0 else (1.0, 0.0, 0.0, 0.0)
+    half = math.atan2(s, float(d[2])) / 2
+    x, y, z = axis / s * math.sin(half)
+    return (float(x), float(y), float(z), math.cos(half))
+
+
+def band_distance(client: int, bodies: Sequence[int], vertices: Sequence[Sequence[float]],
+                  radius: float) -> float:  # fmt: skip
+    """The least signed distance (m; < 0: penetration) between the capsules of `radius` m along
+    the polyline `vertices` and the `bodies`."""
+    best = math.inf
+    for a, b in zip(np.asarray(vertices[:-1], float), np.asarray(vertices[1:], float)):
+        length = float(np.linalg.norm(b - a))
+        shape = pb.createCollisionShape(pb.GEOM_CAPSULE, radius=radius, height=max(length, 1e-9),
+                                        physicsClientId=client)  # fmt: skip
+        capsule = pb.createMultiBody(0, shape, basePosition=(a + b) / 2, baseOrientation=_z_to(b - a),
+                                     physicsClientId=client)  # fmt: skip
+        for body in bodies:
+            for contact in pb.getClosestPoints(capsule, body, 1.0, physicsClientId=client):
+                best = min(best, contact[8])
+        pb.removeBody(capsule, physicsClientId=client)
+    return best
+
+
+def band_vertices(band: BandSpec) -> list[tuple[float, float, float]]:
+    """The band's polyline: a closed band's first point repeated, an open band's ends added."""
+    points = list(band.points)
+    return points + points[:1] if band.closed else [band.ends[0], *points, band.ends[1]]
+
+
+def scene_bodies(client: int, config: Path) -> list[int]:
+    scene = load_scene(config)
+    assert all(o.asset is not None for o in scene.obstacles)
+    return [load_asset(client, str(o.asset), o.params, o.position, o.orientation) for o in scene.obstacles]
+
+
+# ---- configs ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("config", BAND_CONFIGS, ids=[c.stem for c in BAND_CONFIGS])
+def test_a_band_config_loads_and_its_start_is_free(config: Path, client: int) -> None:
+    scene = load_scene(config)
+    assert scene.is_band and scene.name == config.stem
+    band = scene.object
+    assert isinstance(band, BandSpec)
+    clearance = band_distance(client, scene_bodies(client, config), band_vertices(band), band.radius)
+    assert clearance > 0.001  # free by more than any collision tolerance softfix uses
+
+
+# ---- the capped post: the validation scene ---------------------------------------------------
+
+
+def test_the_capped_posts_cap_is_exactly_round_and_where_its_params_say(client: int) -> None:
+    params = {"plate_width": 0.5, "plate_thickness": 0.02, "post_radius": 0.01, "post_height": 0.1,
+              "cap_radius": 0.06, "cap_height": 0.24}  # fmt: skip
+    body = load_asset(client, "capped_post", params)
+    low, high = pb.getAABB(body, -1, physicsClientId=client)
+    assert low == pytest.approx((-0.25, -0.25, -0.02), abs=1e-9)
+    assert high == pytest.approx((0.25, 0.25, 0.1 + 0.12 + 0.24), abs=1e-9)
+    r = 0.002
+    for z in (0.16, 0.28, 0.40):  # the cylinder's ends and middle
+        for phase in (0.0, 0.3, math.pi / 6):
+            # A hexagon whose sides touch the circle of radius R_c + r: touching, not penetrating;
+            # 0.5 mm smaller: 0.5 mm deep.
+            for shrink in (0.0, 0.0005):
+                hexagon = ring_points((0, 0), (0.062 - shrink) / math.cos(math.pi / 6), 6, z, phase)
+                depth = band_distance(client, [body], [*hexagon, hexagon[0]], r)
+                assert depth == pytest.approx(-shrink, abs=1e-7)
+    # The post: radius 0.01 m; the start ring of the validation scene clears it by 3.5885 mm.
+    start = ring_points((0, 0), 0.018, 6, 0.05)
+    assert band_distance(client, [body], [*start, start[0]], r) == pytest.approx(
+        0.018 * math.cos(math.pi / 6) - 0.012, abs=1e-7
+    )
+
+
+def test_the_capped_band_truth_is_the_hand_computed_number() -> None:
+    scene = load_scene(ROOT / "scenes" / "validation" / "band_capped_cylinder.yaml")
+    # By hand: side of the hexagon circumscribed about ρ = 0.062 m is 2ρ/√3 = 0.0715914 m; stretch
+    # 0.0515914 m per segment; 6 · ½ · 5 · 0.0515914² = 0.0399251 J. At τ = 0.2 mm, ρ = 0.0618 m:
+    # side 0.0713605 m, 15 · 0.0513605² = 0.0395685 J.
+    assert band_truths.capped_band_truth(scene) == pytest.approx(0.0399251, abs=1e-7)
+    assert band_truths.capped_band_truth(scene, tolerance=0.0002) == pytest.approx(0.0395685, abs=1e-7)
+
+
+def test_the_capped_band_truth_refuses_a_scene_its_proof_does_not_cover() -> None:
+    scene = load_scene(ROOT / "scenes" / "validation" / "band_capped_cylinder.yaml")
+    band = scene.object
+    assert isinstance(band, BandSpec)
+    post = scene.obstacles[0]
+    short = replace(scene, obstacles=(replace(post, params={**post.params, "cap_height": 0.1}),))
+    with pytest.raises(ValueError, match="cap_height"):
+        band_truths.capped_band_truth(short)
+    with pytest.raises(ValueError, match="massless"):
+        band_truths.capped_band_truth(replace(scene, object=replace(band, mass=0.01)))
+    beside = tuple((x + 0.1, y, z) for x, y, z in band.points)  # not wound round the post
+    with pytest.raises(ValueError, match="wound"):
+        band_truths.capped_band_truth(replace(scene, object=replace(band, points=beside)))
+
+
+# ---- band shapes -----------------------------------------------------------------------------
+
+
+def test_regular_polygon_helpers_match_hand_values() -> None:
+    # A unit-perimeter hexagon: side 1/6, circumradius 1/6, inradius 1/6 · √3/2.
+    assert circumradius(1.0, 6) == pytest.approx(1 / 6)
+    assert inradius(1.0, 6) == pytest.approx(math.sqrt(3) / 12)
+    # A square round a unit disc: perimeter 8; a triangle: 6√3.
+    assert enclosing_perimeter(1.0, 4) == pytest.approx(8.0)
+    assert enclosing_perimeter(1.0, 3) == pytest.approx(6 * math.sqrt(3))
+    ring = np.array(ring_points((1.0, 2.0), 0.5, 5, 3.0))
+    assert np.allclose(np.linalg.norm(ring[:, :2] - [1.0, 2.0], axis=1), 0.5) and np.allclose(ring[:, 2], 3.0)
+    sides = np.linalg.norm(np.roll(ring, -1, axis=0) - ring, axis=1)
+    assert np.allclose(sides, 2 * 0.5 * math.sin(math.pi / 5))
+
+
+def test_least_stretch_energy_is_equal_stretches() -> None:
+    # 3 segments, rest 0.3 m in all, length 0.6 m: stretches 0.1 m each, 3 · ½ · 10 · 0.01 = 0.15 J.
+    assert band_truths.least_stretch_energy(0.6, 0.3, 3, 10.0) == pytest.approx(0.15)
+    assert band_truths.least_stretch_energy(0.2, 0.3, 3, 10.0) == 0.0
