@@ -22,7 +22,10 @@ from softfix_cli.scene.specs import BandSpec
 from softfix_cli.stages import band_truths
 from tests.conftest import ROOT
 
-BAND_CONFIGS = [ROOT / "scenes" / "validation" / "band_capped_cylinder.yaml"]
+BAND_CONFIGS = [
+    ROOT / "scenes" / "validation" / "band_capped_cylinder.yaml",
+    ROOT / "configs" / "band_hourglass.yaml",
+]
 
 
 @pytest.fixture
@@ -56,10 +59,23 @@ def _z_to(direction: np.ndarray) -> tuple[float, float, float, float]:
     return (float(x), float(y), float(z), math.cos(half))
 
 
+def load_mesh(client: int, mesh: str | Path, position: Sequence[float] = (0, 0, 0)) -> int:
+    """An OBJ of convex pieces as a fixed body (each object one hull)."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "mesh.urdf"
+        inertial = (
+            '<inertial><mass value="0"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial>'
+        )
+        path.write_text(f'<robot name="m"><link name="m">{inertial}<collision><geometry>'
+                        f'<mesh filename="{mesh}"/></geometry></collision></link></robot>')  # fmt: skip
+        return int(pb.loadURDF(str(path), position, useFixedBase=True, physicsClientId=client))
+
+
 def band_distance(client: int, bodies: Sequence[int], vertices: Sequence[Sequence[float]],
                   radius: float) -> float:  # fmt: skip
     """The least signed distance (m; < 0: penetration) between the capsules of `radius` m along
-    the polyline `vertices` and the `bodies`."""
+    the polyline `vertices` and the `bodies` (a mesh body's hidden collision margin, which PyBullet
+    takes off its distances, added back)."""
     best = math.inf
     for a, b in zip(np.asarray(vertices[:-1], float), np.asarray(vertices[1:], float)):
         length = float(np.linalg.norm(b - a))
@@ -68,10 +84,19 @@ def band_distance(client: int, bodies: Sequence[int], vertices: Sequence[Sequenc
         capsule = pb.createMultiBody(0, shape, basePosition=(a + b) / 2, baseOrientation=_z_to(b - a),
                                      physicsClientId=client)  # fmt: skip
         for body in bodies:
+            margin = (
+                pb.getDynamicsInfo(body, -1, physicsClientId=client)[11] if _is_mesh(client, body) else 0.0
+            )
             for contact in pb.getClosestPoints(capsule, body, 1.0, physicsClientId=client):
-                best = min(best, contact[8])
+                best = min(best, contact[8] + margin)
         pb.removeBody(capsule, physicsClientId=client)
     return best
+
+
+def _is_mesh(client: int, body: int) -> bool:
+    return all(
+        shape[2] == pb.GEOM_MESH for shape in pb.getCollisionShapeData(body, -1, physicsClientId=client)
+    )
 
 
 def band_vertices(band: BandSpec) -> list[tuple[float, float, float]]:
@@ -81,9 +106,10 @@ def band_vertices(band: BandSpec) -> list[tuple[float, float, float]]:
 
 
 def scene_bodies(client: int, config: Path) -> list[int]:
+    """The obstacles of a scene config (built-in assets, and OBJs of convex pieces)."""
     scene = load_scene(config)
-    assert all(o.asset is not None for o in scene.obstacles)
-    return [load_asset(client, str(o.asset), o.params, o.position, o.orientation) for o in scene.obstacles]
+    return [load_asset(client, str(o.asset), o.params, o.position, o.orientation) if o.asset is not None
+            else load_mesh(client, str(o.mesh), o.position) for o in scene.obstacles]  # fmt: skip
 
 
 # ---- configs ---------------------------------------------------------------------------------
@@ -169,3 +195,66 @@ def test_least_stretch_energy_is_equal_stretches() -> None:
     # 3 segments, rest 0.3 m in all, length 0.6 m: stretches 0.1 m each, 3 · ½ · 10 · 0.01 = 0.15 J.
     assert band_truths.least_stretch_energy(0.6, 0.3, 3, 10.0) == pytest.approx(0.15)
     assert band_truths.least_stretch_energy(0.2, 0.3, 3, 10.0) == 0.0
+
+
+# ---- the hourglass -----------------------------------------------------------------------------
+
+HOURGLASS = ROOT / "scenes" / "meshes" / "hourglass.obj"
+
+
+def test_the_hourglass_mesh_is_two_convex_frustums_with_the_rims_and_waist_it_says(client: int) -> None:
+    from softfix_cli.scene.meshes import convex_pieces, obj_objects
+
+    assert convex_pieces(HOURGLASS)
+    lower, upper = obj_objects(HOURGLASS)
+    for part, (z_rim, z_waist) in ((lower, (-0.15, 0.0)), (upper, (0.15, 0.0))):
+        radius = np.linalg.norm(part[:, :2], axis=1)
+        assert np.allclose(radius[np.isclose(part[:, 2], z_rim)].max(), 0.05, atol=1e-7)
+        assert np.allclose(radius[np.isclose(part[:, 2], z_waist)].max(), 0.015, atol=1e-7)
+    body = load_mesh(client, HOURGLASS)
+    r, slack = 0.002, 0.05 * (1 - math.cos(math.pi / 64)) + 5e-5  # the 64-gon inside R; PyBullet's snapping
+    for z_rim in (-0.15, 0.15):
+        for phase in (0.0, 0.2):
+            # Level with a rim, the hexagon whose sides touch R + r touches; 0.5 mm smaller: 0.5 mm deep.
+            for shrink in (0.0, 0.0005):
+                hexagon = ring_points((0, 0), (0.052 - shrink) / math.cos(math.pi / 6), 6, z_rim, phase)
+                depth = band_distance(client, [body], [*hexagon, hexagon[0]], r)
+                assert -shrink - 5e-5 <= depth <= -shrink + slack
+            # 3 mm inside the rim's height the frustum is narrower: the same hexagon is free.
+            inside = ring_points((0, 0), 0.052 / math.cos(math.pi / 6), 6, z_rim * 0.98, phase)
+            assert band_distance(client, [body], [*inside, inside[0]], r) > 0.0005
+    # At the waist: the start hexagon's sides (0.0303109 m from the axis) are (0.0303109 − 0.015)
+    # cos α − r from the cones, tan α = 0.035 / 0.15.
+    start = ring_points((0, 0), 0.035, 6, 0.0)
+    expected = (0.035 * math.cos(math.pi / 6) - 0.015) * 0.15 / math.hypot(0.15, 0.035) - r
+    assert band_distance(client, [body], [*start, start[0]], r) == pytest.approx(expected, abs=5e-5)
+
+
+def test_the_hourglass_estimate_is_the_hand_computed_number() -> None:
+    scene = load_scene(ROOT / "configs" / "band_hourglass.yaml")
+    estimate = band_truths.hourglass_estimate(scene)
+    # By hand: P = 12 · 0.052 / √3 = 0.360267 m; 6 · ½ · 25 · ((0.360267 − 0.21) / 6)² = 0.047042 J;
+    # the band's weight 0.049050 N over 0.15 m: 0.007358 J.
+    assert estimate["lower"] == pytest.approx(0.047042 - 0.007358, abs=2e-6)
+    assert estimate["upper"] == pytest.approx(0.047042 + 0.007358, abs=2e-6)
+    assert estimate["escape"] == estimate["lower"]
+
+
+@pytest.mark.parametrize("n", range(3, 10))
+def test_a_band_variant_is_a_regular_ngon_at_the_waist_with_the_same_rest_length(n: int, client: int) -> None:
+    from softfix_cli.scene.band_shapes import band_variant
+
+    scene = load_scene(ROOT / "configs" / "band_hourglass.yaml")
+    variant = band_variant(scene, n)
+    band = variant.object
+    assert isinstance(band, BandSpec) and band.point_count == n and variant.name == f"band_hourglass_{n}"
+    points = np.array(band.points)
+    sides = np.linalg.norm(np.roll(points, -1, axis=0) - points, axis=1)
+    assert np.allclose(sides, 0.21 / n) and np.isclose(band.rest_length, 0.21 / n)
+    assert np.allclose(points[:, 2], 0.2) and np.allclose(points.mean(axis=0)[:2], 0.0, atol=1e-9)
+    assert (band.stiffness, band.radius, band.mass) == (25.0, 0.002, 0.005)
+    assert (
+        band_distance(client, [load_mesh(client, HOURGLASS, (0, 0, 0.2))], band_vertices(band), 0.002) > 0.001
+    )
+    if n == 6:  # the config's own band
+        assert np.allclose(points, scene.object.points, atol=1e-7)

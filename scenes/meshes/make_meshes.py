@@ -23,7 +23,15 @@ triangles (scenes/meshes/basket.yaml and slot_box.yaml analyse them):
   inner 0.30 × 0.30 floor, a lid 0.02 thick from z = 0.15 to 0.17 with a slot through it 0.10
   along x (x in [−0.05, 0.05]) and 0.26 along y (y in [−0.13, 0.13]).
 
-Run from anywhere: `python scenes/meshes/make_meshes.py` rewrites the five files next to it.
+One is made of convex pieces on purpose, an OBJ of several objects, each a convex solid, which
+softfix uses as they are (no decomposition):
+
+- `hourglass.obj`: the hourglass of configs/band_hourglass.yaml — two cone frustums, each a
+  64-sided convex solid (its vertices on the circles named here), meeting at a waist of radius
+  0.015 at z = 0: `lower` from a rim of radius 0.05 at z = −0.15 up to the waist, `upper` from
+  the waist up to a rim of radius 0.05 at z = 0.15.
+
+Run from anywhere: `python scenes/meshes/make_meshes.py` rewrites the six files next to it.
 """
 
 from __future__ import annotations
@@ -218,6 +226,28 @@ def write_obj(path: Path, name: str, vertices: np.ndarray, faces: np.ndarray) ->
     path.write_text("\n".join(lines) + "\n")
 
 
+def frustum(bottom_radius: float, bottom_z: float, top_radius: float, top_z: float,
+            sides: int = 64) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """A closed convex cone frustum about the z axis: its two end discs' edges are regular
+    `sides`-gons with their vertices on the circles of the given radii (m) at the given heights
+    (m). Returns vertices (V, 3) and outward-oriented triangles (F, 3)."""
+    return revolve([(0.0, bottom_z), (bottom_radius, bottom_z), (top_radius, top_z), (0.0, top_z)], sides)
+
+
+def write_objs(path: Path, name: str, parts: list[tuple[str, np.ndarray, np.ndarray]]) -> None:
+    """An OBJ of several objects (`parts`: name, vertices, triangles), vertex numbers running on
+    through the file as OBJ numbers them."""
+    count = sum(len(v) for _, v, _ in parts)
+    lines = [f"# {name}: {len(parts)} objects, {count} vertices, metres"]
+    offset = 0
+    for part, vertices, faces in parts:
+        lines.append(f"o {part}")
+        lines += [f"v {x:.7f} {y:.7f} {z:.7f}" for x, y, z in vertices]
+        lines += [f"f {a + 1 + offset} {b + 1 + offset} {c + 1 + offset}" for a, b, c in faces]
+        offset += len(vertices)
+    path.write_text("\n".join(lines) + "\n")
+
+
 def main() -> None:
     circle = arc(np.zeros(3), np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), 0.3, 0, 2 * math.pi, 96)[:-1]
     write_obj(HERE / "torus.obj", "torus", *tube(circle, 0.04, sides=24, closed=True))
@@ -226,6 +256,8 @@ def main() -> None:
     write_obj(HERE / "round_cup.obj", "round_cup", *revolve(cup, 48))
     write_obj(HERE / "basket.obj", "basket", *basket())
     write_obj(HERE / "slot_box.obj", "slot_box", *slot_box())
+    lower, upper = frustum(0.05, -0.15, 0.015, 0.0), frustum(0.015, 0.0, 0.05, 0.15)
+    write_objs(HERE / "hourglass.obj", "hourglass", [("lower", *lower), ("upper", *upper)])
 
 
 if __name__ == "__main__":

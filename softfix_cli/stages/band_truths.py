@@ -13,7 +13,9 @@ import math
 
 import numpy as np
 
+from ..physics.band import BandModel
 from ..scene.band_shapes import enclosing_perimeter, total_rest_length
+from ..scene.meshes import obj_objects
 from ..scene.specs import BandSpec, ObstacleSpec, Scene
 
 
@@ -125,3 +127,51 @@ def capped_band_truth(scene: Scene, tolerance: float = 0.0) -> float:
         raise ValueError(f"scene {scene.name!r}: the band must start wound once round the post")
     perimeter = enclosing_perimeter(p["cap_radius"] + band.radius - tolerance, n)
     return least_stretch_energy(perimeter, total_rest_length(band), n, band.stiffness)
+
+
+def _start_energy(band: BandSpec, gravity: float) -> float:
+    """E of the band's start (J)."""
+    return BandModel.of(band, gravity).total_one(np.asarray(band.points, dtype=float).ravel())
+
+
+def _pass_energy(band: BandSpec, gravity: float, rim_radius: float, height: float) -> float:
+    """E (J) of the band stretched into the horizontal regular N-gon whose sides touch the circle
+    of radius `rim_radius` + r (the least stretch that passes a round rim level with it, as in
+    `capped_band_truth`), all its points at `height` (m)."""
+    n = band.point_count
+    length = enclosing_perimeter(rim_radius + band.radius, n)
+    stretch = least_stretch_energy(length, total_rest_length(band), n, band.stiffness)
+    return stretch + band.mass * gravity * height
+
+
+def hourglass_estimate(scene: Scene) -> dict[str, float]:
+    """A hand estimate (J) of a closed band's escape from an hourglass given as a mesh obstacle
+    named 'hourglass' (upright, `scenes/meshes/hourglass.obj`): `lower`, over the bottom rim;
+    `upper`, over the top rim; `escape`, the cheaper.
+
+    Route: the band, a horizontal regular N-gon, slides along a cone to a rim and passes it; to
+    pass a rim of radius R it must be the N-gon whose sides touch the circle of radius R + r
+    (the inflated frustum's widest section is the rim's, R + r; the frustum below or above it is
+    narrower), so at the rim E = N ½ k ((2 N (R + r) tan(π/N) − Λ)/N)² + M g z_rim. Along a cone
+    the N-gon's inradius follows the cone's inflated radius, linear in z, so E is convex in z and
+    its largest value on the way is at the start or at the rim: the estimate is
+    max(0, E_rim − E_start). For the bottom rim gravity helps (z_rim below the start); for the top
+    it costs M g (z_top − z_start). R and the rims' heights are read from the mesh's vertices
+    (the rim's 64-gon lies inside the circle R, so the route's true need is at most this).
+    Not a proof: a band may tilt or peel over a rim one side first, more cheaply."""
+    band = _band(scene)
+    if not band.closed:
+        raise ValueError(f"scene {scene.name!r}: hourglass_estimate needs a closed band")
+    glass = next((o for o in scene.obstacles if o.name == "hourglass" and o.mesh is not None), None)
+    if glass is None or not np.allclose(glass.orientation, (0.0, 0.0, 0.0, 1.0)):
+        raise ValueError(f"scene {scene.name!r}: needs an upright mesh obstacle named 'hourglass'")
+    vertices = np.concatenate(obj_objects(str(glass.mesh))) * np.asarray(glass.scale)
+    vertices += np.asarray(glass.position)
+    radius = np.linalg.norm(vertices[:, :2] - np.asarray(glass.position)[:2], axis=1)
+    start = _start_energy(band, scene.gravity)
+    out = {}
+    for side, z in (("lower", vertices[:, 2].min()), ("upper", vertices[:, 2].max())):
+        rim = float(radius[np.isclose(vertices[:, 2], z)].max())
+        out[side] = max(0.0, _pass_energy(band, scene.gravity, rim, float(z)) - start)
+    out["escape"] = min(out["lower"], out["upper"])
+    return out
