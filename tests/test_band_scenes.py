@@ -258,3 +258,33 @@ def test_a_band_variant_is_a_regular_ngon_at_the_waist_with_the_same_rest_length
     )
     if n == 6:  # the config's own band
         assert np.allclose(points, scene.object.points, atol=1e-7)
+
+
+# ---- the mask band behind the ear --------------------------------------------------------------
+
+
+def test_the_ear_is_where_its_params_say_and_the_mask_bands_ends_are_beyond_it(client: int) -> None:
+    scene = load_scene(ROOT / "configs" / "band_mask_ear.yaml")
+    (body,) = scene_bodies(client, ROOT / "configs" / "band_mask_ear.yaml")
+    low, high = pb.getAABB(body, -1, physicsClientId=client)
+    assert low == pytest.approx((-0.1, -0.12, -0.1), abs=1e-9)
+    assert high == pytest.approx((0.1, 0.02, 0.1), abs=1e-9)  # the pinna's outer face: y = 0.012 + 0.008
+    band = scene.object
+    assert isinstance(band, BandSpec) and not band.closed
+    # The goal region of an open band needs its ends beyond a face of the obstacles' box (+y here).
+    assert all(end[1] > 0.02 + band.radius + 0.001 for end in band.ends)
+    # The route of the estimate: from each end to the pinna's back corner inflated by r, in the
+    # pinna's mid-plane, and down its back: touching; 0.5 mm in, 0.5 mm deep.
+    a, b = np.array(band.ends)
+    for inward in (0.0, 0.0005):
+        top = np.array([-0.052 + inward, 0.016, 0.037 - inward])
+        bottom = top * [1, 1, -1]
+        back = [top + (bottom - top) * k / 5 for k in range(6)]
+        assert band_distance(client, [body], [a, *back, b], 0.002) == pytest.approx(-inward, abs=1e-9)
+
+
+def test_the_mask_ear_estimate_is_the_hand_computed_number() -> None:
+    scene = load_scene(ROOT / "configs" / "band_mask_ear.yaml")
+    # By hand: |(0.03, 0.025, 0.045) − (−0.052, 0.016, 0.037)| = √(0.082² + 0.009² + 0.008²) = 0.0828794 m;
+    # L* = 2 · 0.0828794 + 0.074 = 0.2397589 m; Λ = 0.1369694 m; 7 · ½ · 50 · (0.1027895 / 7)² = 0.0377345 J.
+    assert band_truths.mask_ear_estimate(scene) == pytest.approx(0.0377345, abs=2e-7)

@@ -175,3 +175,53 @@ def hourglass_estimate(scene: Scene) -> dict[str, float]:
         out[side] = max(0.0, _pass_energy(band, scene.gravity, rim, float(z)) - start)
     out["escape"] = min(out["lower"], out["upper"])
     return out
+
+
+EAR_DEFAULTS = {"head_width": 0.2, "head_depth": 0.12, "head_height": 0.2, "stem_radius": 0.004, "gap": 0.012,
+                "pinna_front": 0.01, "pinna_length": 0.06, "pinna_height": 0.07,
+                "pinna_thickness": 0.008}  # fmt: skip
+
+
+def _even_points(path: np.ndarray, n: int) -> np.ndarray:
+    """n points (n, 3) spread evenly by length over the open polyline `path` (K, 3) m, its two ends
+    excluded (where n free points of a band taut along it would lie)."""
+    lengths = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    at = np.concatenate([[0.0], np.cumsum(lengths)])
+    s = at[-1] * np.arange(1, n + 1) / (n + 1)
+    return np.stack([np.interp(s, at, path[:, k]) for k in range(3)], axis=1)
+
+
+def mask_ear_estimate(scene: Scene) -> float:
+    """A hand estimate (J) of an open band's escape from behind an ear (asset `ear`, upright), its
+    ends fixed in front of the ear.
+
+    The band enters the crease behind the pinna past the pinna's edge at two places (one from
+    each end); to come off, those must travel round the pinna's outline and meet behind it — over
+    the top and bottom back corners, the band then runs from each end to the corner point
+    (x_b − r, ±(h/2 + r)) of the pinna's outline inflated by the band radius r, in the pinna's
+    mid-plane, and down its back edge: L* = |e₀ − C₊| + 2 (h/2 + r) + |C₋ − e₁| (each end to its
+    nearer corner). Along the way the length grows as the two places move back, so the pass is
+    there: E ≈ S ½ k max(0, (L* − Λ)/S)² + M g z̄ − E_start, the N points spread evenly along the
+    route for z̄. Not a bound: the inflated corners are rounded (the band may cut them by a
+    fraction of r) and the band may pass tilted."""
+    band = _band(scene)
+    if band.closed:
+        raise ValueError(f"scene {scene.name!r}: mask_ear_estimate needs an open band")
+    ear = _obstacle(scene, "ear")
+    p = _params(ear, EAR_DEFAULTS)
+    origin = np.asarray(ear.position, dtype=float)
+    r = band.radius
+    back = p["pinna_front"] - p["pinna_length"] - r
+    mid = p["gap"] + p["pinna_thickness"] / 2
+    top = origin + (back, mid, p["pinna_height"] / 2 + r)
+    bottom = origin + (back, mid, -p["pinna_height"] / 2 - r)
+    e0, e1 = np.asarray(band.ends, dtype=float)
+    if np.linalg.norm(e0 - top) + np.linalg.norm(e1 - bottom) > np.linalg.norm(e0 - bottom) + np.linalg.norm(
+        e1 - top
+    ):
+        top, bottom = bottom, top
+    route = np.array([e0, top, bottom, e1])
+    length = float(np.sum(np.linalg.norm(np.diff(route, axis=0), axis=1)))
+    stretch = least_stretch_energy(length, total_rest_length(band), band.segment_count, band.stiffness)
+    lift = band.mass * scene.gravity * float(_even_points(route, band.point_count)[:, 2].mean())
+    return max(0.0, stretch + lift - _start_energy(band, scene.gravity))

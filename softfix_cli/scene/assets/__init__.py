@@ -13,6 +13,7 @@ from .shapes import (
     capsule,
     chain,
     cup,
+    ear,
     fish,
     gripper,
     hook,
@@ -38,6 +39,7 @@ ASSETS: dict[str, Callable[..., str]] = {
     "starfish": starfish,
     "gripper": gripper,
     "capped_post": capped_post,
+    "ear": ear,
 }
 
 

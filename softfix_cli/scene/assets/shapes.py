@@ -393,3 +393,40 @@ def capped_post(
     return robot_xml(
         "capped_post", [Link("capped_post", 1.0, (1.0, 1.0, 1.0), shapes=shapes, rgba=OBSTACLE_RGBA)]
     )
+
+
+def ear(
+    head_width: float = 0.2,
+    head_depth: float = 0.12,
+    head_height: float = 0.2,
+    stem_radius: float = 0.004,
+    gap: float = 0.012,
+    pinna_front: float = 0.01,
+    pinna_length: float = 0.06,
+    pinna_height: float = 0.07,
+    pinna_thickness: float = 0.008,
+) -> str:
+    """A stylised ear on the side of a head (a fixed obstacle), for a mask's band to hook behind.
+
+    The origin is on the side of the head, where the ear is rooted; +y points out of the head,
+    +x forward (towards the face), +z up. The head is a box `head_width` m along x,
+    `head_height` m along z, reaching `head_depth` m into −y from its side face y = 0. The ear's
+    root is a capsule of `stem_radius` m along y from the head to the middle of the pinna; the
+    pinna is a flat plate (a box) parallel to the head, `pinna_thickness` m thick, its inner face
+    `gap` m out from the head (the crease behind the ear a band sits in), reaching from its front
+    edge at x = `pinna_front` m back `pinna_length` m, and `pinna_height` m tall, centred on z = 0.
+    """
+    if not stem_radius <= pinna_thickness / 2:
+        raise ValueError("need stem_radius <= pinna_thickness / 2 (the root's end stays in the pinna)")
+    if not (pinna_front >= stem_radius and pinna_length > pinna_front + stem_radius):
+        raise ValueError("the root must lie under the pinna (pinna_front >= stem_radius, and longer)")
+    if not (2 * stem_radius < pinna_height and pinna_height < head_height and pinna_front < head_width / 2):
+        raise ValueError("the pinna must fit on the head and be taller than its root")
+    y_mid = gap + pinna_thickness / 2
+    shapes = (
+        Shape("box", size=(head_width, head_depth, head_height), xyz=(0.0, -head_depth / 2, 0.0)),
+        capsule_between((0.0, 0.0, 0.0), (0.0, gap, 0.0), stem_radius),
+        Shape("box", size=(pinna_length, pinna_thickness, pinna_height),
+              xyz=(pinna_front - pinna_length / 2, y_mid, 0.0)),
+    )  # fmt: skip
+    return robot_xml("ear", [Link("ear", 1.0, (1.0, 1.0, 1.0), shapes=shapes, rgba=OBSTACLE_RGBA)])
