@@ -122,7 +122,7 @@ def test_a_band_config_loads_and_its_start_is_free(config: Path, client: int) ->
     band = scene.object
     assert isinstance(band, BandSpec)
     clearance = band_distance(client, scene_bodies(client, config), band_vertices(band), band.radius)
-    assert clearance > 0.001  # free by more than any collision tolerance softfix uses
+    assert clearance > 0.0002  # free (the handle rests on its hook 0.29 mm clear; the others by mm)
 
 
 # ---- the capped post: the validation scene ---------------------------------------------------
@@ -288,3 +288,30 @@ def test_the_mask_ear_estimate_is_the_hand_computed_number() -> None:
     # By hand: |(0.03, 0.025, 0.045) − (−0.052, 0.016, 0.037)| = √(0.082² + 0.009² + 0.008²) = 0.0828794 m;
     # L* = 2 · 0.0828794 + 0.074 = 0.2397589 m; Λ = 0.1369694 m; 7 · ½ · 50 · (0.1027895 / 7)² = 0.0377345 J.
     assert band_truths.mask_ear_estimate(scene) == pytest.approx(0.0377345, abs=2e-7)
+
+
+# ---- the handle on the hook ----------------------------------------------------------------------
+
+
+def test_the_handle_hangs_at_rest_and_its_estimates_route_clears_the_tip(client: int) -> None:
+    from softfix_cli.physics.band import BandModel
+
+    config = ROOT / "configs" / "band_handle_hook.yaml"
+    scene = load_scene(config)
+    band = scene.object
+    assert isinstance(band, BandSpec) and band.inextensible and band.closed
+    points = np.array(band.points)
+    assert not BandModel.of(band, scene.gravity).overstretched(points.ravel())[0]
+    (hook,) = scene_bodies(client, config)
+    # Moved centre to centre from the bend's lowest point (0, 0, 0.46) to the tip's top
+    # (0.04, 0, 0.58), the loop clears the tip; 1 mm lower it does not.
+    for drop, free in ((0.0, True), (0.001, False)):
+        moved = points + (0.04, 0.0, 0.12 - drop)
+        assert (band_distance(client, [hook], [*moved, moved[0]], band.radius) > 0) == free
+    # The start rests on the tube: 1 mm lower as a whole, it is in it.
+    assert band_distance(client, [hook], [*(points - (0, 0, 0.001)), points[0] - (0, 0, 0.001)], 0.003) < 0
+
+
+def test_the_handle_hook_estimate_is_the_hand_computed_number() -> None:
+    scene = load_scene(ROOT / "configs" / "band_handle_hook.yaml")
+    assert band_truths.handle_hook_estimate(scene) == pytest.approx(0.05 * 9.81 * 0.12)  # 0.05886 J

@@ -225,3 +225,31 @@ def mask_ear_estimate(scene: Scene) -> float:
     stretch = least_stretch_energy(length, total_rest_length(band), band.segment_count, band.stiffness)
     lift = band.mass * scene.gravity * float(_even_points(route, band.point_count)[:, 2].mean())
     return max(0.0, stretch + lift - _start_energy(band, scene.gravity))
+
+
+def handle_hook_estimate(scene: Scene) -> float:
+    """A hand estimate (J) of a closed chain loop's escape from a J hook (asset `hook`, upright),
+    from a start hanging over the bend's lowest point: M g (tip_length + bend_radius).
+
+    Route: lift the loop without changing its shape from the bend's lowest point over the tip's
+    top. In its plane the loop hangs round the tube's cross-section at the bend's lowest vertex —
+    a circle of the tube's radius r, stretched to r / cos(π/2n) vertically by the two chords
+    meeting there (n bend segments, even) — and over the tip it hangs round the tip's round top,
+    the circle of radius r about the tip's end: moved centre to centre, up tip_length + bend_radius,
+    it fits (with the 2 % to spare). Not a bound: on the way the loop may change its shape and
+    hang a little lower (by a fraction of r)."""
+    band = _band(scene)
+    if not (band.closed and band.inextensible):
+        raise ValueError(f"scene {scene.name!r}: handle_hook_estimate needs a closed inextensible band")
+    hook = _obstacle(scene, "hook")
+    p = _params(hook, {"bend_radius": 0.15, "tip_length": 0.7, "segments": 8})
+    if int(p["segments"]) % 2:
+        raise ValueError(f"scene {scene.name!r}: the hook's bend needs an even number of segments")
+    origin = np.asarray(hook.position, dtype=float)
+    points = np.asarray(band.points, dtype=float)
+    bottom = origin[1:] - (0.0, p["bend_radius"])  # the bend's lowest point in the (y, z) plane
+    if winding_number(points[:, 1:], bottom) not in (1, -1) or abs(points[:, 0].mean() - origin[0]) > (
+        p["bend_radius"] / 2
+    ):
+        raise ValueError(f"scene {scene.name!r}: the loop must start round the bend's lowest point")
+    return band.mass * scene.gravity * (p["tip_length"] + p["bend_radius"])
