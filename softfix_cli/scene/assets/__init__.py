@@ -12,6 +12,7 @@ from .shapes import (
     capped_post,
     capsule,
     chain,
+    clip,
     cup,
     ear,
     fish,
@@ -19,6 +20,7 @@ from .shapes import (
     hook,
     peg_hook,
     plate,
+    rail,
     ring,
     sphere,
     starfish,
@@ -40,6 +42,8 @@ ASSETS: dict[str, Callable[..., str]] = {
     "gripper": gripper,
     "capped_post": capped_post,
     "ear": ear,
+    "clip": clip,
+    "rail": rail,
 }
 
 

@@ -430,3 +430,74 @@ def ear(
               xyz=(pinna_front - pinna_length / 2, y_mid, 0.0)),
     )  # fmt: skip
     return robot_xml("ear", [Link("ear", 1.0, (1.0, 1.0, 1.0), shapes=shapes, rgba=OBSTACLE_RGBA)])
+
+
+def clip(
+    half_span: float = 0.0135,
+    leg_length: float = 0.025,
+    radius: float = 0.003,
+    nub_radius: float = 0.003,
+    nub_reach: float = 0.006,
+    mass: float = 0.02,
+    open_limit: float = 1.0,
+    close_limit: float = 0.1,
+) -> str:
+    """A snap clip: a bar with a sprung leg at each end, each leg ending in a nub that points in
+    (an inverted U whose mouth is narrower than what it holds).
+
+    The base link is a capsule of `radius` m along x between the hinges at x = ±`half_span` m
+    (origin at its centre of mass, the middle). Each leg is a capsule of `radius` m hanging
+    `leg_length` m down from its hinge, with a sphere of `nub_radius` m at its lower end set
+    `nub_reach` m in towards the other leg. The hinges turn about y; a positive angle swings a
+    leg's tip outward (opening the mouth), within [−`close_limit`, `open_limit`] rad; at 0 the legs
+    hang straight down. `mass` kg in all: a third in the bar, a third in each leg. Joint order:
+    the −x leg, the +x leg. (Springs are the scene's: `object.stiffness` in N·m/rad.)
+    """
+    if not 0 < nub_reach < half_span:
+        raise ValueError("need 0 < nub_reach < half_span (the nubs point in, and do not cross)")
+    m = mass / 3
+    a, length = half_span, leg_length
+    bar_i = (0.5 * m * radius**2, m * (3 * radius**2 + (2 * a) ** 2) / 12)
+    links = [Link("bar", m, (bar_i[0], bar_i[1], bar_i[1]),
+                  shapes=(capsule_between((-a, 0.0, 0.0), (a, 0.0, 0.0), radius),))]  # fmt: skip
+    joints = []
+    leg_i = m * (3 * radius**2 + length**2) / 12
+    for name, side in (("left", -1.0), ("right", 1.0)):
+        shapes = (
+            capsule_between((0.0, 0.0, 0.0), (0.0, 0.0, -length), radius),
+            Shape("sphere", radius=nub_radius, xyz=(-side * nub_reach, 0.0, -length)),
+        )
+        links.append(Link(f"leg_{name}", m, (leg_i, leg_i, 0.5 * m * radius**2), com=(0.0, 0.0, -length / 2),
+                          shapes=shapes))  # fmt: skip
+        # Turning about +y swings −z towards −x: the +x leg opens about −y, the −x leg about +y.
+        joints.append(Joint(f"hinge_{name}", "bar", f"leg_{name}", xyz=(side * a, 0.0, 0.0),
+                            axis=(0.0, -side, 0.0), limit=open_limit, lower=-close_limit))  # fmt: skip
+    return robot_xml("clip", links, joints)
+
+
+def rail(
+    bar_radius: float = 0.01,
+    bar_length: float = 0.12,
+    bar_height: float = 0.15,
+    post_radius: float = 0.02,
+    plate_width: float = 0.3,
+    plate_thickness: float = 0.02,
+) -> str:
+    """A rail to snap a clip onto (a fixed obstacle): a horizontal bar between two posts on a plate.
+
+    The origin is the centre of the square plate's top face (`plate_width` m wide,
+    `plate_thickness` m thick). The bar is a capsule of `bar_radius` m along y at height
+    `bar_height` m, `bar_length` m between the posts' axes; the posts are vertical capsules of
+    `post_radius` m at y = ±`bar_length`/2, from the plate up to the bar. The posts close the
+    frame: nothing round the bar can slide off its ends.
+    """
+    if not (bar_radius <= post_radius and 2 * post_radius < bar_length < plate_width):
+        raise ValueError("need bar_radius <= post_radius, 2 post_radius < bar_length < plate_width")
+    t, half = plate_thickness, bar_length / 2
+    shapes = (
+        Shape("box", size=(plate_width, plate_width, t), xyz=(0.0, 0.0, -t / 2)),
+        capsule_between((0.0, -half, bar_height), (0.0, half, bar_height), bar_radius),
+        capsule_between((0.0, -half, 0.0), (0.0, -half, bar_height), post_radius),
+        capsule_between((0.0, half, 0.0), (0.0, half, bar_height), post_radius),
+    )
+    return robot_xml("rail", [Link("rail", 1.0, (1.0, 1.0, 1.0), shapes=shapes, rgba=OBSTACLE_RGBA)])
