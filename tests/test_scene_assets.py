@@ -20,7 +20,7 @@ from softfix_cli.scene.config import load_scene
 from softfix_cli.stages.simulate import simulate_scene
 from tests.conftest import ROOT
 
-SCENES = ["snap_lock"]
+SCENES = ["snap_lock", "cube_two_grippers"]
 
 
 @pytest.fixture
