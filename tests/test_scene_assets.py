@@ -20,7 +20,7 @@ from softfix_cli.scene.config import load_scene
 from softfix_cli.stages.simulate import simulate_scene
 from tests.conftest import ROOT
 
-SCENES = ["snap_lock", "cube_two_grippers"]
+SCENES = ["snap_lock", "cube_two_grippers", "starfish_hand_bowl"]
 
 
 @pytest.fixture
@@ -94,6 +94,25 @@ def test_the_rail_is_a_bar_between_two_posts_on_a_plate(client: int) -> None:
     for y in (-0.03, 0.0, 0.03):
         probe = sphere_probe(client, 0.005, (0.0, y, 0.15 + 0.01 + 0.005 + 0.002))
         assert distance(client, probe, body) == pytest.approx(0.002, abs=1e-9)
+
+
+def test_the_hand_has_its_fingers_and_thumb_where_its_params_say(client: int) -> None:
+    body = load(client, "hand", {})
+    names = [pb.getJointInfo(body, j, physicsClientId=client)[1].decode() for j in range(14)]
+    assert pb.getNumJoints(body, physicsClientId=client) == 14
+    assert names[:3] == ["joint_11", "joint_12", "joint_13"] and names[-2:] == ["joint_t1", "joint_t2"]
+    low, high = pb.getAABB(body, -1, physicsClientId=client)  # the palm
+    assert low == pytest.approx((-0.06, -0.08, -0.02), abs=1e-9) and high == pytest.approx((0.06, 0.08, 0.0))
+    # Upright, the fingers' first phalanges stand at x = 0.06 − 0.007, centred on y = ±0.0225,
+    # ±0.0675 (16 mm wide): a ball of radius 0.0145 m between the middle two just touches both.
+    gap = sphere_probe(client, 0.0145, (0.053, 0.0, 0.02))
+    first = [3 * k for k in range(4)]
+    assert [distance(client, body, gap, j) for j in first[1:3]] == pytest.approx([0.0, 0.0], abs=1e-9)
+    assert distance(client, body, gap, first[0]) == pytest.approx(0.0675 - 0.008 - 0.0145, abs=1e-9)
+    # Curled by 1.6 rad at its first joint, finger 2 lies over the palm, reaching 0.04 m in from x = 0.053.
+    pb.resetJointState(body, 3, 1.6, physicsClientId=client)
+    low, high = pb.getAABB(body, 3, physicsClientId=client)
+    assert low[0] == pytest.approx(0.053 - 0.04, abs=0.002) and high[2] < 0.01
 
 
 @pytest.mark.parametrize("name", SCENES)

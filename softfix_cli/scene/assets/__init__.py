@@ -17,6 +17,7 @@ from .shapes import (
     ear,
     fish,
     gripper,
+    hand,
     hook,
     peg_hook,
     plate,
@@ -44,6 +45,7 @@ ASSETS: dict[str, Callable[..., str]] = {
     "ear": ear,
     "clip": clip,
     "rail": rail,
+    "hand": hand,
 }
 
 

@@ -132,23 +132,78 @@ def gripper(
     links = [Link("palm", 1.0, (0.01, 0.01, 0.01), shapes=(
         Shape("box", size=(palm_width, palm_width, palm_thickness), xyz=(0.0, 0.0, -palm_thickness / 2)),),
         rgba=OBSTACLE_RGBA)]  # fmt: skip
-    joints = []
+    joints: list[Joint] = []
     for name, x, y, sign, width in (
         ("a", edge, finger_spread, 1.0, finger_width),
         ("b", edge, -finger_spread, 1.0, finger_width),
         ("c", -edge, 0.0, -1.0, finger_width if thumb_width is None else thumb_width),
     ):
-        parent, origin = "palm", (x, y, 0.0)
-        for k, length in enumerate(lengths):
-            child = f"finger_{name}{k + 1}"
-            box = Shape("box", size=(t, width, length), xyz=(0.0, 0.0, length / 2))
-            links.append(Link(child, 0.05, (1e-4, 1e-4, 1e-4), com=(0.0, 0.0, length / 2), shapes=(box,),
-                              rgba=OBSTACLE_RGBA))  # fmt: skip
-            # Rotating about +y moves +z toward +x; fingers at +x curl toward −x: axis −y there.
-            joints.append(Joint(f"joint_{name}{k + 1}", parent, child, xyz=origin, axis=(0.0, -sign, 0.0),
-                                limit=1.6, lower=-spread_limit))  # fmt: skip
-            parent, origin = child, (0.0, 0.0, length)
+        _finger(links, joints, name, (x, y), sign, width, lengths, t, spread_limit)
     return robot_xml("gripper", links, joints)
+
+
+def _finger(links: list[Link], joints: list[Joint], name: str, root: tuple[float, float], sign: float,
+            width: float, lengths: list[float], thickness: float, spread_limit: float) -> None:  # fmt: skip
+    """Append a finger rising from the palm at `root` = (x, y) m: phalanges `finger_<name>k`,
+    boxes `thickness` m along x, `width` m along y and `lengths[k]` m long, each on a revolute
+    joint `joint_<name>k` about y in [−`spread_limit`, 1.6] rad; positive angles curl it towards
+    x = 0 (`sign` +1 for a finger at +x, −1 at −x)."""
+    parent, origin = "palm", (root[0], root[1], 0.0)
+    for k, length in enumerate(lengths):
+        child = f"finger_{name}{k + 1}"
+        box = Shape("box", size=(thickness, width, length), xyz=(0.0, 0.0, length / 2))
+        links.append(Link(child, 0.05, (1e-4, 1e-4, 1e-4), com=(0.0, 0.0, length / 2), shapes=(box,),
+                          rgba=OBSTACLE_RGBA))  # fmt: skip
+        # Rotating about +y moves +z toward +x; fingers at +x curl toward −x: axis −y there.
+        joints.append(Joint(f"joint_{name}{k + 1}", parent, child, xyz=origin, axis=(0.0, -sign, 0.0),
+                            limit=1.6, lower=-spread_limit))  # fmt: skip
+        parent, origin = child, (0.0, 0.0, length)
+
+
+def hand(
+    palm_length: float = 0.12,
+    palm_width: float = 0.16,
+    palm_thickness: float = 0.02,
+    fingers: int = 4,
+    finger_pitch: float = 0.045,
+    finger_width: float = 0.016,
+    phalanges: int = 3,
+    phalanx_length: float = 0.04,
+    phalanx_thickness: float = 0.014,
+    thumb_width: float = 0.03,
+    thumb_phalanges: int = 2,
+    thumb_length: float = 0.045,
+    spread_limit: float = 0.3,
+) -> str:
+    """A hand, palm up: a palm with a row of fingers along its +x edge and a thumb facing them.
+
+    The palm is a box `palm_length` m along x, `palm_width` m along y and `palm_thickness` m
+    thick whose top face is at z = 0 (the origin is its centre). The `fingers` rise from the +x
+    edge at x = `palm_length`/2 − `phalanx_thickness`/2, their centres `finger_pitch` m apart,
+    symmetric about y = 0 (an even count leaves a gap of `finger_pitch` − `finger_width` m at
+    the middle); each has `phalanges` phalanges `phalanx_length` m long, boxes `finger_width` m
+    wide and `phalanx_thickness` m thick. The thumb rises from the −x edge at y = 0,
+    `thumb_width` m wide, with `thumb_phalanges` phalanges `thumb_length` m long. Every joint
+    turns about y within [−`spread_limit`, 1.6] rad; positive angles curl a finger (or the thumb)
+    over the palm. Joint order: finger 1 (at −y) joints 1…, finger 2 …, then the thumb's.
+    """
+    n = int(fingers)
+    span = (n - 1) * finger_pitch + finger_width
+    if span > palm_width or finger_width > finger_pitch:
+        raise ValueError("the fingers must fit side by side on the palm's edge (finger_pitch, finger_width)")
+    t = phalanx_thickness
+    edge = palm_length / 2 - t / 2
+    links = [Link("palm", 1.0, (0.01, 0.01, 0.01), shapes=(
+        Shape("box", size=(palm_length, palm_width, palm_thickness), xyz=(0.0, 0.0, -palm_thickness / 2)),),
+        rgba=OBSTACLE_RGBA)]  # fmt: skip
+    joints: list[Joint] = []
+    for k in range(n):
+        y = (k - (n - 1) / 2) * finger_pitch
+        _finger(links, joints, str(k + 1), (edge, y), 1.0, finger_width, [phalanx_length] * int(phalanges),
+                t, spread_limit)  # fmt: skip
+    _finger(links, joints, "t", (-edge, 0.0), -1.0, thumb_width, [thumb_length] * int(thumb_phalanges), t,
+            spread_limit)  # fmt: skip
+    return robot_xml("hand", links, joints)
 
 
 def sphere(radius: float = 0.05, mass: float = 0.2) -> str:
