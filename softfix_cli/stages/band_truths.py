@@ -74,7 +74,7 @@ def capped_band_truth(scene: Scene, tolerance: float = 0.0) -> float:
     projection on the plate winds once round the post's axis; the cap's cylindrical part is at
     least P/2 long and the plate at least P wide, P = 2 N (R_c + r) tan(π/N). Collision as the
     band's model has it: every segment is a capsule of radius r, a state is free when no capsule
-    penetrates an obstacle deeper than τ; the band may pass through itself.
+    penetrates an obstacle deeper than τ < r; the band may pass through itself.
 
     Lower bound. Along any continuous escape path whose energy stays below E*, the band's length
     L = Σ Lⱼ stays below P_τ = 2 N ρ tan(π/N) (E ≥ N ½ k max(0, (L − Λ)/N)² by Jensen,
@@ -125,6 +125,8 @@ def capped_band_truth(scene: Scene, tolerance: float = 0.0) -> float:
         raise ValueError(f"scene {scene.name!r}: the band must start between the plate and the cap")
     if winding_number(points[:, :2], origin[:2]) not in (1, -1):
         raise ValueError(f"scene {scene.name!r}: the band must start wound once round the post")
+    if not 0 <= tolerance < band.radius:
+        raise ValueError(f"tolerance = {tolerance!r} m: the proof needs 0 <= tolerance < the band's radius")
     perimeter = enclosing_perimeter(p["cap_radius"] + band.radius - tolerance, n)
     return least_stretch_energy(perimeter, total_rest_length(band), n, band.stiffness)
 
