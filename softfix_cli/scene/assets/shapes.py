@@ -132,23 +132,78 @@ def gripper(
     links = [Link("palm", 1.0, (0.01, 0.01, 0.01), shapes=(
         Shape("box", size=(palm_width, palm_width, palm_thickness), xyz=(0.0, 0.0, -palm_thickness / 2)),),
         rgba=OBSTACLE_RGBA)]  # fmt: skip
-    joints = []
+    joints: list[Joint] = []
     for name, x, y, sign, width in (
         ("a", edge, finger_spread, 1.0, finger_width),
         ("b", edge, -finger_spread, 1.0, finger_width),
         ("c", -edge, 0.0, -1.0, finger_width if thumb_width is None else thumb_width),
     ):
-        parent, origin = "palm", (x, y, 0.0)
-        for k, length in enumerate(lengths):
-            child = f"finger_{name}{k + 1}"
-            box = Shape("box", size=(t, width, length), xyz=(0.0, 0.0, length / 2))
-            links.append(Link(child, 0.05, (1e-4, 1e-4, 1e-4), com=(0.0, 0.0, length / 2), shapes=(box,),
-                              rgba=OBSTACLE_RGBA))  # fmt: skip
-            # Rotating about +y moves +z toward +x; fingers at +x curl toward −x: axis −y there.
-            joints.append(Joint(f"joint_{name}{k + 1}", parent, child, xyz=origin, axis=(0.0, -sign, 0.0),
-                                limit=1.6, lower=-spread_limit))  # fmt: skip
-            parent, origin = child, (0.0, 0.0, length)
+        _finger(links, joints, name, (x, y), sign, width, lengths, t, spread_limit)
     return robot_xml("gripper", links, joints)
+
+
+def _finger(links: list[Link], joints: list[Joint], name: str, root: tuple[float, float], sign: float,
+            width: float, lengths: list[float], thickness: float, spread_limit: float) -> None:  # fmt: skip
+    """Append a finger rising from the palm at `root` = (x, y) m: phalanges `finger_<name>k`,
+    boxes `thickness` m along x, `width` m along y and `lengths[k]` m long, each on a revolute
+    joint `joint_<name>k` about y in [−`spread_limit`, 1.6] rad; positive angles curl it towards
+    x = 0 (`sign` +1 for a finger at +x, −1 at −x)."""
+    parent, origin = "palm", (root[0], root[1], 0.0)
+    for k, length in enumerate(lengths):
+        child = f"finger_{name}{k + 1}"
+        box = Shape("box", size=(thickness, width, length), xyz=(0.0, 0.0, length / 2))
+        links.append(Link(child, 0.05, (1e-4, 1e-4, 1e-4), com=(0.0, 0.0, length / 2), shapes=(box,),
+                          rgba=OBSTACLE_RGBA))  # fmt: skip
+        # Rotating about +y moves +z toward +x; fingers at +x curl toward −x: axis −y there.
+        joints.append(Joint(f"joint_{name}{k + 1}", parent, child, xyz=origin, axis=(0.0, -sign, 0.0),
+                            limit=1.6, lower=-spread_limit))  # fmt: skip
+        parent, origin = child, (0.0, 0.0, length)
+
+
+def hand(
+    palm_length: float = 0.12,
+    palm_width: float = 0.16,
+    palm_thickness: float = 0.02,
+    fingers: int = 4,
+    finger_pitch: float = 0.045,
+    finger_width: float = 0.016,
+    phalanges: int = 3,
+    phalanx_length: float = 0.04,
+    phalanx_thickness: float = 0.014,
+    thumb_width: float = 0.03,
+    thumb_phalanges: int = 2,
+    thumb_length: float = 0.045,
+    spread_limit: float = 0.3,
+) -> str:
+    """A hand, palm up: a palm with a row of fingers along its +x edge and a thumb facing them.
+
+    The palm is a box `palm_length` m along x, `palm_width` m along y and `palm_thickness` m
+    thick whose top face is at z = 0 (the origin is its centre). The `fingers` rise from the +x
+    edge at x = `palm_length`/2 − `phalanx_thickness`/2, their centres `finger_pitch` m apart,
+    symmetric about y = 0 (an even count leaves a gap of `finger_pitch` − `finger_width` m at
+    the middle); each has `phalanges` phalanges `phalanx_length` m long, boxes `finger_width` m
+    wide and `phalanx_thickness` m thick. The thumb rises from the −x edge at y = 0,
+    `thumb_width` m wide, with `thumb_phalanges` phalanges `thumb_length` m long. Every joint
+    turns about y within [−`spread_limit`, 1.6] rad; positive angles curl a finger (or the thumb)
+    over the palm. Joint order: finger 1 (at −y) joints 1…, finger 2 …, then the thumb's.
+    """
+    n = int(fingers)
+    span = (n - 1) * finger_pitch + finger_width
+    if span > palm_width or finger_width > finger_pitch:
+        raise ValueError("the fingers must fit side by side on the palm's edge (finger_pitch, finger_width)")
+    t = phalanx_thickness
+    edge = palm_length / 2 - t / 2
+    links = [Link("palm", 1.0, (0.01, 0.01, 0.01), shapes=(
+        Shape("box", size=(palm_length, palm_width, palm_thickness), xyz=(0.0, 0.0, -palm_thickness / 2)),),
+        rgba=OBSTACLE_RGBA)]  # fmt: skip
+    joints: list[Joint] = []
+    for k in range(n):
+        y = (k - (n - 1) / 2) * finger_pitch
+        _finger(links, joints, str(k + 1), (edge, y), 1.0, finger_width, [phalanx_length] * int(phalanges),
+                t, spread_limit)  # fmt: skip
+    _finger(links, joints, "t", (-edge, 0.0), -1.0, thumb_width, [thumb_length] * int(thumb_phalanges), t,
+            spread_limit)  # fmt: skip
+    return robot_xml("hand", links, joints)
 
 
 def sphere(radius: float = 0.05, mass: float = 0.2) -> str:
@@ -356,3 +411,148 @@ def fish(
     weights = [r * r for r in radii]
     masses = [mass * w / sum(weights) for w in weights]
     return _serial_chain("fish", link_length, radii, masses, joint_limit)
+
+
+def capped_post(
+    plate_width: float = 0.5,
+    plate_thickness: float = 0.02,
+    post_radius: float = 0.01,
+    post_height: float = 0.1,
+    cap_radius: float = 0.06,
+    cap_height: float = 0.24,
+) -> str:
+    """A vertical post with a round cap on top, standing on a square base plate (a fixed obstacle).
+
+    The origin is the centre of the plate's top face; the plate is `plate_width` m square and
+    `plate_thickness` m thick. The post is a vertical capsule of `post_radius` m rising from the
+    plate into the cap; the cap is a vertical capsule of `cap_radius` m whose lowest point is
+    `post_height` m above the plate and whose cylindrical part is `cap_height` m long: it spans
+    z = `post_height` + `cap_radius` … `post_height` + `cap_radius` + `cap_height`, where every
+    horizontal section of the cap is a disc of radius `cap_radius` — exactly, since PyBullet's
+    capsules are implicit shapes (a URDF cylinder would load as a 32-gon prism). The top is
+    `post_height` + 2 `cap_radius` + `cap_height` m above the plate.
+    """
+    if not post_radius < cap_radius:
+        raise ValueError("need post_radius < cap_radius")
+    if post_radius > plate_thickness:
+        raise ValueError("need post_radius <= plate_thickness (the post's rounded foot stays in the plate)")
+    if 2 * cap_radius > plate_width:
+        raise ValueError("need 2 cap_radius <= plate_width")
+    t = plate_thickness
+    cap_bottom = post_height + cap_radius  # the lower end of the cap's axis
+    shapes = (
+        Shape("box", size=(plate_width, plate_width, t), xyz=(0.0, 0.0, -t / 2)),
+        capsule_between((0.0, 0.0, 0.0), (0.0, 0.0, cap_bottom), post_radius),
+        capsule_between((0.0, 0.0, cap_bottom), (0.0, 0.0, cap_bottom + cap_height), cap_radius),
+    )
+    return robot_xml(
+        "capped_post", [Link("capped_post", 1.0, (1.0, 1.0, 1.0), shapes=shapes, rgba=OBSTACLE_RGBA)]
+    )
+
+
+def ear(
+    head_width: float = 0.2,
+    head_depth: float = 0.12,
+    head_height: float = 0.2,
+    stem_radius: float = 0.004,
+    gap: float = 0.012,
+    pinna_front: float = 0.01,
+    pinna_length: float = 0.06,
+    pinna_height: float = 0.07,
+    pinna_thickness: float = 0.008,
+) -> str:
+    """A stylised ear on the side of a head (a fixed obstacle), for a mask's band to hook behind.
+
+    The origin is on the side of the head, where the ear is rooted; +y points out of the head,
+    +x forward (towards the face), +z up. The head is a box `head_width` m along x,
+    `head_height` m along z, reaching `head_depth` m into −y from its side face y = 0. The ear's
+    root is a capsule of `stem_radius` m along y from the head to the middle of the pinna; the
+    pinna is a flat plate (a box) parallel to the head, `pinna_thickness` m thick, its inner face
+    `gap` m out from the head (the crease behind the ear a band sits in), reaching from its front
+    edge at x = `pinna_front` m back `pinna_length` m, and `pinna_height` m tall, centred on z = 0.
+    """
+    if not stem_radius <= pinna_thickness / 2:
+        raise ValueError("need stem_radius <= pinna_thickness / 2 (the root's end stays in the pinna)")
+    if not (pinna_front >= stem_radius and pinna_length > pinna_front + stem_radius):
+        raise ValueError("the root must lie under the pinna (pinna_front >= stem_radius, and longer)")
+    if not (2 * stem_radius < pinna_height and pinna_height < head_height and pinna_front < head_width / 2):
+        raise ValueError("the pinna must fit on the head and be taller than its root")
+    y_mid = gap + pinna_thickness / 2
+    shapes = (
+        Shape("box", size=(head_width, head_depth, head_height), xyz=(0.0, -head_depth / 2, 0.0)),
+        capsule_between((0.0, 0.0, 0.0), (0.0, gap, 0.0), stem_radius),
+        Shape("box", size=(pinna_length, pinna_thickness, pinna_height),
+              xyz=(pinna_front - pinna_length / 2, y_mid, 0.0)),
+    )  # fmt: skip
+    return robot_xml("ear", [Link("ear", 1.0, (1.0, 1.0, 1.0), shapes=shapes, rgba=OBSTACLE_RGBA)])
+
+
+def clip(
+    half_span: float = 0.0135,
+    leg_length: float = 0.025,
+    radius: float = 0.003,
+    nub_radius: float = 0.003,
+    nub_reach: float = 0.006,
+    mass: float = 0.02,
+    open_limit: float = 1.0,
+    close_limit: float = 0.1,
+) -> str:
+    """A snap clip: a bar with a sprung leg at each end, each leg ending in a nub that points in
+    (an inverted U whose mouth is narrower than what it holds).
+
+    The base link is a capsule of `radius` m along x between the hinges at x = ±`half_span` m
+    (origin at its centre of mass, the middle). Each leg is a capsule of `radius` m hanging
+    `leg_length` m down from its hinge, with a sphere of `nub_radius` m at its lower end set
+    `nub_reach` m in towards the other leg. The hinges turn about y; a positive angle swings a
+    leg's tip outward (opening the mouth), within [−`close_limit`, `open_limit`] rad; at 0 the legs
+    hang straight down. `mass` kg in all: a third in the bar, a third in each leg. Joint order:
+    the −x leg, the +x leg. (Springs are the scene's: `object.stiffness` in N·m/rad.)
+    """
+    if not 0 < nub_reach < half_span:
+        raise ValueError("need 0 < nub_reach < half_span (the nubs point in, and do not cross)")
+    m = mass / 3
+    a, length = half_span, leg_length
+    bar_i = (0.5 * m * radius**2, m * (3 * radius**2 + (2 * a) ** 2) / 12)
+    links = [Link("bar", m, (bar_i[0], bar_i[1], bar_i[1]),
+                  shapes=(capsule_between((-a, 0.0, 0.0), (a, 0.0, 0.0), radius),))]  # fmt: skip
+    joints = []
+    leg_i = m * (3 * radius**2 + length**2) / 12
+    for name, side in (("left", -1.0), ("right", 1.0)):
+        shapes = (
+            capsule_between((0.0, 0.0, 0.0), (0.0, 0.0, -length), radius),
+            Shape("sphere", radius=nub_radius, xyz=(-side * nub_reach, 0.0, -length)),
+        )
+        links.append(Link(f"leg_{name}", m, (leg_i, leg_i, 0.5 * m * radius**2), com=(0.0, 0.0, -length / 2),
+                          shapes=shapes))  # fmt: skip
+        # Turning about +y swings −z towards −x: the +x leg opens about −y, the −x leg about +y.
+        joints.append(Joint(f"hinge_{name}", "bar", f"leg_{name}", xyz=(side * a, 0.0, 0.0),
+                            axis=(0.0, -side, 0.0), limit=open_limit, lower=-close_limit))  # fmt: skip
+    return robot_xml("clip", links, joints)
+
+
+def rail(
+    bar_radius: float = 0.01,
+    bar_length: float = 0.12,
+    bar_height: float = 0.15,
+    post_radius: float = 0.02,
+    plate_width: float = 0.3,
+    plate_thickness: float = 0.02,
+) -> str:
+    """A rail to snap a clip onto (a fixed obstacle): a horizontal bar between two posts on a plate.
+
+    The origin is the centre of the square plate's top face (`plate_width` m wide,
+    `plate_thickness` m thick). The bar is a capsule of `bar_radius` m along y at height
+    `bar_height` m, `bar_length` m between the posts' axes; the posts are vertical capsules of
+    `post_radius` m at y = ±`bar_length`/2, from the plate up to the bar. The posts close the
+    frame: nothing round the bar can slide off its ends.
+    """
+    if not (bar_radius <= post_radius and 2 * post_radius < bar_length < plate_width):
+        raise ValueError("need bar_radius <= post_radius, 2 post_radius < bar_length < plate_width")
+    t, half = plate_thickness, bar_length / 2
+    shapes = (
+        Shape("box", size=(plate_width, plate_width, t), xyz=(0.0, 0.0, -t / 2)),
+        capsule_between((0.0, -half, bar_height), (0.0, half, bar_height), bar_radius),
+        capsule_between((0.0, -half, 0.0), (0.0, -half, bar_height), post_radius),
+        capsule_between((0.0, half, 0.0), (0.0, half, bar_height), post_radius),
+    )
+    return robot_xml("rail", [Link("rail", 1.0, (1.0, 1.0, 1.0), shapes=shapes, rgba=OBSTACLE_RGBA)])
