@@ -326,10 +326,10 @@ def test_a_refused_edge_is_invalid_and_the_graph_then_checks_edges_finer() -> No
     top = ctx.problem.start.copy()
     top[2] = 0.5  # above the cup: every state of these edges is free
     a, b, c = top.copy(), top.copy(), top.copy()
-    b[0] += 3.5 * graph.steps[0]  # 4 segments of position
+    b[0] += 3.5 * ctx.space.steps[0]  # 4 segments of position
     c[1] -= 0.05
     graph.add_unchecked(np.array([a, b, c]))
-    n = segment_count(a, b, *graph.steps)
+    n = ctx.space.segment_count(a, b)
     calls = [0]
     valid = ctx.checker.valid
 

@@ -94,7 +94,7 @@ def test_cleared_states_are_collision_free(obj) -> None:
         m = ctx.space.segment_count(a, b)
         n = CERTIFICATE_REFINE * m
         states = interpolate(a, b, np.arange(1, n) / n)
-        free = cleared(world, a, b, m, states)
+        free = cleared(ctx.space, world, a, b, m, states)
         hit = np.array([world.in_collision(s) for s in states])
         assert not np.any(free & hit)
         vouched, total, colliding = vouched + free.sum(), total + len(states), colliding + hit.sum()
@@ -108,7 +108,7 @@ def test_certification_is_the_same_with_or_without_clearance(sphere_in_cup, monk
     rng = np.random.default_rng(2)
     paths = [np.array([a, b]) for a, b in _edges_near_contact(world, ctx, rng, 30)]
     with_clearance = [certify(ctx, p) for p in paths]
-    monkeypatch.setattr(refine, "cleared", lambda w, a, b, m, s: np.zeros(len(s), dtype=bool))
+    monkeypatch.setattr(refine, "cleared", lambda space, w, a, b, m, s: np.zeros(len(s), dtype=bool))
     checked = [certify(ctx, p) for p in paths]
     assert sum(c is None for c in checked) > 0 and sum(c is not None for c in checked) > 0
     for c, d in zip(with_clearance, checked):

@@ -101,7 +101,7 @@ def _checks(world, job):
     """What `job()` returns, and how many collision checks and clearance queries it made."""
     calls: list[int] = []
     check, clearance = world.in_collision, world.clearance
-    world.in_collision = lambda q: calls.append(1) or check(q)
+    world.in_collision = lambda q, tolerance=None: calls.append(1) or check(q, tolerance)
     world.clearance = lambda q, cap: calls.append(1) or clearance(q, cap)
     try:
         return job(), len(calls)

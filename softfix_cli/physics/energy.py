@@ -144,19 +144,3 @@ def _planar_total_one(model: EnergyModel, config: np.ndarray) -> float:
         ) * sc
         height += tail * (step + ra * (oa + ca))
     return model.gravity * height + elastic
-
-
-def peak_along_path(
-    model: EnergyModel, waypoints: np.ndarray, counts: list[int] | np.ndarray
-) -> tuple[float, np.ndarray]:
-    """V(p): the maximum energy (J) over a piecewise-geodesic path, and the configuration where
-    it is reached (the critical configuration).
-
-    Edge i is evaluated at counts[i] + 1 evenly spaced states, as the validity checker sees it.
-    """
-    from .configuration import interpolate_path
-
-    states = interpolate_path(np.asarray(waypoints, dtype=float), counts)
-    energies = model.total(states)
-    k = int(np.argmax(energies))
-    return float(energies[k]), states[k]

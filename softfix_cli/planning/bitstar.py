@@ -6,15 +6,16 @@ paper's path cost — the peak energy rise max E − E(ξ_s) along the path, com
 structure becomes simple and exact:
 
 - **Informed batches.** A better path than the bound u only visits E < E(ξ_s) + u, so every batch
-  is drawn from that set directly (`sampler.InformedSampler`), and states outside it drop out of
-  the graph as u falls.
+  is drawn from that set directly (the problem's sampler: `sampler.InformedSampler` for an
+  object, `band_problem.BandSampler` for a band), and states outside it drop out of the graph as
+  u falls.
 - **An energy-ordered queue.** The lower bound of a solution through an edge (v, x) reached at
   cost g(v) is max(g(v), E(x) − E(ξ_s)): any path through x rises at least to E(x). The queue
   pops edges in that order, so the search is a bottleneck Dijkstra from the start: the first
   time a vertex is reached its cost is final for the graph, and the first goal reached is the
   graph's best escape (for a rigid object, whose energy is affine along an edge, exactly).
 - **Lazy edges.** An edge is collision-checked only when it is popped, as OMPL's motion validator
-  checks it (its segment count, `configuration.segment_counts`), and only if its energy could
+  checks it (its segment count, `kinds.Space.segment_count`), and only if its energy could
   still beat u; results are cached across batches. Sample states are checked when drawn.
 - **Rewiring.** Each batch searches the grown graph again from the start (edge results cached),
   so every vertex gets its best parent in the new graph.
@@ -22,10 +23,14 @@ structure becomes simple and exact:
   descent, not a warm start — joins it as vertices along the path (its edges certified already), so
   the bound it sets prunes no route the graph can still improve on, and the samples drawn near
   its peak connect to it; the region is grown only from vertices reached below the bound.
-- **Goal.** Every sample outside the reach box is in the goal region (the search bounds reach a
-  shell around it); among edges of equal bound, those nearer the box's faces go first.
+- **Goal.** Every sample in the goal region (outside the reach box; a band: clear of the
+  obstacles' box beyond one face) is a goal; the search bounds reach a shell around it. Among
+  edges of equal bound, those nearer the goal (`kinds.Problem.goal_distance`) go first.
 - **Asymptotic optimality** as for BIT*: k = rewire factor · e (1 + 1/d) log n nearest
-  neighbours in an embedding of SE(3) × Rⁿ (`neighbours`).
+  neighbours in the space's embedding (`neighbours` for SE(3) × Rⁿ; R³ᴺ itself for a band).
+The planner is the same for every kind of object: what depends on the kind (interpolation,
+segment counts, embedding, goal distances, sampling) is asked of the problem and its space
+(`kinds`).
 Every escape found is proposed at once; the bound that comes back (after peak descent, if on)
 prunes the rest.
 """
@@ -40,14 +45,11 @@ from functools import lru_cache
 import numpy as np
 from ompl import util as ou
 
-from ..physics.configuration import interpolate, interpolate_path, segment_count, segment_counts
 from .clock import Budget
 from .context import PlanningContext
-from .neighbours import Neighbourhoods, embed
+from .neighbours import Neighbourhoods
 from .planner import Incumbent, Propose
-from .problem import goal_distance, goal_distances
 from .refine import CERTIFICATE_REFINE
-from .sampler import InformedSampler
 
 #: Samples per batch (measured on ring_peg and the ring-hook, 10 seeds: 500 beat 200, 1000, 2000).
 SAMPLES_PER_BATCH = 500
@@ -130,11 +132,11 @@ class _Graph:
         self.world = problem.world
         self.e_start = problem.start_energy
         self.rigid = problem.world.energy.is_rigid
-        self.steps = ctx.space.steps
+        self.space = ctx.space
         self.configs = problem.start[None].copy()
         self.rise = np.zeros(1)
-        self.points = embed(self.configs)
-        self.depth = np.array([goal_distance(problem.reach_lower, problem.reach_upper, problem.start)])
+        self.points = ctx.space.embed(self.configs)
+        self.depth = np.array([problem.goal_distance(problem.start)])
         self.edges: dict[tuple[int, int], float] = {}
         self.fine = 1
         self.checked: dict[tuple[int, int], int] = {}  # the fineness each valid edge was checked at
@@ -159,8 +161,8 @@ class _Graph:
             p = self.ctx.problem
             self.configs = np.concatenate([self.configs, new])
             self.rise = np.concatenate([self.rise, self.world.energy.total(new) - self.e_start])
-            self.points = np.concatenate([self.points, embed(new)])
-            self.depth = np.concatenate([self.depth, goal_distances(p.reach_lower, p.reach_upper, new)])
+            self.points = np.concatenate([self.points, self.space.embed(new)])
+            self.depth = np.concatenate([self.depth, p.goal_distances(new)])
 
     def add_path(self, states: np.ndarray) -> np.ndarray:
         """Add the densified states (K, 7 + nj) of a certified escape path from the start (its
@@ -192,12 +194,12 @@ class _Graph:
         if cost is not None and (math.isinf(cost) or done >= self.fine):
             return cost
         a, b = self.configs[i], self.configs[j]
-        n = segment_count(a, b, *self.steps)
+        n = self.space.segment_count(a, b)
         if cost is None:
             if self.rigid:  # E = m g z is affine along the edge: its endpoints bound it
                 cost = max(self.rise[i], self.rise[j])
             else:
-                states = interpolate(a, b, np.arange(n + 1) / n)
+                states = self.space.interpolate(a, b, np.arange(n + 1) / n)
                 cost = float(np.max(self.world.energy.total(states))) - self.e_start
             if cost >= bound:
                 if cost >= kept:
@@ -209,7 +211,7 @@ class _Graph:
             if done:  # (the states of the coarser check are known to be free)
                 order = order[(order * done) % fine != 0]
             checker = self.ctx.checker
-            for state in interpolate(a, b, order / (n * fine)):
+            for state in self.space.interpolate(a, b, order / (n * fine)):
                 if not checker.valid(state):
                     cost = math.inf
                     break
@@ -390,11 +392,10 @@ class MaxEnergyBITstar:
 
     def solve(self, ctx: PlanningContext, budget: Budget, propose: Propose, incumbent: Incumbent) -> None:
         rng = np.random.default_rng(ou.RNG().uniformInt(0, 2**31 - 2))  # seeded with the run
-        sampler = InformedSampler(ctx.problem, rng)
+        sampler = ctx.problem.sampler(rng)
         graph = _Graph(ctx)
         search = _Search(graph)
-        dimension = 6 + ctx.problem.world.chain.dof_count
-        k_rgg = REWIRE_FACTOR * math.e * (1.0 + 1.0 / dimension)
+        k_rgg = REWIRE_FACTOR * math.e * (1.0 + 1.0 / ctx.space.dimension)
         reach = ctx.problem.world.object_radius()
         best: list[np.ndarray] = []  # the densified states of the kept escape path
 
@@ -403,7 +404,7 @@ class MaxEnergyBITstar:
         def keep(kept: Incumbent) -> float:
             if kept.path is not None:
                 path = kept.path
-                best[:] = [interpolate_path(path, segment_counts(path[:-1], path[1:], *graph.steps))]
+                best[:] = [ctx.space.interpolate_path(path, ctx.space.segment_counts(path))]
                 own = search.g[search.best] if search.best is not None else math.inf
                 # A path from outside the graph joins it — not a warm start: on the paper's
                 # warm-started fish frames (0.4 s stall) a carried path of ~440 states made the

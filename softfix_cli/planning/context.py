@@ -1,17 +1,22 @@
-"""The OMPL objects of one planner run, built fresh per run and dropped when it ends."""
+"""The OMPL objects of one planner run, built fresh per run and dropped when it ends.
+
+The context is built from any kind of escape problem (`kinds.Problem`: a rigid or articulated
+object's `EscapeProblem`, a band's `BandProblem`): its state space, goal region and collision
+check come from the problem, so the planners, the objective and certification are the same for
+every kind.
+"""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from ompl import base as ob
 
-from ..physics.energy import peak_along_path
-from .goal import EscapeGoal
+from .kinds import Problem, Space
 from .objective import MaxEnergyObjective
-from .problem import EscapeProblem
-from .space import EscapeSpace
 from .validity import Checks, ValidityChecker
 
 
@@ -21,11 +26,11 @@ class PlanningContext:
     count of collision checks. Building it places the frame's obstacles in the world.
     `queried`: the world's count of collision queries when the run started (see `work`)."""
 
-    problem: EscapeProblem
-    space: EscapeSpace
+    problem: Problem
+    space: Space
     checker: ValidityChecker
     checks: Checks
-    goal: EscapeGoal
+    goal: Any  # (an ob.GoalSampleableRegion of the problem's kind: `Space.goal`)
     objective: MaxEnergyObjective
     start: ob.State
     queried: int = 0
@@ -39,12 +44,11 @@ class PlanningContext:
         return self.problem.world.queries - self.queried + self.checks.above
 
     @staticmethod
-    def build(problem: EscapeProblem) -> PlanningContext:
+    def build(problem: Problem) -> PlanningContext:
         problem.place()
-        space = EscapeSpace(problem)
-        energy = problem.world.energy
+        space = problem.make_space()
         checks = Checks()
-        checker = ValidityChecker(problem.world, space, energy, checks)
+        checker = ValidityChecker(problem, space, checks)
         space.si.setStateValidityChecker(checker)
         space.si.setup()
         return PlanningContext(
@@ -52,24 +56,22 @@ class PlanningContext:
             space=space,
             checker=checker,
             checks=checks,
-            goal=EscapeGoal(problem, space, space.si),
-            objective=MaxEnergyObjective(space, energy, problem.start_energy),
+            goal=space.goal(space.si),
+            objective=MaxEnergyObjective(space, problem.world.energy, problem.start_energy),
             start=space.state(problem.start),
             queried=problem.world.queries,
         )
 
-    def sublevel(self, ceiling: float) -> tuple[ob.SpaceInformation, EscapeGoal]:
+    def sublevel(self, ceiling: float = math.inf) -> tuple[ob.SpaceInformation, Any]:
         """A SpaceInformation whose valid states are collision-free and below `ceiling` (J), with
         the goal region on it (the incremental baseline's round)."""
-        checker = ValidityChecker(self.problem.world, self.space, self.problem.world.energy, self.checks,
-                                  ceiling)  # fmt: skip
-        si = self.space.information(checker)
-        return si, EscapeGoal(self.problem, self.space, si)
+        si = self.space.information(ValidityChecker(self.problem, self.space, self.checks, ceiling))
+        return si, self.space.goal(si)
 
     def problem_definition(
         self,
         si: ob.SpaceInformation | None = None,
-        goal: EscapeGoal | None = None,
+        goal: Any = None,
         with_objective: bool = False,
     ) -> ob.ProblemDefinition:
         """A fresh ProblemDefinition on `si` (default: the run's): start state, goal region and
@@ -82,15 +84,17 @@ class PlanningContext:
         return pdef
 
     def evaluate(self, waypoints: np.ndarray) -> tuple[float, np.ndarray]:
-        """Escape bound (J, ≥ 0) and critical configuration of a path of configurations, its
-        edges checked as OMPL checks them."""
-        peak, critical = peak_along_path(
-            self.problem.world.energy, waypoints, self.space.segment_counts(waypoints)
-        )
-        return max(peak - self.problem.start_energy, 0.0), critical
+        """Escape bound (J, ≥ 0) and critical configuration of a path of configurations: V(p), the
+        peak energy over its edges' checked states (each edge at its segment count, as the
+        validity checker sees it), minus E(ξ_s)."""
+        waypoints = np.asarray(waypoints, dtype=float)
+        states = self.space.interpolate_path(waypoints, self.space.segment_counts(waypoints))
+        energies = self.problem.world.energy.total(states)
+        k = int(np.argmax(energies))
+        return max(float(energies[k]) - self.problem.start_energy, 0.0), states[k]
 
     def solution_path(self, pdef: ob.ProblemDefinition) -> np.ndarray | None:
-        """The waypoints (K, 7 + nj) of the exact solution path in `pdef`, or None."""
+        """The waypoints (K, d) of the exact solution path in `pdef`, or None."""
         if not pdef.hasExactSolution():
             return None
         path = pdef.getSolutionPath()

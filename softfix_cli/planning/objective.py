@@ -3,8 +3,10 @@
 Edge cost is the maximum over the edge's interpolated states, at the same segment count the
 motion validator uses — not only its endpoints, which could hide an energy bump. For a rigid
 object E = m g z is affine along every edge (z interpolates linearly), so the endpoint maximum
-is that maximum exactly and is used as such. The heuristic E(ξ₂) − E(ξ_s) is admissible: any
-path through ξ₂ costs at least that.
+is that maximum exactly and is used as such; an articulated object's or a band's (springs) is not,
+and its edges are evaluated at their checked states, interpolated and counted by the problem's
+space (`kinds.Space`). The heuristic E(ξ₂) − E(ξ_s) is admissible: any path through ξ₂ costs at
+least that.
 """
 
 from __future__ import annotations
@@ -15,15 +17,15 @@ from collections.abc import Callable
 import numpy as np
 from ompl import base as ob
 
-from ..physics.configuration import interpolate
 from ..physics.energy import EnergyModel
+from .kinds import Energy, Space
 from .space import EscapeSpace
 
 
 class MaxEnergyObjective(ob.OptimizationObjective):  # type: ignore[misc]  # (OMPL is untyped: Any)
     """OMPL objective whose cost is the peak energy rise above the start, in J."""
 
-    def __init__(self, space: EscapeSpace, energy: EnergyModel, start_energy: float) -> None:
+    def __init__(self, space: Space, energy: Energy, start_energy: float) -> None:
         super().__init__(space.si)
         self.space = space
         self.energy = energy
@@ -32,7 +34,7 @@ class MaxEnergyObjective(ob.OptimizationObjective):  # type: ignore[misc]  # (OM
         self.setCostThreshold(ob.Cost(-math.inf))  # never stop early as "good enough"
         self.rise: Callable[[ob.State], float]
         self.edge_rise: Callable[[ob.State, ob.State], float]
-        if energy.is_rigid:
+        if energy.is_rigid and isinstance(space, EscapeSpace) and isinstance(energy, EnergyModel):
             weight = energy.gravity * energy.chain.total_mass
             offset = start_energy
             height = space.read_height
@@ -55,8 +57,9 @@ class MaxEnergyObjective(ob.OptimizationObjective):  # type: ignore[misc]  # (OM
         return rise
 
     def _edge_rise(self, a: ob.State, b: ob.State) -> float:
-        n = max(1, self.space.space.validSegmentCount(a, b))
-        states = interpolate(self.space.read(a), self.space.read(b), np.arange(n + 1) / n)
+        ca, cb = self.space.read(a), self.space.read(b)
+        n = self.space.segment_count(ca, cb)
+        states = self.space.interpolate(ca, cb, np.arange(n + 1) / n)
         return float(np.max(self.energy.total(states))) - self.start_energy
 
     def stateCost(self, state: ob.State) -> ob.Cost:  # noqa: N802 (OMPL's names)

@@ -14,18 +14,28 @@ The **search bounds** are the reach box inflated by a quarter of the object's re
 planners sample a shell of goal states around it), grown to hold the start: derived from the
 scene alone, the region where anything can happen, and nothing a user has to tune. The OMPL
 planners' goal samples are states under the reach box (the paper's bottom of the ball B), α = 0.
+
+`EscapeProblem` is the SE(3) × Rⁿ side of the planning seam (`kinds.Problem`): its goal
+distances, collision check, push-out, sampler, state space and trivial escape paths are the ones
+every planner asks for.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..physics.configuration import POSITION
-from ..physics.start import resolve_start
-from ..physics.world import World
+from ..physics.start import push_out, resolve_start
+from ..physics.world import Contact, World
+
+if TYPE_CHECKING:
+    from .sampler import InformedSampler
+    from .space import EscapeSpace
 
 #: Energy below which a bound counts as zero: lifting the object by 0.1 mm (J per kg·m/s²·m).
 ZERO_LIFT = 1e-4
@@ -71,6 +81,81 @@ class EscapeProblem:
         if self.obstacles is not None:
             self.world.set_obstacles(self.obstacles)
 
+    # ---- the configuration-kind operations (`kinds.Problem`) --------------------------------
+    def goal_distance(self, config: np.ndarray | Sequence[float]) -> float:
+        """How deep (m) the base of `config` is inside the reach box (0: in the goal region)."""
+        return goal_distance(self.reach_lower, self.reach_upper, config)
+
+    def goal_distances(self, configs: np.ndarray) -> np.ndarray:
+        """`goal_distance` of each of configs (N, 7 + nj), m."""
+        return goal_distances(self.reach_lower, self.reach_upper, configs)
+
+    def in_goal(self, config: np.ndarray) -> bool:
+        """True when ξ is in the goal region (its base outside the reach box)."""
+        return self.goal_distance(config) == 0.0
+
+    def collides(self, config: np.ndarray, tolerance: float | None = None) -> bool:
+        """Whether ξ penetrates an obstacle or the object itself deeper than the tolerance (m; the
+        world's own unless given): `World.in_collision`."""
+        return self.world.in_collision(config, tolerance)
+
+    def push_out(self, config: np.ndarray, max_move: float) -> tuple[np.ndarray, list[Contact]]:
+        """ξ with its base translated out of the obstacles (`start.push_out`), and the contacts
+        still deeper than the tolerance."""
+        return push_out(self.world, config, max_move)
+
+    def sampler(self, rng: np.random.Generator) -> InformedSampler:
+        """The informed sampler of this problem (`sampler.InformedSampler`), seeded by `rng`."""
+        from .sampler import InformedSampler
+
+        return InformedSampler(self, rng)
+
+    def make_space(self) -> EscapeSpace:
+        """The OMPL state space SE(3) × Rⁿ of this problem (`space.EscapeSpace`)."""
+        from .space import EscapeSpace
+
+        return EscapeSpace(self)
+
+    def room_above(self) -> float:
+        """How far (m) the base can be lifted from the start inside the search bounds."""
+        return float(self.upper[2] - self.start[2])
+
+    def probe_paths(self, lift: float = 0.0) -> list[np.ndarray]:
+        """The trivial escape paths (`probe`) after lifting by `lift` m, as waypoint arrays: from
+        the start horizontally in `PROBE_DIRECTIONS` directions until the base is outside the reach
+        box's footprint (up, across and down again with a lift), or (unlifted) straight down
+        under the box; only those inside the search bounds."""
+        start = self.start
+        raised = start.copy()
+        raised[2] += lift
+        lo, hi = self.reach_lower[:2], self.reach_upper[:2]
+        paths = []
+        for k in range(PROBE_DIRECTIONS):
+            angle = 2 * math.pi * k / PROBE_DIRECTIONS
+            d = np.array([math.cos(angle), math.sin(angle)])
+            # Smallest t >= 0 that takes the base out of the box's footprint along d.
+            with np.errstate(divide="ignore", invalid="ignore"):
+                exits = np.where(d > 0, (hi - start[:2]) / d, np.where(d < 0, (lo - start[:2]) / d, np.inf))
+            side = start.copy()
+            side[:2] = start[:2] + (max(float(np.min(exits)), 0.0) + PROBE_BEYOND) * d
+            if lift > 0:  # up, across at the lifted height, and down again outside the footprint
+                over = side.copy()
+                over[2] = raised[2]
+                paths.append(np.array([start, raised, over, side]))
+            else:
+                paths.append(np.array([start, side]))
+        if lift == 0:
+            below = start.copy()
+            below[2] = self.reach_lower[2] - PROBE_BEYOND
+            paths.append(np.array([start, below]))
+        return [w for w in paths if np.all(w[:, :3] >= self.lower) and np.all(w[:, :3] <= self.upper)]
+
+
+#: The horizontal directions a trivial escape is tried in (`EscapeProblem.probe_paths`).
+PROBE_DIRECTIONS = 8
+#: How far (m) past the goal region's boundary a probe path ends, so its end is surely in the goal.
+PROBE_BEYOND = 1e-4
+
 
 def goal_distance(
     reach_lower: np.ndarray, reach_upper: np.ndarray, config: np.ndarray | Sequence[float]
@@ -92,7 +177,7 @@ def goal_distances(reach_lower: np.ndarray, reach_upper: np.ndarray, configs: np
 
 def in_goal(problem: EscapeProblem, config: np.ndarray) -> bool:
     """True when ξ is in the goal region (its base outside the reach box)."""
-    return goal_distance(problem.reach_lower, problem.reach_upper, config) == 0.0
+    return problem.in_goal(config)
 
 
 def reach_box(world: World) -> tuple[np.ndarray, np.ndarray]:

@@ -14,24 +14,14 @@ stops at its deadline or after `STALL` failures in a row at the smallest step.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..physics.configuration import (
-    JOINTS,
-    POSITION,
-    QUATERNION,
-    interpolate,
-    quat_from_axis_angle,
-    quat_multiply,
-)
-from ..physics.start import push_out
-from ..physics.world import World
 from .context import PlanningContext
+from .kinds import PlanningWorld, Space
 
 #: Largest number of path states on each side of the peak that one change replaces.
 WINDOW = 4
@@ -75,48 +65,27 @@ class PeakDescent:
     def _edge(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """States strictly after a up to and including b along the edge a → b."""
         n = self._segments(a, b)
-        return interpolate(a, b, np.arange(1, n + 1) / n)
-
-    def _perturb(self, config: np.ndarray, step: float) -> np.ndarray:
-        """A random configuration about `step` away from `config`, inside the bounds."""
-        p = self.ctx.problem
-        out = config.copy()
-        out[POSITION] = np.clip(
-            config[POSITION] + self.rng.normal(0.0, step / math.sqrt(3), 3), p.lower, p.upper
-        )
-        axis = self.rng.normal(size=3)
-        axis /= np.linalg.norm(axis)
-        turn = quat_from_axis_angle(axis, self.rng.normal(0.0, step))
-        q = quat_multiply(turn, config[QUATERNION])
-        out[QUATERNION] = q / np.linalg.norm(q)
-        joints = out[JOINTS]
-        if joints.size:
-            out[JOINTS] = np.clip(
-                joints + self.rng.normal(0.0, step / math.sqrt(joints.size), joints.size),
-                p.joint_lower,
-                p.joint_upper,
-            )
-        return out
+        return self.ctx.space.interpolate(a, b, np.arange(1, n + 1) / n)
 
     def _acceptable(self, start: np.ndarray, piece: np.ndarray, ceiling: float) -> np.ndarray | None:
         """Energies of piece[:-1] if the chain start → piece[0] → … → piece[-1] is acceptable:
         its new states below `ceiling` (J) and `MARGIN` clear, and the `CERTIFICATE_REFINE`
         states between each two collision-free (the states `softfix verify` will check)."""
-        world = self.ctx.problem.world
+        problem = self.ctx.problem
         new = piece[:-1]
-        energies = world.energy.total(new)
+        energies = problem.world.energy.total(new)
         if np.any(energies >= ceiling):
             return None
         for config in new:
             self.checks += 1
-            if world.in_collision(config, self.tolerance):
+            if problem.collides(config, self.tolerance):
                 return None
         chain = np.concatenate([start[None], piece])
         between = np.arange(1, CERTIFICATE_REFINE) / CERTIFICATE_REFINE
         for a, b in zip(chain, chain[1:]):
-            for config in interpolate(a, b, between):
+            for config in self.ctx.space.interpolate(a, b, between):
                 self.checks += 1
-                if world.in_collision(config):
+                if problem.collides(config):
                     return None
         return energies
 
@@ -147,7 +116,7 @@ class PeakDescent:
             if rng.random() < SHORTCUT_SHARE:
                 piece = self._edge(states[i], states[j])
             else:
-                via = self._perturb(states[c], step)
+                via = self.ctx.space.perturb(states[c], step, rng)
                 piece = np.concatenate([self._edge(states[i], via), self._edge(via, states[j])])
             piece_energies = self._acceptable(states[i], piece, float(energies[c]))
             if piece_energies is None:
@@ -209,13 +178,12 @@ def certify_edges(
     their edges). `stop()` is asked before every collision query; once it holds, `Unfinished` is
     raised (the memo keeps only edges certified to the end).
     """
-    world = ctx.problem.world
     memo = {} if memo is None else memo
     out, failed = [states[0]], []
     for i, (a, b) in enumerate(zip(states, states[1:])):
         key = a.tobytes() + b.tobytes()
         if key not in memo:
-            memo[key] = _certified_edge(ctx, world, a, b, REPAIR_DEPTH, stop)
+            memo[key] = _certified_edge(ctx, a, b, REPAIR_DEPTH, stop)
         edge = memo[key]
         if edge is None:
             failed.append(i)
@@ -225,27 +193,27 @@ def certify_edges(
 
 
 def _certified_edge(
-    ctx: PlanningContext, world: World, a: np.ndarray, b: np.ndarray, depth: int,
-    stop: Callable[[], bool] | None = None,
-) -> list[np.ndarray] | None:  # fmt: skip
+    ctx: PlanningContext, a: np.ndarray, b: np.ndarray, depth: int, stop: Callable[[], bool] | None = None
+) -> list[np.ndarray] | None:
     """States after a up to b, with repaired states inserted; None if a repair fails."""
-    m = ctx.space.segment_count(a, b)
+    problem, space = ctx.problem, ctx.space
+    m = space.segment_count(a, b)
     n = CERTIFICATE_REFINE * m
-    states = interpolate(a, b, np.arange(1, n) / n)
+    states = space.interpolate(a, b, np.arange(1, n) / n)
     if stop is not None and stop():
         raise Unfinished
-    for config in states[~cleared(world, a, b, m, states)]:
+    for config in states[~cleared(space, problem.world, a, b, m, states)]:
         if stop is not None and stop():
             raise Unfinished
-        if not world.in_collision(config):
+        if not problem.collides(config):
             continue
         if depth == 0:
             return None
-        fixed, contacts = push_out(world, config, REPAIR_MOVE)
-        if contacts or world.in_collision(fixed):  # (in_collision also checks self-contact)
+        fixed, contacts = problem.push_out(config, REPAIR_MOVE)
+        if contacts or problem.collides(fixed):  # (the check also sees what push-out does not)
             return None
-        left = _certified_edge(ctx, world, a, fixed, depth - 1, stop)
-        right = _certified_edge(ctx, world, fixed, b, depth - 1, stop)
+        left = _certified_edge(ctx, a, fixed, depth - 1, stop)
+        right = _certified_edge(ctx, fixed, b, depth - 1, stop)
         return None if left is None or right is None else left + right
     return [b]
 
@@ -254,17 +222,20 @@ def _certified_edge(
 CLEARANCE_SLACK = 1e-5
 
 
-def cleared(world: World, a: np.ndarray, b: np.ndarray, m: int, states: np.ndarray) -> np.ndarray:
+def cleared(
+    space: Space, world: PlanningWorld, a: np.ndarray, b: np.ndarray, m: int, states: np.ndarray
+) -> np.ndarray:
     """Which `states` — the n − 1 states k / n strictly between a and b, n a multiple of the
     edge's m segments — are collision-free by the clearance of their nearest segment state: each
     segment state's clearance (`World.clearance`, queried only as far as the states half a
     segment away can move, as a wider query costs more) vouches for the states whose every point
-    moves less than it (`kinematics.Reach`). Most states of a path lie in free space or a few mm
+    moves less than it (`Space.step_bounds`: `kinematics.Reach` for an object, the band's largest
+    point move for a band). Most states of a path lie in free space or a few mm
     off the obstacles, so certification checks only those near contact."""
     n = len(states) + 1
     per = n // m
     ends = np.concatenate([a[None], states, b[None]])
-    moved = world.reach().step_bounds(a, b, n, np.arange(per // 2 + 1)) + CLEARANCE_SLACK
+    moved = space.step_bounds(a, b, n, np.arange(per // 2 + 1)) + CLEARANCE_SLACK
     cap = float(moved[-1]) + CLEARANCE_SLACK
     free = np.zeros(n + 1, dtype=bool)
     for k in range(0, n + 1, per):

@@ -16,10 +16,10 @@ from ompl import util as ou
 
 from .clock import Budget
 from .context import PlanningContext
+from .kinds import Problem
 from .planner import Incumbent
 from .planners import REGISTRY, make_planner
 from .probe import lift_heights, trivial_escape
-from .problem import EscapeProblem, in_goal
 from .refine import PeakDescent, Unfinished, certify_edges
 from .result import RunResult
 from .warm_start import Hint, as_hint, carried_path, steady
@@ -128,7 +128,7 @@ class PathFound:
 
 
 def run_planner(
-    problem: EscapeProblem,
+    problem: Problem,
     planner: str,
     seed: int,
     time_limit: float,
@@ -170,7 +170,7 @@ def run_planner(
     """
     search, each = make_planner(planner), REGISTRY[planner].descend_each
     budget = Budget(time_limit, stall, budget_states)
-    if in_goal(problem, problem.start):
+    if problem.in_goal(problem.start):
         return already_escaped(problem, planner, seed, budget)
     ou.RNG.setSeed(max(int(seed), 1))
     ctx = PlanningContext.build(problem)
@@ -224,7 +224,7 @@ def finish(result: RunResult, budget: Budget) -> RunResult:
     return result
 
 
-def already_escaped(problem: EscapeProblem, planner: str, seed: int, budget: Budget) -> RunResult:
+def already_escaped(problem: Problem, planner: str, seed: int, budget: Budget) -> RunResult:
     """The run of a start in the goal region: escape energy exactly 0, its path the start alone
     (as a two-state path, so it is a certificate like any other), found without sampling."""
     result = RunResult(planner=planner, seed=seed, start_energy=problem.start_energy, probe_energy=0.0)

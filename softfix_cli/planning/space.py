@@ -3,7 +3,10 @@
 A rigid object plans in SE(3); an articulated one in the compound SE(3) × Rⁿ with the joint
 bounds. `EscapeSpace.read` / `write` convert between OMPL states and configuration arrays
 (see `softfix_cli.physics.configuration`); `read_height` reads just the base height, the cheapest
-thing a callback can ask for.
+thing a callback can ask for. The space is the SE(3) × Rⁿ side of the planning seam
+(`kinds.Space`): its interpolation, segment counts, embedding, metric, motion bounds, peak
+descent's perturbation and goal region are those of `physics.configuration`, `neighbours`,
+`kinematics.Reach` and `goal`.
 """
 
 from __future__ import annotations
@@ -15,7 +18,9 @@ from typing import Any
 import numpy as np
 from ompl import base as ob
 
-from ..physics.configuration import segment_counts
+from ..physics import configuration
+from ..physics.configuration import JOINTS, POSITION, QUATERNION, quat_from_axis_angle, quat_multiply
+from .neighbours import embed
 from .problem import EscapeProblem
 
 
@@ -23,7 +28,9 @@ class EscapeSpace:
     """The state space, its SpaceInformation, and fast accessors for states."""
 
     def __init__(self, problem: EscapeProblem) -> None:
+        self.problem = problem
         self.dof = problem.world.chain.dof_count
+        self.dimension = 6 + self.dof
         se3 = ob.SE3StateSpace()
         bounds = ob.RealVectorBounds(3)
         for i in range(3):
@@ -98,15 +105,73 @@ class EscapeSpace:
         self.write(s, config)
         return s
 
+    # ---- the configuration-kind operations (`kinds.Space`) ----------------------------------
+    @staticmethod
+    def interpolate(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """The configurations at fractions t (N,) along the geodesic a → b
+        (`configuration.interpolate`)."""
+        return configuration.interpolate(a, b, t)
+
+    @staticmethod
+    def interpolate_path(waypoints: np.ndarray, counts: list[int] | np.ndarray) -> np.ndarray:
+        """All states of a path, edge i split into counts[i] segments (`configuration.interpolate_path`)."""
+        return configuration.interpolate_path(waypoints, counts)
+
     def segment_count(self, a: np.ndarray, b: np.ndarray) -> int:
         """OMPL's number of checked segments (≥ 1) on the edge between configurations a and b,
-        computed as OMPL does (`configuration.segment_counts`; tested against
-        `validSegmentCount`) without making OMPL states."""
-        return int(segment_counts(a, b, *self.steps))
+        computed as OMPL does (`configuration.segment_count`; tested against `validSegmentCount`)
+        without making OMPL states."""
+        return configuration.segment_count(a, b, *self.steps)
 
     def segment_counts(self, waypoints: np.ndarray) -> np.ndarray:
         """OMPL's number of checked segments on each edge of a path of configurations."""
-        return segment_counts(waypoints[:-1], waypoints[1:], *self.steps)
+        return configuration.segment_counts(waypoints[:-1], waypoints[1:], *self.steps)
+
+    @staticmethod
+    def embed(configs: np.ndarray) -> np.ndarray:
+        """The nearest-neighbour embedding of configurations (`neighbours.embed`)."""
+        return embed(configs)
+
+    @staticmethod
+    def distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """OMPL's distance between configurations (`configuration.distance`, m + rad)."""
+        return configuration.distance(a, b)
+
+    def step_bounds(self, a: np.ndarray, b: np.ndarray, n: int, steps: np.ndarray) -> np.ndarray:
+        """How far (m) any point of the object moves between states `steps` apart in k / n along
+        a → b (`kinematics.Reach.step_bounds`)."""
+        return self.problem.world.reach().step_bounds(a, b, n, steps)
+
+    def speed(self, a: np.ndarray, b: np.ndarray) -> float:
+        """How far (m) any point moves per unit of t along a → b (`kinematics.Reach.speed`)."""
+        return self.problem.world.reach().speed(a, b)
+
+    def perturb(self, config: np.ndarray, step: float, rng: np.random.Generator) -> np.ndarray:
+        """A random configuration about `step` (m + rad) away from `config`, inside the bounds:
+        the base moved by a Gaussian step, turned about a random axis by a Gaussian angle, the
+        joints moved by a Gaussian step clipped to their limits."""
+        p = self.problem
+        out = config.copy()
+        out[POSITION] = np.clip(config[POSITION] + rng.normal(0.0, step / math.sqrt(3), 3), p.lower, p.upper)
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        turn = quat_from_axis_angle(axis, rng.normal(0.0, step))
+        q = quat_multiply(turn, config[QUATERNION])
+        out[QUATERNION] = q / np.linalg.norm(q)
+        joints = out[JOINTS]
+        if joints.size:
+            out[JOINTS] = np.clip(
+                joints + rng.normal(0.0, step / math.sqrt(joints.size), joints.size),
+                p.joint_lower,
+                p.joint_upper,
+            )
+        return out
+
+    def goal(self, si: ob.SpaceInformation) -> ob.GoalSampleableRegion:
+        """The goal region (base outside the reach box, `goal.EscapeGoal`) on `si`."""
+        from .goal import EscapeGoal
+
+        return EscapeGoal(self.problem, self, si)
 
     def ompl_segment_count(self, a: np.ndarray, b: np.ndarray) -> int:
         """OMPL's own count for the edge a → b (what `segment_count` reproduces)."""

@@ -3,7 +3,9 @@
 `ValidityChecker` is OMPL's state validity callback and softfix's own planner's check alike;
 every check is counted in the run's shared `Checks`. The incremental baseline gives each round a
 checker of its own with a ceiling E(ξ_s) + u: the sublevel set U(ξ_s, u) = {E < E(ξ_s) + u};
-BIT* prices energy in its cost instead and checks collisions only.
+BIT* prices energy in its cost instead and checks collisions only. What "collision" means is the
+problem's (`kinds.Problem.collides`: an object penetrating an obstacle or itself; a band's
+segments penetrating an obstacle, or an inextensible band overstretched).
 """
 
 from __future__ import annotations
@@ -14,9 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from ompl import base as ob
 
-from ..physics.energy import EnergyModel
-from ..physics.world import World
-from .space import EscapeSpace
+from .kinds import Problem, Space
 
 
 @dataclass
@@ -32,12 +32,10 @@ class Checks:
 class ValidityChecker:
     """Callable OMPL validity check (collision-free and, with a finite `ceiling` in J, below it)."""
 
-    def __init__(
-        self, world: World, space: EscapeSpace, energy: EnergyModel, checks: Checks, ceiling: float = math.inf
-    ) -> None:
-        self.world = world
+    def __init__(self, problem: Problem, space: Space, checks: Checks, ceiling: float = math.inf) -> None:
         self.space = space
-        self.energy = energy
+        self.energy = problem.world.energy
+        self.collides = problem.collides
         self.checks = checks
         self.ceiling = ceiling
 
@@ -50,4 +48,4 @@ class ValidityChecker:
         if self.ceiling < math.inf and self.energy.total_one(config) >= self.ceiling:
             self.checks.above += 1
             return False
-        return not self.world.in_collision(config)
+        return not self.collides(config)

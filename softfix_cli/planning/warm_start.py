@@ -23,10 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..physics.configuration import distance, interpolate_path
-from ..physics.start import push_out
 from .context import PlanningContext
-from .problem import in_goal
 from .refine import Unfinished, certify
 
 #: How far (m) a carried path's state may be pushed out of an obstacle that moved into it since
@@ -81,18 +78,18 @@ def carried_path(
     (the run's limit came first)."""
     hint = as_hint(hint)
     old = hint.path
-    problem, world = ctx.problem, ctx.problem.world
+    problem = ctx.problem
     start = problem.start
     if old.ndim != 2 or len(old) < 2 or old.shape[1] != start.shape[0] or not np.isfinite(old).all():
         return None
-    if not in_goal(problem, old[-1]):
+    if not problem.in_goal(old[-1]):
         return None
-    nearest = max(int(np.argmin(distance(start[None], old))), 1)
+    nearest = max(int(np.argmin(ctx.space.distance(start[None], old))), 1)
     path = np.vstack([start[None], old[nearest:]])
     memo = {} if memo is None else memo
     if hint.certified and hint.unmoved:  # the old edges keep their certificate: check the states
         memo.update({a.tobytes() + b.tobytes(): [b] for a, b in zip(path[1:], path[2:])})
-    if any(_stopped(stop) or world.in_collision(state) for state in path[1:]):
+    if any(_stopped(stop) or problem.collides(state) for state in path[1:]):
         repaired = pushed_clear(ctx, path, stop)
         if repaired is None:
             return None
@@ -113,14 +110,14 @@ def pushed_clear(
     ctx: PlanningContext, path: np.ndarray, stop: Callable[[], bool] | None = None
 ) -> np.ndarray | None:
     """`path` split into its checking segments, each state in collision pushed out of the
-    obstacles by at most `CARRY_MOVE` m (`start.push_out`); None where that does not free one.
+    obstacles by at most `CARRY_MOVE` m (`kinds.Problem.push_out`); None where that does not free one.
     `stop()`: as for `carried_path`."""
-    world = ctx.problem.world
-    dense = interpolate_path(path, ctx.space.segment_counts(path))
+    problem = ctx.problem
+    dense = ctx.space.interpolate_path(path, ctx.space.segment_counts(path))
     for i in range(1, len(dense)):
-        if not _stopped(stop) and world.in_collision(dense[i]):
-            fixed, contacts = push_out(world, dense[i], CARRY_MOVE)
-            if contacts or world.in_collision(fixed):  # (in_collision also checks self-contact)
+        if not _stopped(stop) and problem.collides(dense[i]):
+            fixed, contacts = problem.push_out(dense[i], CARRY_MOVE)
+            if contacts or problem.collides(fixed):  # (the check also sees what push-out does not)
                 return None
             dense[i] = fixed
     return dense
