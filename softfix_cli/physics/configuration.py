@@ -10,7 +10,7 @@ so that energies evaluated here lie on the same edges OMPL checks for collision.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -128,15 +128,20 @@ def interpolate(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
     return out
 
 
-def interpolate_path(waypoints: np.ndarray, counts: list[int] | np.ndarray) -> np.ndarray:
+def interpolate_path(
+    waypoints: np.ndarray,
+    counts: list[int] | np.ndarray,
+    along: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] = interpolate,
+) -> np.ndarray:
     """All configurations of a piecewise-geodesic path, edge i split into counts[i] segments.
 
-    The result starts at waypoints[0], ends at waypoints[-1] and holds each waypoint once.
+    The result starts at waypoints[0], ends at waypoints[-1] and holds each waypoint once. `along`
+    interpolates one edge (default: this module's SE(3) × Rⁿ geodesic; a band's straight line).
     """
     pieces = [waypoints[:1]]
     for i, n in enumerate(counts):
         n = max(int(n), 1)
-        pieces.append(interpolate(waypoints[i], waypoints[i + 1], np.arange(1, n + 1) / n))
+        pieces.append(along(waypoints[i], waypoints[i + 1], np.arange(1, n + 1) / n))
     return np.concatenate(pieces, axis=0)
 
 

@@ -49,8 +49,7 @@ class PlanningContext:
         space = problem.make_space()
         checks = Checks()
         checker = ValidityChecker(problem, space, checks)
-        space.si.setStateValidityChecker(checker)
-        space.si.setup()
+        space.check_with(checker)
         return PlanningContext(
             problem=problem,
             space=space,

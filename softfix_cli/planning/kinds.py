@@ -17,10 +17,12 @@ sampler, the reach box's probe) keeps its concrete types.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .validity import ValidityChecker
 
 
 class Energy(Protocol):
@@ -80,14 +82,17 @@ class Space(Protocol):
     moves between two states of the edge a → b that are `steps` apart in states k / n, and
     `speed(a, b)` such a bound per unit of t; `perturb(config, step, rng)` a random state about
     `step` from `config` (peak descent's detours); `goal(si)` the goal region on a
-    SpaceInformation of this space."""
+    SpaceInformation of this space; `check_with(checker)` sets `si` up with the run's validity
+    checker, `information(checker)` makes another SpaceInformation with its own."""
 
     space: Any
     si: Any
     resolution: float
     dimension: int
 
-    def information(self, checker: Callable[[Any], bool]) -> Any: ...
+    def check_with(self, checker: ValidityChecker) -> None: ...
+
+    def information(self, checker: ValidityChecker) -> Any: ...
 
     def read(self, state: Any) -> np.ndarray: ...
 

@@ -39,6 +39,8 @@ LIFT_LEVELS = 24
 def lift_heights(ctx: PlanningContext) -> np.ndarray:
     """0 and then `LIFT_LEVELS` heights (m) up to the top of the search bounds, ascending."""
     room = ctx.problem.room_above()
+    if room <= 0.0:  # (an open band: its ends hold it where it is)
+        return np.zeros(1)
     return np.concatenate([[0.0], room * (np.arange(1, LIFT_LEVELS + 1) / LIFT_LEVELS) ** 2])
 
 

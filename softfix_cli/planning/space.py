@@ -60,6 +60,11 @@ class EscapeSpace:
         self.si = ob.SpaceInformation(self.space)
         self.si.setStateValidityCheckingResolution(problem.resolution)
 
+    def check_with(self, checker: Callable[[ob.State], bool]) -> None:
+        """Give the run's SpaceInformation `si` its validity checker, and set it up."""
+        self.si.setStateValidityChecker(checker)
+        self.si.setup()
+
     def information(self, checker: Callable[[ob.State], bool]) -> ob.SpaceInformation:
         """Another SpaceInformation on this space with its own validity checker, set up."""
         si = ob.SpaceInformation(self.space)
