@@ -59,6 +59,9 @@ if TYPE_CHECKING:
 #: side when f is odd, the low side when even.
 FACES = ("-x", "+x", "-y", "+y", "bottom (-z)", "top (+z)")
 TOP = 5
+#: The factors (ascending) a closed band's trivial escapes widen it by about its centroid before
+#: moving it straight up above the obstacles or down below them (`BandProblem.probe_paths`).
+WIDEN_FACTORS = tuple(float(f) for f in np.geomspace(1.05, 4.0, 16))
 #: Push-out moves a free point at most this share of the way per step when only it of its
 #: segment can move (the other end fixed): a contact near the fixed end cannot be pushed far.
 LEVER_FLOOR = 0.25
@@ -158,9 +161,11 @@ class BandProblem:
         """The trivial escapes after lifting by `lift` m (`probe`). A closed band is translated
         as a whole: horizontally in `PROBE_DIRECTIONS` directions until it is beyond a side of G
         (with a lift: up, across and down again), or (unlifted) straight down below the bottom
-        or straight up above the top — a rise of M g h, nothing for a massless band. An open band
-        (unlifted only) goes straight to its projection beyond each allowed face, which never
-        raises its energy (see the module docstring). Only paths inside the bounds."""
+        or straight up above the top — a rise of M g h, nothing for a massless band — also after
+        first widening it about its centroid by each of `WIDEN_FACTORS` (a band slips over a cap
+        or a bulb by stretching). An open band (unlifted only) goes straight to its projection
+        beyond each allowed face, which never raises its energy (see the module docstring). Only
+        paths inside the bounds."""
         start = self.start
         n = self.model.point_count
         short = self.shortfalls(start)[0]
@@ -187,10 +192,16 @@ class BandProblem:
                 else:
                     paths.append(np.array([start, start + move]))
             if lift == 0.0:
-                for face, sign in ((4, -1.0), (TOP, 1.0)):
-                    if face in self.faces:
-                        move = np.tile([0.0, 0.0, sign * (short[face] + PROBE_BEYOND)], n)
-                        paths.append(np.array([start, start + move]))
+                points = self.model.points(start)
+                centre = points.mean(axis=0)
+                for scale in (1.0, *WIDEN_FACTORS):
+                    wider = (centre + scale * (points - centre)).reshape(-1)
+                    gap = self.shortfalls(wider)[0]
+                    for face, sign in ((4, -1.0), (TOP, 1.0)):
+                        if face in self.faces:
+                            move = np.tile([0.0, 0.0, sign * (gap[face] + PROBE_BEYOND)], n)
+                            paths.append(np.array([start, start + move] if scale == 1.0
+                                                  else [start, wider, wider + move]))  # fmt: skip
         return [w for w in paths if self.inside(w).all()]
 
     def inside(self, configs: np.ndarray) -> np.ndarray:

@@ -1,7 +1,8 @@
 """The task types the analysis and its task store share: the settings an analysis runs with
 (`AnalyzeSettings`), one planner run (`Task`) and what a frame's analysis starts from
 (`FrameInput`, read from a frames table by `frame_inputs`), and a frame's escape problem
-(`frame_problem`)."""
+(`frame_problem` for a rigid or articulated object, `band_frame_problem` for a band,
+`scene_frame_problem` for either, as the scene's object is)."""
 
 from __future__ import annotations
 
@@ -13,11 +14,13 @@ import numpy as np
 import pandas as pd
 
 from ..errors import SoftfixError
+from ..physics.band_world import BandWorld, process_band_world
 from ..physics.world import World, process_world
+from ..planning.band_problem import BandProblem
 from ..planning.planners import PLANNERS
 from ..planning.problem import EscapeProblem
 from ..scene.checks import check_fields
-from ..scene.frames import frame_configurations, frame_obstacles
+from ..scene.frames import BASE_COLUMNS, band_columns, frame_configurations, frame_obstacles, joint_columns
 from ..scene.specs import AnalyzeSpec, Scene, planner_seconds
 
 
@@ -34,7 +37,7 @@ class AnalyzeSettings(AnalyzeSpec):
         automatic collision tolerance is resolved for the scene's object (`World`)."""
         settings = AnalyzeSettings(**asdict(scene.analyze)).with_overrides(name_of, **overrides)
         if settings.collision_tolerance is None:
-            settings = replace(settings, collision_tolerance=process_world(scene, None).tolerance)
+            settings = replace(settings, collision_tolerance=scene_world(scene, None).tolerance)
         return settings
 
     @property
@@ -108,3 +111,40 @@ def frame_problem(scene: Scene, frame: FrameInput, settings: AnalyzeSettings) ->
     problem = build_problem(world, frame.start, settings.resolution, settings.max_start_correction,
                             frame.obstacles)  # fmt: skip
     return world, problem
+
+
+def band_frame_problem(
+    scene: Scene, frame: FrameInput, settings: AnalyzeSettings
+) -> tuple[BandWorld, BandProblem]:
+    """This process's band world with the obstacles placed as in the frame, and the frame's escape
+    problem (`planning.band_problem`)."""
+    from ..planning.band_problem import build_band_problem
+
+    world = process_band_world(scene, settings.tolerance)
+    problem = build_band_problem(world, frame.start, settings.resolution, settings.max_start_correction,
+                                 frame.obstacles)  # fmt: skip
+    return world, problem
+
+
+def scene_frame_problem(
+    scene: Scene, frame: FrameInput, settings: AnalyzeSettings
+) -> tuple[World | BandWorld, EscapeProblem | BandProblem]:
+    """The frame's world and escape problem, for the scene's kind of object (`band_frame_problem`
+    for a band, `frame_problem` otherwise)."""
+    if scene.is_band:
+        return band_frame_problem(scene, frame, settings)
+    return frame_problem(scene, frame, settings)
+
+
+def scene_world(scene: Scene, tolerance: float | None) -> World | BandWorld:
+    """This process's world for the scene's kind of object (`process_band_world` for a band,
+    `process_world` otherwise)."""
+    return process_band_world(scene, tolerance) if scene.is_band else process_world(scene, tolerance)
+
+
+def state_names(world: World | BandWorld) -> list[str]:
+    """The columns a configuration of the world's object is stored under (paths, frames): a
+    band's `band_columns`, or the base pose and joint angles."""
+    if isinstance(world, BandWorld):
+        return band_columns(world.model.point_count)
+    return BASE_COLUMNS + joint_columns(world.chain.dof_count)

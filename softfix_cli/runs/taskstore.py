@@ -41,7 +41,8 @@ import numpy as np
 
 from ..errors import RunDirError
 from ..files import atomic_write_bytes
-from ..scene.frames import BASE_COLUMNS
+from ..physics.band import BandModel
+from ..scene.frames import BASE_COLUMNS, state_columns
 from ..version import __version__
 from .rundir import RunDir
 
@@ -51,7 +52,8 @@ if TYPE_CHECKING:
     from .tasks import AnalyzeSettings, FrameInput, Task
 
 log = logging.getLogger("softfix")
-#: The numeric columns of a stored path state (joint columns are checked by prefix too).
+#: The numeric columns of a stored path state (joint columns, and a band's x_i, y_i, z_i, are
+#: checked by their form too: `_is_number_column`).
 PATH_NUMBERS = {"x", "y", "z", "qx", "qy", "qz", "qw", "energy"}
 QUATERNION = BASE_COLUMNS[3:]
 #: How far a stored path state's quaternion norm may be off 1: rounding only (a planner's states
@@ -246,15 +248,27 @@ def damage(task: Task, output: Any) -> str | None:
         for r in paths:
             if not isinstance(r, dict):
                 return "a path state that is not a row"
-            numbers = [v for k, v in r.items() if k in PATH_NUMBERS or k.startswith("joint_")]
+            numbers = [v for k, v in r.items() if _is_number_column(k)]
             if not all(_finite(v) for v in numbers):
                 return "a path state with a number that is not finite"
-            if not abs(math.hypot(*(r.get(c, 0.0) for c in QUATERNION)) - 1.0) <= STATE_QUATERNION_SLACK:
+            band = "x_0" in r  # (a band's state has no orientation)
+            if (
+                not band
+                and not abs(math.hypot(*(r.get(c, 0.0) for c in QUATERNION)) - 1.0) <= STATE_QUATERNION_SLACK
+            ):
                 return "a path state whose quaternion is not of unit length"
     return None
 
 
-def result_damage(energy: EnergyModel) -> Callable[[Task, Any], str | None]:
+def _is_number_column(key: str) -> bool:
+    """Whether a path row's column holds a number: `PATH_NUMBERS`, joint_k, or a band's x_k/y_k/z_k."""
+    if key in PATH_NUMBERS or key.startswith("joint_"):
+        return True
+    axis, _, index = key.partition("_")
+    return axis in ("x", "y", "z") and index.isdigit()
+
+
+def result_damage(energy: EnergyModel | BandModel) -> Callable[[Task, Any], str | None]:
     """A task-file check: `damage`, and then whether the result follows from its own path with the
     scene's energy model `energy`: each stored state's energy (J) is its configuration's, the
     start energy is the first waypoint's, and the escape energy is the critical configuration's
@@ -271,15 +285,15 @@ def result_damage(energy: EnergyModel) -> Callable[[Task, Any], str | None]:
         if len(critical) != 1:
             return "an escape found without its critical configuration"
         states = rows + critical
-        nj = sum(1 for k in rows[0] if k.startswith("joint_"))
-        columns = BASE_COLUMNS + [f"joint_{i}" for i in range(nj)]
+        columns = state_columns(rows[0])
         try:
             configs = np.array([[float(r[c]) for c in columns] for r in states])
             stored = np.array([float(r["energy"]) for r in states])
         except (KeyError, TypeError, ValueError):
             return "a path state without its configuration or energy"
-        if nj != energy.chain.dof_count:
-            return f"path states of {nj} joint angles: the object has {energy.chain.dof_count} joints"
+        mismatch = _kind_mismatch(energy, columns)
+        if mismatch:
+            return mismatch
         energies = energy.total(configs)
         scale = ENERGY_ROUNDING * max(1.0, float(np.max(np.abs(energies))))
         if not np.all(np.abs(energies - stored) <= scale):
@@ -297,3 +311,20 @@ def result_damage(energy: EnergyModel) -> Callable[[Task, Any], str | None]:
         return None
 
     return check
+
+
+def _kind_mismatch(energy: EnergyModel | BandModel, columns: list[str]) -> str:
+    """Why stored path states with these configuration columns are not the scene's object's
+    ('' when they are)."""
+    band = columns[0] == "x_0"
+    if isinstance(energy, BandModel):
+        points = len(columns) // 3 if band else 0
+        if points != energy.point_count:
+            return f"path states of {points} band points: the band has {energy.point_count}"
+        return ""
+    if band:
+        return "path states of a band: the object is not one"
+    nj = len(columns) - len(BASE_COLUMNS)
+    if nj != energy.chain.dof_count:
+        return f"path states of {nj} joint angles: the object has {energy.chain.dof_count} joints"
+    return ""

@@ -13,7 +13,7 @@ naming its frame and columns — it is no orientation, and an analysis of it mea
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 
 import numpy as np
 import pandas as pd
@@ -159,15 +159,21 @@ def frame_obstacles(frames: pd.DataFrame, count: int) -> list[list[np.ndarray]] 
     return [[values[r] for values in per_obstacle] for r in range(len(frames))]
 
 
+def state_columns(columns: Iterable[object]) -> list[str]:
+    """The configuration columns of a table (frames, paths) or row whose columns are `columns`: a
+    band's `band_columns` (as many points as there are x_ columns) when x_0 is among them, else
+    the base pose and the object's joints (`BASE_COLUMNS` + `joint_columns`)."""
+    names = [str(c) for c in columns]
+    if "x_0" in names:
+        return band_columns(sum(1 for c in names if c.startswith("x_")))
+    return BASE_COLUMNS + joint_columns(sum(1 for c in names if c.startswith("joint_")))
+
+
 def frame_configurations(frames: pd.DataFrame) -> np.ndarray:
     """The configurations (N, 7 + nj) stored in a frames table (a band's: (N, 3 n), its control
     points), in row order; RunDirError for a missing column or a number that is not finite
     (naming the frame)."""
-    if is_band_table(frames):
-        cols = band_columns(sum(1 for c in frames.columns if str(c).startswith("x_")))
-    else:
-        nj = sum(1 for c in frames.columns if c.startswith("joint_"))  # the object's own joints
-        cols = BASE_COLUMNS + joint_columns(nj)
+    cols = state_columns(frames.columns)  # (the object's own joints: obstacles' are obstacle_k_joint_)
     missing = [c for c in cols if c not in frames.columns]
     if missing:
         raise RunDirError(f"frames table lacks columns {missing}")

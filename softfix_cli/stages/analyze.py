@@ -23,16 +23,24 @@ import numpy as np
 import pandas as pd
 
 from ..errors import RunDirError, SoftfixError, interruption
-from ..physics.world import process_world
 from ..runs.execution import Known, TaskCall, TaskFailure, check_backend, run_chained, worker_count
 from ..runs.rundir import RunDir, earlier_rows, read_frames, read_table, write_table
-from ..runs.tasks import AnalyzeSettings, FrameInput, Task, frame_inputs, frame_problem
+from ..runs.tasks import (
+    AnalyzeSettings,
+    FrameInput,
+    Task,
+    frame_inputs,
+    scene_frame_problem,
+    scene_world,
+    state_names,
+)
 from ..runs.taskstore import TaskStore, result_damage, task_key
-from ..scene.frames import BASE_COLUMNS, joint_columns, select_frames
+from ..scene.frames import select_frames, state_columns
 from ..scene.specs import Scene
 from ..version import __version__
 
 if TYPE_CHECKING:
+    from ..physics.band import BandModel
     from ..physics.energy import EnergyModel
     from ..planning.warm_start import Hint
 
@@ -62,7 +70,7 @@ def run_task(
     `hint`: an escape path of the previous frame offered as a warm start."""
     from ..planning.run import run_planner
 
-    world, problem = frame_problem(scene, frame, settings)
+    world, problem = scene_frame_problem(scene, frame, settings)
     result = run_planner(
         problem, task.planner, task.seed, settings.time_limit, probe=settings.probe, descent=settings.descent,
         stall=settings.stall_of(task.planner), hints=() if hint is None else (hint,),
@@ -101,7 +109,7 @@ def run_task(
                    for (t, e), n in zip(result.trace, result.trace_states)]  # fmt: skip
     paths: list[dict[str, Any]] = []
     if result.path is not None:
-        names = BASE_COLUMNS + joint_columns(result.path.shape[1] - len(BASE_COLUMNS))
+        names = state_names(world)
         energies = world.energy.total(result.path)
         for i, (config, energy) in enumerate(zip(result.path, energies)):
             paths.append(
@@ -177,7 +185,7 @@ def _hint(
     rows = sorted((r for r in output["paths"] if r["kind"] == "waypoint"), key=lambda r: r["index"])
     if len(rows) < 2:
         return None
-    columns = BASE_COLUMNS + joint_columns(sum(c.startswith("joint_") for c in rows[0]))
+    columns = state_columns(rows[0])
     path = np.array([[float(r[c]) for c in columns] for r in rows])
     from ..planning.warm_start import Hint
 
@@ -205,7 +213,7 @@ def check_starts(scene: Scene, frames: dict[int, FrameInput], settings: AnalyzeS
     """Fail early, naming the frame, if a start is deeper in collision than a simulation explains."""
     for number, frame in frames.items():
         try:
-            frame_problem(scene, frame, settings)
+            scene_frame_problem(scene, frame, settings)
         except SoftfixError as exc:
             raise type(exc)(f"frame {number}: {exc}") from None
 
@@ -291,7 +299,7 @@ def analyze_run(
     tasks = make_tasks(chosen, settings)
     n_jobs = worker_count(jobs)
     runner = task_runner or run_task
-    world = process_world(scene, settings.tolerance)
+    world = scene_world(scene, settings.tolerance)
     store = TaskStore(run, check=result_damage(world.energy))
     files = world.geometry_digest()
     previous = _previous_frames(chosen, settings, n_jobs)
@@ -360,7 +368,7 @@ def analyze_run(
     return escape
 
 
-def check_stored_results(run: RunDir, escape: pd.DataFrame, energy: EnergyModel) -> None:
+def check_stored_results(run: RunDir, escape: pd.DataFrame, energy: EnergyModel | BandModel) -> None:
     """RunDirError when a result in `escape` (the run's escape table) does not stand on its task
     file in `DIR/tasks/`: the file named by the row's `task_key` is foreign, edited or damaged
     (`TaskStore.examine`, with `result_damage(energy)`), or the row differs from the file's. The

@@ -8,6 +8,10 @@ could be made, e.g. a shape the proof cannot model), `caged` (proven: no escape 
 the model), `bound_trivial` (an articulated object's base-only bound that could only be 0 J),
 `bound_cells`, `bound_seconds` (s), `bound_tolerance` (m: tol′, see `bounds.frame`) and
 `bound_note` (why there is none, or where the search stopped).
+
+Bands are not covered by the certified lower bound (its cells model a rigid or articulated body in
+SE(3) × Rⁿ): a band scene's frames get no bound — `lower_bound` NaN, "not bounded", with a note
+saying so — and never a claimed one.
 """
 
 from __future__ import annotations
@@ -65,12 +69,17 @@ def bound_one(scene: Scene, number: int, frame: FrameInput, settings: AnalyzeSet
     }  # fmt: skip
 
 
+#: The note of a band frame's bound.
+BAND_NOTE = "bands are not covered by the certified lower bound"
+
+
 def bound_frames(scene: Scene, frames: dict[int, FrameInput], settings: AnalyzeSettings, escape: pd.DataFrame,
                  paths: pd.DataFrame, seconds: float, jobs: int) -> pd.DataFrame:  # fmt: skip
-    """The escape table with the bound columns filled for `frames` (other frames keep theirs)."""
+    """The escape table with the bound columns filled for `frames` (other frames keep theirs);
+    a band's frames with none (`BAND_NOTE`)."""
     chosen = sorted(f for f in frames if (escape["frame"] == f).any())
     calls = []
-    for f in chosen:
+    for f in chosen if not scene.is_band else ():
         upper, path = best_path(paths, escape, f)
         calls.append(
             delayed(bound_one)(scene, f, frames[f], settings, upper, path, seconds, settings.bound_cells)
@@ -80,6 +89,8 @@ def bound_frames(scene: Scene, frames: dict[int, FrameInput], settings: AnalyzeS
     unset: dict[str, Any] = {"lower_bound": math.nan, "caged": False, "bound_trivial": False,
                              "bound_cells": 0, "bound_seconds": 0.0, "bound_tolerance": math.nan,
                              "bound_note": "not bounded"}  # fmt: skip
+    if scene.is_band:
+        results = [{**unset, "bound_note": BAND_NOTE}] * len(chosen)
     for column, value in unset.items():
         if column not in out:
             out[column] = value

@@ -13,7 +13,11 @@ ones — penetrates an obstacle, or two links that can meet each other, deeper t
 with PyBullet's signed distances (and the convex-mesh margins added back, as the collision check
 reads them) taken as exact to `SWEEP_SLACK`; where the path grazes at nearly the tolerance's depth,
 states a tenth of the tolerance of motion apart. This is an independent, finer check, not a proof
-(PyBullet's distances are a solver's, not exact bounds). (4) evaluates the energy at `REFINE`
+(PyBullet's distances are a solver's, not exact bounds). A band's path is checked the same way
+(`sweep_band_edge`: its segments' clearance from the obstacles, no self-collision, its points
+moving at most its largest point move per unit of t; an inextensible band's waypoints must not be
+overstretched, and then no state between is: a segment's length is convex along a straight edge),
+its goal the band's (`band_problem`). (4) evaluates the energy at `REFINE`
 states per OMPL checking segment, 4× as many as certification checks (between them an articulated
 object's energy may peak a little higher: `ENERGY_RELATIVE_SLACK`; a rigid object's energy is
 affine along an edge, so its peak is exact). The energy slacks are the task store's
@@ -23,21 +27,31 @@ affine along an edge, so its peak is exact). The energy slacks are the task stor
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from ..physics.configuration import POSITION, QUATERNION, interpolate, interpolate_path
-from ..physics.world import World, process_world
+from ..physics.band_world import BandWorld
+from ..physics.configuration import POSITION, QUATERNION, interpolate
+from ..physics.world import World
+from ..planning.band_problem import BandProblem
+from ..planning.band_space import straight
 from ..planning.goal import GOAL_THRESHOLD
-from ..planning.problem import EscapeProblem, goal_distance
+from ..planning.problem import EscapeProblem
 from ..planning.refine import CERTIFICATE_REFINE
 from ..runs.rundir import RunDir, read_frames, read_table
-from ..runs.tasks import AnalyzeSettings, FrameInput, frame_inputs, frame_problem
+from ..runs.tasks import (
+    AnalyzeSettings,
+    FrameInput,
+    frame_inputs,
+    scene_frame_problem,
+    scene_world,
+    state_names,
+)
 from ..runs.taskstore import ENERGY_RELATIVE_SLACK, ENERGY_SLACK, STATE_QUATERNION_SLACK
-from ..scene.frames import BASE_COLUMNS, joint_columns
 from ..scene.specs import Scene
 
 #: States per OMPL checking segment at which verification evaluates the energy: 4× certification's.
@@ -78,8 +92,7 @@ def verify_run(run: RunDir, refine: int = REFINE, tolerance: float | None = None
     stored = {k: v for k, v in _stored_settings(meta).items() if k in ("resolution", "max_start_correction")}
     settings = AnalyzeSettings.from_scene(scene, **stored, collision_tolerance=tolerance)
     inputs = frame_inputs(frames, scene)
-    world = process_world(scene, settings.tolerance)
-    names = BASE_COLUMNS + joint_columns(world.chain.dof_count)
+    names = state_names(scene_world(scene, settings.tolerance))
     verdicts: list[Verdict] = []
     groups = dict(iter(paths.groupby(["frame", "planner", "run"], sort=True))) if len(paths) else {}
     found = escape[escape["found"].astype(bool)] if "found" in escape.columns else escape.iloc[:0]
@@ -132,7 +145,7 @@ def check_path(
 
     if not math.isfinite(reported) or reported < 0:
         return verdict(False, f"the reported escape energy {reported!r} J is not a finite bound >= 0")
-    _, problem = frame_problem(scene, frame_input, settings)
+    _, problem = scene_frame_problem(scene, frame_input, settings)
     reason, checked, rise = path_certificate(problem, waypoints, refine)
     if reason:
         return verdict(False, reason, checked)
@@ -144,42 +157,78 @@ def check_path(
 
 
 def path_certificate(
-    problem: EscapeProblem, waypoints: np.ndarray, refine: int = REFINE
+    problem: EscapeProblem | BandProblem, waypoints: np.ndarray, refine: int = REFINE
 ) -> tuple[str, int, float]:
-    """Is `waypoints` (K, 7 + nj) an escape path of `problem`: from its start to the goal region, and
-    no configuration on any of its edges penetrating deeper than the world's tolerance (swept,
-    `sweep_edge`)? Returns why not ('' if it is), the number of states whose separations were
-    measured, and the path's peak energy rise above the start over `refine` states per OMPL checking
-    segment (J; NaN unless it is an escape path)."""
-    from ..planning.context import PlanningContext
-
+    """Is `waypoints` (K, d) an escape path of `problem`: from its start to the goal region, and no
+    configuration on any of its edges penetrating deeper than the world's tolerance (swept,
+    `sweep_edge`; a band's `sweep_band_edge`)? Returns why not ('' if it is), the number of states
+    whose separations were measured, and the path's peak energy rise above the start over `refine`
+    states per OMPL checking segment (J; NaN unless it is an escape path)."""
     nan = float("nan")
     if len(waypoints) < 2:
         return "the path has fewer than two states", 0, nan
+    if waypoints.shape[1] != len(problem.start):
+        return (
+            f"the path's states have {waypoints.shape[1]} numbers, the object's {len(problem.start)}",
+            0,
+            nan,
+        )
     if not np.all(np.isfinite(waypoints)):
         return "the path has a state with a number that is not finite", 0, nan
+    reason = _not_states(problem, waypoints)
+    if reason:
+        return reason, 0, nan
+    if not np.allclose(waypoints[0], problem.start, atol=1e-9):
+        moved = _moved(problem, waypoints[0])
+        return f"the path does not start at the frame's start ({moved:.4g} m away)", 0, nan
+    miss = problem.goal_distance(waypoints[-1])
+    if miss > GOAL_THRESHOLD:
+        where = (
+            "short of the goal region" if isinstance(problem, BandProblem) else "inside the obstacles' reach"
+        )
+        return f"the path ends {miss:.4g} m {where} (not in the goal)", 0, nan
+    world = problem.world
+    checked = 0
+    for i, (a, b) in enumerate(zip(waypoints, waypoints[1:])):
+        reason, queries = (
+            sweep_band_edge(world, a, b) if isinstance(world, BandWorld) else sweep_edge(world, a, b)
+        )
+        checked += queries
+        if reason:
+            return f"edge {i} {reason}", checked, nan
+    space = problem.make_space()
+    states = space.interpolate_path(waypoints, refine * space.segment_counts(waypoints))
+    peak = float(np.max(world.energy.total(states)))
+    return "", checked, max(peak - problem.start_energy, 0.0)
+
+
+def _not_states(problem: EscapeProblem | BandProblem, waypoints: np.ndarray) -> str:
+    """Why `waypoints` are not configurations of the problem's object ('' if they are): a state
+    whose quaternion is not of unit length, or an inextensible band's overstretched state."""
+    if isinstance(problem, BandProblem):
+        model = problem.model
+        over = np.flatnonzero(model.overstretched(waypoints))
+        if len(over):
+            k = int(over[0])
+            j = int(np.argmax(model.segment_lengths(waypoints[k])[0] - model.rest_length))
+            return (
+                f"state {k} of the path stretches segment {j} of an inextensible band beyond its rest length"
+            )
+        return ""
     norms = np.linalg.norm(waypoints[:, QUATERNION], axis=1)
     off = np.flatnonzero(~(np.abs(norms - 1.0) <= STATE_QUATERNION_SLACK))
     if len(off):
         k = int(off[0])
-        return f"state {k} of the path has a quaternion of norm {norms[k]:.6g}: no orientation", 0, nan
-    if not np.allclose(waypoints[0], problem.start, atol=1e-9):
-        moved = float(np.linalg.norm(waypoints[0][POSITION] - problem.start[POSITION]))
-        return f"the path does not start at the frame's start ({moved:.4g} m away)", 0, nan
-    miss = goal_distance(problem.reach_lower, problem.reach_upper, waypoints[-1])
-    if miss > GOAL_THRESHOLD:
-        return f"the path ends {miss:.4g} m inside the obstacles' reach (not in the goal)", 0, nan
-    world = problem.world
-    checked = 0
-    for i, (a, b) in enumerate(zip(waypoints, waypoints[1:])):
-        reason, queries = sweep_edge(world, a, b)
-        checked += queries
-        if reason:
-            return f"edge {i} {reason}", checked, nan
-    space = PlanningContext.build(problem).space
-    states = interpolate_path(waypoints, refine * space.segment_counts(waypoints))
-    peak = float(np.max(world.energy.total(states)))
-    return "", checked, max(peak - problem.start_energy, 0.0)
+        return f"state {k} of the path has a quaternion of norm {norms[k]:.6g}: no orientation"
+    return ""
+
+
+def _moved(problem: EscapeProblem | BandProblem, state: np.ndarray) -> float:
+    """How far (m) `state` is from the problem's start: its base's distance, a band's largest
+    point move."""
+    if isinstance(problem, BandProblem):
+        return float(problem.model.largest_move(problem.start, state))
+    return float(np.linalg.norm(state[POSITION] - problem.start[POSITION]))
 
 
 def sweep_edge(world: World, a: np.ndarray, b: np.ndarray) -> tuple[str, int]:
@@ -199,32 +248,72 @@ def sweep_edge(world: World, a: np.ndarray, b: np.ndarray) -> tuple[str, int]:
     tenth of τ of motion apart (`FINE_STEP`) until β recovers: finer than certification, but
     sampled, not swept — the count of such states is the second number `sweep_edge` returns."""
     tolerance = world.tolerance
-    speed = world.reach().speed(a, b)
+
+    def room(state: np.ndarray, cap: float) -> float:
+        obstacles, links = world.separations(state, cap)
+        return min(obstacles + tolerance, 0.5 * (links + tolerance))
+
+    def penetrating(state: np.ndarray) -> list[Any]:
+        return list(world.penetrations(state, include_self=True))
+
+    return advance(a, b, world.reach().speed(a, b), interpolate, room, penetrating, tolerance)
+
+
+def sweep_band_edge(world: BandWorld, a: np.ndarray, b: np.ndarray) -> tuple[str, int]:
+    """`sweep_edge` for a band's straight edge a → b: the room a state leaves is its clearance
+    from the obstacles plus τ (`BandWorld.clearance`, a lower bound on the segments' distance; a
+    band does not collide with itself), and no point of the band moves faster than its largest
+    point move (`BandModel.largest_move`) per unit of t."""
+    tolerance = world.tolerance
+
+    def room(state: np.ndarray, cap: float) -> float:
+        return world.clearance(state, cap) + tolerance
+
+    def penetrating(state: np.ndarray) -> list[Any]:
+        return list(world.penetrations(state))
+
+    speed = float(world.model.largest_move(a, b))
+    return advance(a, b, speed, straight, room, penetrating, tolerance)
+
+
+def advance(
+    a: np.ndarray,
+    b: np.ndarray,
+    speed: float,
+    along: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+    room: Callable[[np.ndarray, float], float],
+    penetrating: Callable[[np.ndarray], list[Any]],
+    tolerance: float,
+) -> tuple[str, int]:
+    """Conservative advancement along the edge a → b (`sweep_edge`): `speed` bounds how far (m)
+    any point of the object moves per unit of t, `along` interpolates the edge, `room(state, cap)`
+    is how far (m, up to about `cap`) every point may move from `state` and stay within the
+    tolerance τ, `penetrating(state)` the contacts deeper than τ there. Returns why the edge is
+    not within the tolerance ('' if it is) and the number of states measured."""
     if speed <= 0.0:
-        obstacles, links = world.separations(a, 2 * SWEEP_SLACK)
-        free = min(obstacles + tolerance, 0.5 * (links + tolerance)) > 0.0
-        return ("" if free else _penetration(world, a, 0.0)), 1
+        free = room(a, 2 * SWEEP_SLACK) > 0.0
+        return ("" if free else _penetration(penetrating(a), 0.0, tolerance)), 1
     t, queries = 0.0, 0
     while True:
-        state = a if t == 0.0 else interpolate(a, b, np.array([t]))[0]
+        state = a if t == 0.0 else along(a, b, np.array([t]))[0]
         remaining = (1.0 - t) * speed
-        obstacles, links = world.separations(state, remaining + 2 * SWEEP_SLACK)
+        budget = room(state, remaining + 2 * SWEEP_SLACK) - SWEEP_SLACK
         queries += 1
-        budget = min(obstacles + tolerance, 0.5 * (links + tolerance)) - SWEEP_SLACK
         if budget >= remaining:
             return "", queries
         if budget < STALL_FRACTION * tolerance:
-            if world.penetrations(state, include_self=True):
-                return _penetration(world, state, t), queries
+            contacts = penetrating(state)
+            if contacts:
+                return _penetration(contacts, t, tolerance), queries
             budget = FINE_STEP * tolerance
         t = min(t + budget / speed, 1.0)
 
 
-def _penetration(world: World, state: np.ndarray, t: float) -> str:
-    """Why the state at t of an edge is not within the tolerance: its deepest penetration."""
-    contacts = world.penetrations(state, include_self=True)
+def _penetration(contacts: list[Any], t: float, tolerance: float) -> str:
+    """Why the state at t of an edge is not within the tolerance: its deepest penetration
+    (`contacts`: those deeper than the tolerance there)."""
     if not contacts:
         return f"at t = {t:.6f}: within {SWEEP_SLACK:g} m of penetrating by the tolerance"
     worst = max(contacts, key=lambda c: c.depth)
-    depth = f"by {worst.depth:.4g} m (tolerance {world.tolerance:g} m)"
+    depth = f"by {worst.depth:.4g} m (tolerance {tolerance:g} m)"
     return f"at t = {t:.6f}: penetrates obstacle '{worst.obstacle}' {depth}"
