@@ -8,7 +8,8 @@ projection is a closed N-gon enclosing the disc of radius ρ, at least as long a
 circumscribing it, 2Nρ tan(π/N) — or span the cap's whole height twice (length ≥ 2h). With
 h ≥ Nρ tan(π/N) the first is the cheaper, and by convexity of ½k max(0, L − ℓ₀)² its energy is at
 least E* = N ½ k max(0, 2ρ tan(π/N) − ℓ₀)², which the horizontal passage over the cap attains
-(the base is wide and tall enough that going round it costs more; see `capped_post`).
+(the base is wide and tall enough that going round it costs more; see `capped_post`). PyBullet
+makes the cap a 32-gon prism: the least cap a bound may pass is R cos(π/32) (`lowest`).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from softfix_cli.planning.band_space import BandSpace
 from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.refine import certify
 from softfix_cli.planning.run import run_planner
+from softfix_cli.planning.warm_start import Hint, carried_path
 from softfix_cli.runs.rundir import RunDir, read_table, write_frames
 from softfix_cli.scene.frames import band_columns, frames_table
 from softfix_cli.stages.analyze import analyze_run, check_stored_results
@@ -61,11 +63,12 @@ def closed_form(n: int, rho: float) -> float:
 
 
 def lowest(problem: BandProblem) -> float:
-    """The closed form for the least cap a reported bound can have passed (J): ρ less the collision
+    """The closed form for the least cap a reported bound can have passed (J): PyBullet makes a
+    URDF cylinder a 32-gon prism (its faces R cos(π/32) from the axis), and ρ loses the collision
     tolerance and the motion between two of certification's states (10 a checking segment), which
     a path may sink between them."""
     step = BandSpace(problem).step
-    return closed_form(6, CAP_R + R_BAND - problem.world.tolerance - step / 10)
+    return closed_form(6, CAP_R * math.cos(math.pi / 32) + R_BAND - problem.world.tolerance - step / 10)
 
 
 @pytest.fixture(scope="module")
@@ -211,6 +214,14 @@ def test_certification_and_warm_start_go_through_the_band_space(capped_post) -> 
     assert certify(ctx, np.array([problem.start, up])) is None
     wide = (world.model.points(problem.start) * [8.0, 8.0, 1.0]).reshape(-1)
     assert certify(ctx, np.array([problem.start, wide])) is not None
+    # A warm start: that band widened and lifted above the cap, carried to a start 0.5 mm over.
+    above = wide + np.tile([0.0, 0.0, problem.goal_upper[2] + 0.001 - 0.065], 6)
+    path = np.array([problem.start, wide, above])
+    assert problem.in_goal(above) and certify(ctx, path) is not None
+    moved = build_band_problem(world, problem.start + np.tile([0.0005, 0.0, 0.0], 6))
+    carried = carried_path(PlanningContext.build(moved), Hint(path))
+    assert carried is not None and moved.in_goal(carried[-1])
+    np.testing.assert_array_equal(carried[0], moved.start)
 
 
 def test_analyze_and_verify_a_band_run(capped_post, tmp_path) -> None:

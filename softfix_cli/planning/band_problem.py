@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -50,10 +49,6 @@ from ..errors import SoftfixError, StartInCollisionError
 from ..physics.band import BandModel
 from ..physics.band_world import BandContact, BandWorld
 from .problem import PROBE_BEYOND, PROBE_DIRECTIONS, SEARCH_MARGIN, ZERO_LIFT
-
-if TYPE_CHECKING:
-    from .band_sampler import BandSampler
-    from .band_space import BandSpace
 
 #: The faces of the goal box G, in this order: face f is beyond axis f // 2 (x, y, z) on the high
 #: side when f is odd, the low side when even.
@@ -137,19 +132,7 @@ class BandProblem:
         """x with its penetrations pushed out (`band_push_out`), and the contacts still too deep."""
         return band_push_out(self.world, config, max_move)
 
-    # ---- what planners are made of -------------------------------------------------------------
-    def sampler(self, rng: np.random.Generator) -> BandSampler:
-        """The band's informed sampler (`band_sampler.BandSampler`), seeded by `rng`."""
-        from .band_sampler import BandSampler
-
-        return BandSampler(self, rng)
-
-    def make_space(self) -> BandSpace:
-        """The OMPL state space R³ᴺ of this band (`band_space.BandSpace`)."""
-        from .band_space import BandSpace
-
-        return BandSpace(self)
-
+    # ---- trivial escapes --------------------------------------------------------------------------
     def room_above(self) -> float:
         """How far (m) a closed band can be lifted from the start inside the bounds; 0 for an open
         band (its fixed ends do not lift)."""

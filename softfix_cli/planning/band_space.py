@@ -24,9 +24,8 @@ from ompl import util as ou
 
 from ..physics import configuration
 from .band_problem import BandProblem
-from .bitstar import check_order
 from .goal import GOAL_SAMPLES, GOAL_THRESHOLD
-from .validity import ValidityChecker
+from .validity import ValidityChecker, check_order
 
 #: Share of peak descent's detours that step down the energy's gradient (the rest: Gaussian).
 GRADIENT_SHARE = 0.5
@@ -164,7 +163,7 @@ class BandSpace:
 
 class BandMotionValidator(ob.MotionValidator):  # type: ignore[misc]  # (OMPL is untyped: Any)
     """OMPL's edge check for a band: the end state, then the `BandSpace.segment_count` − 1
-    states between in bisection order (`bitstar.check_order`), as OMPL's discrete validator
+    states between in bisection order (`validity.check_order`), as OMPL's discrete validator
     checks — but at the band's own segment count."""
 
     def __init__(self, si: ob.SpaceInformation, space: BandSpace, checker: ValidityChecker) -> None:

@@ -40,16 +40,17 @@ from __future__ import annotations
 import heapq
 import math
 from collections.abc import Callable
-from functools import lru_cache
 
 import numpy as np
 from ompl import util as ou
 
 from .clock import Budget
 from .context import PlanningContext
+from .dispatch import sampler_of
 from .neighbours import Neighbourhoods
 from .planner import Incumbent, Propose
 from .refine import CERTIFICATE_REFINE
+from .validity import check_order
 
 #: Samples per batch (measured on ring_peg and the ring-hook, 10 seeds: 500 beat 200, 1000, 2000).
 SAMPLES_PER_BATCH = 500
@@ -96,24 +97,6 @@ FINE_STEP = 0.02
 #: starfish frame 16. With the focused half, a stalled batch has no uniform samples left.)
 KNOWN_GROW_SHARE = 0.5
 KNOWN_GROW_STALL = 4
-
-
-@lru_cache(maxsize=256)
-def check_order(n: int) -> np.ndarray:
-    """The interior states k (0 < k < n) of an edge of n segments in bisection order, so that a
-    blocked edge is found blocked after few checks."""
-    order, seen, queue = [], set(), [(1, n - 1)]
-    while queue:
-        lo, hi = queue.pop(0)
-        if lo > hi:
-            continue
-        mid = (lo + hi) // 2
-        if mid not in seen:
-            seen.add(mid)
-            order.append(mid)
-        queue += [(lo, mid - 1), (mid + 1, hi)]
-    indices: np.ndarray = np.asarray(order, dtype=int)
-    return indices
 
 
 class _Graph:
@@ -392,7 +375,7 @@ class MaxEnergyBITstar:
 
     def solve(self, ctx: PlanningContext, budget: Budget, propose: Propose, incumbent: Incumbent) -> None:
         rng = np.random.default_rng(ou.RNG().uniformInt(0, 2**31 - 2))  # seeded with the run
-        sampler = ctx.problem.sampler(rng)
+        sampler = sampler_of(ctx.problem, rng)
         graph = _Graph(ctx)
         search = _Search(graph)
         k_rgg = REWIRE_FACTOR * math.e * (1.0 + 1.0 / ctx.space.dimension)

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from ompl import base as ob
 
+from .dispatch import space_of
 from .kinds import Problem, Space
 from .objective import MaxEnergyObjective
 from .validity import Checks, ValidityChecker
@@ -46,7 +47,7 @@ class PlanningContext:
     @staticmethod
     def build(problem: Problem) -> PlanningContext:
         problem.place()
-        space = problem.make_space()
+        space = space_of(problem)
         checks = Checks()
         checker = ValidityChecker(problem, space, checks)
         space.check_with(checker)

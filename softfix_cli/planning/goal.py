@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 from ompl import base as ob
 from ompl import util as ou
 
 from .problem import EscapeProblem, goal_configuration, goal_distance
-from .space import EscapeSpace
 
 GOAL_SAMPLES = 5
 #: OMPL needs a positive goal threshold; outside the reach box the distance is exactly 0.
@@ -38,11 +38,20 @@ def random_quaternion(rng: ou.RNG) -> np.ndarray:
     )
 
 
+class PoseSpace(Protocol):
+    """What the goal asks of its state space (`space.EscapeSpace`): a state's base position (m),
+    and writing a configuration into a state."""
+
+    def read_position(self, state: ob.State) -> tuple[float, float, float]: ...
+
+    def write(self, state: ob.State, config: np.ndarray) -> None: ...
+
+
 class EscapeGoal(ob.GoalSampleableRegion):  # type: ignore[misc]  # (OMPL is untyped: Any)
     """Goal region: the base outside the reach box (distance 0); inside, the distance (m) to the
     box's nearest face."""
 
-    def __init__(self, problem: EscapeProblem, space: EscapeSpace, si: ob.SpaceInformation) -> None:
+    def __init__(self, problem: EscapeProblem, space: PoseSpace, si: ob.SpaceInformation) -> None:
         super().__init__(si)
         self.setThreshold(GOAL_THRESHOLD)
         self.problem = problem

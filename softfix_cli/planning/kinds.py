@@ -8,8 +8,11 @@ its state space, through the protocols here:
 
 - **rigid and articulated objects** (SE(3) × Rⁿ): `problem.EscapeProblem` and
   `space.EscapeSpace` (the configuration functions of `physics.configuration`, the
-  `neighbours.embed` embedding, the reach box's goal, `sampler.InformedSampler`);
-- **bands** (R³ᴺ, N control points): `band_problem.BandProblem` and `band_problem.BandSpace`.
+  `neighbours.embed` embedding, the reach box's goal), sampled by `sampler.InformedSampler`;
+- **bands** (R³ᴺ, N control points): `band_problem.BandProblem` and `band_space.BandSpace`,
+  sampled by `band_sampler.BandSampler`.
+
+`dispatch` makes a problem's space and sampler.
 
 Generic code types its problem and space with `Problem` and `Space`; a kind's own code (the SE(3)
 sampler, the reach box's probe) keeps its concrete types.
@@ -17,12 +20,9 @@ sampler, the reach box's probe) keeps its concrete types.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Any, Protocol
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from .validity import ValidityChecker
 
 
 class Energy(Protocol):
@@ -90,9 +90,9 @@ class Space(Protocol):
     resolution: float
     dimension: int
 
-    def check_with(self, checker: ValidityChecker) -> None: ...
+    def check_with(self, checker: Any) -> None: ...  # (a `validity.ValidityChecker`)
 
-    def information(self, checker: ValidityChecker) -> Any: ...
+    def information(self, checker: Any) -> Any: ...
 
     def read(self, state: Any) -> np.ndarray: ...
 
@@ -132,9 +132,9 @@ class Problem(Protocol):
     `collides(config, tolerance)` whether a configuration is invalid (penetrates an obstacle
     deeper than the tolerance, or is not a shape the object can take); `push_out(config,
     max_move)` a configuration moved out of the obstacles by at most about `max_move` m and the
-    contacts still too deep (empty: freed); `sampler(rng)` the informed sampler; `make_space()`
-    the OMPL state space; `probe_paths(lift)` the trivial escape paths after lifting by `lift`
-    m; `room_above()` how far (m) the object can be lifted inside the bounds."""
+    contacts still too deep (empty: freed); `probe_paths(lift)` the trivial escape paths after
+    lifting by `lift` m; `room_above()` how far (m) the object can be lifted inside the bounds.
+    Its state space and informed sampler are `dispatch.space_of` and `dispatch.sampler_of`."""
 
     start: np.ndarray
     start_shift: float
@@ -159,10 +159,6 @@ class Problem(Protocol):
     def collides(self, config: np.ndarray, tolerance: float | None = None) -> bool: ...
 
     def push_out(self, config: np.ndarray, max_move: float) -> tuple[np.ndarray, list[Any]]: ...
-
-    def sampler(self, rng: np.random.Generator) -> Sampler: ...
-
-    def make_space(self) -> Space: ...
 
     def probe_paths(self, lift: float = 0.0) -> list[np.ndarray]: ...
 

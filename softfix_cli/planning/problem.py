@@ -16,8 +16,8 @@ scene alone, the region where anything can happen, and nothing a user has to tun
 planners' goal samples are states under the reach box (the paper's bottom of the ball B), α = 0.
 
 `EscapeProblem` is the SE(3) × Rⁿ side of the planning seam (`kinds.Problem`): its goal
-distances, collision check, push-out, sampler, state space and trivial escape paths are the ones
-every planner asks for.
+distances, collision check, push-out and trivial escape paths are the ones every planner asks for
+(its state space and sampler: `dispatch`).
 """
 
 from __future__ import annotations
@@ -25,17 +25,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..physics.configuration import POSITION
 from ..physics.start import push_out, resolve_start
 from ..physics.world import Contact, World
-
-if TYPE_CHECKING:
-    from .sampler import InformedSampler
-    from .space import EscapeSpace
 
 #: Energy below which a bound counts as zero: lifting the object by 0.1 mm (J per kg·m/s²·m).
 ZERO_LIFT = 1e-4
@@ -103,18 +98,6 @@ class EscapeProblem:
         """ξ with its base translated out of the obstacles (`start.push_out`), and the contacts
         still deeper than the tolerance."""
         return push_out(self.world, config, max_move)
-
-    def sampler(self, rng: np.random.Generator) -> InformedSampler:
-        """The informed sampler of this problem (`sampler.InformedSampler`), seeded by `rng`."""
-        from .sampler import InformedSampler
-
-        return InformedSampler(self, rng)
-
-    def make_space(self) -> EscapeSpace:
-        """The OMPL state space SE(3) × Rⁿ of this problem (`space.EscapeSpace`)."""
-        from .space import EscapeSpace
-
-        return EscapeSpace(self)
 
     def room_above(self) -> float:
         """How far (m) the base can be lifted from the start inside the search bounds."""

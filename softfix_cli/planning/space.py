@@ -20,6 +20,7 @@ from ompl import base as ob
 
 from ..physics import configuration
 from ..physics.configuration import JOINTS, POSITION, QUATERNION, quat_from_axis_angle, quat_multiply
+from .goal import EscapeGoal
 from .neighbours import embed
 from .problem import EscapeProblem
 
@@ -174,8 +175,6 @@ class EscapeSpace:
 
     def goal(self, si: ob.SpaceInformation) -> ob.GoalSampleableRegion:
         """The goal region (base outside the reach box, `goal.EscapeGoal`) on `si`."""
-        from .goal import EscapeGoal
-
         return EscapeGoal(self.problem, self, si)
 
     def ompl_segment_count(self, a: np.ndarray, b: np.ndarray) -> int:

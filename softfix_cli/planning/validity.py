@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from ompl import base as ob
@@ -49,3 +50,21 @@ class ValidityChecker:
             self.checks.above += 1
             return False
         return not self.collides(config)
+
+
+@lru_cache(maxsize=256)
+def check_order(n: int) -> np.ndarray:
+    """The interior states k (0 < k < n) of an edge of n segments in bisection order, so that a
+    blocked edge is found blocked after few checks."""
+    order, seen, queue = [], set(), [(1, n - 1)]
+    while queue:
+        lo, hi = queue.pop(0)
+        if lo > hi:
+            continue
+        mid = (lo + hi) // 2
+        if mid not in seen:
+            seen.add(mid)
+            order.append(mid)
+        queue += [(lo, mid - 1), (mid + 1, hi)]
+    indices: np.ndarray = np.asarray(order, dtype=int)
+    return indices

@@ -39,6 +39,7 @@ from ..physics.configuration import POSITION, QUATERNION, interpolate
 from ..physics.world import World
 from ..planning.band_problem import BandProblem
 from ..planning.band_space import straight
+from ..planning.dispatch import space_of
 from ..planning.goal import GOAL_THRESHOLD
 from ..planning.problem import EscapeProblem
 from ..planning.refine import CERTIFICATE_REFINE
@@ -196,7 +197,7 @@ def path_certificate(
         checked += queries
         if reason:
             return f"edge {i} {reason}", checked, nan
-    space = problem.make_space()
+    space = space_of(problem)
     states = space.interpolate_path(waypoints, refine * space.segment_counts(waypoints))
     peak = float(np.max(world.energy.total(states)))
     return "", checked, max(peak - problem.start_energy, 0.0)
