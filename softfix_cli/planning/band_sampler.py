@@ -19,6 +19,11 @@ point is inside the bounds and (inextensible bands) no segment is longer than �
     every point by a Gaussian step, one point alone, or the whole shape scaled, turned and shifted
     a little.
 
+While no escape is known (and when the bound stalls), BIT* also grows its searched region as RRT
+grows a tree (`toward`): reached states step towards targets and are pushed out of what they hit,
+so that the band slides along the obstacles; an open band's targets are half routes from end to
+end through random via points (`routes`: a strand pulled round an edge).
+
 **Why it is still asymptotically complete.** Part (a) alone has a density on the sublevel set
 bounded below by a positive constant (a share of every batch, uniform on the set); the other
 parts only add density. So every open region of the set that a better path must cross receives
@@ -34,7 +39,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .band_problem import BandProblem
+from .band_problem import BandProblem, band_push_out
 from .sampler import MAX_DRAWS_PER_SAMPLE, PEAK_TEMPERATURE, STEP_REACH
 
 #: Share of each batch's draws that are uniform in the mean-height half-space (part (a)).
@@ -180,13 +185,40 @@ class BandSampler:
 
     def toward(self, reached: np.ndarray, n: int, bound: float, step: float) -> np.ndarray:
         """Up to n informed states that grow the searched region as RRT grows its tree: for each
-        of n informed targets (`sample`), the state `step` m (Euclidean in R³ᴺ) from the nearest
-        of `reached` towards it, or the target if nearer."""
+        of n targets, the state from the nearest of `reached` towards it whose points move at
+        most `step` / √N m (`step` in R³ᴺ's metric: the share of the bounds' diagonal a rigid
+        object's position steps by), pushed out of the obstacles (`band_push_out`, at most that
+        far again) so that the band slides along what it touches instead of stopping at it. The
+        targets are informed states (`sample`); for an open band half are `routes` instead."""
         targets = self.sample(n, bound)
         if not len(targets) or not len(reached):
             return targets
+        if not self.model.closed:
+            half = len(targets) // 2
+            targets[:half] = self.routes(half)
         _, nearest = cKDTree(reached).query(targets, 1)
         origins = reached[np.asarray(nearest).reshape(-1)]
-        gap = np.linalg.norm(targets - origins, axis=1)
-        share = np.where(gap > 0, np.minimum(1.0, step / np.where(gap > 0, gap, 1.0)), 1.0)[:, None]
-        return self.informed(origins + share * (targets - origins), bound)
+        reach = step / math.sqrt(self.n)
+        gap = self.model.largest_move(origins, targets)
+        share = np.where(gap > 0, np.minimum(1.0, reach / np.where(gap > 0, gap, 1.0)), 1.0)[:, None]
+        moved = origins + share * (targets - origins)
+        world = self.problem.world
+        pushed = np.array([band_push_out(world, x, reach)[0] for x in moved])
+        return self.informed(pushed, bound)
+
+    def routes(self, m: int) -> np.ndarray:
+        """m open-band shapes (m, 3N) along routes from the first fixed end through one or two via
+        points uniform in the bounds to the second, the free points spread evenly along each route
+        by length: where a band hooked over something can be pulled — one strand round an edge."""
+        p, rng, n = self.problem, self.rng, self.n
+        ends = self.model.ends
+        out = np.empty((m, 3 * n))
+        along = np.arange(1, n + 1) / (n + 1)
+        for i in range(m):
+            route = np.concatenate(
+                [ends[:1], rng.uniform(p.lower, p.upper, (int(rng.integers(1, 3)), 3)), ends[1:]]
+            )
+            length = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1))])
+            at = length[-1] * along
+            out[i] = np.stack([np.interp(at, length, route[:, k]) for k in range(3)], axis=1).reshape(-1)
+        return out
