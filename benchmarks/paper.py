@@ -11,8 +11,13 @@ Parts (each through the ordinary pipeline: simulate → analyze → figures):
 3. The fish falling into the bowl (Fig. 1 bottom) and the starfish in the closing gripper.
 4. Accuracy: long reference runs at a few hanging frames of each ring-hook against the paper
    run's per-frame results there, and at the same frames the certified lower bound L
-   (`stages.bound.bound_one`, `BOUND_SECONDS` s each) against the upper bound U: the gap (U − L) / U.
-5. docs/paper/summary.md: the paper's claims beside what softfix measured, wall times, settings,
+   (`stages.bound.bound_one`, `BOUND_SECONDS` s each; the meshed ring-hook's at the first
+   `MESH_BOUND_FRAMES` of them) against the upper bound U: the gap (U − L) / U.
+5. The authors' later scenes (issue 35: bands on an hourglass and behind an ear, a handle loop on
+   a hook, a snap lock, a cube between two grippers, a starfish into a hand over a bowl):
+   `LATER_FRAMES` frames of each scene's own simulation, one run per frame and planner of at most
+   `LATER_SECONDS` s, their energy curves and a line each beside the scene's hand estimate.
+6. docs/paper/summary.md: the paper's claims beside what softfix measured, wall times, settings,
    versions and the machine.
 
 PAPER_SCALE (default 1: the paper's scale) shrinks frames, runs and budgets for a quick look;
@@ -128,6 +133,70 @@ SCENES = {
     "fish_bowl": ("configs/fish_bowl.yaml", max(5, round(24 * SCALE)), 1.1),
     "starfish_gripper": ("configs/starfish_gripper.yaml", max(5, round(23 * SCALE)), None),
 }
+
+
+#: The authors' later scenes (part 5): config, and the hand estimate the summary shows beside it
+#: (the band scenes' from `stages.band_truths`, the others' from their configs' headers).
+LATER = {
+    "band_hourglass": "configs/band_hourglass.yaml",
+    "band_mask_ear": "configs/band_mask_ear.yaml",
+    "band_handle_hook": "configs/band_handle_hook.yaml",
+    "snap_lock": "configs/snap_lock.yaml",
+    "cube_two_grippers": "configs/cube_two_grippers.yaml",
+    "starfish_hand_bowl": "configs/starfish_hand_bowl.yaml",
+}
+LATER_ESTIMATES = {
+    "snap_lock": "0.041–0.046 J (springs at θ* = 0.208 rad, ± the lift)",
+    "cube_two_grippers": "0 J while B's fingers are spread, then caged",
+    "starfish_hand_bowl": "0.039 J open (over the bowl's rim); 0.105 J lifted out of the upright fingers",
+}
+LATER_FRAMES = max(3, round(6 * SCALE))
+LATER_SECONDS = 3.0
+#: The band scenes are static (their configured start, one frame): a longer run for it (the mask's
+#: band needs some 60,000 states to find its first escape).
+LATER_BAND_SECONDS = 8.0
+#: The meshed ring-hook's lower bounds at only this many of its checked frames: each costs some 12 s
+#: of set-up (`bounds` model error per frame), and L = 0 J there (benchmarks/RESULTS.md) — the
+#: time goes to part 5.
+MESH_BOUND_FRAMES = 2
+
+
+def later_estimate(name: str, scene: Any) -> str:
+    """The hand estimate of a later scene, as the summary shows it."""
+    from softfix_cli.stages import band_truths
+
+    if name == "band_hourglass":
+        return f"{band_truths.hourglass_estimate(scene)['escape']:.4f} J (over the lower rim)"
+    if name == "band_mask_ear":
+        return f"{band_truths.mask_ear_estimate(scene):.4f} J (off the pinna's back edge)"
+    if name == "band_handle_hook":
+        return f"{band_truths.handle_hook_estimate(scene):.4f} J (lifted over the tip)"
+    return LATER_ESTIMATES[name]
+
+
+def later_scene(name: str) -> dict[str, Any]:
+    """Part 5 for one scene: simulate `LATER_FRAMES` frames, analyse each with both planners (one
+    run, at most `LATER_SECONDS` s, stalls as part 1), draw the energy curves."""
+    scene = load_scene(ROOT / LATER[name])
+    run = simulate_scene(replace(scene, simulate=replace(scene.simulate, frames=LATER_FRAMES)), RUNS / name)
+    seconds = LATER_BAND_SECONDS if scene.is_band and scene.simulate.duration == 0 else LATER_SECONDS
+    escape = analyze_run(run, planners=PLANNERS, runs=1, warm_start=True, stall=0.0, planner_stall=STALL,
+                         bound_time=FRAME_BOUND, **budget(seconds))  # fmt: skip
+    frames, _, _ = read_frames(run)
+    plot_energy_curves(
+        frames, escape, OUT / f"{name}_energy_curves.png", title=f"{name} (softfix {__version__})"
+    )
+    best = escape[escape["found"]].groupby("frame")["escape_energy"].min()
+    first, last = int(frames["frame"].iloc[0]), int(frames["frame"].iloc[-1])
+    return {
+        "kind": "band" if scene.is_band else "rigid links",
+        "frames": int(len(frames)),
+        "first_J": float(best.get(first, math.inf)),
+        "last_J": float(best.get(last, math.inf)),
+        "estimate": later_estimate(name, scene),
+        "paths_found": int(escape["found"].sum()),
+        "tasks": int(len(escape)),
+    }
 
 
 def log(message: str) -> None:
@@ -340,7 +409,8 @@ def main() -> None:
             wall[f"{name} references"] = time.perf_counter() - t0
             t0 = time.perf_counter()
             log(f"{name}: lower bounds at frames {checked}, {BOUND_SECONDS:g} s each")
-            facts[name]["bounds"] = lower_bounds(run, escape, ref)
+            bounded = ref if name == "ring_hook" else ref.iloc[:MESH_BOUND_FRAMES]
+            facts[name]["bounds"] = lower_bounds(run, escape, bounded)
             wall[f"{name} lower bounds"] = time.perf_counter() - t0
         if name == "ring_hook":
             t0 = time.perf_counter()
@@ -355,6 +425,12 @@ def main() -> None:
             facts["convergence"] = {"frame": frame, "reference_J": reference, "source": ref["source"].iloc[0],
                                     "runs_below": int(ref["runs_below"].iloc[0]), **times}  # fmt: skip
             wall["ring_hook convergence"] = time.perf_counter() - t0
+    facts["later"] = {}
+    for name in LATER:
+        t0 = time.perf_counter()
+        log(f"{name}: {LATER_FRAMES} frames, one run per frame and planner")
+        facts["later"][name] = later_scene(name)
+        wall[name] = time.perf_counter() - t0
     wall["total"] = time.perf_counter() - t_all
     facts["wall_s"] = wall
     (OUT / "facts.json").write_text(json.dumps(facts, indent=1, default=float))
@@ -503,6 +579,26 @@ def summary(f: dict[str, Any]) -> str:
                 f"| {name} | {row['frame']} | {low} | {row['upper_J']:.4f} | {gap} | {row['cells']:,} | "
                 f"{row['seconds']:.1f} | {1e3 * row['tolerance_m']:.2f} | {row['stopped']} |"
             )
+    lines += [
+        "",
+        "## The authors' later scenes",
+        "",
+        f"Each scene's own simulation in {LATER_FRAMES} frames (the band scenes are static: their "
+        f"configured start, one frame), one run per frame and planner of at most "
+        f"{budget_text(LATER_SECONDS)} ({budget_text(LATER_BAND_SECONDS)} for a static band; stalls as "
+        "above), warm-started; the best bound of the two planners at the first and the last frame, beside "
+        "the scene's hand estimate (of its configured start). Single short runs, not converged "
+        "references: a first look; benchmarks/RESULTS.md measures the bands' convergence.",
+        "",
+        "| scene | object | frames | first frame [J] | last frame [J] | hand estimate | paths found |",
+        "|---|---|---:|---:|---:|---|---:|",
+    ]
+    for name, row in f.get("later", {}).items():
+        lines.append(
+            f"| [{name}]({name}_energy_curves.png) | {row['kind']} | {row['frames']} | "
+            f"{_j(row['first_J'])} | {_j(row['last_J'])} | {row['estimate']} | "
+            f"{row['paths_found']}/{row['tasks']} |"
+        )
     lines += ["", "## Wall time (s)", "", "| part | s |", "|---|---:|"]
     lines += [f"| {k} | {v:.0f} |" for k, v in f["wall_s"].items()]
     lines += ["", "## Per scene", "", "| scene | frames | tasks | mean task [s] | paths found |",
@@ -517,6 +613,10 @@ def summary(f: dict[str, Any]) -> str:
 
 def _claim(claim: str, measured: str, agrees: bool) -> str:
     return f"| {claim} | {measured} | {'yes' if agrees else 'NO'} |"
+
+
+def _j(value: float) -> str:
+    return f"{value:.4f}" if math.isfinite(value) else "no path"
 
 
 def _span(frames: list[int]) -> str:
