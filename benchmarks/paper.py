@@ -188,6 +188,10 @@ def later_scene(name: str) -> dict[str, Any]:
     )
     best = escape[escape["found"]].groupby("frame")["escape_energy"].min()
     first, last = int(frames["frame"].iloc[0]), int(frames["frame"].iloc[-1])
+    bound = float(best.get(last, math.inf))
+    picture(scene, frames, last, OUT / f"{name}_last_frame.png",
+            f"{name}, t = {float(frames['time'].iloc[-1]):.2f} s: {_j(bound)}"
+            + (" J" if math.isfinite(bound) else ""))  # fmt: skip
     return {
         "kind": "band" if scene.is_band else "rigid links",
         "frames": int(len(frames)),
@@ -197,6 +201,30 @@ def later_scene(name: str) -> dict[str, Any]:
         "paths_found": int(escape["found"].sum()),
         "tasks": int(len(escape)),
     }
+
+
+def picture(scene: Any, frames: pd.DataFrame, frame: int, path: Path, caption: str) -> None:
+    """A labelled picture of `frame` (the object at its recorded configuration, the obstacles where
+    they were; a band drawn as a tube), PNG at `path`."""
+    from softfix_cli.report.render import auto_camera, labelled, png_bytes, render
+    from softfix_cli.runs.tasks import scene_world
+
+    world = scene_world(scene, scene.analyze.collision_tolerance)
+    frame_input = frame_inputs(frames, scene)[frame]
+    if frame_input.obstacles is not None:
+        world.set_obstacles(frame_input.obstacles)
+    image = render(world, frame_input.start, auto_camera(world, scene.camera))
+    path.write_bytes(png_bytes(labelled(image, caption)))
+
+
+def later_sheet(names: list[str], path: Path) -> None:
+    """The later scenes' last-frame pictures on one sheet (the README's figure of them)."""
+    from PIL import Image
+
+    from softfix_cli.report.render import contact_sheet, png_bytes
+
+    images = [np.asarray(Image.open(OUT / f"{name}_last_frame.png").convert("RGB")) for name in names]
+    path.write_bytes(png_bytes(contact_sheet(images, columns=3)))
 
 
 def log(message: str) -> None:
@@ -431,6 +459,7 @@ def main() -> None:
         log(f"{name}: {LATER_FRAMES} frames, one run per frame and planner")
         facts["later"][name] = later_scene(name)
         wall[name] = time.perf_counter() - t0
+    later_sheet(list(LATER), OUT / "later_scenes.png")
     wall["total"] = time.perf_counter() - t_all
     facts["wall_s"] = wall
     (OUT / "facts.json").write_text(json.dumps(facts, indent=1, default=float))
@@ -593,13 +622,14 @@ def summary(f: dict[str, Any]) -> str:
         "| scene | object | frames | first frame [J] | last frame [J] | hand estimate | paths found |",
         "|---|---|---:|---:|---:|---|---:|",
     ]
+    sheet = "![the later scenes at their last frames, each with its best bound](later_scenes.png)"
     for name, row in f.get("later", {}).items():
         lines.append(
             f"| [{name}]({name}_energy_curves.png) | {row['kind']} | {row['frames']} | "
             f"{_j(row['first_J'])} | {_j(row['last_J'])} | {row['estimate']} | "
             f"{row['paths_found']}/{row['tasks']} |"
         )
-    lines += ["", "## Wall time (s)", "", "| part | s |", "|---|---:|"]
+    lines += ["", sheet, "", "## Wall time (s)", "", "| part | s |", "|---|---:|"]
     lines += [f"| {k} | {v:.0f} |" for k, v in f["wall_s"].items()]
     lines += ["", "## Per scene", "", "| scene | frames | tasks | mean task [s] | paths found |",
               "|---|---:|---:|---:|---:|"]  # fmt: skip
