@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 RUN    := runs/ring_hook
 LINTED := softfix_cli tests benchmarks scenes docs
 
-.PHONY: install lock demo test docs fuzz bench bench-planners bench-bounds references crosscheck paper lint clean
+.PHONY: install lock demo test docs fuzz bench bench-planners bench-bounds bench-bands references crosscheck paper lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -61,12 +61,19 @@ bench: $(STAMP)
 	BENCH_STATES=$(BENCH_STATES) $(BIN)/python benchmarks/bench.py
 	@$(MAKE) --no-print-directory bench-planners
 	@$(MAKE) --no-print-directory bench-bounds
+	@$(MAKE) --no-print-directory bench-bands
 
 ## Every planner of the registry (the paper's two and OMPL's for comparison) alone in the same time
 ## budget, PLANNERS_SECONDS s (default 10) × PLANNERS_SEEDS seeds (default 3) on three scenes →
 ## benchmarks/planners.json and its section of RESULTS.md (~8 min on 2 cores).
 bench-planners: $(STAMP)
 	$(BIN)/python benchmarks/bench.py --planners
+
+## Bands alone → benchmarks/bands.json, bands.png and their section of RESULTS.md: the validation band
+## against its closed form and the hourglass band with 3-9 points against band_references.json (~5 min;
+## `python benchmarks/bands.py --references` refreshes those first, ~8 min more).
+bench-bands: $(STAMP)
+	$(BIN)/python benchmarks/bands.py
 
 ## The certified lower bounds alone → benchmarks/bounds.json, bounds.png and their section of RESULTS.md:
 ## each scene's bound in its own process on one core, BOUND_TIME s each (default 60; ~15 min);
