@@ -19,6 +19,7 @@ from softfix_cli.physics.band_motion import SWING, BandHealth, BandMotion, BandP
 from softfix_cli.physics.band_world import BandWorld
 from softfix_cli.physics.health import SimulationError
 from softfix_cli.runs.rundir import RunDir, read_frames
+from softfix_cli.scene.config import load_scene
 from softfix_cli.scene.frames import band_columns, frame_configurations
 from softfix_cli.scene.specs import BandSpec
 from softfix_cli.stages.replay import replay_poses
@@ -56,6 +57,21 @@ def winding(config: np.ndarray) -> float:
     angles = np.arctan2(p[:, 1], p[:, 0])
     turns = (np.diff(np.r_[angles, angles[0]]) + np.pi) % (2 * np.pi) - np.pi
     return float(np.sum(turns) / (2 * np.pi))
+
+
+def linking_number(a: np.ndarray, b: np.ndarray) -> float:
+    """The Gauss linking number of two closed polylines a (n, 3) and b (m, 3): the sum over all
+    pairs of edges of the signed solid angle one edge sweeps as seen along the other, over 4 π
+    (the exact formula for straight edges: Klenin & Langowski 2000). An integer when they do
+    not meet."""
+    p1, p2 = a[:, None], np.roll(a, -1, axis=0)[:, None]
+    p3, p4 = b[None], np.roll(b, -1, axis=0)[None]
+    r13, r14, r23, r24 = p3 - p1, p4 - p1, p3 - p2, p4 - p2
+    faces = [np.cross(r13, r14), np.cross(r14, r24), np.cross(r24, r23), np.cross(r23, r13)]
+    faces = [f / np.linalg.norm(f, axis=-1, keepdims=True) for f in faces]
+    angle = sum(np.arcsin(np.clip(np.sum(faces[i] * faces[(i + 1) % 4], axis=-1), -1, 1)) for i in range(4))
+    sign = np.sign(np.sum(np.cross(p4 - p3, p2 - p1) * r13, axis=-1))
+    return float(np.sum(angle * sign) / (4 * math.pi))
 
 
 def band_scene(tmp_path, urdf: str, band: dict, **extra):
@@ -176,6 +192,74 @@ def test_an_inextensible_band_never_exceeds_its_rest_length_and_hangs_as_a_caten
     lowest = 0.3 - sum(0.04 * math.sin(math.atan((3 - j) * ratio)) for j in range(3))
     z = motion.configuration[2::3]
     assert z[2] == pytest.approx(lowest, abs=1e-5) and z[3] == pytest.approx(lowest, abs=1e-5)
+
+
+def test_a_contact_stops_a_taut_hanging_loop_as_a_whole() -> None:
+    # A loop of two vertical strands (6 points, links of ℓ₀ = 5 cm at full length) hung by its
+    # level top link, every point falling at 1 m/s: a contact under the top link's middle stops
+    # the whole loop (no point may fall without lengthening a taut link or sinking the contact:
+    # the least change of Σ |Δv|² sets every z velocity to 0; x and y stay 0). Its push up of
+    # 1 mm lifts the loop by 1 mm as a whole — the least Σ |Δp|² that moves the contact point
+    # up 1 mm with no link longer than ℓ₀. (Projected one after the other, the length
+    # projection took back all but 1/3 of each push here.)
+    ell = 0.05
+    points = [(0, 0, 0), (0, 0, -ell), (0, 0, -2 * ell), (ell, 0, -2 * ell), (ell, 0, -ell), (ell, 0, 0)]
+    model = model_of(points=tuple(points), closed=True, rest_length=ell, inextensible=True)
+    projection = BandProjection(model)
+    x = np.asarray(points, dtype=float)
+    rows = projection.rows(np.array([5]), np.array([0.5]), np.array([[0.0, 0.0, 1.0]]))
+    stopped = projection.stop_inward(x, np.tile([0.0, 0.0, -1.0], (6, 1)), rows)
+    assert np.allclose(stopped, 0.0, atol=1e-9)
+    lifted = projection.project(x, rows, np.array([0.001]))
+    assert np.allclose(lifted - x, [0.0, 0.0, 0.001], atol=1e-9)
+    assert np.all(model.segment_lengths(lifted.reshape(1, -1))[0] <= ell)
+
+
+def test_a_handbag_handle_on_a_hook_stays_on_it_for_a_second() -> None:
+    # configs/band_handle_hook.yaml: a closed chain loop (8 links of 5 cm, 50 g) hanging in a J
+    # hook's bend, let go at rest: a second (240 steps) must leave it on the hook — its linking
+    # number with the hook's centre line (closed far above: shank and tip carried up to z = 50 m)
+    # stays 1 after every step, and its energy stays above what any loop linked with the hook
+    # has: a loop wholly below the centre line's lowest point z_b − R_b = 0.46 m could be pulled
+    # down and away, unlinked, so one vertex is above it, and a vertex k links along the loop from
+    # it is at most k ℓ₀ lower: the mean height is at least 0.46 m − N ℓ₀ / 4 = 0.36 m, and
+    # E ≥ M g · 0.36 m = 0.1766 J. (Before contacts and lengths were projected together it sank
+    # through the tube, 0.19245 J → −0.31 J.) Nothing does work on it and contacts are
+    # inelastic: its energy may only fall, up to what a push out of a contact adds. Each step is
+    # checked, and the end once settled is free.
+    scene = load_scene("configs/band_handle_hook.yaml")
+    world = BandWorld(scene, tolerance=scene.analyze.collision_tolerance)
+    try:
+        hook = scene.obstacles[0]
+        assert hook.orientation == (0.0, 0.0, 0.0, 1.0)
+        p = hook.params
+        r, n = p["bend_radius"], int(p["segments"])
+        bend = [(-r * math.cos(math.pi * i / n), 0.0, -r * math.sin(math.pi * i / n)) for i in range(n + 1)]
+        shank, tip = (-r, 0.0, p["shank_length"]), (r, 0.0, p["tip_length"])
+        line = [(-r, 0.0, 50.0), shank, *bend, tip, (r, 0.0, 50.0)]
+        centre_line = np.asarray(line) + np.asarray(hook.position)
+        x0 = world.start_configuration()
+        assert linking_number(x0.reshape(-1, 3), centre_line) == pytest.approx(1.0, abs=1e-9)
+        model = world.model
+        band = scene.object
+        assert isinstance(band, BandSpec) and band.rest_length == 0.05 and model.point_count == 8
+        floor = band.mass * G * (hook.position[2] - r - 8 * 0.05 / 4)
+        assert floor == pytest.approx(0.05 * G * 0.36)
+        motion = BandMotion(model, x0, scene.simulate.time_step, scene.object.damping, world)
+        start, highest = motion.mechanical(), -math.inf
+        for _ in range(round(1.0 / scene.simulate.time_step)):
+            motion.step()
+            assert linking_number(motion.x, centre_line) == pytest.approx(1.0, abs=1e-6)
+            energy = motion.mechanical()
+            assert energy > floor
+            highest = max(highest, energy)
+            # (a substep moves no point further than its clearance plus r / 2 and projects once:
+            # what it leaves is shallower than that, taken out by the next)
+            assert world.deepest(motion.configuration)[0] < 0.5 * band.radius
+        assert highest <= start + 1e-6
+        assert motion.settle() == 0 and not world.in_collision(motion.configuration)
+    finally:
+        world.close()
 
 
 # ---- contacts with real obstacles -------------------------------------------------------------

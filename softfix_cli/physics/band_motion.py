@@ -24,31 +24,40 @@ its radius: the band's axis then stays out of the obstacles within a substep, so
 missed (no tunnelling) and each contact's normal points out of the side it came from.
 
 **Contacts** come from the obstacles' penetrations of the band's capsules (`BandWorld.penetrations`:
-depth, normal from the obstacle into the band, the segment j and where along it, t ∈ [0, 1]).
-A contact is resolved as a position-based projection: the segment's two end points are pushed
-along the normal in proportion to (1 − t, t), by λ (1 − t) and λ t with
-λ = (depth − tolerance / 2) / ((1 − t)² + t²), which moves the contact point out to half the
-collision tolerance (where `start.resolve_start` frees a rigid start); a fixed end takes no share.
-Contacts sharing a point are averaged (Jacobi). A substep projects once and leaves what remains
-to the next; before a frame is recorded more rounds run until no contact is deeper than the
-tolerance (`BandMotion.settle`), so recorded frames are free as the analysis's check sees them.
-Velocities lose only the part that points into the obstacle, distributed the same way (an
-inelastic contact: the position correction itself adds no velocity, so resting contact does not
-pump energy in). Contacts are frictionless; a moving obstacle pushes the band by position only
-(its own velocity is not passed on) and is not pushed back (its script moves it, as a robot's
-motors would against a band this light).
+depth, normal n from the obstacle into the band, the segment j and where along it, t ∈ [0, 1]).
+The contact point p_a (1 − t) + p_b t of segment j's end points must move out along n by
+depth − tolerance / 2 (to half the collision tolerance, where `start.resolve_start` frees a
+rigid start; a fixed end takes no share): a one-sided linear constraint g_c · Δ ≥ need_c, its row
+g_c holding (1 − t) n at a and t n at b. A round of projection moves the points as little as
+possible (least Σ |Δp|²: the points have one mass) so that every contact found is met — and,
+for an inextensible band, every segment is within ℓ₀ — *at once* (`BandProjection.project`):
+Newton steps Δ = Jᵀ λ, λ ≥ 0, with J Jᵀ λ = the violations over the active constraints (the
+contacts' planes fixed, the segments' lengths linearised again at each step), a constraint whose
+λ would be negative (which would have to pull) let go. Solved one after the other instead, a
+taut loop hanging on an obstacle loses most of each push: the length projection keeps the
+points' centroid, so it takes back all but about k / N of a push on k of N points, and the band
+sank through a hook by 8 mm in 0.4 s (issue: configs/band_handle_hook.yaml fell off its hook).
+A substep projects once and leaves what remains to the next; before a frame is recorded more
+rounds run until no contact is deeper than the tolerance (`BandMotion.settle`), so recorded
+frames are free as the analysis's check sees them. Velocities are changed as little as
+possible (least Σ |Δv|²) so that no contact point moves inwards and, for an inextensible band,
+no segment at its full length (within `TAUT`) lengthens (`BandProjection.stop_inward`, the same
+solver): an inelastic contact of the whole band, which never adds kinetic energy (a projection
+onto a convex cone), and the position correction itself adds no velocity, so resting contact
+does not pump energy in. Contacts are frictionless; a moving obstacle pushes the band by
+position only (its own velocity is not passed on) and is not pushed back (its script moves it,
+as a robot's motors would against a band this light).
 
 **Inextensible** bands (no springs) keep every segment at most ℓ₀ by one-sided distance
-constraints, projected after each drift (position-based dynamics) by Newton steps on the
-segments too long (fast projection: the constraints' Jacobian J, the step −Jᵀ λ with
-J Jᵀ λ = L − ℓ₀ over the active segments, a segment whose λ would be negative — which would have
-to push — let go), the velocities set from the corrected positions, v½ = (x − x_old) / h. The
-steps end when no segment is longer than ℓ₀ by more than `LENGTH_PRECISION` of it; what remains
-is removed exactly by blending the band towards a state whose segments are all short enough (a
-closed band's centroid; for an open one the straight line between its ends, cut in proportion to
-ℓ₀), by the largest share that keeps every segment within ℓ₀ (each segment's length is convex
-along the blend, so that share is the smallest root of one quadratic per segment). No segment is
-ever longer than ℓ₀ afterwards.
+constraints, projected after each drift (position-based dynamics) by the same Newton steps
+(`project` with no contacts), the velocities set from the corrected positions,
+v½ = (x − x_old) / h, and together with the contacts as above. The steps end when no
+constraint is violated by more than `LENGTH_PRECISION` of ℓ₀ (of the radius for a contact);
+what remains of the lengths is removed exactly by blending the band towards a state whose
+segments are all short enough (a closed band's centroid; for an open one the straight line
+between its ends, cut in proportion to ℓ₀), by the largest share that keeps every segment
+within ℓ₀ (each segment's length is convex along the blend, so that share is the smallest root
+of one quadratic per segment). No segment is ever longer than ℓ₀ afterwards.
 
 **A band of mass 0** has no dynamics of its own: its state at each instant relaxes its elastic
 energy against the obstacles (quasi-statically; gravity does nothing to it). It is simulated as
@@ -91,6 +100,8 @@ FREEING_ROUNDS = 100
 #: still be too long by; the exact blend removes the rest).
 LENGTH_ITERATIONS = 20
 LENGTH_PRECISION = 1e-12
+#: A segment this share of ℓ₀ short of it or less counts as taut: it may not lengthen.
+TAUT = 1e-9
 #: Relaxation substeps per time step of a band of mass 0.
 RELAX_SUBSTEPS = 8
 #: The share of its allowed length a shortened substep's largest move aims at.
@@ -110,40 +121,116 @@ class BandProjection:
         points = vertex % n if model.closed else np.where((vertex >= 1) & (vertex <= n), vertex - 1, -1)
         self.start_point, self.end_point = points[:-1], points[1:]
 
-    def along(self, values: np.ndarray, segment: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Per-point values (N, 3) interpolated at fraction t of each segment (fixed ends: 0)."""
+    def rows(self, segment: np.ndarray, t: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """Constraint rows (K, 3N): how fast the point at fraction t of each segment moves along
+        its unit `direction` (K, 3) per unit move of the free points — (1 − t) d at the
+        segment's start point, t d at its end point (a fixed end: none)."""
+        n = self.model.point_count
+        out = np.zeros((len(segment), n, 3))
+        k = np.arange(len(segment))
         a, b = self.start_point[segment], self.end_point[segment]
-        at_a = np.where((a >= 0)[:, None], values[np.maximum(a, 0)], 0.0)
-        at_b = np.where((b >= 0)[:, None], values[np.maximum(b, 0)], 0.0)
-        out: np.ndarray = (1.0 - t)[:, None] * at_a + t[:, None] * at_b
-        return out
+        for ends, w in ((a, 1.0 - t), (b, t)):
+            free = ends >= 0
+            np.add.at(out, (k[free], ends[free]), w[free, None] * direction[free])
+        flat: np.ndarray = out.reshape(len(segment), 3 * n)
+        return flat
 
-    def push(
-        self, values: np.ndarray, segment: np.ndarray, t: np.ndarray, normal: np.ndarray, amount: np.ndarray
+    def length_rows(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The segments' lengths L (S,) m at points p (N, 3) and the rows (S, 3N) of −∂L/∂p (a
+        unit move of the points along a row shortens that segment by one)."""
+        a, b = self.model.segments(p.reshape(1, -1))
+        d = (b - a)[0]
+        length = np.linalg.norm(d, axis=1)
+        u = d / np.where(length > 0, length, 1.0)[:, None]
+        count = self.model.segment_count
+        # (−u_j at the segment's end, +u_j at its start: the rows of a contact at t = 0 along +u
+        # and at t = 1 along −u, added)
+        every = np.arange(count)
+        rows = self.rows(every, np.zeros(count), u) + self.rows(every, np.ones(count), -u)
+        return length, rows
+
+    def project(
+        self, x: np.ndarray, rows: np.ndarray | None = None, needs: np.ndarray | None = None
     ) -> np.ndarray:
-        """Per-point values (N, 3) changed so that at fraction t of each segment they move by
-        `amount` along `normal`: the two ends by λ (1 − t) and λ t, λ = amount / ((1 − t)² + t²)
-        (a fixed end takes no share), contacts sharing a point averaged."""
-        a, b = self.start_point[segment], self.end_point[segment]
-        wa, wb = np.where(a >= 0, 1.0 - t, 0.0), np.where(b >= 0, t, 0.0)
-        denominator = wa * wa + wb * wb
-        usable = denominator > 1e-12
-        lam = np.where(usable, amount / np.where(usable, denominator, 1.0), 0.0)
-        delta, count = np.zeros_like(values), np.zeros(len(values))
-        for ends, w in ((a, wa), (b, wb)):
-            used = (ends >= 0) & (w > 0) & (lam > 0)
-            np.add.at(delta, ends[used], (w * lam)[used][:, None] * normal[used])
-            np.add.at(count, ends[used], 1.0)
-        out: np.ndarray = values + delta / np.maximum(count, 1.0)[:, None]
+        """Points x (N, 3) m moved as little as possible (in Σ |Δp|², all points of one mass) so
+        that every contact i moves out by at least needs[i] m along its row (rows (K, 3N) of
+        `rows`, planes fixed: linear) and, for an inextensible band, no segment is longer than
+        ℓ₀ — both at once (see the module docstring)."""
+        model = self.model
+        n = model.point_count
+        p0 = np.array(x, dtype=float).reshape(-1)
+        contact_rows = np.zeros((0, 3 * n)) if rows is None else rows
+        contact_needs = np.zeros(0) if needs is None else np.asarray(needs, dtype=float)
+        p, active = p0.copy(), np.zeros(0, dtype=bool)
+        for _ in range(LENGTH_ITERATIONS):
+            moved = contact_rows @ (p - p0)
+            shortfall = contact_needs - moved
+            if model.inextensible:
+                length, length_rows = self.length_rows(p.reshape(n, 3))
+                excess = length - model.rest_length
+            else:
+                length_rows, excess = np.zeros((0, 3 * n)), np.zeros(0)
+            jacobian = np.vstack([contact_rows, length_rows])
+            violation = np.concatenate([shortfall, excess])
+            scale = np.concatenate([np.full(len(shortfall), model.radius), model.rest_length[: len(excess)]])
+            if not np.any(violation > LENGTH_PRECISION * scale):
+                break
+            active = (active if len(active) == len(violation) else np.zeros(len(violation), bool)) | (
+                violation > 0
+            )
+            p = p + self.least_push(jacobian, violation, active)
+        out = p.reshape(n, 3)
+        return self.blend_within(out) if model.inextensible else out
+
+    @staticmethod
+    def least_push(jacobian: np.ndarray, needs: np.ndarray, active: np.ndarray) -> np.ndarray:
+        """The least step Δ = Jᵀ λ, λ ≥ 0, with (J Δ)_i = needs_i on the `active` rows (updated in
+        place: a row whose λ would be negative — which would have to pull — is let go)."""
+        lam = np.zeros(0)
+        used = np.flatnonzero(active)
+        for _ in range(len(jacobian)):
+            used = np.flatnonzero(active)
+            if not len(used):
+                return np.zeros(jacobian.shape[1])
+            rows_used = jacobian[used]
+            lam = np.linalg.lstsq(rows_used @ rows_used.T, needs[used], rcond=None)[0]
+            if np.all(lam >= 0):
+                break
+            active[used[lam < 0]] = False
+        step: np.ndarray = jacobian[used].T @ np.maximum(lam, 0.0)
+        return step
+
+    def stop_inward(self, x: np.ndarray, v: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """Velocities v (N, 3) m/s with the least change (Σ |Δv|²) that moves no contact (rows
+        (K, 3N)) inwards and, for an inextensible band, lengthens no segment at its full length:
+        an inelastic contact of the whole band at once (it never adds kinetic energy)."""
+        model = self.model
+        n = model.point_count
+        if model.inextensible:
+            length, length_rows = self.length_rows(x)
+            taut = length >= model.rest_length * (1.0 - TAUT)
+            rows = np.vstack([rows, length_rows[taut]])
+        flat = np.array(v, dtype=float).reshape(-1)
+        active = np.zeros(len(rows), dtype=bool)
+        for _ in range(len(rows) + 1):
+            needs = -(rows @ flat)
+            violated = needs > 1e-12 * max(1.0, float(np.max(np.abs(flat))))
+            if not np.any(violated & ~active):
+                break
+            active |= violated
+            flat = flat + self.least_push(rows, np.where(active, needs, 0.0), active)
+        out: np.ndarray = flat.reshape(n, 3)
         return out
 
     def resolve(
         self, x: np.ndarray, v: np.ndarray | None, obstacles: BandWorld, rounds: int
     ) -> tuple[np.ndarray, np.ndarray | None, int]:
         """Up to `rounds` rounds of contact projection of points x (each asks `obstacles` for the
-        penetrations deeper than their tolerance and pushes each out to half the tolerance), the
-        inward part of velocities v taken off at each, segments kept within ℓ₀ for an
-        inextensible band. Returns x, v and the contacts the last round found (0: none left)."""
+        penetrations deeper than their tolerance and moves the band, as little as possible,
+        so that each is out to half the tolerance along its normal with, for an inextensible
+        band, every segment within ℓ₀: `project`), velocities v made to move no contact
+        inwards (`stop_inward`). Returns x, v and the contacts the last round found (0: none
+        left)."""
         target = 0.5 * obstacles.tolerance
         left = 0
         for _ in range(rounds):
@@ -155,45 +242,15 @@ class BandProjection:
             normal = np.array([c.normal for c in contacts], dtype=float).reshape(-1, 3)
             depth = np.array([c.depth for c in contacts], dtype=float)
             t = np.array([c.t for c in contacts], dtype=float)
-            x = self.push(x, segment, t, normal, np.maximum(depth - target, 0.0))
+            rows = self.rows(segment, t, normal)
+            x = self.project(x, rows, np.maximum(depth - target, 0.0))
             if v is not None:
-                inward = np.einsum("kj,kj->k", self.along(v, segment, t), normal)
-                v = self.push(v, segment, t, normal, np.maximum(-inward, 0.0))
-            if self.model.inextensible:
-                x = self.limit_lengths(x)
+                v = self.stop_inward(x, v, rows)
         return x, v, left
 
     def limit_lengths(self, x: np.ndarray) -> np.ndarray:
         """Points (N, 3) m moved so that no segment is longer than ℓ₀ (see the module docstring)."""
-        model, rest = self.model, self.model.rest_length
-        n, count = model.point_count, model.segment_count
-        p = np.array(x, dtype=float)
-        rows, starts, ends = np.arange(count), self.start_point, self.end_point
-        free_start, free_end = starts >= 0, ends >= 0
-        active = np.zeros(count, dtype=bool)
-        for _ in range(LENGTH_ITERATIONS):
-            a, b = model.segments(p.reshape(1, -1))
-            d = (b - a)[0]
-            length = np.linalg.norm(d, axis=1)
-            excess = length - rest
-            if float(np.max(excess / rest)) <= LENGTH_PRECISION:
-                break
-            active |= excess > 0
-            u = d / np.where(length > 0, length, 1.0)[:, None]
-            # ∂(L_j − ℓ₀)/∂p: −u_j at the segment's start, +u_j at its end (fixed ends: none)
-            by_point = np.zeros((count, n, 3))
-            by_point[rows[free_start], starts[free_start]] -= u[free_start]
-            by_point[rows[free_end], ends[free_end]] += u[free_end]
-            jacobian = by_point.reshape(count, 3 * n)
-            for _ in range(count):  # (a constraint that would have to push is let go)
-                used = np.flatnonzero(active)
-                rows_used = jacobian[used]
-                lam = np.linalg.lstsq(rows_used @ rows_used.T, excess[used], rcond=None)[0]
-                if np.all(lam >= 0):
-                    break
-                active[used[lam < 0]] = False
-            p -= (rows_used.T @ lam).reshape(n, 3)
-        return self.blend_within(p)
+        return self.project(x)
 
     def blend_within(self, p: np.ndarray) -> np.ndarray:
         """Points p (N, 3) m blended towards a state q whose segments are all within ℓ₀ (a closed
