@@ -248,3 +248,21 @@ def test_analyze_and_verify_a_band_run(capped_post, tmp_path) -> None:
     check_stored_results(run, escape, world.model)
     verdicts = verify_run(run)
     assert len(verdicts) == int(escape["found"].sum()) and verdicts["ok"].all(), verdicts["reason"].tolist()
+
+
+def test_an_inextensible_band_is_invalid_where_a_segment_is_too_long(capped_post) -> None:
+    scene, _ = capped_post
+    band = {"points": hexagon(0.0075, 0.065), "radius": R_BAND, "mass": 0.01, "rest_length": 0.0076,
+            "inextensible": True}  # fmt: skip
+    world = BandWorld(make_scene({"band": band}, list(scene.to_dict()["obstacles"])))
+    problem = build_band_problem(world, world.start_configuration())
+    start = problem.start
+    assert not problem.collides(start)  # sides of 7.5 mm ≤ 7.6 mm
+    wider = (world.model.points(start) * [1.02, 1.02, 1.0]).reshape(-1)  # sides of 7.65 mm
+    assert problem.collides(wider) and not world.in_collision(wider)
+    reason, _, _ = path_certificate(problem, np.array([start, wider]))
+    assert "stretches segment" in reason
+    # Its informed samples are never overstretched.
+    samples = BandSampler(problem, np.random.default_rng(5)).sample(300, 0.05)
+    assert len(samples) and not world.model.overstretched(samples).any()
+    world.close()
