@@ -9,14 +9,19 @@ from collections.abc import Callable, Mapping
 from .shapes import (
     bowl,
     box,
+    capped_post,
     capsule,
     chain,
+    clip,
     cup,
+    ear,
     fish,
     gripper,
+    hand,
     hook,
     peg_hook,
     plate,
+    rail,
     ring,
     sphere,
     starfish,
@@ -36,6 +41,11 @@ ASSETS: dict[str, Callable[..., str]] = {
     "bowl": bowl,
     "starfish": starfish,
     "gripper": gripper,
+    "capped_post": capped_post,
+    "ear": ear,
+    "clip": clip,
+    "rail": rail,
+    "hand": hand,
 }
 
 
