@@ -23,6 +23,7 @@ from softfix_cli import __version__
 from softfix_cli.perturb.crosscheck import escape_rates
 from softfix_cli.perturb.perturb import perturb_run
 from softfix_cli.scene.config import load_scene
+from softfix_cli.scene.specs import BandSpec
 from softfix_cli.stages.analyze import analyze_run
 from softfix_cli.stages.simulate import simulate_scene
 from softfix_cli.stages.validation import CASES
@@ -42,6 +43,9 @@ def main() -> None:
     for case in CASES:
         t0 = time.perf_counter()
         scene = load_scene(case.config)
+        if isinstance(scene.object, BandSpec) and scene.object.mass == 0:
+            print(f"{case.name}: skipped (a band of mass 0 cannot be kicked)", file=sys.stderr)
+            continue
         truth = case.truth(scene)
         run = simulate_scene(scene, RUNS / case.name)
         escape = analyze_run(run, planners=("bitstar",), runs=2, time_limit=TIME_LIMIT, jobs=2)
@@ -108,7 +112,8 @@ def markdown(table: pd.DataFrame, seconds: float) -> str:
         "conservation; t the collision tolerance). 'their rise': every escape trajectory that certified "
         "as an escape path (`--certify all`) rose at least that much (no physical path beats the truth). "
         "'largest energy gain': the most that kinetic plus potential energy ever exceeded what the "
-        "object had after its kick, over all trials (> 0: the simulation added energy)."
+        "object had after its kick, over all trials (> 0: the simulation added energy). A validation "
+        "band of mass 0 (band_capped_cylinder) is left out: it holds no kinetic energy to kick."
     )
     return f"# Perturbation cross-check on the validation scenes\n\n{how}\n\n{head}{body}\n"
 

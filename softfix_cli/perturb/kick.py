@@ -15,12 +15,18 @@ translation, rotation and the joints follows from the masses: a ring of mass m a
 puts about as much into turning as into moving; a link with little inertia gets no more than
 its share of speed (a split equal in energy would spin the thin links of a fish at hundreds of
 rad/s).
+
+**A band** (`physics.band`) is N point masses m = M / N at its free control points: its velocity
+is ẋ (3N,) m/s, its mass matrix the closed form m I (every coordinate alike, no rotation), so the
+kick's direction is uniformly random in R³ᴺ and T = ½ m |ẋ|² (`band_velocity`). A band of mass
+0 has no kinetic energy to give: it cannot be kicked (`band_velocity` refuses it).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..physics.band import BandModel
 from ..physics.bullet import pb
 from ..physics.configuration import quat_to_matrix
 from ..physics.world import World
@@ -32,9 +38,27 @@ def random_velocity(rng: np.random.Generator, mass_matrix: np.ndarray, energy: f
     direction with rates scaled by the object's `reach` (m; see the module docstring)."""
     direction = rng.normal(size=len(mass_matrix))
     direction[3:] /= reach
-    scale = np.sqrt(energy / kinetic_energy(mass_matrix, direction))
-    velocity: np.ndarray = scale * direction
+    return scaled_to(direction, mass_matrix, energy)
+
+
+def scaled_to(direction: np.ndarray, mass_matrix: np.ndarray, energy: float) -> np.ndarray:
+    """The velocity along `direction` whose kinetic energy under `mass_matrix` is `energy` (J)."""
+    velocity: np.ndarray = np.sqrt(energy / kinetic_energy(mass_matrix, direction)) * direction
     return velocity
+
+
+def band_mass_matrix(model: BandModel) -> np.ndarray:
+    """A band's mass matrix (3N square, kg): m I, m = M / N the mass of each free point."""
+    matrix: np.ndarray = model.point_mass * np.eye(model.dimension)
+    return matrix
+
+
+def band_velocity(rng: np.random.Generator, model: BandModel, energy: float) -> np.ndarray:
+    """A velocity ẋ (3N,) m/s of the band's free points with kinetic energy ½ m |ẋ|² = `energy`
+    (J), its direction uniformly random in R³ᴺ; ValueError for a band of mass 0."""
+    if model.point_mass <= 0.0:
+        raise ValueError("a band of mass 0 kg has no kinetic energy to kick")
+    return scaled_to(rng.normal(size=model.dimension), band_mass_matrix(model), energy)
 
 
 def kinetic_energy(mass_matrix: np.ndarray, velocity: np.ndarray) -> float:

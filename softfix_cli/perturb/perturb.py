@@ -4,7 +4,8 @@
 planner tasks (joblib or Dask, `execution`), stores each trial's row in `DIR/perturb_tasks/` as
 it finishes (resume), then writes `DIR/perturb.parquet`, one row per trial, with the cross-check
 (`crosscheck`) in its metadata. Levels are kick energies in J or multiples of each frame's best
-stored escape energy.
+stored escape energy. A band run is perturbed the same way (`trial`); a band of mass 0 is refused
+(`check_kickable`).
 """
 
 from __future__ import annotations
@@ -17,10 +18,11 @@ from typing import Any
 import pandas as pd
 
 from ..errors import RunDirError, SoftfixError
-from ..physics.world import process_world
+from ..physics.band_world import BandWorld
+from ..physics.world import World
 from ..runs.execution import TaskCall, TaskFailure, check_backend, run_tasks, worker_count
 from ..runs.rundir import RunDir, earlier_rows, read_frames, read_table, write_table
-from ..runs.tasks import AnalyzeSettings, frame_inputs
+from ..runs.tasks import AnalyzeSettings, frame_inputs, scene_world
 from ..runs.taskstore import TaskStore, inputs_key
 from ..scene.frames import select_frames
 from ..version import __version__
@@ -101,6 +103,15 @@ class PerturbResult:
                              self.frames)  # fmt: skip
 
 
+def check_kickable(world: World | BandWorld, run: RunDir) -> None:
+    """SoftfixError for a band of mass 0: it holds no kinetic energy, so no kick can be given."""
+    if isinstance(world, BandWorld) and world.model.point_mass <= 0.0:
+        raise SoftfixError(
+            f"{run.path}: object.band.mass is 0 kg: a massless band holds no kinetic energy, so it cannot be "
+            "kicked (perturb needs a band with mass > 0)"
+        )
+
+
 class TrialsFailed(SoftfixError):
     """Some trials failed (their errors are stored); the others' results are written."""
 
@@ -148,7 +159,8 @@ def perturb_run(
     analysis = AnalyzeSettings.from_scene(scene)
     if escape is not None and "collision_tolerance" in escape.columns and len(escape):
         analysis = analysis.with_overrides(collision_tolerance=float(escape["collision_tolerance"].iloc[0]))
-    world = process_world(scene, analysis.tolerance)
+    world = scene_world(scene, analysis.tolerance)
+    check_kickable(world, run)
     weight = world.energy.weight
     margin = weight * analysis.tolerance
     inputs = frame_inputs(table, scene)

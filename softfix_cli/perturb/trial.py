@@ -12,6 +12,12 @@ passed. Its trajectory (the configuration every `RECORD_EVERY` steps) can be che
 escape path (`verify.path_certificate`); its energy gain — how far kinetic plus potential energy
 ever rose above what the object had after the kick — says whether the simulation kept to energy
 conservation.
+
+A band (`scene.is_band`) is kicked the same way (`kick.band_velocity`: its points' velocities,
+kinetic energy ½ m |ẋ|²) and moved by the band simulation's own step (`band_motion.BandMotion`,
+its contacts settled before each recorded state as before each recorded frame); it has escaped
+when it is in its planners' goal region, beyond one face of the obstacles' box
+(`band_problem.BandProblem.in_goal`). A band of mass 0 cannot be kicked (`perturb` says so).
 """
 
 from __future__ import annotations
@@ -24,14 +30,15 @@ from typing import Any
 import numpy as np
 
 from ..errors import SoftfixError
+from ..physics.band_motion import BandMotion, obstacle_script
 from ..physics.motion import ObstacleScript, Stepper, held_scripts, scene_scripts
 from ..physics.world import World
+from ..planning.band_problem import BandProblem
 from ..planning.problem import EscapeProblem, goal_distance
-from ..runs.tasks import AnalyzeSettings, FrameInput, frame_problem
+from ..runs.tasks import AnalyzeSettings, FrameInput, scene_frame_problem, state_names
 from ..scene.checks import check_fields, setting
-from ..scene.frames import BASE_COLUMNS, joint_columns
-from ..scene.specs import Scene
-from .kick import kinetic_energy_now, mass_matrix, random_velocity, set_velocity
+from ..scene.specs import BandSpec, Scene
+from .kick import band_velocity, kinetic_energy_now, mass_matrix, random_velocity, set_velocity
 
 #: Obstacle modes: held at the frame's configuration, or following their script.
 OBSTACLE_MODES = ("hold", "script")
@@ -134,18 +141,21 @@ def _scripts(world: World, frame: FrameInput, mode: str) -> list[ObstacleScript]
     return moving + [s for s in held if s.body not in bodies]
 
 
-def simulate_trial(
-    problem: EscapeProblem,
-    frame: FrameInput,
-    frame_time: float,
-    trial: Trial,
-    settings: PerturbSettings,
-    damping: float,
-) -> tuple[dict[str, Any], np.ndarray]:
-    """Kick the object out of `problem`'s start and simulate; returns the trial's outcome
-    (`escaped`, `settled`, `time_to_escape` and `time_simulated` in s, `energy_gain`, `peak_rise`
-    in J, `peak_height` of the centre of mass in m) and its recorded trajectory (configurations
-    every `RECORD_EVERY` steps, the last one where it escaped or stopped)."""
+@dataclass
+class Motion:
+    """What a trial steps, for either kind of object: `step()` advances one time step (`settle`:
+    finish its contacts before the state is recorded, as the drop simulation does before a
+    frame), `configuration()` the object's configuration now, `kinetic()` its kinetic energy (J)."""
+
+    step: Callable[[bool], None]
+    configuration: Callable[[], np.ndarray]
+    kinetic: Callable[[], float]
+
+
+def rigid_motion(problem: EscapeProblem, frame: FrameInput, frame_time: float, trial: Trial,
+                 settings: PerturbSettings, damping: float) -> Motion:  # fmt: skip
+    """The rigid or articulated object kicked out of the problem's start, stepped by PyBullet
+    (`motion.Stepper`, joint damping `damping` N·m·s/rad)."""
     world = problem.world
     world.set_configuration(problem.start)
     velocity = random_velocity(
@@ -155,23 +165,75 @@ def simulate_trial(
     t0 = frame_time if settings.obstacles == "script" else 0.0
     dt = trial_time_step(settings, world.scene)
     stepper = Stepper(world, _scripts(world, frame, settings.obstacles), dt, damping, t0)
+    return Motion(lambda settle: stepper.step(), world.get_configuration, lambda: kinetic_energy_now(world))
+
+
+def band_motion(problem: BandProblem, frame_time: float, trial: Trial, settings: PerturbSettings) -> Motion:
+    """The band kicked out of the problem's start (`kick.band_velocity`), its points moved by
+    `band_motion.BandMotion` as the drop simulation moves them (its damping `object.band.damping`
+    1/s; the obstacles held where the frame has them, or placed on their script)."""
+    world = problem.world
+    scene, spec = world.scene, world.scene.object
+    assert isinstance(spec, BandSpec)
+    place = obstacle_script(world, scene) if settings.obstacles == "script" else None
+    t0 = frame_time if settings.obstacles == "script" else 0.0
+    motion = BandMotion(world.model, problem.start, trial_time_step(settings, scene), spec.damping, world,
+                        place, t0)  # fmt: skip
+    motion.v = band_velocity(np.random.default_rng(trial.seed), world.model, trial.energy).reshape(-1, 3)
+
+    def step(settle: bool) -> None:
+        motion.step()
+        if settle:
+            motion.settle()
+
+    return Motion(step, lambda: motion.configuration, motion.kinetic)
+
+
+def simulate_trial(
+    problem: EscapeProblem | BandProblem,
+    frame: FrameInput,
+    frame_time: float,
+    trial: Trial,
+    settings: PerturbSettings,
+    damping: float,
+) -> tuple[dict[str, Any], np.ndarray]:
+    """Kick the object out of `problem`'s start and simulate (a band: `band_motion`, whose own
+    damping applies; otherwise `rigid_motion` with joint damping `damping` N·m·s/rad); returns
+    the trial's outcome (`escaped`, `settled`, `time_to_escape` and `time_simulated` in s,
+    `energy_gain`, `peak_rise` in J, `peak_height` of the centre of mass in m) and its recorded
+    trajectory (configurations every `RECORD_EVERY` steps, the last one where it escaped or
+    stopped). Escaped: in the problem's goal region (a rigid object's base out of the reach box;
+    a band beyond one face of the obstacles' box)."""
+    world = problem.world
+    if isinstance(problem, BandProblem):
+        motion = band_motion(problem, frame_time, trial, settings)
+        in_goal: Callable[[np.ndarray], bool] = problem.in_goal
+    else:
+        motion = rigid_motion(problem, frame, frame_time, trial, settings, damping)
+        lo, hi = problem.reach_lower, problem.reach_upper
+
+        def in_goal(config: np.ndarray) -> bool:
+            return goal_distance(lo, hi, config) == 0.0
+
+    dt = trial_time_step(settings, world.scene)
     settle = SETTLE_SHARE * world.energy.weight * world.object_radius()
-    lo, hi = problem.reach_lower, problem.reach_upper
     path = [problem.start]
-    escaped = settled = goal_distance(lo, hi, problem.start) == 0.0
+    escaped = settled = in_goal(problem.start)
     still, gain = 0.0, -math.inf
     budget = problem.start_energy + trial.energy  # J: what the object has in all after the kick
-    steps = int(round(settings.duration / dt))
+    steps, done = int(round(settings.duration / dt)), 0
     recorded = True
-    while not (escaped or settled) and stepper.steps < steps:
-        stepper.step()
-        config = world.get_configuration()
-        escaped = goal_distance(lo, hi, config) == 0.0
-        recorded = escaped or stepper.steps % RECORD_EVERY == 0
+    config = problem.start
+    while not (escaped or settled) and done < steps:
+        done += 1
+        motion.step(done % RECORD_EVERY == 0)
+        config = motion.configuration()
+        escaped = in_goal(config)
+        recorded = escaped or done % RECORD_EVERY == 0
         if recorded:
             path.append(config)
-        if stepper.steps % CHECK_EVERY == 0:
-            kinetic = kinetic_energy_now(world)
+        if done % CHECK_EVERY == 0:
+            kinetic = motion.kinetic()
             gain = max(gain, kinetic + world.energy.total_one(config) - budget)
             still = still + CHECK_EVERY * dt if kinetic < settle else 0.0
             settled = still >= SETTLE_TIME
@@ -181,8 +243,8 @@ def simulate_trial(
     outcome = {
         "escaped": bool(escaped),
         "settled": bool(settled and not escaped),
-        "time_to_escape": stepper.steps * dt if escaped else math.nan,
-        "time_simulated": stepper.steps * dt,
+        "time_to_escape": done * dt if escaped else math.nan,
+        "time_simulated": done * dt,
         "energy_gain": gain if math.isfinite(gain) else 0.0,
         # Σ mᵢ g zᵢ / (M g): the centre of mass's height
         "peak_height": float(np.max(world.energy.gravitational(states)) / world.energy.weight),
@@ -202,14 +264,14 @@ def run_trial(
     """Run one trial in this process; returns its row of `perturb.parquet`."""
     from ..stages.verify import path_certificate
 
-    _, problem = frame_problem(scene, frame, analysis)
+    world, problem = scene_frame_problem(scene, frame, analysis)
     outcome, path = simulate_trial(problem, frame, frame_time, trial, settings, scene.simulate.joint_damping)
     certified: bool | None = None
     reason, rise = "", math.nan
     if outcome["escaped"] and trial.energy < trial.certify_below and settings.obstacles == "hold":
         reason, _, rise = path_certificate(problem, path)
         certified = not reason
-    names = BASE_COLUMNS + joint_columns(path.shape[1] - len(BASE_COLUMNS))
+    names = state_names(world)
     return {
         **{k: v for k, v in asdict(trial).items() if k != "certify_below"},
         "obstacles": settings.obstacles,
