@@ -8,6 +8,9 @@
 - `EscapePictures.of(run).animation(frame)` (`softfix report --animate FRAME`): a GIF of the best
   escape path.
 
+A band is drawn as a tube (`BandWorld.show_tube`), its path's states taken along straight edges in
+R³ᴺ as its planners take them (`band_space.straight`); the camera sees all its points.
+
 Each frame is drawn with the obstacles where they were in that frame. Rendering: `render`.
 """
 
@@ -20,11 +23,13 @@ import numpy as np
 import pandas as pd
 
 from ..files import atomic_write_bytes
-from ..physics.band_world import BandWorld, process_band_world
-from ..physics.configuration import interpolate_path
-from ..physics.world import World, process_world
+from ..physics.band_world import BandWorld
+from ..physics.configuration import interpolate, interpolate_path
+from ..physics.world import World
+from ..planning.band_space import straight
 from ..runs.rundir import RunDir, read_frames, read_table
-from ..scene.frames import BASE_COLUMNS, band_columns, frame_configurations, frame_obstacles, joint_columns
+from ..runs.tasks import scene_world, state_names
+from ..scene.frames import frame_configurations, frame_obstacles
 from .render import (
     Camera,
     auto_camera,
@@ -54,9 +59,7 @@ class Scenery:
     @staticmethod
     def of(run: RunDir) -> Scenery:
         frames, scene, _ = read_frames(run)
-        tolerance = scene.analyze.collision_tolerance
-        world: World | BandWorld
-        world = process_band_world(scene, tolerance) if scene.is_band else process_world(scene, tolerance)
+        world = scene_world(scene, scene.analyze.collision_tolerance)
         return Scenery(
             world, auto_camera(world, scene.camera), frames, frame_obstacles(frames, len(scene.obstacles))
         )
@@ -115,7 +118,15 @@ class EscapePictures:
 
     @staticmethod
     def of(run: RunDir) -> EscapePictures:
-        return EscapePictures(Scenery.of(run), *best_paths(run))
+        """The run's pictures, their camera seeing the start and every frame's critical
+        configuration too (a band's every control point; a scene's `camera:` overrides)."""
+        pictures = EscapePictures(Scenery.of(run), *best_paths(run))
+        world = pictures.scenery.world
+        critical = [pictures._path(int(f), "critical")[1] for f in pictures.best["frame"]]
+        shown = [c for c in critical if len(c)]
+        if shown:
+            pictures.scenery.camera = auto_camera(world, world.scene.camera, np.concatenate(shown))
+        return pictures
 
     def informative_frames(self, count: int = 4) -> list[int]:
         """The frame of highest escape energy and evenly spaced others (first and last
@@ -138,12 +149,7 @@ class EscapePictures:
         p = self.paths
         mine = p[(p["frame"] == row.frame) & (p["planner"] == row.planner) & (p["run"] == row.run)]
         mine = mine[mine["kind"] == kind].sort_values("index")
-        world = self.scenery.world
-        if isinstance(world, BandWorld):
-            columns = band_columns(world.model.point_count)
-        else:
-            columns = BASE_COLUMNS + joint_columns(world.chain.dof_count)
-        return row, mine[columns].to_numpy(dtype=float)
+        return row, mine[state_names(self.scenery.world)].to_numpy(dtype=float)
 
     def critical(self, frames: list[int]) -> list[tuple[int, np.ndarray, str]]:
         """(frame, picture, caption) for each frame: start beside the critical configuration."""
@@ -173,10 +179,11 @@ class EscapePictures:
         row, waypoints = self._path(frame, "waypoint")
         if row is None or len(waypoints) == 0:
             return None
-        # Spread the pictures along the path by length (m + rad), not by waypoint.
+        # Spread the pictures along the path by length (m + rad; a band's: m in R³ᴺ), not by waypoint.
         lengths = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
         counts = np.maximum(1, np.ceil(ANIMATION_FRAMES * 4 * lengths / max(lengths.sum(), 1e-12)))
-        dense = interpolate_path(waypoints, counts.astype(int))
+        along = straight if isinstance(self.scenery.world, BandWorld) else interpolate  # (a band's edges)
+        dense = interpolate_path(waypoints, counts.astype(int), along)
         energy = self.scenery.world.energy.total(dense) - row.start_energy
         pictures = [
             labelled(self.scenery.show(frame, dense[k]), f"frame {frame}, {row.planner} run {row.run}: "

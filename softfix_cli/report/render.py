@@ -39,14 +39,15 @@ class Camera:
 
 
 def auto_camera(
-    world: World | BandWorld, spec: CameraSpec | None = None, positions: np.ndarray | None = None
+    world: World | BandWorld, spec: CameraSpec | None = None, configs: np.ndarray | None = None
 ) -> Camera:
-    """A camera that sees the obstacles and the object at its start (a band: all its points) and
-    at every base position (m, shape (N, 3)) in `positions`; `spec`'s fields override."""
-    start = world.start_configuration()
-    places = start.reshape(-1, 3) if isinstance(world, BandWorld) else start[None, :3]
-    if positions is not None and len(positions):
-        places = np.concatenate([places, np.asarray(positions, dtype=float)[:, :3]])
+    """A camera that sees the obstacles and the object at its start and at each of `configs`
+    (K, d): of a band all its control points, of another object its base position; `spec`'s
+    fields override."""
+    start = np.atleast_2d(world.start_configuration())
+    if configs is not None and len(configs):
+        start = np.concatenate([start, np.asarray(configs, dtype=float)])
+    places = start.reshape(-1, 3) if isinstance(world, BandWorld) else start[:, :3]
     reach = world.object_radius()
     lo, hi = places.min(axis=0) - reach, places.max(axis=0) + reach
     if world.obstacles:

@@ -31,9 +31,8 @@ import pandas as pd
 from ..errors import RunDirError
 from ..files import atomic_write_bytes
 from ..perturb.perturb import read_perturb
-from ..physics.world import process_world
 from ..runs.rundir import RunDir, read_frames, read_table
-from ..runs.tasks import AnalyzeSettings
+from ..runs.tasks import AnalyzeSettings, scene_world
 from ..stages.analyze import check_stored_results
 from .figures import plot_convergence, plot_energy_curves, plot_escape_probability
 from .page import cross_check_html, data_uri, intervals_html, render_html, summary_table
@@ -103,7 +102,7 @@ def write_report(
     _require(escape, ESCAPE_COLUMNS, run.escape)
     _require(conv, CONVERGENCE_COLUMNS, run.convergence)
     tolerance = AnalyzeSettings.from_scene(scene).tolerance
-    check_stored_results(run, escape, process_world(scene, tolerance).energy)
+    check_stored_results(run, escape, scene_world(scene, tolerance).energy)
     chosen = default_frame(frames, escape) if frame is None else check_frame(frames, frame)
 
     out = run.report
