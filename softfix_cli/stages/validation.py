@@ -39,8 +39,9 @@ from ..planning.escape import frame_intervals
 from ..planning.planners import COMPARED, DEFAULT, REGISTRY, planner_names
 from ..runs.rundir import read_table, write_table
 from ..scene.config import load_scene
-from ..scene.specs import Scene
+from ..scene.specs import BandSpec, Scene
 from .analyze import analyze_run
+from .band_truths import capped_band_truth
 from .simulate import simulate_scene
 
 SCENES_DIR = Path(__file__).resolve().parents[2] / "scenes" / "validation"
@@ -51,7 +52,9 @@ BOUND_ROUNDING = 1e-9
 
 
 def _weight(scene: Scene) -> float:
-    """m g of the object in N (from its asset parameters, or its URDF's masses)."""
+    """m g of the object in N (from its asset parameters, or its URDF's masses; a band's mass)."""
+    if isinstance(scene.object, BandSpec):
+        return scene.object.mass * scene.gravity
     if scene.chain_object.urdf is not None:
         return urdf_mass(scene.chain_object.urdf) * scene.gravity
     return scene.chain_object.params["mass"] * scene.gravity
@@ -139,10 +142,24 @@ class ValidationCase:
     truth: Callable[[Scene], float]
     #: How far (m) the object can sink at the critical contact per m of collision tolerance.
     sink: Callable[[Scene], float] = lambda scene: 1.0
+    #: The least energy (J) a correct upper bound may reach at collision tolerance τ (m), where
+    #: the closed form gives it (a band's: its truth with the obstacles shrunk by τ); None: the
+    #: truth less m g τ times `sink`.
+    least: Callable[[Scene, float], float] | None = None
 
     @property
     def config(self) -> Path:
         return SCENES_DIR / f"{self.name}.yaml"
+
+    def floor(self, scene: Scene, tolerance: float) -> float:
+        """The least energy (J) a correct upper bound may reach at collision tolerance `tolerance`
+        (m): `least`, or the truth less m g τ times `sink` (+inf for an infinite truth)."""
+        truth = self.truth(scene)
+        if not math.isfinite(truth):
+            return math.inf
+        if self.least is not None:
+            return self.least(scene, tolerance)
+        return truth - _weight(scene) * tolerance * self.sink(scene)
 
 
 CASES: tuple[ValidationCase, ...] = (
@@ -154,6 +171,7 @@ CASES: tuple[ValidationCase, ...] = (
     ValidationCase("ring_peg", ring_peg_truth, ring_peg_sink),
     ValidationCase("box_slot", slot_truth),
     ValidationCase("sphere_tray", tray_truth),
+    ValidationCase("band_capped_cylinder", capped_band_truth, least=capped_band_truth),
 )
 
 
@@ -178,7 +196,7 @@ def score(case: ValidationCase, scene: Scene, escape: pd.DataFrame, convergence:
     caged = bool(intervals["caged"].any())
     note = "; ".join(dict.fromkeys(str(n) for n in intervals["note"]))
     weight = _weight(scene)
-    floor = truth - weight * tolerance * case.sink(scene) if math.isfinite(truth) else math.inf
+    floor = case.floor(scene, tolerance)
     rows = []
     for planner, g in escape.groupby("planner", sort=False):
         values = g["escape_energy"].to_numpy(dtype=float)
