@@ -40,6 +40,7 @@ from softfix_cli.stages.band_truths import capped_band_truth
 from softfix_cli.stages.simulate import simulate_scene
 from softfix_cli.stages.validation import CASES, markdown, validate
 from tests.conftest import make_scene
+from tests.test_band_simulation import LIFT, ring
 
 G = 9.81
 N, MASS, RADIUS, H = 6, 0.06, 0.003, 0.05  # points, kg, m, m
@@ -130,6 +131,26 @@ def test_no_kick_below_the_closed_form_gets_the_band_out_and_strong_ones_do(cup_
     assert check["unphysical"] == 0 and check["verdict"] == "consistent", check.to_dict()
     # The band's final points are stored under its columns.
     assert {"final_x_0", "final_z_5"} <= set(result.trials.columns) and "final_qw" not in result.trials
+
+
+def test_a_band_on_a_lift_is_held_or_carried(tmp_path) -> None:
+    """A band resting on a lift's plate, kicked with K = 1 µJ: with the plate held its centre of
+    mass rises at most K / (M g) ≈ 10 µm; with the plate on its script (up 5 cm in 0.5 s) it is
+    carried out of the frame's obstacle box — the obstacles did the work, so nothing is judged."""
+    (tmp_path / "lift.urdf").write_text(LIFT)
+    band = {"points": ring(6, 0.05, 0.003), "stiffness": 50.0, "rest_length": 0.05, "radius": 0.003,
+            "mass": 0.01}  # fmt: skip
+    lift = {"urdf": str(tmp_path / "lift.urdf"), "name": "lift", "motion": [{"time": 0.5, "joints": [0.05]}]}
+    run = simulate_scene(make_scene({"band": band}, [lift], simulate={"duration": 0.0}), tmp_path / "run")
+    kick = 1e-6
+    held = perturb_run(run, frames="0", energies=[kick], trials=2, jobs=1, duration=0.3)
+    assert not held.trials["escaped"].any() and held.check["verdict"].iloc[0] == "no escape"
+    assert (held.trials["peak_height"] <= 0.003 + kick / (0.01 * G) + 1e-9).all()
+    carried = perturb_run(
+        run, frames="0", energies=[kick], trials=2, jobs=1, duration=0.3, obstacles="script"
+    )
+    assert carried.trials["escaped"].all() and (carried.trials["energy_gain"] > 0).all()
+    assert carried.check["verdict"].iloc[0] == "not checked"
 
 
 def test_a_massless_band_cannot_be_kicked(tmp_path) -> None:
