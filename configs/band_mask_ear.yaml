@@ -39,3 +39,4 @@ obstacles:
     name: ear
 simulate: {duration: 0.0}            # static: analyse the given start
 analyze: {planners: [bitstar, incremental], runs: 5, time_limit: 30}
+camera: {target: [0.0, 0.015, 0.0], distance: 0.2, yaw: 150, pitch: -35}   # m, m, degrees: the ear from behind
