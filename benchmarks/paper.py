@@ -436,8 +436,8 @@ def main() -> None:
             facts[name]["accuracy"] = accuracy(stats, ref)
             wall[f"{name} references"] = time.perf_counter() - t0
             t0 = time.perf_counter()
-            log(f"{name}: lower bounds at frames {checked}, {BOUND_SECONDS:g} s each")
             bounded = ref if name == "ring_hook" else ref.iloc[:MESH_BOUND_FRAMES]
+            log(f"{name}: lower bounds at frames {list(bounded.index)}, {BOUND_SECONDS:g} s each")
             facts[name]["bounds"] = lower_bounds(run, escape, bounded)
             wall[f"{name} lower bounds"] = time.perf_counter() - t0
         if name == "ring_hook":
