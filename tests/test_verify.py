@@ -18,7 +18,7 @@ from softfix_cli.runs.rundir import read_table, write_table
 from softfix_cli.scene.config import load_scene
 from softfix_cli.stages.analyze import analyze_run
 from softfix_cli.stages.simulate import simulate_scene
-from softfix_cli.stages.verify import path_certificate, verify_run
+from softfix_cli.stages.verify import SWEEP_SLACK, advance, path_certificate, verify_run
 from tests.conftest import ROOT, make_scene
 
 
@@ -106,3 +106,32 @@ def test_verification_proves_a_clear_edge_with_few_states() -> None:
     reason, checked, rise = path_certificate(problem, np.array([problem.start, end]))
     assert reason == "" and rise == 0.0 and 1 <= checked <= 3
     world.close()
+
+
+def test_a_sweep_ending_within_the_slack_of_the_tolerance_ends() -> None:
+    """An edge whose end state lies within SWEEP_SLACK of the tolerance's depth (no contact deeper
+    than τ there: a state as free as the check has it) ends the sweep there, as states checked
+    one by one do — it once went on querying that end state for ever. Room falls linearly from
+    τ/2 at t = 0 to SWEEP_SLACK / 2 at t = 1 (m; the object moves 1 cm per unit of t): the sweep
+    advances to where the room is SWEEP_SLACK (t ≈ 0.99), then steps FINE_STEP τ to the end."""
+    tau = 1e-4
+    calls = []
+
+    def room(state: np.ndarray, cap: float) -> float:
+        calls.append(float(state[0]))
+        assert len(calls) < 20_000, "the sweep does not end"
+        return 0.5 * tau + (0.5 * SWEEP_SLACK - 0.5 * tau) * float(state[0])
+
+    def line(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+        out: np.ndarray = a + t[:, None] * (b - a)
+        return out
+
+    why, queries = advance(np.zeros(1), np.ones(1), 0.01, line, room, lambda state: [], tau)
+    assert why == "" and calls[-1] == 1.0 and queries == len(calls)
+    # The same end state penetrating deeper than τ is refused, naming it.
+    contact = type("Contact", (), {"depth": 2 * tau, "obstacle": "wall"})()
+    calls.clear()
+    why, _ = advance(
+        np.zeros(1), np.ones(1), 0.01, line, room, lambda s: [contact] if s[0] == 1.0 else [], tau
+    )
+    assert why.startswith("at t = 1.000000: penetrates obstacle 'wall' by 0.0002 m")

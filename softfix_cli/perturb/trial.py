@@ -152,7 +152,7 @@ class Motion:
     kinetic: Callable[[], float]
 
 
-def rigid_motion(problem: EscapeProblem, frame: FrameInput, frame_time: float, trial: Trial,
+def kicked_object(problem: EscapeProblem, frame: FrameInput, frame_time: float, trial: Trial,
                  settings: PerturbSettings, damping: float) -> Motion:  # fmt: skip
     """The rigid or articulated object kicked out of the problem's start, stepped by PyBullet
     (`motion.Stepper`, joint damping `damping` N·m·s/rad)."""
@@ -168,7 +168,7 @@ def rigid_motion(problem: EscapeProblem, frame: FrameInput, frame_time: float, t
     return Motion(lambda settle: stepper.step(), world.get_configuration, lambda: kinetic_energy_now(world))
 
 
-def band_motion(problem: BandProblem, frame_time: float, trial: Trial, settings: PerturbSettings) -> Motion:
+def kicked_band(problem: BandProblem, frame_time: float, trial: Trial, settings: PerturbSettings) -> Motion:
     """The band kicked out of the problem's start (`kick.band_velocity`), its points moved by
     `band_motion.BandMotion` as the drop simulation moves them (its damping `object.band.damping`
     1/s; the obstacles held where the frame has them, or placed on their script)."""
@@ -197,8 +197,8 @@ def simulate_trial(
     settings: PerturbSettings,
     damping: float,
 ) -> tuple[dict[str, Any], np.ndarray]:
-    """Kick the object out of `problem`'s start and simulate (a band: `band_motion`, whose own
-    damping applies; otherwise `rigid_motion` with joint damping `damping` N·m·s/rad); returns
+    """Kick the object out of `problem`'s start and simulate (a band: `kicked_band`, whose own
+    damping applies; otherwise `kicked_object` with joint damping `damping` N·m·s/rad); returns
     the trial's outcome (`escaped`, `settled`, `time_to_escape` and `time_simulated` in s,
     `energy_gain`, `peak_rise` in J, `peak_height` of the centre of mass in m) and its recorded
     trajectory (configurations every `RECORD_EVERY` steps, the last one where it escaped or
@@ -206,10 +206,10 @@ def simulate_trial(
     a band beyond one face of the obstacles' box)."""
     world = problem.world
     if isinstance(problem, BandProblem):
-        motion = band_motion(problem, frame_time, trial, settings)
+        motion = kicked_band(problem, frame_time, trial, settings)
         in_goal: Callable[[np.ndarray], bool] = problem.in_goal
     else:
-        motion = rigid_motion(problem, frame, frame_time, trial, settings, damping)
+        motion = kicked_object(problem, frame, frame_time, trial, settings, damping)
         lo, hi = problem.reach_lower, problem.reach_upper
 
         def in_goal(config: np.ndarray) -> bool:

@@ -306,6 +306,8 @@ def advance(
             contacts = penetrating(state)
             if contacts:
                 return _penetration(contacts, t, tolerance), queries
+            if t >= 1.0:  # (the end state, within SWEEP_SLACK of τ deep, is checked as a state)
+                return "", queries
             budget = FINE_STEP * tolerance
         t = min(t + budget / speed, 1.0)
 
