@@ -126,3 +126,15 @@ def test_a_new_scene_loads_and_simulates(name: str, tmp_path: Path) -> None:
     if name == "snap_lock":  # caught: the clip hangs where it was snapped on, its legs closed
         assert frames["z"].iloc[-1] == pytest.approx(scene.object.position[2], abs=0.002)
         assert np.abs(frames[["joint_0", "joint_1"]].to_numpy()).max() < 0.05
+
+
+def test_a_hook_without_a_barb_is_accepted_and_has_no_barb() -> None:
+    """`barb_length: 0` means no barb, as the hook's docstring says: accepted by the parameter
+    check (other lengths of the hook still must be > 0), and the URDF has one collision capsule fewer."""
+    from softfix_cli.scene.assets import check_params
+
+    check_params("hook", {"barb_length": 0.0})
+    with pytest.raises(ValueError, match="tip_length = 0.0: must be > 0"):
+        check_params("hook", {"tip_length": 0.0})
+    barbed, bare = asset_urdf("hook", {}), asset_urdf("hook", {"barb_length": 0.0})
+    assert bare.count("<collision") == barbed.count("<collision") - 1

@@ -53,10 +53,15 @@ ASSETS: dict[str, Callable[..., str]] = {
 MAX_COUNT = 256
 
 
+#: Parameters whose default is > 0 but whose 0 the asset documents as meaning "none" (may be 0).
+MAY_BE_ZERO: dict[str, frozenset[str]] = {"hook": frozenset({"barb_length"})}
+
+
 def check_params(name: str, params: Mapping[str, object]) -> None:
     """Raise ValueError naming a parameter the asset does not take, or a value it cannot be built
     with: every parameter is a finite number, ≥ 0 — > 0 where its default is (sizes, masses,
-    counts) — and an integer from 1 to `MAX_COUNT` where the asset counts something."""
+    counts), except those of `MAY_BE_ZERO` — and an integer from 1 to `MAX_COUNT` where the asset
+    counts something."""
     accepted = inspect.signature(ASSETS[name]).parameters
     for key, value in params.items():
         if key not in accepted:
@@ -67,10 +72,12 @@ def check_params(name: str, params: Mapping[str, object]) -> None:
         if param.annotation in ("int", int):
             if value != int(value) or not 1 <= value <= MAX_COUNT:
                 raise ValueError(f"{key} = {value!r}: expected a whole number from 1 to {MAX_COUNT}")
-        elif value < 0 or (isinstance(param.default, (int, float)) and param.default > 0 and value <= 0):
-            need = "> 0" if isinstance(param.default, (int, float)) and param.default > 0 else ">= 0"
+        positive = isinstance(param.default, (int, float)) and param.default > 0
+        positive = positive and key not in MAY_BE_ZERO.get(name, frozenset())
+        if value < 0 or (positive and value <= 0):
+            need = "> 0" if positive else ">= 0"
             raise ValueError(f"{key} = {value!r}: must be {need} (SI units)")
-        elif param.default is None and value <= 0:
+        if param.default is None and value <= 0:
             raise ValueError(f"{key} = {value!r}: must be > 0 (SI units)")
 
 
