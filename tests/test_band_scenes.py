@@ -315,3 +315,15 @@ def test_the_handle_hangs_at_rest_and_its_estimates_route_clears_the_tip(client:
 def test_the_handle_hook_estimate_is_the_hand_computed_number() -> None:
     scene = load_scene(ROOT / "configs" / "band_handle_hook.yaml")
     assert band_truths.handle_hook_estimate(scene) == pytest.approx(0.05 * 9.81 * 0.12)  # 0.05886 J
+
+
+def test_a_closed_band_may_say_it_has_no_ends_with_an_empty_list() -> None:
+    """`ends: []` on a closed band is the same as leaving the key out; fixed ends are refused."""
+    from softfix_cli.errors import ConfigError
+    from softfix_cli.scene.config import scene_from_dict
+
+    band = {"points": [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0]]}
+    with_empty = scene_from_dict({"name": "b", "object": {"band": {**band, "ends": []}}})
+    assert with_empty == scene_from_dict({"name": "b", "object": {"band": band}})
+    with pytest.raises(ConfigError, match="a closed band has no fixed ends"):
+        scene_from_dict({"name": "b", "object": {"band": {**band, "ends": [[0, 0, 0], [1, 1, 1]]}}})

@@ -325,7 +325,7 @@ class _Reader:
             kind = "a closed band" if closed else "an open band"
             self.fail("object.band.points", data["points"], f"{kind} needs at least {least} points")
         ends: tuple[tuple[float, float, float], ...] = ()
-        if closed and "ends" in data:
+        if closed and data.get("ends", []) != []:  # (an empty list says "no ends" too)
             self.fail("object.band.ends", data["ends"], "a closed band has no fixed ends (closed: false)")
         if not closed:
             ends = self.points(self.required(data, "ends", "object.band."), "object.band.ends")
