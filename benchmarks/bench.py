@@ -113,6 +113,14 @@ PLANNERS_END = "<!-- bench.py --planners: end -->"
 #: Starfish frames: the rise as thumb C stands up (8–16) and the closing roof (19, 22).
 STARFISH_FRAMES = (8, 13, 16, 19, 22)
 CHAIN_LINKS = (2, 4, 8, 12)
+#: "Long runs agree": this many runs (seeds k = BENCH_FIRST_SEED, ...) of BIT*'s full pipeline at the
+#: fish's last frame, of this many seconds each (wall-clock).
+LONG_SEEDS = int(os.environ.get("BENCH_LONG_SEEDS", "3"))
+LONG_SECONDS = float(os.environ.get("BENCH_LONG_SECONDS", "120"))
+#: Issue 36's targets: every seed of BIT*'s full pipeline within `FISH_TARGET` of the fish's
+#: reference and within `CHAIN_TARGET` of each chain's, in at most `TARGET_SECONDS` s; the long runs'
+#: final bounds within `LONG_TARGET` of each other (max / min − 1).
+FISH_TARGET, CHAIN_TARGET, LONG_TARGET, TARGET_SECONDS = 0.02, 0.01, 0.01, 10.0
 
 
 class Start:
@@ -223,22 +231,38 @@ def states_within(run: dict, target: float) -> float:
                 math.inf)  # fmt: skip
 
 
+#: The fractions above the reference at which the tables time the runs (5 %, 2 %: issue 36's target
+#: for the fish, 1 %: its target for the chains).
+FRACTIONS = (0.05, 0.02, 0.01)
+
+
 def summarise(runs: list[dict], reference: float) -> dict:
-    """Medians over the runs of one planner and descent setting (and how many a time limit cut
-    short, under a work budget)."""
+    """Medians over the runs of one planner and descent setting, the worst run beside them (the
+    latest to come within each of `FRACTIONS`, inf if one never did), the lowest and highest final
+    bound, each run's own numbers (`per_run`, by seed) and how many a time limit cut short, under a
+    work budget."""
     out = {"first_s": float(np.median([r["first"] for r in runs])),
            "found": sum(math.isfinite(r["escape_energy"]) for r in runs), "runs": len(runs),
            "overrun_s": float(max(r["overrun"] for r in runs))}  # fmt: skip
-    for frac in (0.05, 0.01):
-        target = reference * (1 + frac)
+    per_run = [{"k": r.get("k"), "seed": r["seed"], "final_J": float(r["escape_energy"]),
+                "states_used": int(r["states_used"]), "time_used_s": float(r["time_used"])}
+               for r in runs]  # fmt: skip
+    for frac in FRACTIONS:
+        target, pct = reference * (1 + frac), round(frac * 100)
         times = [time_within(r["trace"], target) for r in runs]
-        out[f"to_{round(frac * 100)}pct_s"] = float(np.median(times))
-        out[f"to_{round(frac * 100)}pct_states"] = float(np.median([states_within(r, target) for r in runs]))
+        states = [states_within(r, target) for r in runs]
+        out[f"to_{pct}pct_s"], out[f"to_{pct}pct_states"] = float(np.median(times)), float(np.median(states))
+        out[f"to_{pct}pct_s_worst"], out[f"to_{pct}pct_states_worst"] = float(max(times)), float(max(states))
+        for row, t, n in zip(per_run, times, states):
+            row[f"to_{pct}pct_s"], row[f"to_{pct}pct_states"] = float(t), n
     out["cut_by_time"] = sum(r["stopped_by"] == "time" for r in runs) if CONVERGE_STATES else 0
     out["final_J"] = float(np.median([r["escape_energy"] for r in runs]))
     out["worst_J"] = float(np.max([r["escape_energy"] for r in runs]))
+    out["min_J"] = float(np.min([r["escape_energy"] for r in runs]))
+    out["shortest_run_s"] = float(min(r["time_used"] for r in runs))
     out["iterations_per_s"] = float(np.median([r["iterations_per_s"] for r in runs]))
     out["checks_per_s"] = float(np.median([r["checks_per_s"] for r in runs]))
+    out["per_run"] = per_run
     return out
 
 
@@ -262,6 +286,8 @@ def bench_convergence(label: str, start: Start, settings: list[tuple[str, str]],
         if stored is None:
             calls += [delayed(converge_run)(start, p, 7, REFERENCE_SECONDS, True, by_work) for p in PLANNERS]
     runs = Parallel(n_jobs=2)(calls)
+    for run, k in zip(runs, [k for k in (seeds or SEED_RANGE) for _ in settings]):
+        run["k"] = k  # the benchmark's seed k of the run (the reference runs after them have none)
     if source == "stored":
         reference = stored
     elif source == "own runs":
@@ -312,15 +338,51 @@ def chain_scene(links: int) -> Scene:
     })  # fmt: skip
 
 
+#: The chains' settings: both planners after the probe, and BIT*'s full pipeline (issue 36's target).
+CHAIN_SETTINGS = [("bitstar", "on"), *((p, "off") for p in PLANNERS)]
+
+
 def bench_dof(tmp: Path) -> list[dict]:
-    """Time to within 5 % per planner (alone) for chains of more and more links in the bowl."""
+    """Time and states to within 5 % and 1 % per planner (after the probe) and for BIT*'s full
+    pipeline, for chains of more and more links in the bowl."""
     rows = []
     for links in CHAIN_LINKS:
         start = prepare(chain_scene(links), "last", tmp)
-        row = bench_convergence(f"chain{links}", start, [(p, "off") for p in PLANNERS], CONVERGE_SECONDS)
+        row = bench_convergence(f"chain{links}", start, CHAIN_SETTINGS, CONVERGE_SECONDS)
         row["dof"] = 6 + links - 1
         rows.append(row)
     return rows
+
+
+def bench_long(start: Start) -> dict:
+    """`LONG_SEEDS` runs of BIT*'s full pipeline at the fish's last frame, each of `LONG_SECONDS` s of
+    wall-clock (a time budget even under BENCH_STATES: issue 36 asks for runs of 120 s; the states
+    each checked are kept beside), two at a time: their final bounds and spread (max / min − 1)."""
+    seeds = range(FIRST_SEED, FIRST_SEED + LONG_SEEDS)
+    calls = [delayed(converge_run)(start, "bitstar", task_seed(0, 0, k), LONG_SECONDS, "on", False)
+             for k in seeds]  # fmt: skip
+    t0 = time.perf_counter()
+    runs = Parallel(n_jobs=2)(calls)
+    reference = references.lookup("bench/fish_bowl", start)
+    finals = [float(r["escape_energy"]) for r in runs]
+    return {
+        "scene": "fish_bowl",
+        "seconds": LONG_SECONDS,
+        "reference_J": reference if reference is not None else math.nan,
+        "runs": [
+            {
+                "k": k,
+                "seed": r["seed"],
+                "final_J": float(r["escape_energy"]),
+                "states_used": int(r["states_used"]),
+                "time_used_s": float(r["time_used"]),
+                "overrun_s": float(r["overrun"]),
+            }
+            for k, r in zip(seeds, runs)
+        ],  # fmt: skip
+        "spread": max(finals) / min(finals) - 1 if all(map(math.isfinite, finals)) else math.inf,
+        "wall_s": time.perf_counter() - t0,
+    }
 
 
 def bench_planners(tmp: Path) -> dict:
@@ -465,6 +527,81 @@ def convergence_table(rows: list[dict], work: int) -> list[str]:
     return out
 
 
+def _within(s: dict, pct: int, key: str = "") -> str:
+    """Time and states to within `pct` % of a summary (`key` "_worst": its worst run), "—" where an
+    older results.json has no such number."""
+    t, n = s.get(f"to_{pct}pct_s{key}", math.nan), s.get(f"to_{pct}pct_states{key}", math.nan)
+    if math.isnan(t):
+        return "—"
+    return "> budget" if math.isinf(t) else f"{t:.2f} s / {n:,.0f}"
+
+
+def _above(value: float, reference: float) -> str:
+    """How far a bound is above (+) or below (−) the reference, in %."""
+    return f"{100 * (value / reference - 1):+.2f} %" if math.isfinite(value) and reference > 0 else "—"
+
+
+def seed_table(row: dict, pct: int) -> list[str]:
+    """One row per setting of a scene, one column per seed: each run's time and states to within
+    `pct` % of the reference, the worst run, and the lowest and highest final bounds."""
+    settings = {k: s for k, s in row["settings"].items() if s.get("per_run")}
+    if not settings:
+        return []
+    ks = [r["k"] for r in next(iter(settings.values()))["per_run"]]
+    out = [
+        "| planner | descent | " + " | ".join(f"k = {k}" for k in ks) + " | worst | final min / max [J] |",
+        "|---|---|" + "---:|" * len(ks) + "---:|---:|",
+    ]
+    for key, s in settings.items():
+        p, m = key.split("|")
+        cells = " | ".join(_within(r, pct) for r in s["per_run"])
+        out.append(f"| {p} | {MODE_LABEL.get(m, m)} | {cells} | {_within(s, pct, '_worst')} | "
+                   f"{_j(s['min_J'])} / {_j(s['worst_J'])} |")  # fmt: skip
+    return out
+
+
+def chain_table(dof: list[dict]) -> list[str]:
+    """The chains' table: per chain and setting, time and states to within 5 % and 1 % (median and
+    worst over the seeds) and the final bounds (median, lowest, highest)."""
+    out = [
+        "| links | dof | reference [J] | planner | descent | within 5 % [s / states] | "
+        "within 1 % [s / states] (median) | within 1 % (worst seed) | final [J] (median) | "
+        "final min / max [J] |",
+        "|---:|---:|---:|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for r in dof:
+        for key, s in r["settings"].items():
+            p, m = key.split("|")
+            out.append(
+                f"| {r['dof'] - 5} | {r['dof']} | {_reference(r)} | {p} | {MODE_LABEL.get(m, m)} | "
+                f"{_within(s, 5)} | {_within(s, 1)} | {_within(s, 1, '_worst')} | {_j(s['final_J'])} | "
+                f"{_j(s.get('min_J', math.nan))} / {_j(s['worst_J'])} |"
+            )
+    return out
+
+
+def long_section(long: dict) -> list[str]:
+    """The section "Long runs agree": each long run's final bound, its states and time, the spread."""
+    ref = long["reference_J"]
+    out = [
+        "",
+        f"## Long runs agree (the fish's last frame, BIT*'s full pipeline, {len(long['runs'])} runs of "
+        f"{long['seconds']:g} s)\n",
+        f"Runs of {long['seconds']:g} s of wall-clock each (a time budget, also under BENCH_STATES: issue 36 "
+        "asks for runs of 120 s; the states each checked are beside), two at a time on the two cores "
+        f"{'(the last alone)' if len(long['runs']) % 2 else ''}, seeds k as in the convergence table; "
+        f"{long['wall_s']:.0f} s in all. Their "
+        "bounds depend on the machine's speed and load. Reference: the stored one of the convergence "
+        "table (benchmarks/references.json, `bench/fish_bowl`).\n",
+        "| seed k | final [J] | vs reference | states checked | time used [s] |",
+        "|---:|---:|---:|---:|---:|",
+    ]
+    out += [f"| {r['k']} | {_j(r['final_J'])} | {_above(r['final_J'], ref)} | {r['states_used']:,} | "
+            f"{r['time_used_s']:.1f} |" for r in long["runs"]]  # fmt: skip
+    out += ["", f"Spread (highest / lowest final bound − 1): {100 * long['spread']:.2f} %."]
+    return out
+
+
 def markdown(data: dict) -> str:
     rates, convergence, starfish, dof, scaling = (data[k] for k in ("rates", "convergence", "starfish",
                                                                       "dof", "scaling"))  # fmt: skip
@@ -495,6 +632,15 @@ def markdown(data: dict) -> str:
         '"n below" counts this table\'s runs that ended below a stored reference.\n',
         *convergence_table(convergence, work),
     ]
+    for r in convergence:
+        if r["scene"] == "fish_bowl" and (table := seed_table(r, round(FISH_TARGET * 100))):
+            out += [
+                "",
+                f"**The fish's last frame, seed by seed**: each run's time and states checked to within "
+                f"{FISH_TARGET:.0%} of the reference {_reference(r)} J (issue 36: every seed of the full "
+                f"pipeline within {FISH_TARGET:.0%} in ≤ {TARGET_SECONDS:g} s; {budget_text(data)}):\n",
+                *table,
+            ]
     if data.get("untuned"):
         out += [
             "",
@@ -532,19 +678,15 @@ def markdown(data: dict) -> str:
                    f"{_t(r['incremental_median_J'])} |")  # fmt: skip
     out += [
         "",
-        f"## Degrees of freedom: chains resting in the bowl (after the probe, no descent; {SEEDS} seeds, "
-        f"{budget_text(data)})\n",
-        "| links | dof | reference [J] | BIT* within 5 % [s] | baseline within 5 % [s] | "
-        "BIT* final [J] | "
-        "baseline final [J] |",
-        "|---:|---:|---:|---:|---:|---:|---:|",
+        f"## Degrees of freedom: chains resting in the bowl ({SEEDS} seeds, {budget_text(data)})\n",
+        "Both planners after the probe without descent, and BIT*'s full pipeline (descent on); time "
+        "and states checked to within 5 % and 1 % of the reference, the median over the seeds and "
+        f"the worst seed (issue 36: every seed within 1 % in ≤ {TARGET_SECONDS:g} s), and the lowest and "
+        "highest final bound.\n",
+        *chain_table(dof),
     ]
-    for r in dof:
-        b, i = r["settings"]["bitstar|off"], r["settings"]["incremental|off"]
-        out.append(
-            f"| {r['dof'] - 5} | {r['dof']} | {_reference(r)} | {_t(b['to_5pct_s'])} | "
-            f"{_t(i['to_5pct_s'])} | {b['final_J']:.4f} | {i['final_J']:.4f} |"
-        )
+    if data.get("long"):
+        out += long_section(data["long"])
     worst = max((r.get(f"{p}_overrun_s", 0.0) for r in rates for p in PLANNERS), default=0.0)
     out += ["", f"Time limits kept: the rate runs of the first table ({RATE_SECONDS:g} s each, "
             f"time-limited) ended at most {worst * 1e3:.0f} ms past their limit (the certification "
@@ -598,9 +740,37 @@ def targets(data: dict) -> str:
     neither = all(r["bitstar_found"] == 0 and r["incremental_found"] == 0 for r in closed)
     shown = ", ".join(f"frame {r['frame']}: {r['bitstar_found']}+{r['incremental_found']}" for r in closed)
     add("starfish: from frame 19 neither planner finds a path", shown, neither)
+    for text, row, frac in [(f"{scene} (BIT*, full pipeline)", conv[scene], FISH_TARGET) for scene in
+                            ("fish_bowl",) if scene in conv] + [
+                           (f"{r['scene']} in the bowl (BIT*, full pipeline)", r, CHAIN_TARGET)
+                           for r in data["dof"]]:  # fmt: skip
+        if (s := row["settings"].get("bitstar|on")) and "per_run" in s:
+            add(*every_seed_within(text, s, frac))
+    if long := data.get("long"):
+        add(f"Long runs agree: {len(long['runs'])} runs of {long['seconds']:g} s (fish, BIT*, full pipeline) "
+            f"end within {LONG_TARGET:.0%} of each other (max / min − 1)",
+            f"{100 * long['spread']:.2f} %", long["spread"] <= LONG_TARGET)  # fmt: skip
     add("--jobs 2 ≥ 1.8× the throughput of --jobs 1", f"{data['scaling']['speedup']:.2f}×",
         data["scaling"]["speedup"] >= 1.8)  # fmt: skip
     return "\n".join(lines) + "\n"
+
+
+def every_seed_within(text: str, s: dict, frac: float) -> tuple[str, str, bool]:
+    """A target row of issue 36's: every run of a setting within `frac` of the reference in at most
+    `TARGET_SECONDS` s — the target's text, the worst seed's time and states (and how many seeds
+    made it; the shortest run's length where one ended before `TARGET_SECONDS` without getting
+    there), met or not."""
+    pct, runs = round(frac * 100), s["per_run"]
+    made = sum(r[f"to_{pct}pct_s"] <= TARGET_SECONDS for r in runs)
+    worst = max(runs, key=lambda r: r[f"to_{pct}pct_s"])
+    reached = _within(worst, pct)
+    reached = f"{reached} states" if math.isfinite(worst[f"to_{pct}pct_s"]) else "not within it (> budget)"
+    shown = f"worst: k = {worst['k']}, {reached}; {made}/{len(runs)} seeds in time"
+    short = [r for r in runs if math.isinf(r[f"to_{pct}pct_s"]) and r["time_used_s"] < TARGET_SECONDS]
+    if short:
+        shown += f" ({len(short)} ended at {min(r['time_used_s'] for r in short):.1f} s, short of the budget)"
+    return (f"{text}: every one of {len(runs)} seeds within {pct} % in ≤ {TARGET_SECONDS:g} s", shown,
+            made == len(runs))  # fmt: skip
 
 
 def studies() -> str:
@@ -680,6 +850,7 @@ def main() -> None:
         data["starfish"] = bench_starfish(Path(tmp))
         data["dof"] = bench_dof(Path(tmp))
         data["scaling"] = bench_scaling(Path(tmp))
+        data["long"] = bench_long(starts["fish_bowl"])
     machine = f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} "
     machine += platform.python_version()
     data["header"] = (

@@ -479,6 +479,7 @@ def scene_facts(escape: pd.DataFrame, frames: pd.DataFrame, stats: pd.DataFrame)
         "tasks": int(len(escape)),
         "zero_frames": zero,
         "plateau_J": {p: float(np.nanmedian(last[p])) for p in PLANNERS},
+        "plateau_spread": run_spread(escape, [int(f) for f in last.index]),
         "bitstar_over_baseline_median": float(np.nanmedian(ratio)),
         "bitstar_lower_frames": int((ratio < 1.0 - 1e-9).sum()),
         "baseline_lower_frames": int((ratio > 1.0 + 1e-9).sum()),
@@ -487,6 +488,28 @@ def scene_facts(escape: pd.DataFrame, frames: pd.DataFrame, stats: pd.DataFrame)
         "mean_task_s": float(escape["time_used"].mean()),
         "paths_found": int(escape["found"].sum()),
     }
+
+
+#: Issue 36: the fish's plateau is made of runs that agree within this (max / min − 1) at every frame.
+PLATEAU_SPREAD = 0.02
+
+
+def run_spread(escape: pd.DataFrame, frames: list[int]) -> dict[str, dict[int, float]]:
+    """Per planner and frame of `frames`: how far the runs' bounds there spread, highest / lowest − 1
+    (inf if some run found no path but another did or the lowest is 0 J; NaN if none found one)."""
+    out: dict[str, dict[int, float]] = {}
+    for p in PLANNERS:
+        out[p] = {}
+        for frame in frames:
+            values = escape.loc[(escape["frame"] == frame) & (escape["planner"] == p), "escape_energy"]
+            values = values.to_numpy(dtype=float)
+            if not len(values) or not np.isfinite(values).any():
+                out[p][frame] = math.nan
+            elif not np.isfinite(values).all() or values.min() <= 0:
+                out[p][frame] = math.inf
+            else:
+                out[p][frame] = float(values.max() / values.min() - 1)
+    return out
 
 
 def accuracy(stats: pd.DataFrame, reference: pd.DataFrame) -> list[dict[str, Any]]:
@@ -570,6 +593,12 @@ def summary(f: dict[str, Any]) -> str:
             fish["plateau_J"]["bitstar"] > 0.05,
         ),
         _claim(
+            f"Fish (issue 36): the plateau's runs agree within {PLATEAU_SPREAD:.0%} at every frame",
+            f"the widest spread of a frame's {RUNS_PER_FRAME} runs over the second half (max / min − 1): "
+            + ", ".join(f"{LABEL[p]} {_spread(worst_spread(fish, p))}" for p in PLANNERS),
+            worst_spread(fish, "bitstar") <= PLATEAU_SPREAD,
+        ),
+        _claim(
             "Starfish: a soft fixture whose escape energy rises as the gripper closes, then a cage",
             f"frames without any path: BIT* {_span(star['no_path_frames']['bitstar'])}, baseline "
             f"{_span(star['no_path_frames']['incremental'])}",
@@ -629,6 +658,15 @@ def summary(f: dict[str, Any]) -> str:
             f"{_j(row['first_J'])} | {_j(row['last_J'])} | {row['estimate']} | "
             f"{row['paths_found']}/{row['tasks']} |"
         )
+    spread = fish.get("plateau_spread")
+    if spread:
+        lines += ["", f"## The fish's plateau: spread of the {RUNS_PER_FRAME} runs per frame", "",
+                  "Highest / lowest bound − 1 of a frame's runs, over the second half of the drop (issue 36: "
+                  f"within {PLATEAU_SPREAD:.0%}; inf: some run found no path).", "",
+                  "| frame | " + " | ".join(LABEL[p] for p in PLANNERS) + " |",
+                  "|---:|" + "---:|" * len(PLANNERS)]  # fmt: skip
+        for frame in spread[PLANNERS[0]]:
+            lines.append(f"| {frame} | " + " | ".join(_spread(spread[p][frame]) for p in PLANNERS) + " |")
     lines += ["", sheet, "", "## Wall time (s)", "", "| part | s |", "|---|---:|"]
     lines += [f"| {k} | {v:.0f} |" for k, v in f["wall_s"].items()]
     lines += ["", "## Per scene", "", "| scene | frames | tasks | mean task [s] | paths found |",
@@ -639,6 +677,18 @@ def summary(f: dict[str, Any]) -> str:
             f"| {name} | {s['frames']} | {s['tasks']} | {s['mean_task_s']:.2f} | {s['paths_found']} |"
         )
     return "\n".join(lines) + "\n"
+
+
+def worst_spread(facts: dict[str, Any], planner: str) -> float:
+    """The widest per-frame spread of a planner's runs over a scene's plateau (`run_spread`; NaN frames,
+    where no run found a path, left out)."""
+    values = [v for v in facts.get("plateau_spread", {}).get(planner, {}).values() if not math.isnan(v)]
+    return max(values, default=math.nan)
+
+
+def _spread(x: float) -> str:
+    """A spread of runs (`run_spread`) as the summary says it."""
+    return "no path" if math.isnan(x) else "∞" if math.isinf(x) else f"{100 * x:.2f} %"
 
 
 def _claim(claim: str, measured: str, agrees: bool) -> str:

@@ -4,14 +4,19 @@ A reference is the lowest bound of separate long runs — `SEEDS` seeds of each 
 comparison, peak descent on, `seconds` s each — none of which is a run that a table then judges.
 They are written to benchmarks/references.json, with how each was made (seeds, seconds, every run's
 bound, the frame's start configuration, softfix's version, the date), by `make references`
-(~30 min on two cores), and read by `benchmarks/bench.py` and `benchmarks/paper.py`: refreshed only
+(~40 min on two cores), and read by `benchmarks/bench.py` and `benchmarks/paper.py`: refreshed only
 on purpose. A stored reference is used only for a frame whose start configuration (and obstacles'
 configurations) match the stored ones to `MATCH` (simulation is deterministic, so they do unless a
 scene or the simulator changed); a run that a table judges and that ends below its reference is
 counted there, as a sign that the reference should be refreshed.
 
 `python benchmarks/references.py [KEY ...]` remakes only the named references (keys as in
-references.json: `bench/fish_bowl`, `paper/ring_hook/50`, ...); with none, all of them.
+references.json: `bench/fish_bowl`, `paper/ring_hook/50`, ...); with none, all of them. Each key's
+`SEEDS` runs per planner run two at a time on the two cores, so a key takes about 2 × its seconds
+of wall-clock plus the simulation: `bench/fish_bowl` ~6 min (4 runs of 180 s), each `bench/chainN`
+~4 min (4 runs of 120 s), the two ring-hooks ~3 min each, the 8 paper frames ~1 min each. Issue 36's
+refresh, `python benchmarks/references.py bench/fish_bowl bench/chain2 bench/chain4 bench/chain8
+bench/chain12`, takes ~23 min; all of them ~40 min.
 """
 
 from __future__ import annotations
@@ -43,6 +48,9 @@ SCALE = float(os.environ.get("REFERENCES_SCALE", "1"))
 #: Largest difference (m, rad, unit quaternion components) between a frame's start configuration
 #: (and its obstacles') and the stored one for which the stored reference still applies.
 MATCH = 1e-6
+#: Seconds per reference run: the fish's last frame, the ring-hooks' last frames, each chain in the
+#: bowl, each of the paper's checked frames.
+FISH_SECONDS, RING_HOOK_SECONDS, CHAIN_SECONDS, PAPER_SECONDS = 180.0, 90.0, 120.0, 30.0
 
 
 @dataclass(frozen=True)
@@ -91,11 +99,12 @@ def bench_targets(tmp: Path) -> list[Target]:
     out = []
     for label, config, frame in bench.SCENES:
         if label in bench.CONVERGENCE_SCENES and label not in bench.TRUTHS and label not in bench.MESH_TRUTHS:
-            seconds = 180.0 if label == "fish_bowl" else 90.0
+            seconds = FISH_SECONDS if label == "fish_bowl" else RING_HOOK_SECONDS
             out.append(Target(f"bench/{label}", bench.prepare(load_scene(config), frame, tmp), seconds))
     for links in bench.CHAIN_LINKS:
         start = bench.prepare(bench.chain_scene(links), "last", tmp)
-        out.append(Target(f"bench/chain{links}", start, 45.0))
+        # 120 s (was 45 s, which the benchmark's own runs beat): issue 36 judges the chains to 1 %.
+        out.append(Target(f"bench/chain{links}", start, CHAIN_SECONDS))
     return out
 
 
@@ -116,7 +125,7 @@ def paper_targets(tmp: Path) -> list[Target]:
         configs = frame_configurations(frames)
         for frame in paper.checked_frames(len(frames)):
             start = bench.Start(scene, configs[frame], obstacles[frame] if obstacles else None)
-            out.append(Target(f"paper/{name}/{frame}", start, 30.0))
+            out.append(Target(f"paper/{name}/{frame}", start, PAPER_SECONDS))
     return out
 
 
@@ -148,7 +157,9 @@ def make(target: Target) -> dict[str, Any]:
 def main(keys: list[str]) -> None:
     stored = load()
     with tempfile.TemporaryDirectory() as tmp:
-        targets = bench_targets(Path(tmp)) + paper_targets(Path(tmp))
+        targets = bench_targets(Path(tmp))
+        if not keys or any(key.startswith("paper/") for key in keys):  # (the paper's simulations are long)
+            targets += paper_targets(Path(tmp))
         unknown = set(keys) - {t.key for t in targets}
         if unknown:
             raise SystemExit(
