@@ -55,7 +55,9 @@ fuzz: $(STAMP)
 
 ## Rates, convergence to truths and stored references (5 untuned seeds, BENCH_STATES states checked per
 ## run: a work budget, the same bounds on any machine; BENCH_STATES=0 for 10 s runs instead), the chains,
-## the starfish, jobs 1 vs 2 scaling → benchmarks/RESULTS.md (~30 min); then bench-planners and bench-bounds.
+## the starfish, issue 36's long runs (3 × 120 s of the fish), jobs 1 vs 2 scaling → benchmarks/RESULTS.md
+## (~42 min: 2120 s before the chains' full pipeline, ~3 min, and the long runs, ~4 min, were added);
+## then bench-planners (~6 min), bench-bounds (~16 min) and bench-bands (~4 min): ~68 min in all.
 BENCH_STATES ?= 200000
 bench: $(STAMP)
 	BENCH_STATES=$(BENCH_STATES) $(BIN)/python benchmarks/bench.py

@@ -7,15 +7,24 @@ Written to benchmarks/RESULTS.md and benchmarks/results.json by `make bench`:
    configurations in the search bounds, and each planner's iterations and states checked per
    second in one run from the scene's start with the probe and peak descent off.
 2. Convergence, per scene, planner and descent setting: time to first solution and to within 5 %
-   and 1 % of the truth (analytic scenes) or of a reference (dynamic scenes: the lowest bound of
-   two long runs, one per planner, and of all benchmark runs), median over `SEEDS` seeds. "Off"
-   is `--no-descent`: the planner alone (after the trivial-escape probe); "on" the full pipeline.
-   OMPL's BIT* (`bitstar-ompl`) is measured alone on the dynamic scenes and ring_peg.
+   and 1 % of the truth (analytic scenes) or of a stored reference (dynamic scenes: references.py),
+   median over `SEEDS` seeds. "Off" is `--no-descent`: the planner alone (after the trivial-escape
+   probe); "on" the full pipeline. OMPL's BIT* (`bitstar-ompl`) is measured alone on the dynamic
+   scenes and ring_peg. The fish's last frame also seed by seed: each run's time and states to
+   within 2 % (issue 36's target), the worst run, the lowest and highest final bound.
 3. The starfish in the closing gripper: per frame of the rise and of the closed roof, how many runs
    of each planner found a path and their median bound (planner alone).
 4. Degrees of freedom: chains of 2, 4, 8 and 12 links (the same 0.24 m, 0.1 kg) resting in the
-   fish's bowl, time to within 5 % of the reference per planner (planner alone).
+   fish's bowl, both planners after the probe and BIT*'s full pipeline: time and states to within
+   5 % and 1 % of the reference, median and worst seed, lowest and highest final bound.
+   Long runs agree: `LONG_SEEDS` (BENCH_LONG_SEEDS, default 3) runs of BIT*'s full pipeline at the
+   fish's last frame of `LONG_SECONDS` (BENCH_LONG_SECONDS, default 120) s of wall-clock each — a
+   time budget even under BENCH_STATES, as issue 36 asks for 120 s runs; the states each checked are
+   shown — two at a time (about 2 × 120 s): final bounds and their spread (max / min − 1).
 5. Parallel scaling: the same ring-hook analysis with `--jobs 1` and `--jobs 2`.
+The Targets table checks issue 36's targets from these numbers (BIT*'s full pipeline: every seed of
+the fish within 2 % and of each chain within 1 % in ≤ 10 s, the long runs within 1 % of each other)
+beside the earlier planner issue's.
 6. Every planner in the same budget (`make bench-planners`, `python benchmarks/bench.py --planners`,
    also part of `make bench`): each planner of the registry — the paper's two and OMPL's for
    comparison — really alone (no probe, no descent) for `PLANNERS_SECONDS` s (default 10, a time
@@ -30,6 +39,10 @@ convergence, starfish and chain runs a work budget instead (states checked per r
 every machine: see `softfix_cli.planning.clock`; a reference run gets as many more as its seconds are
 more), with the time limits then `BENCH_TIME_CAP` (default 5) times longer, only as a cap; the tables
 then also give the states each run took to within 5 % and 1 %, which do not depend on the machine.
+BENCH_SEEDS (default 5) sets the number of seeds and BENCH_OUT (default benchmarks/) where
+RESULTS.md and results.json go: a quick look at the machinery without touching the committed files is
+`BENCH_OUT=/tmp/b BENCH_STATES=2000 BENCH_SEEDS=2 BENCH_LONG_SECONDS=5 python benchmarks/bench.py`
+(about 6 min on 2 cores, mostly the rates and the scaling, which no knob shortens).
 """
 
 from __future__ import annotations
@@ -575,7 +588,7 @@ def chain_table(dof: list[dict]) -> list[str]:
             out.append(
                 f"| {r['dof'] - 5} | {r['dof']} | {_reference(r)} | {p} | {MODE_LABEL.get(m, m)} | "
                 f"{_within(s, 5)} | {_within(s, 1)} | {_within(s, 1, '_worst')} | {_j(s['final_J'])} | "
-                f"{_j(s.get('min_J', math.nan))} / {_j(s['worst_J'])} |"
+                f"{_j(s['min_J']) if 'min_J' in s else '—'} / {_j(s['worst_J'])} |"
             )
     return out
 
