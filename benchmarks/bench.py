@@ -650,8 +650,9 @@ def markdown(data: dict) -> str:
             out += [
                 "",
                 f"**The fish's last frame, seed by seed**: each run's time and states checked to within "
-                f"{FISH_TARGET:.0%} of the reference {_reference(r)} J (issue 36: every seed of the full "
-                f"pipeline within {FISH_TARGET:.0%} in ≤ {TARGET_SECONDS:g} s; {budget_text(data)}):\n",
+                f"{FISH_TARGET * 100:g} % of the reference, {r['reference_J']:.4f} J "
+                f"({r['reference_source']}; issue 36: every seed of the full pipeline within "
+                f"{FISH_TARGET * 100:g} % in ≤ {TARGET_SECONDS:g} s; {budget_text(data)}):\n",
                 *table,
             ]
     if data.get("untuned"):
@@ -761,7 +762,7 @@ def targets(data: dict) -> str:
             add(*every_seed_within(text, s, frac))
     if long := data.get("long"):
         add(f"Long runs agree: {len(long['runs'])} runs of {long['seconds']:g} s (fish, BIT*, full pipeline) "
-            f"end within {LONG_TARGET:.0%} of each other (max / min − 1)",
+            f"end within {LONG_TARGET * 100:g} % of each other (max / min − 1)",
             f"{100 * long['spread']:.2f} %", long["spread"] <= LONG_TARGET)  # fmt: skip
     add("--jobs 2 ≥ 1.8× the throughput of --jobs 1", f"{data['scaling']['speedup']:.2f}×",
         data["scaling"]["speedup"] >= 1.8)  # fmt: skip
@@ -781,7 +782,10 @@ def every_seed_within(text: str, s: dict, frac: float) -> tuple[str, str, bool]:
     shown = f"worst: k = {worst['k']}, {reached}; {made}/{len(runs)} seeds in time"
     short = [r for r in runs if math.isinf(r[f"to_{pct}pct_s"]) and r["time_used_s"] < TARGET_SECONDS]
     if short:
-        shown += f" ({len(short)} ended at {min(r['time_used_s'] for r in short):.1f} s, short of the budget)"
+        longest = max(r["time_used_s"] for r in short)
+        shown += (
+            f" ({len(short)} ran out of their work budget by {longest:.1f} s, before {TARGET_SECONDS:g} s)"
+        )
     return (f"{text}: every one of {len(runs)} seeds within {pct} % in ≤ {TARGET_SECONDS:g} s", shown,
             made == len(runs))  # fmt: skip
 

@@ -593,7 +593,7 @@ def summary(f: dict[str, Any]) -> str:
             fish["plateau_J"]["bitstar"] > 0.05,
         ),
         _claim(
-            f"Fish (issue 36): the plateau's runs agree within {PLATEAU_SPREAD:.0%} at every frame",
+            f"Fish (issue 36): the plateau's runs agree within {PLATEAU_SPREAD * 100:g} % at every frame",
             f"the widest spread of a frame's {RUNS_PER_FRAME} runs over the second half (max / min − 1): "
             + ", ".join(f"{LABEL[p]} {_spread(worst_spread(fish, p))}" for p in PLANNERS),
             worst_spread(fish, "bitstar") <= PLATEAU_SPREAD,
@@ -662,7 +662,7 @@ def summary(f: dict[str, Any]) -> str:
     if spread:
         lines += ["", f"## The fish's plateau: spread of the {RUNS_PER_FRAME} runs per frame", "",
                   "Highest / lowest bound − 1 of a frame's runs, over the second half of the drop (issue 36: "
-                  f"within {PLATEAU_SPREAD:.0%}; inf: some run found no path).", "",
+                  f"within {PLATEAU_SPREAD * 100:g} %; ∞: some run found no path).", "",
                   "| frame | " + " | ".join(LABEL[p] for p in PLANNERS) + " |",
                   "|---:|" + "---:|" * len(PLANNERS)]  # fmt: skip
         for frame in spread[PLANNERS[0]]:
