@@ -344,6 +344,8 @@ class LoadedScene(ObstacleScene):
         self._radius: float | None = None
         self._link_radii: np.ndarray | None = None
         self._reach: Reach | None = None
+        self._object_reach: float | None = None  # (`Reach.base`, m, as a float for the hot path)
+        self._boxed: list[bool] | None = None
 
     def _check_physics(self) -> None:
         """ConfigError unless every link of the object has a positive, finite mass (at most
@@ -411,12 +413,18 @@ class LoadedScene(ObstacleScene):
         return samples + list(np.random.default_rng(0).uniform(lo, hi, size=(count, len(lo))))
 
     # ---- placing ---------------------------------------------------------------------------
-    def set_configuration(self, config: np.ndarray) -> None:
-        """Place the object at configuration ξ (base centre of mass, orientation, joint angles)."""
-        pb.resetBasePositionAndOrientation(
-            self.body, config[POSITION], config[QUATERNION], physicsClientId=self.client
+    def set_configuration(self, config: np.ndarray) -> list[float]:
+        """Place the object at configuration ξ (base centre of mass, orientation, joint angles);
+        returns ξ as a list of floats. (PyBullet reads Python floats faster than NumPy's.)"""
+        values: list[float] = (
+            config.tolist() if isinstance(config, np.ndarray) else [float(v) for v in config]
         )
-        self._set_joints(self.body, self.dof_joints, config[JOINTS])
+        pb.resetBasePositionAndOrientation(self.body, values[0:3], values[3:7], physicsClientId=self.client)
+        if self.dof_joints:
+            pb.resetJointStatesMultiDof(
+                self.body, self.dof_joints, [[a] for a in values[7:]], physicsClientId=self.client
+            )
+        return values
 
     # ---- extents ---------------------------------------------------------------------------
     def object_radius(self) -> float:

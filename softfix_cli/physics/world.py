@@ -104,13 +104,31 @@ class World(LoadedScene):
 
     def in_collision(self, config: np.ndarray, tolerance: float | None = None) -> bool:
         """True when ξ penetrates an obstacle (or the object itself) deeper than the collision
-        tolerance (m; the world's own unless `tolerance` is given)."""
+        tolerance (m; the world's own unless `tolerance` is given).
+
+        An obstacle of one link whose bounding box (PyBullet's, which holds its collision
+        geometry) lies farther than the object's reach (`Reach.base`: every point of the object
+        is within it of the base's centre of mass, at any joint angles) from the base's centre of
+        mass cannot touch the object — their true distance is positive — so it is not asked
+        about: the answer is the one the full query gives, found sooner (`test_world_checks`)."""
         self.queries += 1
-        self.set_configuration(config)
+        values = self.set_configuration(config)
         limit = -(self.tolerance if tolerance is None else tolerance)
+        x, y, z = values[0], values[1], values[2]
+        reach = self._object_reach
+        if reach is None:
+            reach = self._object_reach = self.reach().base
+            self.set_configuration(config)  # (the reach is computed once, at another posture)
         # The hot path: a reported distance is never above the true one, so most contacts are
         # dismissed before their margins are looked up.
-        for obstacle in self.obstacles:
+        for obstacle, boxed in zip(self.obstacles, self._boxed_obstacles()):
+            if boxed:
+                (lx, ly, lz), (hx, hy, hz) = pb.getAABB(obstacle, -1, physicsClientId=self.client)
+                dx = max(lx - x, x - hx, 0.0)
+                dy = max(ly - y, y - hy, 0.0)
+                dz = max(lz - z, z - hz, 0.0)
+                if dx * dx + dy * dy + dz * dz > reach * reach:
+                    continue
             for c in pb.getClosestPoints(self.body, obstacle, 0.0, physicsClientId=self.client):
                 if c[8] < limit and self._distance(c, obstacle) < limit:
                     return True
@@ -119,6 +137,12 @@ class World(LoadedScene):
                 if c[8] < limit and self._distance(c, self.body) < limit:
                     return True
         return False
+
+    def _boxed_obstacles(self) -> list[bool]:
+        """Per obstacle, whether it is one link (its base), so that one `getAABB` bounds it."""
+        if self._boxed is None:
+            self._boxed = [pb.getNumJoints(o, physicsClientId=self.client) == 0 for o in self.obstacles]
+        return self._boxed
 
     def separations(self, config: np.ndarray, cap: float) -> tuple[float, float]:
         """The smallest true signed distances (m) at ξ, as the collision check reads them (PyBullet's
