@@ -60,6 +60,7 @@ class EscapeSpace:
         self.steps = (f * float(np.linalg.norm(problem.upper - problem.lower)), f * math.pi / 2, f * joints)
         self.si = ob.SpaceInformation(self.space)
         self.si.setStateValidityCheckingResolution(problem.resolution)
+        self._reach_terms: tuple[float, list[float]] | None = None  # (`reach_segment_count`'s)
 
     def check_with(self, checker: Callable[[ob.State], bool]) -> None:
         """Give the run's SpaceInformation `si` its validity checker, and set it up."""
@@ -128,6 +129,24 @@ class EscapeSpace:
         computed as OMPL does (`configuration.segment_count`; tested against `validSegmentCount`)
         without making OMPL states."""
         return configuration.segment_count(a, b, *self.steps)
+
+    def reach_segment_count(self, a: np.ndarray, b: np.ndarray) -> int:
+        """A number of checked segments (≥ 1) on the edge a → b from the largest point displacement
+        instead of OMPL's parts: `kinematics.Reach.speed` (an upper bound, m, on how far any point of
+        the object moves along the edge) over the position part's longest valid segment (m), so
+        that no point moves more than that between checked states — where OMPL's count spaces them
+        by the base's motion and the joint distance, and a chain's tail sweeps further. Not OMPL's
+        `validSegmentCount` (that is `segment_count`); an experiment for softfix's own BIT*."""
+        if self._reach_terms is None:
+            reach = self.problem.world.reach()
+            self._reach_terms = (2.0 * reach.base, reach.joints.tolist())
+        turn, joints = self._reach_terms
+        ax, ay, az, aqx, aqy, aqz, aqw, *aj = a.tolist()
+        bx, by, bz, bqx, bqy, bqz, bqw, *bj = b.tolist()
+        move = math.sqrt((bx - ax) ** 2 + (by - ay) ** 2 + (bz - az) ** 2)
+        move += turn * math.acos(min(abs(aqx * bqx + aqy * bqy + aqz * bqz + aqw * bqw), 1.0))
+        move += sum(r * abs(q - p) for r, p, q in zip(joints, aj, bj))
+        return max(1, math.ceil(move / self.steps[0]))
 
     def segment_counts(self, waypoints: np.ndarray) -> np.ndarray:
         """OMPL's number of checked segments on each edge of a path of configurations."""
