@@ -109,8 +109,9 @@ class World(LoadedScene):
         An obstacle of one link whose bounding box (PyBullet's, which holds its collision
         geometry) lies farther than the object's reach (`Reach.base`: every point of the object
         is within it of the base's centre of mass, at any joint angles) from the base's centre of
-        mass cannot touch the object — their true distance is positive — so it is not asked
-        about: the answer is the one the full query gives, found sooner (`test_world_checks`)."""
+        mass cannot touch the object — their true distance is positive — so (for a tolerance
+        ≥ 0) it is not asked about: the answer is the one the full query gives, found sooner
+        (`test_world_checks`)."""
         self.queries += 1
         values = self.set_configuration(config)
         limit = -(self.tolerance if tolerance is None else tolerance)
@@ -122,7 +123,7 @@ class World(LoadedScene):
         # The hot path: a reported distance is never above the true one, so most contacts are
         # dismissed before their margins are looked up.
         for obstacle, boxed in zip(self.obstacles, self._boxed_obstacles()):
-            if boxed:
+            if boxed and limit <= 0.0:
                 (lx, ly, lz), (hx, hy, hz) = pb.getAABB(obstacle, -1, physicsClientId=self.client)
                 dx = max(lx - x, x - hx, 0.0)
                 dy = max(ly - y, y - hy, 0.0)
