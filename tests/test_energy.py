@@ -8,8 +8,15 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from softfix_cli.physics.configuration import make_configuration, quat_from_axis_angle
-from softfix_cli.physics.kinematics import hold_link, link_com_frames, link_com_positions, tree_link_frames
+from softfix_cli.physics.configuration import make_configuration, quat_from_axis_angle, quat_multiply
+from softfix_cli.physics.energy import EnergyModel
+from softfix_cli.physics.kinematics import (
+    Chain,
+    hold_link,
+    link_com_frames,
+    link_com_positions,
+    tree_link_frames,
+)
 from softfix_cli.physics.world import World
 from tests.conftest import make_scene
 
@@ -156,3 +163,70 @@ def test_holding_a_link_moves_only_the_base(chain_world) -> None:
     assert np.allclose(new_positions[np.arange(n), link], at, atol=1e-12)
     same = np.abs(np.sum(new_orientations[np.arange(n), link] * turned, axis=1))  # |q·q'| = 1
     assert np.allclose(same, 1.0, atol=1e-12)
+
+
+def _tangent_move(config: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    """config moved by a tangent vector: translation, world rotation vector about the base, joints."""
+    out = config.copy()
+    out[:3] += delta[:3]
+    angle = float(np.linalg.norm(delta[3:6]))
+    if angle > 0:
+        out[3:7] = quat_multiply(quat_from_axis_angle(delta[3:6] / angle, angle), config[3:7])
+    out[7:] += delta[6:]
+    return out
+
+
+def _finite_difference_gradient(energy, config: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    """Central differences of `energy.total` along each tangent coordinate."""
+    grad = np.zeros(len(config) - 1)
+    for i in range(len(grad)):
+        step = np.zeros(len(grad))
+        step[i] = h
+        plus = energy.total(_tangent_move(config, step)[None])[0]
+        minus = energy.total(_tangent_move(config, -step)[None])[0]
+        grad[i] = (plus - minus) / (2 * h)
+    return grad
+
+
+def _tilted_tree() -> Chain:
+    """A non-planar tree (tilted joint frames, two children on the base, one fixed joint) that the
+    energy walks with `tree_link_frames`."""
+    rng = np.random.default_rng(3)
+    unit = lambda v: v / np.linalg.norm(v, axis=-1, keepdims=True)  # noqa: E731
+    return Chain(
+        masses=np.array([0.3, 0.1, 0.2, 0.05, 0.15]),
+        parent=np.array([0, 0, 1, 3]),
+        origin_position=rng.normal(0, 0.1, (4, 3)),
+        origin_orientation=unit(rng.normal(size=(4, 4))),
+        axis=unit(rng.normal(size=(4, 3))),
+        dof=np.array([0, 1, -1, 2]),
+        com_position=rng.normal(0, 0.1, (4, 3)),
+        com_orientation=unit(rng.normal(size=(4, 4))),
+        lower=np.full(3, -1.0),
+        upper=np.full(3, 1.0),
+    )
+
+
+@pytest.mark.parametrize("asset", ["fish", "chain", "tree", "rigid"])
+def test_energy_gradient_matches_central_differences(asset) -> None:
+    # The analytic gradient in tangent coordinates against central differences of E itself.
+    world = None
+    if asset in ("fish", "chain"):
+        world = World(make_scene({"asset": asset, "stiffness": 0.02}, []))
+        energy = world.energy
+    elif asset == "tree":
+        energy = EnergyModel.build(_tilted_tree(), G, (0.1, 0.0, 0.4))
+    else:
+        energy = EnergyModel.build(Chain.rigid(0.7), G, 0.0)
+    rng = np.random.default_rng(5)
+    lo, hi = energy.chain.lower, energy.chain.upper
+    configs = np.array(
+        [make_configuration(rng.uniform(-1, 1, 3), rng.normal(size=4), rng.uniform(lo, hi)) for _ in range(8)]
+    )
+    analytic = energy.gradient(configs)
+    assert analytic.shape == (8, 6 + energy.chain.dof_count)
+    for config, grad in zip(configs, analytic):
+        numeric = _finite_difference_gradient(energy, config)
+        assert np.allclose(grad, numeric, rtol=1e-6, atol=1e-7)
+    if world is not None:
+        world.close()

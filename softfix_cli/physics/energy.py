@@ -11,8 +11,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .configuration import JOINTS
-from .kinematics import Chain, PlanarChain, link_com_positions, planar_form, planar_weighted_offset
+from .configuration import JOINTS, POSITION, quat_multiply, quat_rotate
+from .kinematics import (
+    Chain,
+    PlanarChain,
+    link_com_frames,
+    link_com_positions,
+    planar_form,
+    planar_weighted_offset,
+)
 
 #: One vector v of a planar chain's joint as plain floats: (v, a × v, a·v) for the joint axis a.
 PlanarVectorTerm = tuple[tuple[float, ...], tuple[float, ...], float]
@@ -87,6 +94,46 @@ class EnergyModel:
         """Gravitational plus elastic energy, shape (N,), J."""
         energy: np.ndarray = self.gravitational(configs) + self.elastic(configs)
         return energy
+
+    def gradient(self, configs: np.ndarray) -> np.ndarray:
+        """∇E in tangent coordinates, shape (N, 6 + nj): ∂E/∂(dx, dy, dz) in J/m, ∂E/∂ω in J/rad for
+        a rotation vector ω (rad) turning the object about its base's centre of mass in the world
+        frame (q ← q(ω) ⊗ q, the base position kept), and ∂E/∂α_j in J/rad.
+
+        Exact (analytic): a small translation d lifts every centre by d_z, so ∇_pos E = M g ẑ;
+        a small turn ω moves centre i by ω × rᵢ (rᵢ = cᵢ − p_base), so ∇_ω E = g Σ mᵢ rᵢ × ẑ; a
+        small turn of joint j moves every centre beyond it by dα_j a_j × (cᵢ − o_j) about the
+        joint's world axis a_j through its world origin o_j, so ∂E/∂α_j = g a_j · ((Σ mᵢ (cᵢ − o_j))
+        × ẑ) + k_j α_j (sums over the links beyond the joint)."""
+        configs = np.atleast_2d(configs)
+        chain = self.chain
+        g = self.gravity
+        out = np.zeros((len(configs), 6 + chain.dof_count))
+        out[:, 2] = g * chain.total_mass
+        if chain.link_count == 1:
+            return out
+        positions, orientations = link_com_frames(chain, configs)
+        base = configs[:, POSITION]
+        masses = chain.masses.astype(float)
+        weighted = masses[None, :, None] * positions  # mᵢ cᵢ (N, L, 3), kg·m
+        moment = np.sum(weighted, axis=1) - chain.total_mass * base  # Σ mᵢ rᵢ
+        out[:, 3], out[:, 4] = g * moment[:, 1], -g * moment[:, 0]  # r × ẑ = (r_y, −r_x, 0)
+        # Mass and mass-weighted centre of each link's subtree (children come after parents).
+        tail_moment, tail_mass = weighted.copy(), masses.copy()
+        for j in reversed(range(chain.link_count - 1)):
+            tail_moment[:, chain.parent[j]] += tail_moment[:, j + 1]
+            tail_mass[chain.parent[j]] += tail_mass[j + 1]
+        alpha = configs[:, JOINTS]
+        for j in np.flatnonzero(chain.dof >= 0).tolist():
+            parent = orientations[:, chain.parent[j]]
+            origin = positions[:, chain.parent[j]] + quat_rotate(parent, chain.origin_position[j])
+            frame = quat_multiply(parent, np.broadcast_to(chain.origin_orientation[j], parent.shape))
+            axis = quat_rotate(frame, np.broadcast_to(chain.axis[j], origin.shape))
+            lever = tail_moment[:, j + 1] - tail_mass[j + 1] * origin  # Σ mᵢ (cᵢ − o_j)
+            dof = int(chain.dof[j])
+            torque = axis[:, 0] * lever[:, 1] - axis[:, 1] * lever[:, 0]  # a · (lever × ẑ)
+            out[:, 6 + dof] = g * torque + self.stiffness[dof] * alpha[:, dof]
+        return out
 
     def parts(self, configs: np.ndarray) -> dict[str, np.ndarray]:
         """The three energies of the frames table, each shape (N,), J."""
