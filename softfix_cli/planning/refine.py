@@ -41,9 +41,10 @@ CERTIFICATE_REFINE = 10
 #: Consecutive failures at the smallest step after which the path counts as converged.
 STALL = 1000
 #: Saddle refinement (`saddle.relax`, articulated objects only): every `SADDLE_EVERY`-th proposal
-#: relaxes the stretch of path about the peak that stays above the peak less `SADDLE_DROP` of its
-#: rise (at most `SADDLE_SPAN` states on each side), as `SADDLE_IMAGES` images, for `SADDLE_ITERATIONS` string iterations, starting with steps
-#: of `SADDLE_STEP` × the object's reach (m).
+#: (0: never) relaxes the stretch of path about the peak that stays above the peak less
+#: `SADDLE_DROP` of its rise (at most `SADDLE_SPAN` states on each side), as `SADDLE_IMAGES`
+#: images, for `SADDLE_ITERATIONS` string iterations, starting with steps of `SADDLE_STEP` × the
+#: object's reach (m).
 SADDLE_EVERY = 25
 SADDLE_DROP = 0.2
 SADDLE_SPAN = 40
@@ -161,10 +162,11 @@ class PeakDescent:
         self, states: np.ndarray, energies: np.ndarray, c: int, stop: Callable[[], bool]
     ) -> tuple[int, int, np.ndarray] | None:
         """The stretch i..j about the peak c whose energies stay above the peak less `SADDLE_DROP`
-        of its rise over the start (at most `SADDLE_SPAN` states each side), as `SADDLE_IMAGES` images (evenly spaced states of it) relaxed
-        by the string method: (i, j, piece — the states after i up to and including j, the images'
-        edges split into checking segments, each lifted clear if it must be), or None without a string
-        or when a state cannot be lifted clear below the peak."""
+        of its rise over the start (at most `SADDLE_SPAN` states each side), as `SADDLE_IMAGES`
+        images (evenly spaced states of it) relaxed by the string method: (i, j, piece — the
+        states after i up to and including j, the images' edges split into checking segments,
+        each lifted clear if it must be), or None without a string or when a state cannot be
+        lifted clear below the peak."""
         if self.saddle is None:
             return None
         peak = float(energies[c])
