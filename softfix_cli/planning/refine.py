@@ -42,19 +42,25 @@ CERTIFICATE_REFINE = 10
 STALL = 1000
 #: Saddle refinement (`saddle.relax`, articulated objects only): every `SADDLE_EVERY`-th proposal
 #: (0: never) relaxes the stretch of path about the peak that stays above the peak less
-#: `SADDLE_DROP` of its rise (at most `SADDLE_SPAN` states on each side), as `SADDLE_IMAGES`
-#: images, for `SADDLE_ITERATIONS` string iterations, starting with steps of `SADDLE_STEP` × the
+#: `SADDLE_DROP` of its rise, as images every `SADDLE_SPACING` states (at most `SADDLE_IMAGES`), for `SADDLE_ITERATIONS` string iterations, starting with steps of `SADDLE_STEP` × the
 #: object's reach (m).
 SADDLE_EVERY = 25
 SADDLE_DROP = 0.2
-SADDLE_SPAN = 40
-SADDLE_IMAGES = 41
+SADDLE_SPACING = 2
+SADDLE_IMAGES = 81
 SADDLE_ITERATIONS = 8
 SADDLE_STEP = 0.01
 #: The string's steps move the base vertically this many times less than the metric of point
 #: displacement would (the images rather settle: `_admit`), as gravity presses a caged object onto
 #: what holds it and most of a straight drop is undone by the lift out of contact.
 SADDLE_DROP_WEIGHT = 10.0
+#: The string keeps its images and the states between them this deep (m) in the obstacles at
+#: most: not at all, so that the states between them (at `CERTIFICATE_REFINE`), which sink deeper
+#: around a corner, stay within the tolerance.
+SADDLE_TOLERANCE = 0.0
+#: The relaxed piece's edges are split this much finer than checking segments (its states then
+#: follow the obstacles closely enough for the states between them).
+SADDLE_SPLIT = 3
 #: How often the lift that frees an image in collision is bisected.
 SADDLE_BISECTIONS = 3
 
@@ -100,7 +106,17 @@ class PeakDescent:
             length=space.speed,
             weights=np.maximum(weights, 1e-6),
             admit=self._admit,
+            connected=self._connected,
         )
+
+    def _connected(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """`StringOps.connected`: the segment states strictly between a and b (`_edge`) are
+        collision-free."""
+        for config in self._edge(a, b)[:-1]:
+            self.checks += 1
+            if self.ctx.problem.collides(config, SADDLE_TOLERANCE):
+                return False
+        return True
 
     def _admit(self, old: np.ndarray, new: np.ndarray) -> np.ndarray | None:
         """`StringOps.admit`: `new`, lifted if it must be (`_lifted`) by at most twice the move's
@@ -118,7 +134,7 @@ class PeakDescent:
             probe[2] -= high if low == 0.0 and high == most else 0.5 * (low + high)
             drop = new[2] - probe[2]
             self.checks += 1
-            if self.ctx.problem.collides(probe, self.tolerance):
+            if self.ctx.problem.collides(probe, SADDLE_TOLERANCE):
                 high = drop
             else:
                 low = drop
@@ -137,7 +153,7 @@ class PeakDescent:
         which the `MARGIN` check refuses.)"""
         problem, energy = self.ctx.problem, self.ctx.problem.world.energy
         self.checks += 1
-        if not problem.collides(config, self.tolerance):
+        if not problem.collides(config, SADDLE_TOLERANCE):
             return config
         high = min(most, (ceiling - energy.total_one(config)) / energy.weight)
         if high <= 0:
@@ -146,13 +162,13 @@ class PeakDescent:
         lifted = config.copy()
         lifted[2] += high
         self.checks += 1
-        if problem.collides(lifted, self.tolerance):
+        if problem.collides(lifted, SADDLE_TOLERANCE):
             return None
         for _ in range(SADDLE_BISECTIONS):
             probe = config.copy()
             probe[2] += 0.5 * (low + high)
             self.checks += 1
-            if problem.collides(probe, self.tolerance):
+            if problem.collides(probe, SADDLE_TOLERANCE):
                 low = 0.5 * (low + high)
             else:
                 high, lifted = 0.5 * (low + high), probe
@@ -162,8 +178,8 @@ class PeakDescent:
         self, states: np.ndarray, energies: np.ndarray, c: int, stop: Callable[[], bool]
     ) -> tuple[int, int, np.ndarray] | None:
         """The stretch i..j about the peak c whose energies stay above the peak less `SADDLE_DROP`
-        of its rise over the start (at most `SADDLE_SPAN` states each side), as `SADDLE_IMAGES`
-        images (evenly spaced states of it) relaxed by the string method: (i, j, piece — the
+        of its rise over the start, as images (evenly spaced states of it, `SADDLE_SPACING`
+        apart or at most `SADDLE_IMAGES`) relaxed by the string method: (i, j, piece — the
         states after i up to and including j, the images' edges split into checking segments,
         each lifted clear if it must be), or None without a string or when a state cannot be
         lifted clear below the peak."""
@@ -173,13 +189,14 @@ class PeakDescent:
         level = peak - SADDLE_DROP * (peak - self.ctx.problem.start_energy)
         below = np.flatnonzero(energies < level)
         left, right = below[below < c], below[below > c]
-        i = max(int(left[-1]) if left.size else 0, c - SADDLE_SPAN)
-        j = min(int(right[0]) if right.size else len(states) - 1, c + SADDLE_SPAN)
-        picks = np.unique(np.round(np.linspace(i, j, SADDLE_IMAGES)).astype(int))
+        i = int(left[-1]) if left.size else 0
+        j = int(right[0]) if right.size else len(states) - 1
+        count = min(max((j - i) // SADDLE_SPACING + 1, 3), SADDLE_IMAGES)
+        picks = np.unique(np.round(np.linspace(i, j, count)).astype(int))
         if len(picks) < 3:
             return None
         images = relax(states[picks], self.saddle, self._saddle_step, SADDLE_ITERATIONS, stop)
-        piece = np.concatenate([self._edge(a, b) for a, b in zip(images, images[1:])])
+        piece = np.concatenate([self._edge(a, b, SADDLE_SPLIT) for a, b in zip(images, images[1:])])
         # The straight edges between images that hug an obstacle cut into it: lift those states.
         for k in range(len(piece) - 1):
             if stop():
@@ -215,9 +232,10 @@ class PeakDescent:
         """The path's states with each edge split into its checking segments."""
         return np.concatenate([waypoints[:1], *(self._edge(a, b) for a, b in zip(waypoints, waypoints[1:]))])
 
-    def _edge(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """States strictly after a up to and including b along the edge a → b."""
-        n = self._segments(a, b)
+    def _edge(self, a: np.ndarray, b: np.ndarray, split: int = 1) -> np.ndarray:
+        """States strictly after a up to and including b along the edge a → b, each of its checking
+        segments split into `split`."""
+        n = split * self._segments(a, b)
         return self.ctx.space.interpolate(a, b, np.arange(1, n + 1) / n)
 
     def _acceptable(self, start: np.ndarray, piece: np.ndarray, ceiling: float) -> np.ndarray | None:

@@ -50,7 +50,8 @@ class StringOps:
     object's points move along a → b; `weights` (t,) how far (m) a point can move per tangent unit
     (1 for a position coordinate, a reach in m/rad for an angle); `admit(old, new)` the state to
     use when an image moves from `old` to `new` (`new` if free, a repaired state, or None to
-    refuse the move)."""
+    refuse the move); `connected(a, b)` whether the edge between neighbouring images a and b is
+    free (checked at its own resolution), so that the string stays a path of the free space."""
 
     energy: Callable[[np.ndarray], np.ndarray]
     gradient: Callable[[np.ndarray], np.ndarray]
@@ -59,6 +60,7 @@ class StringOps:
     length: Callable[[np.ndarray, np.ndarray], float]
     weights: np.ndarray
     admit: Callable[[np.ndarray, np.ndarray], np.ndarray | None]
+    connected: Callable[[np.ndarray, np.ndarray], bool] = lambda a, b: True
 
 
 def descent_steps(gradient: np.ndarray, weights: np.ndarray, step: float) -> np.ndarray:
@@ -91,6 +93,24 @@ def respace(images: np.ndarray, ops: StringOps) -> np.ndarray:
     return out
 
 
+def reconnect(before: np.ndarray, after: np.ndarray, ops: StringOps) -> np.ndarray:
+    """`after` (a string whose images moved from `before`) with the interior images at both ends of
+    every edge that `ops.connected` refuses put back where they were in `before`, until every
+    edge of the string is connected (the ends never move, and a string put back entirely is
+    `before`)."""
+    out = after.copy()
+    moved = np.any(out != before, axis=1)
+    changed = True
+    while changed:
+        changed = False
+        for k in range(len(out) - 1):
+            if (moved[k] or moved[k + 1]) and not ops.connected(out[k], out[k + 1]):
+                for m in (k, k + 1):
+                    if moved[m]:
+                        out[m], moved[m], changed = before[m], False, True
+    return out
+
+
 def _moved(old: np.ndarray, delta: np.ndarray, ops: StringOps) -> np.ndarray:
     """The image `old` moved by the tangent step `delta`, or by a fraction of it (`RETRIES`), as
     `ops.admit` allows; `old` itself if none is admitted."""
@@ -112,7 +132,8 @@ def relax(
     fixed: each moves the interior images by `descent_steps` (starting at `step` m, growing by
     `GROW` (up to `MAX_GROWTH` × `step`) after an iteration that lowered the highest interior
     image and shrinking by `SHRINK`
-    after one that did not — which is then undone), then re-spaces them (`respace`). `stop()` is
+    after one that did not — which is then undone), then re-spaces them (`respace`); images whose
+    move would disconnect the string are put back (`reconnect`). `stop()` is
     asked before each iteration. Returns the best string met (lowest highest image)."""
     images = np.asarray(images, dtype=float)
     largest = MAX_GROWTH * step
@@ -127,15 +148,16 @@ def relax(
         inner = current[1:-1]
         deltas = descent_steps(ops.gradient(inner), ops.weights, step)
         moved = np.array([_moved(old, delta, ops) for old, delta in zip(inner, deltas)])
-        candidate = np.concatenate([current[:1], moved, current[-1:]])
+        candidate = reconnect(current, np.concatenate([current[:1], moved, current[-1:]]), ops)
+        moved = candidate[1:-1]
         peak = float(np.max(ops.energy(moved)))
         if peak < best_peak:
             best, best_peak = candidate, peak
             step = min(step * GROW, largest)
-            current = respace(candidate, ops)
+            current = reconnect(candidate, respace(candidate, ops), ops)
         else:
             step *= SHRINK
-            current = best if peak > best_peak else respace(candidate, ops)
+            current = best if peak > best_peak else reconnect(candidate, respace(candidate, ops), ops)
     return best
 
 

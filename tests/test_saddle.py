@@ -1,0 +1,157 @@
+"""Saddle refinement (`planning.saddle`): the string method on an analytic potential, and on a
+two-link chain straddling a thin wall, whose saddle is known in closed form."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from softfix_cli.physics.world import World
+from softfix_cli.planning.context import PlanningContext
+from softfix_cli.planning.problem import build_problem
+from softfix_cli.planning.refine import PeakDescent
+from softfix_cli.planning.saddle import StringOps, relax
+from tests.conftest import make_scene
+
+G = 9.81
+
+
+def _curved_valley(points: np.ndarray) -> np.ndarray:
+    """V(x, y) = (x² − 1)² + 4 (y − 1 + x²)²: minima 0 at (±1, 0), saddle 1 at (0, 1) (J)."""
+    x, y = points[:, 0], points[:, 1]
+    return (x * x - 1) ** 2 + 4 * (y - 1 + x * x) ** 2
+
+
+def _curved_valley_gradient(points: np.ndarray) -> np.ndarray:
+    x, y = points[:, 0], points[:, 1]
+    u = y - 1 + x * x
+    return np.stack([4 * x * (x * x - 1) + 16 * u * x, 8 * u], axis=1)
+
+
+def _plane_ops(admit=lambda old, new: new) -> StringOps:
+    return StringOps(
+        energy=_curved_valley,
+        gradient=_curved_valley_gradient,
+        move=lambda configs, deltas: configs + deltas,
+        interpolate=lambda a, b, t: a + (b - a) * t[:, None],
+        length=lambda a, b: float(np.linalg.norm(b - a)),
+        weights=np.ones(2),
+        admit=admit,
+    )
+
+
+def _densified_peak(images: np.ndarray, energy) -> float:
+    fine = np.concatenate([a + (b - a) * np.linspace(0, 1, 50)[:, None] for a, b in zip(images, images[1:])])
+    return float(np.max(energy(fine)))
+
+
+def test_string_method_finds_the_saddle_of_a_curved_valley() -> None:
+    # From the straight path y = 0 between the minima (peak 5 at the origin) to the curved minimum
+    # energy path y = 1 − x², whose highest point is the saddle, V = 1. Every path between the
+    # minima rises to at least 1 (the mountain pass), so the polyline's peak lies in [1, 1 + small].
+    x = np.linspace(-1.0, 1.0, 21)
+    straight = np.stack([x, np.zeros_like(x)], axis=1)
+    assert _densified_peak(straight, _curved_valley) == pytest.approx(5.0)
+    relaxed = relax(straight, _plane_ops(), step=0.05, iterations=300)
+    assert 1.0 - 1e-9 <= _densified_peak(relaxed, _curved_valley) <= 1.01
+    assert np.allclose(relaxed[[0, -1]], straight[[0, -1]])  # (the ends stay)
+    middle = relaxed[np.argmax(_curved_valley(relaxed))]
+    assert np.allclose(middle, [0.0, 1.0], atol=0.05)
+
+
+def test_string_method_keeps_out_of_a_forbidden_region() -> None:
+    # A disc about the saddle that `admit` refuses: the string must pass around it, higher.
+    def admit(old: np.ndarray, new: np.ndarray) -> np.ndarray | None:
+        return None if np.hypot(new[0], new[1] - 1.0) < 0.3 else new
+
+    x = np.linspace(-1.0, 1.0, 21)
+    relaxed = relax(np.stack([x, np.zeros_like(x)], axis=1), _plane_ops(admit), step=0.05, iterations=300)
+    assert np.all(np.hypot(relaxed[:, 0], relaxed[:, 1] - 1.0) >= 0.3)
+    assert _densified_peak(relaxed, _curved_valley) > 1.05
+
+
+# The two-link chain over a thin wall. Links of length L (the capsules' full length, end caps
+# included: each link's capsule axis runs from r to L − r from its joint end), radius R, mass M/2
+# each, bend limit ±ALPHA about y, no spring. The wall: a box W thick in x, its top at z = H.
+L, R, M, ALPHA, W, H = 0.1, 0.01, 0.2, 0.6, 0.04, 0.0
+TOLERANCE = 0.001
+
+
+def straddle_energy(beta: float, radius: float) -> float:
+    """E (J) of the symmetric straddle: the joint above the wall's middle, both links tilted down by
+    β (rad), the joint as low as the wall's top corners (±W/2, H) allow for capsules of `radius`:
+    the corner's distance to a link's axis, ((z_j − H) cos β − (W/2) sin β), must be at least the
+    radius, so z_j = H + (radius + (W/2) sin β) / cos β; the links' centres hang (L/2) sin β below
+    the joint. (The corners project onto the cylinders, beyond the end caps, as W/2 > R here; the
+    top face between them lies below the caps; so the corners are the only contacts.)"""
+    joint = H + (radius + 0.5 * W * math.sin(beta)) / math.cos(beta)
+    return M * G * (joint - 0.5 * L * math.sin(beta))
+
+
+def straddle_saddle(radius: float) -> tuple[float, float]:
+    """(β, E) of the lowest straddle over β in [0, ALPHA / 2] (grid search, 10⁴ steps)."""
+    betas = np.linspace(0.0, ALPHA / 2, 10_001)
+    energies = [straddle_energy(float(b), radius) for b in betas]
+    k = int(np.argmin(energies))
+    return float(betas[k]), float(energies[k])
+
+
+@pytest.fixture(scope="module")
+def wall_world():
+    scene = make_scene(
+        {"asset": "chain", "params": {"links": 2, "link_length": L, "radius": R, "mass": M,
+                                      "joint_limit": ALPHA}, "position": [-0.3, 0.0, -0.1]},  # fmt: skip
+        [{"asset": "box", "params": {"size_x": W, "size_y": 3.0, "size_z": 2.0},
+          "position": [0.0, 0.0, H - 1.0], "name": "wall"}],  # fmt: skip
+    )
+    world = World(scene, tolerance=TOLERANCE)
+    yield world
+    world.close()
+
+
+def test_closed_form_straddle_is_free_and_tight(wall_world) -> None:
+    # The formula against the collision check itself: the straddle at its height is free, a
+    # little lower (more than the tolerance) it is not.
+    beta, _ = straddle_saddle(R)
+    for lower, free in ((0.0, True), (2 * TOLERANCE, False)):
+        joint = H + (R + 0.5 * W * math.sin(beta)) / math.cos(beta) - lower
+        assert wall_world.in_collision(straddle(beta, joint)) != free
+
+
+def straddle(beta: float, joint: float) -> np.ndarray:
+    """The chain with its joint at (0, 0, `joint`) and both links tilted down by β (rad)."""
+    # The base (link 0, centred on its centre of mass) rises to the joint at +x: turned by −β
+    # about y; the joint bends by 2β.
+    base = np.array([-0.5 * L * math.cos(beta), 0.0, joint - 0.5 * L * math.sin(beta)])
+    q = [0.0, math.sin(-beta / 2), 0.0, math.cos(-beta / 2)]
+    return np.array([*base, *q, 2 * beta])
+
+
+def test_saddle_refinement_finds_the_straddle_over_a_wall(wall_world) -> None:
+    world = wall_world
+    problem = build_problem(world, world.start_configuration())
+    ctx = PlanningContext.build(problem)
+    # The straight chain lifted over the wall, 2 cm above its top.
+    start = problem.start
+    up, over, down = start.copy(), start.copy(), start.copy()
+    up[2] = over[2] = H + R + 0.02
+    over[0] = down[0] = 0.3
+    path = np.array([start, up, over, down])
+    descent = PeakDescent(ctx, seed=1)
+    states = descent.densify(path)
+    energies = world.energy.total(states)
+    high = float(np.max(energies))
+    assert high == pytest.approx(M * G * (H + R + 0.02))
+    accepted = 0
+    for _ in range(30):
+        step = descent.saddle_step(states, energies)
+        if step is not None:
+            states, energies = step
+            accepted += 1
+    peak = float(np.max(energies))
+    beta, closed = straddle_saddle(R)
+    _, floor = straddle_saddle(R - TOLERANCE)
+    print(accepted, peak, closed, floor, high)
+    assert floor <= peak <= closed * 1.05 + 1e-4
