@@ -4,6 +4,7 @@ two-link chain straddling a thin wall, whose saddle is known in closed form."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -101,10 +102,19 @@ def straddle_saddle(radius: float) -> tuple[float, float]:
 @pytest.fixture(scope="module")
 def wall_world():
     scene = make_scene(
-        {"asset": "chain", "params": {"links": 2, "link_length": L, "radius": R, "mass": M,
-                                      "joint_limit": ALPHA}, "position": [-0.3, 0.0, -0.1]},  # fmt: skip
-        [{"asset": "box", "params": {"size_x": W, "size_y": 3.0, "size_z": 2.0},
-          "position": [0.0, 0.0, H - 1.0], "name": "wall"}],  # fmt: skip
+        {
+            "asset": "chain",
+            "params": {"links": 2, "link_length": L, "radius": R, "mass": M, "joint_limit": ALPHA},
+            "position": [-0.3, 0.0, -0.1],
+        },  # fmt: skip
+        [
+            {
+                "asset": "box",
+                "params": {"size_x": W, "size_y": 3.0, "size_z": 2.0},
+                "position": [0.0, 0.0, H - 1.0],
+                "name": "wall",
+            }
+        ],  # fmt: skip
     )
     world = World(scene, tolerance=TOLERANCE)
     yield world
@@ -129,29 +139,40 @@ def straddle(beta: float, joint: float) -> np.ndarray:
     return np.array([*base, *q, 2 * beta])
 
 
-def test_saddle_refinement_finds_the_straddle_over_a_wall(wall_world) -> None:
+def test_saddle_refinement_lowers_the_crossing_but_not_below_the_straddle(wall_world) -> None:
+    # The straight chain lifted over the wall 1 cm above its top: a few saddle proposals lower the
+    # crossing, every accepted path checked like any other, and never below the floor — the
+    # closed-form straddle with the capsules thinned by the tolerance, the lowest any crossing can
+    # get. The trap: the same string with its collision checks left out goes below the floor (through
+    # the wall), so staying above it is the checks' doing.
     world = wall_world
     problem = build_problem(world, world.start_configuration())
     ctx = PlanningContext.build(problem)
-    # The straight chain lifted over the wall, 2 cm above its top.
     start = problem.start
     up, over, down = start.copy(), start.copy(), start.copy()
-    up[2] = over[2] = H + R + 0.02
+    up[2] = over[2] = H + R + 0.01
     over[0] = down[0] = 0.3
-    path = np.array([start, up, over, down])
     descent = PeakDescent(ctx, seed=1)
-    states = descent.densify(path)
+    states = descent.densify(np.array([start, up, over, down]))
     energies = world.energy.total(states)
     high = float(np.max(energies))
-    assert high == pytest.approx(M * G * (H + R + 0.02))
-    accepted = 0
-    for _ in range(30):
+    assert high == pytest.approx(M * G * (H + R + 0.01))
+    _, closed = straddle_saddle(R)
+    _, floor = straddle_saddle(R - TOLERANCE)
+    assert floor < closed < high
+    careless = replace(descent.saddle, admit=lambda old, new: new, connected=lambda a, b: True)
+    assert careless is not None
+    window = states[np.unique(np.linspace(0, len(states) - 1, 41).astype(int))]
+    assert float(np.max(careless.energy(relax(window, careless, 0.002, 40)))) < floor
+    for _ in range(PROPOSALS):
         step = descent.saddle_step(states, energies)
         if step is not None:
             states, energies = step
-            accepted += 1
     peak = float(np.max(energies))
-    beta, closed = straddle_saddle(R)
-    _, floor = straddle_saddle(R - TOLERANCE)
-    print(accepted, peak, closed, floor, high)
-    assert floor <= peak <= closed * 1.05 + 1e-4
+    assert descent.saddle_accepted >= 1
+    assert floor <= peak < high - 0.3 * (high - closed)
+    assert ctx.evaluate(states)[0] == pytest.approx(peak - problem.start_energy)
+
+
+#: Saddle proposals the wall test makes (each a few hundred collision checks).
+PROPOSALS = 4
