@@ -42,8 +42,9 @@ CERTIFICATE_REFINE = 10
 STALL = 1000
 #: Saddle refinement (`saddle.relax`, articulated objects only): every `SADDLE_EVERY`-th proposal
 #: (0: never) relaxes the stretch of path about the peak that stays above the peak less
-#: `SADDLE_DROP` of its rise, as images every `SADDLE_SPACING` states (at most `SADDLE_IMAGES`), for `SADDLE_ITERATIONS` string iterations, starting with steps of `SADDLE_STEP` × the
-#: object's reach (m).
+#: `SADDLE_DROP` of its rise, as images every `SADDLE_SPACING` states (at most `SADDLE_IMAGES`),
+#: for `SADDLE_ITERATIONS` string iterations, starting with steps of `SADDLE_STEP` × the object's
+#: reach (m).
 SADDLE_EVERY = 25
 SADDLE_DROP = 0.2
 SADDLE_SPACING = 2
