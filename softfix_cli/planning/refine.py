@@ -45,7 +45,7 @@ STALL = 1000
 #: `SADDLE_DROP` of its rise, as images every `SADDLE_SPACING` states (at most `SADDLE_IMAGES`),
 #: for `SADDLE_ITERATIONS` string iterations, starting with steps of `SADDLE_STEP` × the object's
 #: reach (m).
-SADDLE_EVERY = 25
+SADDLE_EVERY = 0
 SADDLE_DROP = 0.2
 SADDLE_SPACING = 2
 SADDLE_IMAGES = 81
@@ -146,15 +146,18 @@ class PeakDescent:
         settled[2] = max(settled[2], float(self.ctx.problem.lower[2]))
         return settled
 
-    def _lifted(self, config: np.ndarray, ceiling: float, most: float = np.inf) -> np.ndarray | None:
-        """`config` if it is `MARGIN` clear; else `config` lifted straight up (against gravity,
-        which is what holds a caged object against its obstacles) by a lift (m) that clears it,
+    def _lifted(
+        self, config: np.ndarray, ceiling: float, most: float = np.inf, tolerance: float = SADDLE_TOLERANCE
+    ) -> np.ndarray | None:
+        """`config` if it is no deeper than `tolerance` (m) in the obstacles; else `config` lifted
+        straight up (against gravity, which is what holds a caged object against its obstacles) by
+        a lift (m) that clears it,
         bisected `SADDLE_BISECTIONS` times between 0 and `most` m or the lift that would reach
         `ceiling` (J); else None. (`push_out` is no help here: it stops half the tolerance deep,
         which the `MARGIN` check refuses.)"""
         problem, energy = self.ctx.problem, self.ctx.problem.world.energy
         self.checks += 1
-        if not problem.collides(config, SADDLE_TOLERANCE):
+        if not problem.collides(config, tolerance):
             return config
         high = min(most, (ceiling - energy.total_one(config)) / energy.weight)
         if high <= 0:
@@ -163,13 +166,13 @@ class PeakDescent:
         lifted = config.copy()
         lifted[2] += high
         self.checks += 1
-        if problem.collides(lifted, SADDLE_TOLERANCE):
+        if problem.collides(lifted, tolerance):
             return None
         for _ in range(SADDLE_BISECTIONS):
             probe = config.copy()
             probe[2] += 0.5 * (low + high)
             self.checks += 1
-            if problem.collides(probe, SADDLE_TOLERANCE):
+            if problem.collides(probe, tolerance):
                 low = 0.5 * (low + high)
             else:
                 high, lifted = 0.5 * (low + high), probe
@@ -202,7 +205,7 @@ class PeakDescent:
         for k in range(len(piece) - 1):
             if stop():
                 return None
-            lifted = self._lifted(piece[k], peak)
+            lifted = self._lifted(piece[k], peak, tolerance=self.tolerance)
             if lifted is None:
                 return None
             piece[k] = lifted
