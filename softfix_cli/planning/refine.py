@@ -10,6 +10,11 @@ the peak or removes one state at the peak level, so the bound never rises, and t
 escape path checked at the planner's resolution like any other (and `softfix verify` re-checks
 it). The step size adapts: it grows after a success and shrinks after a failure, and the descent
 stops at its deadline or after `STALL` failures in a row at the smallest step.
+
+For articulated objects a further proposal (`PeakDescent.saddle_step`, every `SADDLE_EVERY`-th,
+off by default: it did not lower the fish's or the chains' bounds in the measurements of issue
+36) relaxes the stretch about the peak with the string method (`saddle.relax`, along the analytic
+energy gradient) and is accepted by the same check as every other change.
 """
 
 from __future__ import annotations
@@ -122,8 +127,8 @@ class PeakDescent:
     def _admit(self, old: np.ndarray, new: np.ndarray) -> np.ndarray | None:
         """`StringOps.admit`: `new`, lifted if it must be (`_lifted`) by at most twice the move's
         point displacement plus the tolerance, and to below `old`'s energy, else None; a free
-        `new` is then settled: lowered by as much of that distance as stays `MARGIN` clear
-        (bisected `SADDLE_BISECTIONS` times)."""
+        `new` is then settled: lowered by as much of that distance (m) as keeps it within
+        `SADDLE_TOLERANCE` (bisected `SADDLE_BISECTIONS` times)."""
         energy = self.ctx.problem.world.energy
         most = 2.0 * self.ctx.space.speed(old, new) + self.ctx.problem.world.tolerance
         lifted = self._lifted(new, energy.total_one(old), most)

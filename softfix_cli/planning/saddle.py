@@ -10,9 +10,13 @@ of E: the lowest possible maximum energy of a path between the ends. The string 
 over a nudged elastic band because its re-spacing needs no spring constant to tune, and an
 interpolation between neighbours is an operation every state space already has.
 
-Contact: where an image's step ends in collision, the image is pushed out along the contact
-normal (`EscapeProblem.push_out`), or takes half the step, or keeps its old place. So the images
-slide along the obstacles that hold the object, which is where the saddle of a cage lies.
+Contact: the caller's `StringOps.admit` decides what becomes of an image whose step ends in
+collision (peak descent lifts it straight up out of contact, `PeakDescent._admit`); if it refuses,
+the image tries half the step, then keeps its old place. `StringOps.connected` keeps the string a
+path: images whose moves would leave an edge between neighbours in collision are put back
+(`reconnect`) — without it the images on both sides of a thin obstacle slide down past it and the
+string cuts through (the trap of `tests/test_saddle.py`). So the images slide along the obstacles
+that hold the object, which is where the saddle of a cage lies.
 
 What is exact: the energy gradient (`EnergyModel.gradient`, analytic). What is not: everything
 else. This is a heuristic improver with no convergence claim: a finite number of steps of fixed
