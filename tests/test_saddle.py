@@ -160,16 +160,17 @@ def test_saddle_refinement_lowers_the_crossing_but_not_below_the_straddle(wall_w
     _, closed = straddle_saddle(R)
     _, floor = straddle_saddle(R - TOLERANCE)
     assert floor < closed < high
-    careless = replace(descent.saddle, admit=lambda old, new: new, connected=lambda a, b: True)
+    assert descent.saddle is not None
+    careless = replace(descent.saddle.ops, admit=lambda old, new: new, connected=lambda a, b: True)
     assert careless is not None
     window = states[np.unique(np.linspace(0, len(states) - 1, 41).astype(int))]
     assert float(np.max(careless.energy(relax(window, careless, 0.002, 40)))) < floor
     for _ in range(PROPOSALS):
-        step = descent.saddle_step(states, energies)
+        step = descent.saddle.step(states, energies)
         if step is not None:
             states, energies = step
     peak = float(np.max(energies))
-    assert descent.saddle_accepted >= 1
+    assert descent.saddle.accepted >= 1
     assert floor <= peak < high - 0.3 * (high - closed)
     assert ctx.evaluate(states)[0] == pytest.approx(peak - problem.start_energy)
 

@@ -29,10 +29,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from ..physics.configuration import JOINTS, POSITION, QUATERNION, quat_from_axis_angle, quat_multiply
+from .context import PlanningContext
+from .problem import EscapeProblem
 
 #: How much the step grows after an iteration that lowered the string's highest image, and how
 #: much it shrinks after one that did not.
@@ -42,6 +45,31 @@ SHRINK = 0.5
 MAX_GROWTH = 2.0
 #: Of an image that ends in collision, the fractions of its step tried in turn (after push-out).
 RETRIES = (0.5,)
+
+#: Saddle refinement (`saddle.relax`, articulated objects only): every `SADDLE_EVERY`-th proposal
+#: (0: never) relaxes the stretch of path about the peak that stays above the peak less
+#: `SADDLE_DROP` of its rise, as images every `SADDLE_SPACING` states (at most `SADDLE_IMAGES`),
+#: for `SADDLE_ITERATIONS` string iterations, starting with steps of `SADDLE_STEP` × the object's
+#: reach (m).
+SADDLE_EVERY = 0
+SADDLE_DROP = 0.2
+SADDLE_SPACING = 2
+SADDLE_IMAGES = 81
+SADDLE_ITERATIONS = 8
+SADDLE_STEP = 0.01
+#: The string's steps move the base vertically this many times less than the metric of point
+#: displacement would (the images rather settle: `_admit`), as gravity presses a caged object onto
+#: what holds it and most of a straight drop is undone by the lift out of contact.
+SADDLE_DROP_WEIGHT = 10.0
+#: The string keeps its images and the states between them this deep (m) in the obstacles at
+#: most: not at all, so that the states between them (at `CERTIFICATE_REFINE`), which sink deeper
+#: around a corner, stay within the tolerance.
+SADDLE_TOLERANCE = 0.0
+#: The relaxed piece's edges are split this much finer than checking segments (its states then
+#: follow the obstacles closely enough for the states between them).
+SADDLE_SPLIT = 3
+#: How often the lift that frees an image in collision is bisected.
+SADDLE_BISECTIONS = 3
 
 
 @dataclass(frozen=True)
@@ -186,3 +214,175 @@ def configuration_move(
         return out
 
     return move
+
+
+class Descent(Protocol):
+    """What the saddle refinement uses of its peak descent (`refine.PeakDescent`): the context,
+    the checks counter, the tolerance (m) its new states keep, its edge split and acceptance check."""
+
+    ctx: PlanningContext
+    checks: int
+    tolerance: float
+
+    def _edge(self, a: np.ndarray, b: np.ndarray, split: int = 1) -> np.ndarray: ...
+
+    def _acceptable(self, start: np.ndarray, piece: np.ndarray, ceiling: float) -> np.ndarray | None: ...
+
+
+class SaddleRefinement:
+    """The saddle-refinement proposal of one peak descent (`refine.PeakDescent`) on an articulated
+    object's escape problem: the stretch of path about the peak relaxed by `relax` (images kept
+    out of contact by lifts, `_admit`), accepted by the descent's own check (`_acceptable`); its
+    collision checks are counted in the descent's `checks`. Off in softfix's runs
+    (`SADDLE_EVERY` = 0): it did not lower the fish's or the chains' bounds (issue 36)."""
+
+    def __init__(self, descent: Descent, problem: EscapeProblem) -> None:
+        self.descent, self.ctx = descent, descent.ctx
+        space = descent.ctx.space
+        reach = problem.world.reach()
+        weights = np.concatenate(
+            [np.ones(2), [SADDLE_DROP_WEIGHT], np.full(3, 2.0 * reach.base), reach.joints]
+        )
+        move = configuration_move(problem.lower, problem.upper, problem.joint_lower, problem.joint_upper)
+        self.first_step = SADDLE_STEP * problem.world.object_radius()
+        self.ops = StringOps(
+            energy=problem.world.energy.total,
+            gradient=problem.world.energy.gradient,
+            move=move,
+            interpolate=space.interpolate,
+            length=space.speed,
+            weights=np.maximum(weights, 1e-6),
+            admit=self._admit,
+            connected=self._connected,
+        )
+        self.proposals = 0
+        self.accepted = 0
+
+    @staticmethod
+    def of(descent: Descent) -> SaddleRefinement | None:
+        """The saddle refinement of `descent`'s context for an articulated object's escape problem
+        (None otherwise: rigid objects and bands have none)."""
+        problem = descent.ctx.problem
+        if not isinstance(problem, EscapeProblem) or problem.world.energy.is_rigid:
+            return None
+        return SaddleRefinement(descent, problem)
+
+    def _connected(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """`StringOps.connected`: the segment states strictly between a and b (`_edge`) are
+        collision-free."""
+        for config in self.descent._edge(a, b)[:-1]:
+            self.descent.checks += 1
+            if self.ctx.problem.collides(config, SADDLE_TOLERANCE):
+                return False
+        return True
+
+    def _admit(self, old: np.ndarray, new: np.ndarray) -> np.ndarray | None:
+        """`StringOps.admit`: `new`, lifted if it must be (`_lifted`) by at most twice the move's
+        point displacement plus the tolerance, and to below `old`'s energy, else None; a free
+        `new` is then settled: lowered by as much of that distance (m) as keeps it within
+        `SADDLE_TOLERANCE` (bisected `SADDLE_BISECTIONS` times)."""
+        energy = self.ctx.problem.world.energy
+        most = 2.0 * self.ctx.space.speed(old, new) + self.ctx.problem.world.tolerance
+        lifted = self._lifted(new, energy.total_one(old), most)
+        if lifted is None or lifted is not new:
+            return lifted
+        low, high = 0.0, most  # (lowered by low is free)
+        for _ in range(SADDLE_BISECTIONS):
+            probe = new.copy()
+            probe[2] -= high if low == 0.0 and high == most else 0.5 * (low + high)
+            drop = new[2] - probe[2]
+            self.descent.checks += 1
+            if self.ctx.problem.collides(probe, SADDLE_TOLERANCE):
+                high = drop
+            else:
+                low = drop
+                if drop == most:
+                    break
+        settled = new.copy()
+        settled[2] -= low
+        settled[2] = max(settled[2], float(self.ctx.problem.lower[2]))
+        return settled
+
+    def _lifted(
+        self, config: np.ndarray, ceiling: float, most: float = np.inf, tolerance: float = SADDLE_TOLERANCE
+    ) -> np.ndarray | None:
+        """`config` if it is no deeper than `tolerance` (m) in the obstacles; else `config` lifted
+        straight up (against gravity, which is what holds a caged object against its obstacles) by
+        a lift (m) that clears it,
+        bisected `SADDLE_BISECTIONS` times between 0 and `most` m or the lift that would reach
+        `ceiling` (J); else None. (`push_out` is no help here: it stops half the tolerance deep,
+        which the `MARGIN` check refuses.)"""
+        problem, energy = self.ctx.problem, self.ctx.problem.world.energy
+        self.descent.checks += 1
+        if not problem.collides(config, tolerance):
+            return config
+        high = min(most, (ceiling - energy.total_one(config)) / energy.weight)
+        if high <= 0:
+            return None
+        low = 0.0
+        lifted = config.copy()
+        lifted[2] += high
+        self.descent.checks += 1
+        if problem.collides(lifted, tolerance):
+            return None
+        for _ in range(SADDLE_BISECTIONS):
+            probe = config.copy()
+            probe[2] += 0.5 * (low + high)
+            self.descent.checks += 1
+            if problem.collides(probe, tolerance):
+                low = 0.5 * (low + high)
+            else:
+                high, lifted = 0.5 * (low + high), probe
+        return lifted
+
+    def _relaxed(
+        self, states: np.ndarray, energies: np.ndarray, c: int, stop: Callable[[], bool]
+    ) -> tuple[int, int, np.ndarray] | None:
+        """The stretch i..j about the peak c whose energies stay above the peak less `SADDLE_DROP`
+        of its rise over the start, as images (evenly spaced states of it, `SADDLE_SPACING`
+        apart or at most `SADDLE_IMAGES`) relaxed by the string method: (i, j, piece — the
+        states after i up to and including j, the images' edges split into checking segments,
+        each lifted clear if it must be), or None without a string or when a state cannot be
+        lifted clear below the peak."""
+        peak = float(energies[c])
+        level = peak - SADDLE_DROP * (peak - self.ctx.problem.start_energy)
+        below = np.flatnonzero(energies < level)
+        left, right = below[below < c], below[below > c]
+        i = int(left[-1]) if left.size else 0
+        j = int(right[0]) if right.size else len(states) - 1
+        count = min(max((j - i) // SADDLE_SPACING + 1, 3), SADDLE_IMAGES)
+        picks = np.unique(np.round(np.linspace(i, j, count)).astype(int))
+        if len(picks) < 3:
+            return None
+        images = relax(states[picks], self.ops, self.first_step, SADDLE_ITERATIONS, stop)
+        piece = np.concatenate([self.descent._edge(a, b, SADDLE_SPLIT) for a, b in zip(images, images[1:])])
+        # The straight edges between images that hug an obstacle cut into it: lift those states.
+        for k in range(len(piece) - 1):
+            if stop():
+                return None
+            lifted = self._lifted(piece[k], peak, tolerance=self.descent.tolerance)
+            if lifted is None:
+                return None
+            piece[k] = lifted
+        return i, j, piece
+
+    def step(
+        self, states: np.ndarray, energies: np.ndarray, stop: Callable[[], bool] = lambda: False
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """One saddle-refinement proposal on the path `states` (energies `energies`, J): the stretch
+        about its peak relaxed by the string method (`_relaxed`), accepted by `_acceptable` like any
+        other change; the new path and its energies, or None if refused (or without a string)."""
+        c = int(np.argmax(energies))
+        relaxed = self._relaxed(states, energies, c, stop)
+        if relaxed is None:
+            return None
+        self.proposals += 1
+        i, j, piece = relaxed
+        piece_energies = self.descent._acceptable(states[i], piece, float(energies[c]))
+        if piece_energies is None:
+            return None
+        self.accepted += 1
+        return (
+            np.concatenate([states[: i + 1], piece[:-1], states[j:]]),
+            np.concatenate([energies[: i + 1], piece_energies, energies[j:]]),
+        )
