@@ -10,6 +10,11 @@ the peak or removes one state at the peak level, so the bound never rises, and t
 escape path checked at the planner's resolution like any other (and `softfix verify` re-checks
 it). The step size adapts: it grows after a success and shrinks after a failure, and the descent
 stops at its deadline or after `STALL` failures in a row at the smallest step.
+
+For articulated objects a further proposal (`saddle.SaddleRefinement`, every `SADDLE_EVERY`-th,
+off by default: it did not lower the fish's or the chains' bounds in the measurements of issue
+36) relaxes the stretch about the peak with the string method (`saddle.relax`, along the analytic
+energy gradient) and is accepted by the same check as every other change.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ import numpy as np
 
 from .context import PlanningContext
 from .kinds import PlanningWorld, Space
+from .saddle import SADDLE_EVERY, SaddleRefinement
 
 #: Largest number of path states on each side of the peak that one change replaces.
 WINDOW = 4
@@ -57,14 +63,16 @@ class PeakDescent:
         self.tolerance = MARGIN * ctx.problem.world.tolerance
         self._segments = ctx.space.segment_count
         self.checks = 0
+        self.saddle = SaddleRefinement.of(self)
 
     def densify(self, waypoints: np.ndarray) -> np.ndarray:
         """The path's states with each edge split into its checking segments."""
         return np.concatenate([waypoints[:1], *(self._edge(a, b) for a, b in zip(waypoints, waypoints[1:]))])
 
-    def _edge(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """States strictly after a up to and including b along the edge a → b."""
-        n = self._segments(a, b)
+    def _edge(self, a: np.ndarray, b: np.ndarray, split: int = 1) -> np.ndarray:
+        """States strictly after a up to and including b along the edge a → b, each of its checking
+        segments split into `split`."""
+        n = split * self._segments(a, b)
         return self.ctx.space.interpolate(a, b, np.arange(1, n + 1) / n)
 
     def _acceptable(self, start: np.ndarray, piece: np.ndarray, ceiling: float) -> np.ndarray | None:
@@ -101,6 +109,7 @@ class PeakDescent:
         rng = self.rng
         e_start = self.ctx.problem.start_energy
         last_rise, last_gain = float(np.max(energies)) - e_start, clock()
+        proposal = 0
         while failures < STALL and clock() < deadline:
             c = int(np.argmax(energies))
             if stall > 0:
@@ -111,6 +120,12 @@ class PeakDescent:
                     break
             if c == 0 or c == len(states) - 1:
                 break  # the peak is an endpoint: nothing left to lower
+            proposal += 1
+            if self.saddle is not None and SADDLE_EVERY and proposal % SADDLE_EVERY == 1:
+                relaxed = self.saddle.step(states, energies, lambda: clock() >= deadline)
+                if relaxed is not None:
+                    states, energies = relaxed
+                    continue
             i = max(c - int(rng.integers(1, WINDOW + 1)), 0)
             j = min(c + int(rng.integers(1, WINDOW + 1)), len(states) - 1)
             if rng.random() < SHORTCUT_SHARE:
