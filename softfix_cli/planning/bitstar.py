@@ -97,6 +97,32 @@ FINE_STEP = 0.02
 #: starfish frame 16. With the focused half, a stalled batch has no uniform samples left.)
 KNOWN_GROW_SHARE = 0.5
 KNOWN_GROW_STALL = 4
+#: The least share of every batch drawn uniformly over the informed set (`sampler.sample`), what
+#: keeps BIT* asymptotically complete and optimal: those draws have positive density on the whole
+#: sublevel set, whatever the focused and grown shares do. (Before, a stalled batch with a known
+#: escape was half focused and half grown, with no uniform draws at all.)
+UNIFORM_SHARE = 0.1
+
+
+def batch_shares(batches: int, known: bool, stalled: int) -> tuple[int, int, int]:
+    """How many of the `batches`-th batch's `SAMPLES_PER_BATCH` samples are drawn uniformly over
+    the informed set, near the best path and grown from the searched region: (uniform, focus,
+    grow), summing to the batch, uniform at least `UNIFORM_SHARE` of it. `known`: an escape is
+    kept; `stalled`: batches since the bound last fell by `PROPOSE_GAIN`."""
+    focus = int(FOCUS_SHARE * SAMPLES_PER_BATCH) if known else 0
+    share, _ = grow_step(batches)
+    if known:
+        share = KNOWN_GROW_SHARE if stalled >= KNOWN_GROW_STALL else 0.0
+    grow = 0 if batches <= GROW_AFTER else int(share * SAMPLES_PER_BATCH)
+    least = math.ceil(UNIFORM_SHARE * SAMPLES_PER_BATCH)
+    grow = min(grow, SAMPLES_PER_BATCH - least - focus)
+    return SAMPLES_PER_BATCH - focus - grow, focus, grow
+
+
+def grow_step(batches: int) -> tuple[float, float]:
+    """The grown share of a batch without a known escape and its step (a fraction of the space's
+    extent): `FINE_SHARE`, `FINE_STEP` after `FINE_AFTER` batches, else `GROW_SHARE`, `GROW_STEP`."""
+    return (FINE_SHARE, FINE_STEP) if batches > FINE_AFTER else (GROW_SHARE, GROW_STEP)
 
 
 class _Graph:
@@ -411,13 +437,10 @@ class MaxEnergyBITstar:
             if self.max_samples is not None and before >= self.max_samples:
                 break
             cut = search.cut(u)  # (u, or the graph's own best escape if lower: see `_Search.cut`)
-            focus = int(FOCUS_SHARE * SAMPLES_PER_BATCH) if best else 0
             batches += 1
-            share, step = (FINE_SHARE, FINE_STEP) if batches > FINE_AFTER else (GROW_SHARE, GROW_STEP)
-            if best:
-                share = KNOWN_GROW_SHARE if stalled >= KNOWN_GROW_STALL else 0.0
-            grow = 0 if batches <= GROW_AFTER else int(share * SAMPLES_PER_BATCH)
-            batch = [sampler.sample(SAMPLES_PER_BATCH - focus - grow, cut)]
+            uniform, focus, grow = batch_shares(batches, bool(best), stalled)
+            _, step = grow_step(batches)
+            batch = [sampler.sample(uniform, cut)]
             if focus:
                 batch.append(sampler.near(best[0], focus, cut, reach))
             if grow:

@@ -72,6 +72,8 @@ WIDE_TURNS = 0.5
 DRAPE_SHARE = 0.5
 DRAPE_MIN = 1e-3
 DRAPE_MAX = 0.5
+#: A draped sample takes a number of descent steps uniform from 1 to this (`drape`).
+DRAPE_STEPS = 8
 #: The joint step (rad) of the central differences of the draping gradient.
 DRAPE_DIFFERENCE = 1e-5
 
@@ -85,29 +87,53 @@ def random_quaternions(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def drape(energy: EnergyModel, configs: np.ndarray, angle: np.ndarray, lower: np.ndarray,
-          upper: np.ndarray, link: np.ndarray) -> np.ndarray:  # fmt: skip
-    """Each of `configs` (N, 7 + nj) bent about its link `link[i]` (0 = the base): its joints
-    moved `angle[i]` rad (the length of the joint step) down the gradient of the energy with that
-    link held in place, clipped to the limits [`lower`, `upper`] (rad), and the base moved so the
-    link stays where it was. Collisions are left to the planner's checks."""
+          upper: np.ndarray, link: np.ndarray, steps: np.ndarray | int = 1) -> np.ndarray:  # fmt: skip
+    """Each of `configs` (N, 7 + nj) bent about its link `link[i]` (0 = the base) by up to
+    `steps[i]` projected descent steps of the energy with that link held in place: each step moves
+    the joints `angle[i]` rad (the joint step's length) down the energy's gradient projected on the
+    joint box [`lower`, `upper`] (rad) — components pushing out of the box at a limit dropped —
+    clipped to the box, and the base moved so the held link stays where it was. A step that would
+    not lower the energy is not taken and halves that configuration's `angle`, so the energy falls
+    monotonically, and enough steps settle the chain at the posture hanging from the held link
+    (a stationary point of E on the box, with the held link's frame fixed). One step of a
+    configuration is the same for any `steps` ≥ 1, so `steps = j` gives the j-th iterate.
+    Collisions are left to the planner's checks."""
     chain = energy.chain
     n, nj = configs.shape[0], configs.shape[1] - 7
     positions, orientations = link_com_frames(chain, configs)
     rows = np.arange(n)
     held_at, held_as = positions[rows, link], orientations[rows, link]
-    # ∂E/∂α by central differences, each probe re-based on the held link.
-    probes = np.repeat(configs[:, None, :], 2 * nj, axis=1)
+    count = np.broadcast_to(np.asarray(steps, dtype=int), (n,))
+    length = np.asarray(angle, dtype=float).copy()
+    current = configs.copy()
+    level = energy.total(current)
     joints = np.arange(nj)
-    probes[:, joints, 7 + joints] += DRAPE_DIFFERENCE
-    probes[:, nj + joints, 7 + joints] -= DRAPE_DIFFERENCE
-    each = np.repeat(rows, 2 * nj)
-    probes = hold_link(chain, probes.reshape(n * 2 * nj, -1), link[each], held_at[each], held_as[each])
-    values = energy.total(probes).reshape(n, 2 * nj)
-    gradient = (values[:, :nj] - values[:, nj:]) / (2 * DRAPE_DIFFERENCE)
-    gradient /= np.maximum(np.linalg.norm(gradient, axis=1, keepdims=True), 1e-12)
-    bent = configs.copy()
-    bent[:, JOINTS] = np.clip(bent[:, JOINTS] - gradient * angle[:, None], lower, upper)
-    return hold_link(chain, bent, link, held_at, held_as)
+    for step in range(int(count.max(initial=0))):
+        live = np.flatnonzero(count > step)
+        m = len(live)
+        # ∂E/∂α by central differences, each probe re-based on the held link.
+        probes = np.repeat(current[live, None, :], 2 * nj, axis=1)
+        probes[:, joints, 7 + joints] += DRAPE_DIFFERENCE
+        probes[:, nj + joints, 7 + joints] -= DRAPE_DIFFERENCE
+        each = np.repeat(live, 2 * nj)
+        probes = hold_link(chain, probes.reshape(m * 2 * nj, -1), link[each], held_at[each], held_as[each])
+        values = energy.total(probes).reshape(m, 2 * nj)
+        gradient = (values[:, :nj] - values[:, nj:]) / (2 * DRAPE_DIFFERENCE)
+        alpha = current[live][:, JOINTS]
+        blocked = ((alpha >= upper) & (gradient < 0)) | ((alpha <= lower) & (gradient > 0))
+        gradient[blocked] = 0.0
+        norm = np.linalg.norm(gradient, axis=1, keepdims=True)
+        moving = norm[:, 0] > 1e-12
+        gradient /= np.maximum(norm, 1e-12)
+        trial = current[live].copy()
+        trial[:, JOINTS] = np.clip(alpha - gradient * length[live, None], lower, upper)
+        trial = hold_link(chain, trial, link[live], held_at[live], held_as[live])
+        after = energy.total(trial)
+        better = moving & (after < level[live])
+        current[live[better]] = trial[better]
+        level[live[better]] = after[better]
+        length[live[~better]] *= 0.5
+    return current
 
 
 def link_offset_bound(problem: EscapeProblem) -> float:
@@ -166,7 +192,9 @@ class InformedSampler:
                 count = int(draped.sum())
                 bend = np.exp(self.rng.uniform(math.log(DRAPE_MIN), math.log(DRAPE_MAX), count))
                 held = self.rng.integers(0, p.world.chain.link_count, count)
-                base[draped] = drape(p.world.energy, base[draped], bend, p.joint_lower, p.joint_upper, held)
+                steps = self.rng.integers(1, DRAPE_STEPS + 1, count)
+                lo, hi = p.joint_lower, p.joint_upper
+                base[draped] = drape(p.world.energy, base[draped], bend, lo, hi, held, steps)
         inside = np.all((base[:, POSITION] >= p.lower) & (base[:, POSITION] <= p.upper), axis=1)
         base = base[inside]
         self.draws += 2 * n
