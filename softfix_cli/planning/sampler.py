@@ -15,7 +15,17 @@ Orientations are uniform on SO(3) (Shoemake's method), joints uniform within the
 Near the kept path, an articulated object's samples are also *draped* (`drape`): a chain that
 crosses an edge (the bowl's rim) lowest hangs down on both sides of it, a posture whose joints
 bend together — random joint noise almost never makes one, so the search kept crossing with the
-joints at scattered angles and the centre of mass at or above the rim.
+joints at scattered angles and the centre of mass at or above the rim. A draped sample takes 1 to
+`DRAPE_STEPS` projected descent steps of the energy with one link held in place (the energy falls
+at every step; many steps settle it at the posture hanging from that link), held at a random link
+or, for a share, at a high one — the link lying on the edge, which the others fall away from
+(`InformedSampler.held_links`). No collision query is made here: the planner checks every sample.
+
+**Completeness.** Focused (`near`) and grown (`toward`) samples only go where the search already
+is. What keeps BIT* asymptotically complete (and optimal) is that every batch draws at least
+`bitstar.UNIFORM_SHARE` of its samples with `sample`: uniform over the informed part of the search
+bounds, so with positive density on the whole sublevel set {E < E(ξ_s) + u} ∩ bounds — any open
+subset of it is hit with probability → 1 as batches accumulate, whatever the other shares do.
 """
 
 from __future__ import annotations
@@ -172,7 +182,8 @@ class InformedSampler:
         `states` drawn with weight exp(−(u − rise) / (0.1 u)) and moved by a random step whose
         size is log-uniform from 0.5 mm to half the object's `reach` (m) — rotations by that step
         over the reach (rad), or for a `WIDE_TURNS` share by up to π; a `DRAPE_SHARE` of an
-        articulated object's samples are then draped (`drape`)."""
+        articulated object's samples are then draped (`drape`: 1 to `DRAPE_STEPS` steps about a
+        link of `held_links`)."""
         p = self.problem
         rise = p.world.energy.total(states) - p.start_energy
         weights = np.exp(-(bound - rise) / max(PEAK_TEMPERATURE * bound, 1e-12))
