@@ -16,7 +16,7 @@ from softfix_cli.physics.world import World
 from softfix_cli.planning import bitstar
 from softfix_cli.planning.bitstar import batch_shares
 from softfix_cli.planning.problem import build_problem
-from softfix_cli.planning.sampler import HOLD_HIGH_SHARE, HOLD_TEMPERATURE, InformedSampler, drape
+from softfix_cli.planning.sampler import InformedSampler, drape
 from softfix_cli.scene.config import load_scene
 from tests.conftest import ROOT, make_scene
 
@@ -115,23 +115,4 @@ def test_uniform_samples_spread_over_the_whole_informed_slab() -> None:
     lows, highs = problem.lower, np.array([problem.upper[0], problem.upper[1], cap])
     for axis, (lo, hi) in enumerate(zip(lows, highs)):
         assert kstest(samples[:, axis], "uniform", args=(lo, hi - lo)).pvalue > 1e-3
-    world.close()
-
-
-def test_draped_samples_are_held_mostly_at_the_link_on_top() -> None:
-    # Three 0.1 m links, the base level, both joints at +0.5 rad: an arch falling away from the
-    # base. Centre heights below the base's: link 1 at 0.05 sin 0.5, link 2 at 0.1 sin 0.5 +
-    # 0.05 sin 1 (m). Held links: uniform, or for a HOLD_HIGH_SHARE weighted exp(−drop / (τ reach)).
-    world = World(make_scene({"asset": "chain", "params": {"links": 3, "link_length": 0.1, "mass": 0.2}}, []))
-    problem = build_problem(world, world.start_configuration())
-    sampler = InformedSampler(problem, np.random.default_rng(5))
-    arch = make_configuration([0.0, 0.0, 0.5], [0, 0, 0, 1], [0.5, 0.5])
-    n, reach = 20000, 0.15
-    held = sampler.held_links(np.repeat(arch[None], n, axis=0), reach)
-    drop = np.array([0.0, 0.05 * math.sin(0.5), 0.1 * math.sin(0.5) + 0.05 * math.sin(1.0)])
-    weights = np.exp(-drop / (HOLD_TEMPERATURE * reach))
-    expected = (1 - HOLD_HIGH_SHARE) / 3 + HOLD_HIGH_SHARE * weights / weights.sum()
-    seen = np.bincount(held, minlength=3) / n
-    assert np.all(np.abs(seen - expected) < 4 * np.sqrt(expected * (1 - expected) / n))
-    assert expected[0] > 0.5  # (the top link; uniform would give 1/3)
     world.close()

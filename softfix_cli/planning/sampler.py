@@ -17,9 +17,8 @@ crosses an edge (the bowl's rim) lowest hangs down on both sides of it, a postur
 bend together — random joint noise almost never makes one, so the search kept crossing with the
 joints at scattered angles and the centre of mass at or above the rim. A draped sample takes 1 to
 `DRAPE_STEPS` projected descent steps of the energy with one link held in place (the energy falls
-at every step; many steps settle it at the posture hanging from that link), held at a random link
-or, for a share, at a high one — the link lying on the edge, which the others fall away from
-(`InformedSampler.held_links`). No collision query is made here: the planner checks every sample.
+at every step; many steps settle it at the posture hanging from that link), held at a random link.
+No collision query is made here: the planner checks every sample.
 
 **Completeness.** Focused (`near`) and grown (`toward`) samples only go where the search already
 is. What keeps BIT* asymptotically complete (and optimal) is that every batch draws at least
@@ -82,10 +81,6 @@ WIDE_TURNS = 0.5
 DRAPE_SHARE = 0.5
 DRAPE_MIN = 1e-3
 DRAPE_MAX = 0.5
-#: Share of draped samples held at a high link, and the height scale of that choice as a fraction
-#: of the object's reach (`InformedSampler.held_links`).
-HOLD_HIGH_SHARE = 0.5
-HOLD_TEMPERATURE = 0.05
 #: A draped sample takes a number of descent steps uniform from 1 to this (`drape`).
 DRAPE_STEPS = 8
 #: The joint step (rad) of the central differences of the draping gradient.
@@ -183,7 +178,7 @@ class InformedSampler:
         size is log-uniform from 0.5 mm to half the object's `reach` (m) — rotations by that step
         over the reach (rad), or for a `WIDE_TURNS` share by up to π; a `DRAPE_SHARE` of an
         articulated object's samples are then draped (`drape`: 1 to `DRAPE_STEPS` steps about a
-        link of `held_links`)."""
+        uniformly random link)."""
         p = self.problem
         rise = p.world.energy.total(states) - p.start_energy
         weights = np.exp(-(bound - rise) / max(PEAK_TEMPERATURE * bound, 1e-12))
@@ -206,7 +201,7 @@ class InformedSampler:
             if draped.any():
                 count = int(draped.sum())
                 bend = np.exp(self.rng.uniform(math.log(DRAPE_MIN), math.log(DRAPE_MAX), count))
-                held = self.held_links(base[draped], reach)
+                held = self.rng.integers(0, p.world.chain.link_count, count)
                 steps = self.rng.integers(1, DRAPE_STEPS + 1, count)
                 lo, hi = p.joint_lower, p.joint_upper
                 base[draped] = drape(p.world.energy, base[draped], bend, lo, hi, held, steps)
@@ -215,22 +210,6 @@ class InformedSampler:
         self.draws += 2 * n
         informed: np.ndarray = base[(p.world.energy.total(base) - p.start_energy) < bound][:n]
         return informed
-
-    def held_links(self, configs: np.ndarray, reach: float) -> np.ndarray:
-        """The link to drape each of `configs` about: uniformly random, or for a `HOLD_HIGH_SHARE`
-        drawn with weight exp((zᵢ − max z) / (`HOLD_TEMPERATURE` `reach`)) over the links' centre
-        heights zᵢ (m) — where a chain lies over an edge its links fall away from the one on the
-        edge, so that one is likeliest; a level chain gets about uniform weights."""
-        n, links = len(configs), self.problem.world.chain.link_count
-        held = self.rng.integers(0, links, n)
-        high = self.rng.random(n) < HOLD_HIGH_SHARE
-        if high.any():
-            z = link_com_frames(self.problem.world.chain, configs[high])[0][..., 2]
-            weights = np.exp((z - z.max(axis=1, keepdims=True)) / max(HOLD_TEMPERATURE * reach, 1e-9))
-            cumulative = np.cumsum(weights / weights.sum(axis=1, keepdims=True), axis=1)
-            draws = self.rng.random(int(high.sum()))[:, None]
-            held[high] = np.minimum(np.sum(cumulative < draws, axis=1), links - 1)
-        return held
 
     def toward(self, reached: np.ndarray, n: int, bound: float, step: float) -> np.ndarray:
         """Up to n informed configurations that grow the searched region as RRT grows its tree:
