@@ -203,6 +203,7 @@ class InformedSampler:
                 bend = np.exp(self.rng.uniform(math.log(DRAPE_MIN), math.log(DRAPE_MAX), count))
                 held = self.rng.integers(0, p.world.chain.link_count, count)
                 steps = self.rng.integers(1, DRAPE_STEPS + 1, count)
+                bend /= steps  # (the same total bend as one step, along the projected descent)
                 lo, hi = p.joint_lower, p.joint_upper
                 base[draped] = drape(p.world.energy, base[draped], bend, lo, hi, held, steps)
         inside = np.all((base[:, POSITION] >= p.lower) & (base[:, POSITION] <= p.upper), axis=1)
