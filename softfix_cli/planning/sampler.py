@@ -15,10 +15,13 @@ Orientations are uniform on SO(3) (Shoemake's method), joints uniform within the
 Near the kept path, an articulated object's samples are also *draped* (`drape`): a chain that
 crosses an edge (the bowl's rim) lowest hangs down on both sides of it, a posture whose joints
 bend together — random joint noise almost never makes one, so the search kept crossing with the
-joints at scattered angles and the centre of mass at or above the rim. A draped sample takes 1 to
-`DRAPE_STEPS` projected descent steps of the energy with one link held in place (the energy falls
-at every step; many steps settle it at the posture hanging from that link), held at a random link.
-No collision query is made here: the planner checks every sample.
+joints at scattered angles and the centre of mass at or above the rim. `drape` descends the
+energy with one link held in place by projected steps (the energy falls at every step; enough steps
+settle the chain at the posture hanging from that link, its joints at their limits or where the
+springs balance gravity); a near-path sample is bent by a total angle split over 1 to `DRAPE_STEPS`
+such steps, so its joints follow the descent's curve (the joints at a limit stay there while the
+others go on bending) rather than one straight step clipped at the limits. No collision query is
+made here: the planner checks every sample.
 
 **Completeness.** Focused (`near`) and grown (`toward`) samples only go where the search already
 is. What keeps BIT* asymptotically complete (and optimal) is that every batch draws at least
@@ -81,7 +84,10 @@ WIDE_TURNS = 0.5
 DRAPE_SHARE = 0.5
 DRAPE_MIN = 1e-3
 DRAPE_MAX = 0.5
-#: A draped sample takes a number of descent steps uniform from 1 to this (`drape`).
+#: A draped sample's bend is split over a number of descent steps uniform from 1 to this (`drape`).
+#: (Measured, planner alone, 85,000 states, seeds 100–104, gap to the reference, 1 step → 8: the
+#: fish mean 4.3 → 3.8 %, worst 7.1 → 5.6 %; each of the 8 steps as long as one step's bend,
+#: bending up to 4 rad in all: 6.6 %, worst 15 %.)
 DRAPE_STEPS = 8
 #: The joint step (rad) of the central differences of the draping gradient.
 DRAPE_DIFFERENCE = 1e-5
