@@ -20,8 +20,9 @@ energy with one link held in place by projected steps (the energy falls at every
 settle the chain at the posture hanging from that link, its joints at their limits or where the
 springs balance gravity); a near-path sample is bent by a total angle split over 1 to `DRAPE_STEPS`
 such steps, so its joints follow the descent's curve (the joints at a limit stay there while the
-others go on bending) rather than one straight step clipped at the limits. No collision query is
-made here: the planner checks every sample.
+others go on bending) rather than one straight step clipped at the limits, and a `SETTLE_SHARE` of
+them descends up to `DRAPE_STEPS` times as far: across an edge, nearly the hanging posture itself.
+No collision query is made here: the planner checks every sample.
 
 **Completeness.** Focused (`near`) and grown (`toward`) samples only go where the search already
 is. What keeps BIT* asymptotically complete (and optimal) is that every batch draws at least
@@ -84,11 +85,16 @@ WIDE_TURNS = 0.5
 DRAPE_SHARE = 0.5
 DRAPE_MIN = 1e-3
 DRAPE_MAX = 0.5
-#: A draped sample's bend is split over a number of descent steps uniform from 1 to this (`drape`).
-#: (Measured, planner alone, 85,000 states, seeds 100–104, gap to the reference, 1 step → 8: the
-#: fish mean 4.3 → 3.8 %, worst 7.1 → 5.6 %; each of the 8 steps as long as one step's bend,
-#: bending up to 4 rad in all: 6.6 %, worst 15 %.)
+#: A draped sample's bend is split over a number of descent steps uniform from 1 to this (`drape`),
+#: or for a `SETTLE_SHARE` it takes all of them, each as long as the whole bend: up to
+#: `DRAPE_STEPS` · `DRAPE_MAX` rad of descent, far enough to settle a chain over an edge into its
+#: hanging posture. (Measured, planner alone, 85,000 states, seeds 100–104, gap to the stored
+#: reference, mean / worst: main's one unprojected step: the fish 4.3 / 7.1 %, the 12-link chain
+#: 1.0 / 3.4 %; 8 steps split, settle share 0: 3.8 / 5.6 %, 1.6 / 3.2 %; 0.2: 2.8 / 4.4 %,
+#: 1.8 / 4.6 %; every draped sample 1–8 whole steps: 6.6 / 15 %, 0.9 / 1.6 %. Within the
+#: seed-to-seed spread; see the branch's report.)
 DRAPE_STEPS = 8
+SETTLE_SHARE = 0.2
 #: The joint step (rad) of the central differences of the draping gradient.
 DRAPE_DIFFERENCE = 1e-5
 
@@ -209,7 +215,9 @@ class InformedSampler:
                 bend = np.exp(self.rng.uniform(math.log(DRAPE_MIN), math.log(DRAPE_MAX), count))
                 held = self.rng.integers(0, p.world.chain.link_count, count)
                 steps = self.rng.integers(1, DRAPE_STEPS + 1, count)
-                bend /= steps  # (the same total bend as one step, along the projected descent)
+                settle = self.rng.random(count) < SETTLE_SHARE
+                steps[settle] = DRAPE_STEPS
+                bend[~settle] /= steps[~settle]  # (the same total bend as one step, along the descent)
                 lo, hi = p.joint_lower, p.joint_upper
                 base[draped] = drape(p.world.energy, base[draped], bend, lo, hi, held, steps)
         inside = np.all((base[:, POSITION] >= p.lower) & (base[:, POSITION] <= p.upper), axis=1)
