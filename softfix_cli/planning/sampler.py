@@ -18,10 +18,7 @@ bend together — random joint noise almost never makes one, so the search kept 
 joints at scattered angles and the centre of mass at or above the rim. `drape` descends the
 energy with one link held in place by projected steps (the energy falls at every step; enough steps
 settle the chain at the posture hanging from that link, its joints at their limits or where the
-springs balance gravity); a near-path sample is bent by a total angle split over 1 to `DRAPE_STEPS`
-such steps, so its joints follow the descent's curve (the joints at a limit stay there while the
-others go on bending) rather than one straight step clipped at the limits, and a `SETTLE_SHARE` of
-them descends up to `DRAPE_STEPS` times as far: across an edge, nearly the hanging posture itself.
+springs balance gravity); a near-path sample takes one step, about a uniformly random link.
 No collision query is made here: the planner checks every sample.
 
 **Completeness.** Focused (`near`) and grown (`toward`) samples only go where the search already
@@ -85,16 +82,14 @@ WIDE_TURNS = 0.5
 DRAPE_SHARE = 0.5
 DRAPE_MIN = 1e-3
 DRAPE_MAX = 0.5
-#: A draped sample's bend is split over a number of descent steps uniform from 1 to this (`drape`),
-#: or for a `SETTLE_SHARE` it takes all of them, each as long as the whole bend: up to
-#: `DRAPE_STEPS` · `DRAPE_MAX` rad of descent, far enough to settle a chain over an edge into its
-#: hanging posture. (Measured, planner alone, 85,000 states, seeds 100–104, gap to the stored
-#: reference, mean / worst: main's one unprojected step: the fish 4.3 / 7.1 %, the 12-link chain
-#: 1.0 / 3.4 %; 8 steps split, settle share 0: 3.8 / 5.6 %, 1.6 / 3.2 %; 0.2: 2.8 / 4.4 %,
-#: 1.8 / 4.6 %; every draped sample 1–8 whole steps: 6.6 / 15 %, 0.9 / 1.6 %. Within the
-#: seed-to-seed spread; see the branch's report.)
-DRAPE_STEPS = 8
-SETTLE_SHARE = 0.2
+#: A near-path sample is draped by one step (`drape` can take more). Multi-step drapes were no
+#: better. (Measured, planner alone, 85,000 states, gap to the stored reference, mean / median,
+#: main's one unprojected step → a bend split over 1–8 projected steps, a fifth of them taking all
+#: 8 steps at the whole bend (up to 4 rad, about the hanging posture across the rim): the fish, 10
+#: seeds (100–109), 3.9 / 3.7 % → 3.6 / 3.4 %; the 12-link chain, 10 seeds, 1.0 / 0.3 % → 2.0 /
+#: 0.9 %. Seeds 100–104 only: the split steps alone, fish 4.3 → 3.8 %, chain 1.0 → 1.6 %; every
+#: drape 1–8 whole steps, fish 6.6 %, chain 0.9 %; one projected step (this), fish 4.4 %, chain
+#: 1.6 %. All within the seed-to-seed spread.)
 #: The joint step (rad) of the central differences of the draping gradient.
 DRAPE_DIFFERENCE = 1e-5
 
@@ -189,8 +184,8 @@ class InformedSampler:
         `states` drawn with weight exp(−(u − rise) / (0.1 u)) and moved by a random step whose
         size is log-uniform from 0.5 mm to half the object's `reach` (m) — rotations by that step
         over the reach (rad), or for a `WIDE_TURNS` share by up to π; a `DRAPE_SHARE` of an
-        articulated object's samples are then draped (`drape`: 1 to `DRAPE_STEPS` steps about a
-        uniformly random link)."""
+        articulated object's samples are then draped (`drape`, one step about a uniformly
+        random link)."""
         p = self.problem
         rise = p.world.energy.total(states) - p.start_energy
         weights = np.exp(-(bound - rise) / max(PEAK_TEMPERATURE * bound, 1e-12))
@@ -214,12 +209,7 @@ class InformedSampler:
                 count = int(draped.sum())
                 bend = np.exp(self.rng.uniform(math.log(DRAPE_MIN), math.log(DRAPE_MAX), count))
                 held = self.rng.integers(0, p.world.chain.link_count, count)
-                steps = self.rng.integers(1, DRAPE_STEPS + 1, count)
-                settle = self.rng.random(count) < SETTLE_SHARE
-                steps[settle] = DRAPE_STEPS
-                bend[~settle] /= steps[~settle]  # (the same total bend as one step, along the descent)
-                lo, hi = p.joint_lower, p.joint_upper
-                base[draped] = drape(p.world.energy, base[draped], bend, lo, hi, held, steps)
+                base[draped] = drape(p.world.energy, base[draped], bend, p.joint_lower, p.joint_upper, held)
         inside = np.all((base[:, POSITION] >= p.lower) & (base[:, POSITION] <= p.upper), axis=1)
         base = base[inside]
         self.draws += 2 * n
