@@ -15,7 +15,17 @@ Orientations are uniform on SO(3) (Shoemake's method), joints uniform within the
 Near the kept path, an articulated object's samples are also *draped* (`drape`): a chain that
 crosses an edge (the bowl's rim) lowest hangs down on both sides of it, a posture whose joints
 bend together — random joint noise almost never makes one, so the search kept crossing with the
-joints at scattered angles and the centre of mass at or above the rim.
+joints at scattered angles and the centre of mass at or above the rim. `drape` descends the
+energy with one link held in place by projected steps (the energy falls at every step; enough steps
+settle the chain at the posture hanging from that link, its joints at their limits or where the
+springs balance gravity); a near-path sample takes one step, about a uniformly random link.
+No collision query is made here: the planner checks every sample.
+
+**Completeness.** Focused (`near`) and grown (`toward`) samples only go where the search already
+is. What keeps BIT* asymptotically complete (and optimal) is that every batch draws at least
+`bitstar.UNIFORM_SHARE` of its samples with `sample`: uniform over the informed part of the search
+bounds, so with positive density on the whole sublevel set {E < E(ξ_s) + u} ∩ bounds — any open
+subset of it is hit with probability → 1 as batches accumulate, whatever the other shares do.
 """
 
 from __future__ import annotations
@@ -72,6 +82,14 @@ WIDE_TURNS = 0.5
 DRAPE_SHARE = 0.5
 DRAPE_MIN = 1e-3
 DRAPE_MAX = 0.5
+#: A near-path sample is draped by one step (`drape` can take more). Multi-step drapes were no
+#: better. (Measured, planner alone, 85,000 states, gap to the stored reference, mean / median,
+#: main's one unprojected step → a bend split over 1–8 projected steps, a fifth of them taking all
+#: 8 steps at the whole bend (up to 4 rad, about the hanging posture across the rim): the fish, 10
+#: seeds (100–109), 3.9 / 3.7 % → 3.6 / 3.4 %; the 12-link chain, 10 seeds, 1.0 / 0.3 % → 2.0 /
+#: 0.9 %. Seeds 100–104 only: the split steps alone, fish 4.3 → 3.8 %, chain 1.0 → 1.6 %; every
+#: drape 1–8 whole steps, fish 6.6 %, chain 0.9 %; one projected step (this), fish 4.4 %, chain
+#: 1.6 %. All within the seed-to-seed spread.)
 #: The joint step (rad) of the central differences of the draping gradient.
 DRAPE_DIFFERENCE = 1e-5
 
@@ -85,29 +103,53 @@ def random_quaternions(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def drape(energy: EnergyModel, configs: np.ndarray, angle: np.ndarray, lower: np.ndarray,
-          upper: np.ndarray, link: np.ndarray) -> np.ndarray:  # fmt: skip
-    """Each of `configs` (N, 7 + nj) bent about its link `link[i]` (0 = the base): its joints
-    moved `angle[i]` rad (the length of the joint step) down the gradient of the energy with that
-    link held in place, clipped to the limits [`lower`, `upper`] (rad), and the base moved so the
-    link stays where it was. Collisions are left to the planner's checks."""
+          upper: np.ndarray, link: np.ndarray, steps: np.ndarray | int = 1) -> np.ndarray:  # fmt: skip
+    """Each of `configs` (N, 7 + nj) bent about its link `link[i]` (0 = the base) by up to
+    `steps[i]` projected descent steps of the energy with that link held in place: each step moves
+    the joints `angle[i]` rad (the joint step's length) down the energy's gradient projected on the
+    joint box [`lower`, `upper`] (rad) — components pushing out of the box at a limit dropped —
+    clipped to the box, and the base moved so the held link stays where it was. A step that would
+    not lower the energy is not taken and halves that configuration's `angle`, so the energy falls
+    monotonically, and enough steps settle the chain at the posture hanging from the held link
+    (a stationary point of E on the box, with the held link's frame fixed). One step of a
+    configuration is the same for any `steps` ≥ 1, so `steps = j` gives the j-th iterate.
+    Collisions are left to the planner's checks."""
     chain = energy.chain
     n, nj = configs.shape[0], configs.shape[1] - 7
     positions, orientations = link_com_frames(chain, configs)
     rows = np.arange(n)
     held_at, held_as = positions[rows, link], orientations[rows, link]
-    # ∂E/∂α by central differences, each probe re-based on the held link.
-    probes = np.repeat(configs[:, None, :], 2 * nj, axis=1)
+    count = np.broadcast_to(np.asarray(steps, dtype=int), (n,))
+    length = np.asarray(angle, dtype=float).copy()
+    current = configs.copy()
+    level = energy.total(current)
     joints = np.arange(nj)
-    probes[:, joints, 7 + joints] += DRAPE_DIFFERENCE
-    probes[:, nj + joints, 7 + joints] -= DRAPE_DIFFERENCE
-    each = np.repeat(rows, 2 * nj)
-    probes = hold_link(chain, probes.reshape(n * 2 * nj, -1), link[each], held_at[each], held_as[each])
-    values = energy.total(probes).reshape(n, 2 * nj)
-    gradient = (values[:, :nj] - values[:, nj:]) / (2 * DRAPE_DIFFERENCE)
-    gradient /= np.maximum(np.linalg.norm(gradient, axis=1, keepdims=True), 1e-12)
-    bent = configs.copy()
-    bent[:, JOINTS] = np.clip(bent[:, JOINTS] - gradient * angle[:, None], lower, upper)
-    return hold_link(chain, bent, link, held_at, held_as)
+    for step in range(int(count.max(initial=0))):
+        live = np.flatnonzero(count > step)
+        m = len(live)
+        # ∂E/∂α by central differences, each probe re-based on the held link.
+        probes = np.repeat(current[live, None, :], 2 * nj, axis=1)
+        probes[:, joints, 7 + joints] += DRAPE_DIFFERENCE
+        probes[:, nj + joints, 7 + joints] -= DRAPE_DIFFERENCE
+        each = np.repeat(live, 2 * nj)
+        probes = hold_link(chain, probes.reshape(m * 2 * nj, -1), link[each], held_at[each], held_as[each])
+        values = energy.total(probes).reshape(m, 2 * nj)
+        gradient = (values[:, :nj] - values[:, nj:]) / (2 * DRAPE_DIFFERENCE)
+        alpha = current[live][:, JOINTS]
+        blocked = ((alpha >= upper) & (gradient < 0)) | ((alpha <= lower) & (gradient > 0))
+        gradient[blocked] = 0.0
+        norm = np.linalg.norm(gradient, axis=1, keepdims=True)
+        moving = norm[:, 0] > 1e-12
+        gradient /= np.maximum(norm, 1e-12)
+        trial = current[live].copy()
+        trial[:, JOINTS] = np.clip(alpha - gradient * length[live, None], lower, upper)
+        trial = hold_link(chain, trial, link[live], held_at[live], held_as[live])
+        after = energy.total(trial)
+        better = moving & (after < level[live])
+        current[live[better]] = trial[better]
+        level[live[better]] = after[better]
+        length[live[~better]] *= 0.5
+    return current
 
 
 def link_offset_bound(problem: EscapeProblem) -> float:
@@ -142,7 +184,8 @@ class InformedSampler:
         `states` drawn with weight exp(−(u − rise) / (0.1 u)) and moved by a random step whose
         size is log-uniform from 0.5 mm to half the object's `reach` (m) — rotations by that step
         over the reach (rad), or for a `WIDE_TURNS` share by up to π; a `DRAPE_SHARE` of an
-        articulated object's samples are then draped (`drape`)."""
+        articulated object's samples are then draped (`drape`, one step about a uniformly
+        random link)."""
         p = self.problem
         rise = p.world.energy.total(states) - p.start_energy
         weights = np.exp(-(bound - rise) / max(PEAK_TEMPERATURE * bound, 1e-12))
