@@ -111,6 +111,11 @@ class BandSpace:
         """The checking segments (≥ 1) of the edge a → b: its largest point move over `step`."""
         return max(1, math.ceil(float(self.model.largest_move(a, b)) / self.step))
 
+    def check_count(self, a: np.ndarray, b: np.ndarray) -> int:
+        """The segments BIT* checks on the edge a → b: `segment_count` (already by the largest
+        point move)."""
+        return self.segment_count(a, b)
+
     def segment_counts(self, waypoints: np.ndarray) -> np.ndarray:
         """`segment_count` of each edge of a path (K, 3N)."""
         moves = self.model.largest_move(waypoints[:-1], waypoints[1:])

@@ -14,8 +14,9 @@ structure becomes simple and exact:
   pops edges in that order, so the search is a bottleneck Dijkstra from the start: the first
   time a vertex is reached its cost is final for the graph, and the first goal reached is the
   graph's best escape (for a rigid object, whose energy is affine along an edge, exactly).
-- **Lazy edges.** An edge is collision-checked only when it is popped, as OMPL's motion validator
-  checks it (its segment count, `kinds.Space.segment_count`), and only if its energy could
+- **Lazy edges.** An edge is collision-checked only when it is popped, at its check count
+  (`kinds.Space.check_count`: OMPL's segment count, or for an articulated object the finer count
+  by its largest point move), and only if its energy could
   still beat u; results are cached across batches. Sample states are checked when drawn.
 - **Rewiring.** Each batch searches the grown graph again from the start (edge results cached),
   so every vertex gets its best parent in the new graph.
@@ -203,7 +204,7 @@ class _Graph:
         if cost is not None and (math.isinf(cost) or done >= self.fine):
             return cost
         a, b = self.configs[i], self.configs[j]
-        n = self.space.segment_count(a, b)
+        n = self.space.check_count(a, b)
         if cost is None:
             if self.rigid:  # E = m g z is affine along the edge: its endpoints bound it
                 cost = max(self.rise[i], self.rise[j])

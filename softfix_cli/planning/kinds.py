@@ -77,7 +77,8 @@ class Space(Protocol):
     `dimension` is the manifold's dimension (BIT*'s neighbourhood size); `interpolate(a, b, t)`
     the states at fractions t (N,) along the edge a → b, ends exact; `segment_count(a, b)` the
     number of checking segments of that edge (≥ 1) and `segment_counts(waypoints)` each edge's of a
-    path; `embed` a Euclidean embedding for nearest neighbours; `distance` the space's metric
+    path; `check_count(a, b)` the segments softfix's BIT* checks on that edge (`segment_count` or
+    finer); `embed` a Euclidean embedding for nearest neighbours; `distance` the space's metric
     (batched); `step_bounds(a, b, n, steps)` upper bounds (m) on how far any point of the object
     moves between two states of the edge a → b that are `steps` apart in states k / n, and
     `speed(a, b)` such a bound per unit of t; `perturb(config, step, rng)` a random state about
@@ -107,6 +108,8 @@ class Space(Protocol):
     def segment_count(self, a: np.ndarray, b: np.ndarray) -> int: ...
 
     def segment_counts(self, waypoints: np.ndarray) -> np.ndarray: ...
+
+    def check_count(self, a: np.ndarray, b: np.ndarray) -> int: ...
 
     def embed(self, configs: np.ndarray) -> np.ndarray: ...
 

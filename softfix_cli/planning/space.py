@@ -148,6 +148,16 @@ class EscapeSpace:
         move += sum(r * abs(q - p) for r, p, q in zip(joints, aj, bj))
         return max(1, math.ceil(move / self.steps[0]))
 
+    def check_count(self, a: np.ndarray, b: np.ndarray) -> int:
+        """The segments softfix's BIT* checks on the edge a → b: OMPL's count for a rigid object
+        (`segment_count`); for an articulated one the larger of it and `reach_segment_count`, so
+        that no link's point moves further between checked states than the position part's
+        step. (Measured in issue 36, 85,000-state runs, seeds 100–104: the fish's mean gap to its
+        reference 4.3 → 2.6 %, chain4's and chain2's lower, chain12's 1.0 → 2.0 %; see
+        benchmarks/studies/issue36_checks.md.)"""
+        count = self.segment_count(a, b)
+        return count if self.dof == 0 else max(count, self.reach_segment_count(a, b))
+
     def segment_counts(self, waypoints: np.ndarray) -> np.ndarray:
         """OMPL's number of checked segments on each edge of a path of configurations."""
         return configuration.segment_counts(waypoints[:-1], waypoints[1:], *self.steps)
