@@ -1,8 +1,8 @@
 """The task types the analysis and its task store share: the settings an analysis runs with
 (`AnalyzeSettings`), one planner run (`Task`) and what a frame's analysis starts from
 (`FrameInput`, read from a frames table by `frame_inputs`), and a frame's escape problem
-(`frame_problem` for a rigid or articulated object, `band_frame_problem` for a band,
-`scene_frame_problem` for either, as the scene's object is)."""
+(`scene_frame_problem`, as the scene's object is; `frame_problem` for a rigid or articulated
+object)."""
 
 from __future__ import annotations
 
@@ -102,38 +102,28 @@ def frame_inputs(table: pd.DataFrame, scene: Scene) -> dict[int, FrameInput]:
     }
 
 
-def frame_problem(scene: Scene, frame: FrameInput, settings: AnalyzeSettings) -> tuple[World, EscapeProblem]:
-    """This process's world with the obstacles placed as in the frame, and the frame's escape
-    problem."""
-    from ..planning.problem import build_problem
-
-    world = process_world(scene, settings.tolerance)
-    problem = build_problem(world, frame.start, settings.resolution, settings.max_start_correction,
-                            frame.obstacles)  # fmt: skip
-    return world, problem
-
-
-def band_frame_problem(
-    scene: Scene, frame: FrameInput, settings: AnalyzeSettings
-) -> tuple[BandWorld, BandProblem]:
-    """This process's band world with the obstacles placed as in the frame, and the frame's escape
-    problem (`planning.band_problem`)."""
-    from ..planning.band_problem import build_band_problem
-
-    world = process_band_world(scene, settings.tolerance)
-    problem = build_band_problem(world, frame.start, settings.resolution, settings.max_start_correction,
-                                 frame.obstacles)  # fmt: skip
-    return world, problem
-
-
 def scene_frame_problem(
     scene: Scene, frame: FrameInput, settings: AnalyzeSettings
 ) -> tuple[World | BandWorld, EscapeProblem | BandProblem]:
-    """The frame's world and escape problem, for the scene's kind of object (`band_frame_problem`
-    for a band, `frame_problem` otherwise)."""
-    if scene.is_band:
-        return band_frame_problem(scene, frame, settings)
-    return frame_problem(scene, frame, settings)
+    """This process's world for the scene's kind of object (`scene_world`) with the obstacles placed
+    as in the frame, and the frame's escape problem (`planning.band_problem.build_band_problem` for
+    a band, `planning.problem.build_problem` otherwise)."""
+    from ..planning.band_problem import build_band_problem
+    from ..planning.problem import build_problem
+
+    world = scene_world(scene, settings.tolerance)
+    given = (frame.start, settings.resolution, settings.max_start_correction, frame.obstacles)
+    if isinstance(world, BandWorld):
+        return world, build_band_problem(world, *given)
+    return world, build_problem(world, *given)
+
+
+def frame_problem(scene: Scene, frame: FrameInput, settings: AnalyzeSettings) -> tuple[World, EscapeProblem]:
+    """`scene_frame_problem` for a rigid or articulated object's scene (SoftfixError for a band's)."""
+    _, problem = scene_frame_problem(scene, frame, settings)
+    if not isinstance(problem, EscapeProblem):
+        raise SoftfixError("a band has no rigid or articulated object's escape problem (scene_frame_problem)")
+    return problem.world, problem
 
 
 def scene_world(scene: Scene, tolerance: float | None) -> World | BandWorld:
