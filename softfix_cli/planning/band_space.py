@@ -25,6 +25,7 @@ from ompl import util as ou
 from ..physics import configuration
 from .band_problem import BandProblem
 from .goal import GOAL_SAMPLES, GOAL_THRESHOLD
+from .space import real_vector_bounds
 from .validity import ValidityChecker, check_order
 
 #: Share of peak descent's detours that step down the energy's gradient (the rest: Gaussian).
@@ -47,14 +48,9 @@ class BandSpace:
         self.problem = problem
         self.model = problem.model
         self.dimension = self.model.dimension
-        lower = np.tile(problem.lower, self.model.point_count)
-        upper = np.tile(problem.upper, self.model.point_count)
         self.space = ob.RealVectorStateSpace(self.dimension)
-        bounds = ob.RealVectorBounds(self.dimension)
-        for i in range(self.dimension):
-            bounds.setLow(i, float(lower[i]))
-            bounds.setHigh(i, float(upper[i]))
-        self.space.setBounds(bounds)
+        n = self.model.point_count
+        self.space.setBounds(real_vector_bounds(np.tile(problem.lower, n), np.tile(problem.upper, n)))
         self.resolution = problem.resolution
         #: The longest a checking segment lets any point of the band move (m).
         self.step = problem.resolution * float(np.linalg.norm(problem.upper - problem.lower))

@@ -25,6 +25,15 @@ from .neighbours import embed
 from .problem import EscapeProblem
 
 
+def real_vector_bounds(lower: np.ndarray, upper: np.ndarray) -> ob.RealVectorBounds:
+    """OMPL's RealVectorBounds with coordinate i in [lower[i], upper[i]] (m or rad)."""
+    bounds = ob.RealVectorBounds(len(lower))
+    for i, (low, high) in enumerate(zip(lower, upper, strict=True)):
+        bounds.setLow(i, float(low))
+        bounds.setHigh(i, float(high))
+    return bounds
+
+
 class EscapeSpace:
     """The state space, its SpaceInformation, and fast accessors for states."""
 
@@ -33,18 +42,10 @@ class EscapeSpace:
         self.dof = problem.world.chain.dof_count
         self.dimension = 6 + self.dof
         se3 = ob.SE3StateSpace()
-        bounds = ob.RealVectorBounds(3)
-        for i in range(3):
-            bounds.setLow(i, float(problem.lower[i]))
-            bounds.setHigh(i, float(problem.upper[i]))
-        se3.setBounds(bounds)
+        se3.setBounds(real_vector_bounds(problem.lower, problem.upper))
         if self.dof:
             joints = ob.RealVectorStateSpace(self.dof)
-            jb = ob.RealVectorBounds(self.dof)
-            for i in range(self.dof):
-                jb.setLow(i, float(problem.joint_lower[i]))
-                jb.setHigh(i, float(problem.joint_upper[i]))
-            joints.setBounds(jb)
+            joints.setBounds(real_vector_bounds(problem.joint_lower, problem.joint_upper))
             self.space = ob.CompoundStateSpace()
             self.space.addSubspace(se3, 1.0)
             self.space.addSubspace(joints, 1.0)
