@@ -20,11 +20,10 @@ from typing import Any
 
 import numpy as np
 from ompl import base as ob
-from ompl import util as ou
 
 from ..physics import configuration
 from .band_problem import BandProblem
-from .goal import GOAL_SAMPLES, GOAL_THRESHOLD
+from .goal import GOAL_SAMPLES, SeededGoal
 from .space import real_vector_bounds
 from .validity import ValidityChecker, check_order
 
@@ -179,17 +178,13 @@ class BandMotionValidator(ob.MotionValidator):  # type: ignore[misc]  # (OMPL is
         return True
 
 
-class BandGoal(ob.GoalSampleableRegion):  # type: ignore[misc]  # (OMPL is untyped: Any)
+class BandGoal(SeededGoal):
     """The band's goal region as an OMPL sampleable goal: distance `BandProblem.goal_distance`
     (m, 0 in the goal); goal samples the problem's goal configurations (the start relaxed and
     moved beyond a face: `band_problem.goal_configuration`), drawn with OMPL's seeded generator."""
 
-    def __init__(self, problem: BandProblem, space: BandSpace, si: ob.SpaceInformation) -> None:
-        super().__init__(si)
-        self.setThreshold(GOAL_THRESHOLD)
-        self.problem = problem
-        self.space = space
-        self.rng = ou.RNG()
+    problem: BandProblem
+    space: BandSpace
 
     def distanceGoal(self, state: Any) -> float:  # noqa: N802 (OMPL's name)
         return self.problem.goal_distance(self.space.read(state))

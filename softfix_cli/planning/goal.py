@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from ompl import base as ob
@@ -47,16 +47,29 @@ class PoseSpace(Protocol):
     def write(self, state: ob.State, config: np.ndarray) -> None: ...
 
 
-class EscapeGoal(ob.GoalSampleableRegion):  # type: ignore[misc]  # (OMPL is untyped: Any)
-    """Goal region: the base outside the reach box (distance 0); inside, the distance (m) to the
-    box's nearest face."""
+class SeededGoal(ob.GoalSampleableRegion):  # type: ignore[misc]  # (OMPL is untyped: Any)
+    """The common part of a problem's OMPL sampleable goal on `si`: its `problem`, its `space`
+    (subclasses declare their types: nanobind's classes take no Generic base), the threshold
+    `GOAL_THRESHOLD` and OMPL's seeded generator `rng` for the goal samples (so runs stay
+    reproducible). Subclasses give distanceGoal, sampleGoal and maxSampleCount."""
 
-    def __init__(self, problem: EscapeProblem, space: PoseSpace, si: ob.SpaceInformation) -> None:
+    def __init__(self, problem: Any, space: Any, si: ob.SpaceInformation) -> None:
         super().__init__(si)
         self.setThreshold(GOAL_THRESHOLD)
         self.problem = problem
         self.space = space
         self.rng = ou.RNG()
+
+
+class EscapeGoal(SeededGoal):
+    """Goal region: the base outside the reach box (distance 0); inside, the distance (m) to the
+    box's nearest face."""
+
+    problem: EscapeProblem
+    space: PoseSpace
+
+    def __init__(self, problem: EscapeProblem, space: PoseSpace, si: ob.SpaceInformation) -> None:
+        super().__init__(problem, space, si)
         lo, hi = problem.reach_lower, problem.reach_upper
         read = space.read_position
         self._distance: Callable[[ob.State], float] = lambda state: goal_distance(lo, hi, read(state))
