@@ -48,7 +48,7 @@ import numpy as np
 from ..errors import SoftfixError, StartInCollisionError
 from ..physics.band import BandModel
 from ..physics.band_world import BandContact, BandWorld
-from .problem import PROBE_BEYOND, PROBE_DIRECTIONS, SEARCH_MARGIN, ZERO_LIFT
+from .problem import PROBE_BEYOND, PROBE_DIRECTIONS, SEARCH_MARGIN, ZERO_LIFT, FrameProblem, frame_start
 
 #: The faces of the goal box G, in this order: face f is beyond axis f // 2 (x, y, z) on the high
 #: side when f is odd, the low side when even.
@@ -63,7 +63,7 @@ LEVER_FLOOR = 0.25
 
 
 @dataclass
-class BandProblem:
+class BandProblem(FrameProblem):
     """Everything a planner run needs about one frame of a band scene (`kinds.Problem`).
 
     `start` (3N,) m is the resolved start, `start_shift` (m) how far its points were moved to
@@ -95,11 +95,6 @@ class BandProblem:
         """The band's model (`physics.band.BandModel`)."""
         return self.world.model
 
-    def place(self) -> None:
-        """Put the frame's obstacles where they were (the world is shared by a process's runs)."""
-        if self.obstacles is not None:
-            self.world.set_obstacles(self.obstacles)
-
     # ---- the goal region ---------------------------------------------------------------------
     def shortfalls(self, configs: np.ndarray) -> np.ndarray:
         """(B, 6) m: per face of G (`FACES`), the largest distance a control point of each of
@@ -114,10 +109,6 @@ class BandProblem:
     def goal_distance(self, config: np.ndarray) -> float:
         """How far (m) the band at x is from the goal region (0: in it)."""
         return float(self.goal_distances(config)[0])
-
-    def in_goal(self, config: np.ndarray) -> bool:
-        """True when the band at x is beyond one allowed face of G."""
-        return self.goal_distance(config) == 0.0
 
     # ---- validity ----------------------------------------------------------------------------
     def collides(self, config: np.ndarray, tolerance: float | None = None) -> bool:
@@ -336,10 +327,7 @@ def build_band_problem(
             )
     free = np.min(face_shortfalls(model.points(np.asarray(start, dtype=float)[None]), goal_lower,
                                   goal_upper)[0, list(faces)]) == 0.0  # fmt: skip
-    if free:  # beyond the obstacles already: nothing to push it out of
-        start, shift = np.array(start, dtype=float), 0.0
-    else:
-        start, shift = resolve_band_start(world, start, max_correction)
+    start, shift = frame_start(world, start, free, resolve_band_start, max_correction)
     extent = 2.0 * world.object_radius()
     margin = inflate + SEARCH_MARGIN * extent + 0.01
     held = np.concatenate([model.points(start), model.ends]) if len(model.ends) else model.points(start)

@@ -23,8 +23,9 @@ distances, collision check, push-out and trivial escape paths are the ones every
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -36,8 +37,48 @@ from ..physics.world import Contact, World
 ZERO_LIFT = 1e-4
 
 
+class FrameProblem:
+    """What every kind's escape problem (`EscapeProblem`, `band_problem.BandProblem`) does alike:
+    put its frame's `obstacles` back into its `world` (`place`), and tell whether a configuration
+    is in the goal region from its `goal_distance` (m, 0 there)."""
+
+    world: Any
+    obstacles: list[np.ndarray] | None
+
+    def goal_distance(self, config: np.ndarray) -> float:
+        raise NotImplementedError
+
+    def place(self) -> None:
+        """Put the frame's obstacles where they were (the world is shared by a process's runs)."""
+        if self.obstacles is not None:
+            self.world.set_obstacles(self.obstacles)
+
+    def in_goal(self, config: np.ndarray) -> bool:
+        """True when the configuration is in the goal region (its goal distance is 0)."""
+        return self.goal_distance(config) == 0.0
+
+
+WorldT = TypeVar("WorldT")
+
+
+def frame_start(
+    world: WorldT,
+    start: np.ndarray,
+    escaped: bool,
+    resolve: Callable[[WorldT, np.ndarray, float], tuple[np.ndarray, float]],
+    max_correction: float,
+) -> tuple[np.ndarray, float]:
+    """A problem's start (m, rad) and how far (m) it was moved: `start` unmoved when it is
+    `escaped` already (out of the obstacles' reach: nothing to push it out of, and no need to ask
+    PyBullet about a body that may be placed absurdly far away), else `resolve(world, start,
+    max_correction)` (`physics.start.resolve_start`, `band_problem.resolve_band_start`)."""
+    if escaped:
+        return np.array(start, dtype=float), 0.0
+    return resolve(world, start, max_correction)
+
+
 @dataclass
-class EscapeProblem:
+class EscapeProblem(FrameProblem):
     """Everything a planner run needs about one frame.
 
     `start` is the (resolved) start configuration, `start_shift` the distance (m) it was moved to
@@ -71,11 +112,6 @@ class EscapeProblem:
     def joint_upper(self) -> np.ndarray:
         return self.world.chain.upper
 
-    def place(self) -> None:
-        """Put the frame's obstacles where they were (the world is shared by a process's runs)."""
-        if self.obstacles is not None:
-            self.world.set_obstacles(self.obstacles)
-
     # ---- the configuration-kind operations (`kinds.Problem`) --------------------------------
     def goal_distance(self, config: np.ndarray | Sequence[float]) -> float:
         """How deep (m) the base of `config` is inside the reach box (0: in the goal region)."""
@@ -84,10 +120,6 @@ class EscapeProblem:
     def goal_distances(self, configs: np.ndarray) -> np.ndarray:
         """`goal_distance` of each of configs (N, 7 + nj), m."""
         return goal_distances(self.reach_lower, self.reach_upper, configs)
-
-    def in_goal(self, config: np.ndarray) -> bool:
-        """True when ξ is in the goal region (its base outside the reach box)."""
-        return self.goal_distance(config) == 0.0
 
     def collides(self, config: np.ndarray, tolerance: float | None = None) -> bool:
         """Whether ξ penetrates an obstacle or the object itself deeper than the tolerance (m; the
@@ -189,12 +221,8 @@ def build_problem(
     if obstacles is not None:
         world.set_obstacles(obstacles)
     reach_lower, reach_upper = reach_box(world)
-    if goal_distance(reach_lower, reach_upper, start) == 0.0:
-        # Out of the obstacles' reach: nothing to push it out of (and no need to ask PyBullet
-        # about a body that may be placed absurdly far away).
-        start, shift = np.array(start, dtype=float), 0.0
-    else:
-        start, shift = resolve_start(world, start, max_correction)
+    escaped = goal_distance(reach_lower, reach_upper, start) == 0.0
+    start, shift = frame_start(world, start, escaped, resolve_start, max_correction)
     margin = SEARCH_MARGIN * world.object_radius() + 0.01
     position = start[POSITION]
     if world.obstacles:
