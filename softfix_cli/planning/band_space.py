@@ -20,11 +20,11 @@ from typing import Any
 
 import numpy as np
 from ompl import base as ob
-from ompl import util as ou
 
 from ..physics import configuration
 from .band_problem import BandProblem
-from .goal import GOAL_SAMPLES, GOAL_THRESHOLD
+from .goal import GOAL_SAMPLES, SeededGoal
+from .space import real_vector_bounds
 from .validity import ValidityChecker, check_order
 
 #: Share of peak descent's detours that step down the energy's gradient (the rest: Gaussian).
@@ -47,14 +47,9 @@ class BandSpace:
         self.problem = problem
         self.model = problem.model
         self.dimension = self.model.dimension
-        lower = np.tile(problem.lower, self.model.point_count)
-        upper = np.tile(problem.upper, self.model.point_count)
         self.space = ob.RealVectorStateSpace(self.dimension)
-        bounds = ob.RealVectorBounds(self.dimension)
-        for i in range(self.dimension):
-            bounds.setLow(i, float(lower[i]))
-            bounds.setHigh(i, float(upper[i]))
-        self.space.setBounds(bounds)
+        n = self.model.point_count
+        self.space.setBounds(real_vector_bounds(np.tile(problem.lower, n), np.tile(problem.upper, n)))
         self.resolution = problem.resolution
         #: The longest a checking segment lets any point of the band move (m).
         self.step = problem.resolution * float(np.linalg.norm(problem.upper - problem.lower))
@@ -188,17 +183,13 @@ class BandMotionValidator(ob.MotionValidator):  # type: ignore[misc]  # (OMPL is
         return True
 
 
-class BandGoal(ob.GoalSampleableRegion):  # type: ignore[misc]  # (OMPL is untyped: Any)
+class BandGoal(SeededGoal):
     """The band's goal region as an OMPL sampleable goal: distance `BandProblem.goal_distance`
     (m, 0 in the goal); goal samples the problem's goal configurations (the start relaxed and
     moved beyond a face: `band_problem.goal_configuration`), drawn with OMPL's seeded generator."""
 
-    def __init__(self, problem: BandProblem, space: BandSpace, si: ob.SpaceInformation) -> None:
-        super().__init__(si)
-        self.setThreshold(GOAL_THRESHOLD)
-        self.problem = problem
-        self.space = space
-        self.rng = ou.RNG()
+    problem: BandProblem
+    space: BandSpace
 
     def distanceGoal(self, state: Any) -> float:  # noqa: N802 (OMPL's name)
         return self.problem.goal_distance(self.space.read(state))
