@@ -50,9 +50,9 @@ def virtual_clock(monkeypatch: pytest.MonkeyPatch, per_query: float) -> list[flo
 
     place = World.set_configuration
 
-    def slow(self: World, config: np.ndarray) -> None:
+    def slow(self: World, config: np.ndarray) -> list[float]:
         now[0] += per_query
-        place(self, config)
+        return place(self, config)
 
     monkeypatch.setattr(time, "perf_counter", perf_counter)
     monkeypatch.setattr(World, "set_configuration", slow)
