@@ -49,3 +49,13 @@ def _private_decomposition_cache(tmp_path_factory) -> None:
 
 
 MESHES = ROOT / "scenes" / "meshes"
+
+
+@pytest.fixture(scope="module")
+def wall_world():
+    """The two-link chain and the thin wall of `tests.wall_scene`, loaded."""
+    from tests.wall_scene import make_wall_world
+
+    world = make_wall_world()
+    yield world
+    world.close()

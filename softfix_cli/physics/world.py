@@ -181,6 +181,28 @@ class World(LoadedScene):
                 nearest = min(nearest, 0.5 * self._distance(c, self.body))
         return nearest
 
+    def contacts_within(
+        self, config: np.ndarray, distance: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The object's contacts at ξ with the obstacles whose true signed distance is at most
+        `distance` (m): per contact, the object's link (K,; 0 the base, l the l-th PyBullet link
+        + 1, as in `kinematics.Chain`), the nearest point on the object (K, 3; m, world), the
+        unit normal from the obstacle into the object (K, 3) and the true signed distance (K,; m,
+        negative inside)."""
+        self.queries += 1
+        self.set_configuration(config)
+        links, points, normals, distances = [], [], [], []
+        for obstacle in self.obstacles:
+            for c in pb.getClosestPoints(self.body, obstacle, distance, physicsClientId=self.client):
+                true = self._distance(c, obstacle)
+                if true <= distance:
+                    links.append(c[3] + 1)
+                    points.append(c[5])
+                    normals.append(c[7])
+                    distances.append(true)
+        return (np.array(links, dtype=int), np.array(points, dtype=float).reshape(-1, 3),
+                np.array(normals, dtype=float).reshape(-1, 3), np.array(distances, dtype=float))  # fmt: skip
+
     def deepest(self, config: np.ndarray) -> tuple[float, str]:
         """How deep (m, ≥ 0; 0 when it touches nothing) the object at ξ is inside an obstacle at
         its deepest contact, and that obstacle's name ('' if none)."""

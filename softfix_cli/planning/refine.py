@@ -28,6 +28,7 @@ import numpy as np
 from .context import PlanningContext
 from .kinds import PlanningWorld, Space
 from .saddle import SADDLE_EVERY, SaddleRefinement
+from .slide import SLIDE_EVERY, SLIDE_WINDOW, ContactSlide
 
 #: Largest number of path states on each side of the peak that one change replaces.
 WINDOW = 4
@@ -36,11 +37,12 @@ SHORTCUT_SHARE = 0.2
 #: The smallest step is the checking segment divided by this (saddles are found finer than edges
 #: are checked).
 MIN_STEP_DIVISOR = 50
-#: Descent presses paths against the obstacles at the saddle, where the states between two
-#: checked ones may sink deeper than the checked ones. So the states it adds keep this fraction of
-#: the collision tolerance clear, and the `CERTIFICATE_REFINE` - 1 states between each two (those
-#: `softfix verify` re-checks) are checked against the full tolerance.
-MARGIN = 0.5
+#: Descent presses paths against the obstacles at the saddle. The states it adds may lie at most
+#: this fraction of the collision tolerance deep — all of it, as a planner's path lies up to the
+#: tolerance deep where it crosses, and a smaller fraction left descent unable to move those states
+#: (issue 36) — and the `CERTIFICATE_REFINE` - 1 states between each two (those `softfix verify`
+#: re-checks, which may sink deeper around a corner) are checked against the full tolerance.
+MARGIN = 1.0
 CERTIFICATE_REFINE = 10
 #: Consecutive failures at the smallest step after which the path counts as converged.
 STALL = 1000
@@ -64,6 +66,7 @@ class PeakDescent:
         self._segments = ctx.space.segment_count
         self.checks = 0
         self.saddle = SaddleRefinement.of(self)
+        self.slide = ContactSlide.of(ctx.problem)
 
     def densify(self, waypoints: np.ndarray) -> np.ndarray:
         """The path's states with each edge split into its checking segments."""
@@ -126,14 +129,24 @@ class PeakDescent:
                 if relaxed is not None:
                     states, energies = relaxed
                     continue
-            i = max(c - int(rng.integers(1, WINDOW + 1)), 0)
-            j = min(c + int(rng.integers(1, WINDOW + 1)), len(states) - 1)
-            if rng.random() < SHORTCUT_SHARE:
+            sliding = self.slide is not None and proposal % SLIDE_EVERY == 0
+            window = SLIDE_WINDOW if sliding else WINDOW
+            i = max(c - int(rng.integers(1, window + 1)), 0)
+            j = min(c + int(rng.integers(1, window + 1)), len(states) - 1)
+            slid = self.slide.slid_window(states, i, j) if sliding and self.slide else None
+            if slid is not None:
+                chain = np.concatenate([states[i : i + 1], slid, states[j : j + 1]])
+                piece = np.concatenate([self._edge(a, b) for a, b in zip(chain, chain[1:])])
+            elif rng.random() < SHORTCUT_SHARE:
                 piece = self._edge(states[i], states[j])
             else:
                 via = self.ctx.space.perturb(states[c], step, rng)
                 piece = np.concatenate([self._edge(states[i], via), self._edge(via, states[j])])
             piece_energies = self._acceptable(states[i], piece, float(energies[c]))
+            if slid is not None and self.slide is not None:
+                (self.slide.refused if piece_energies is None else self.slide.accepted)()
+                if piece_energies is None:
+                    continue  # (a refused slide leaves the random proposals' step and count alone)
             if piece_energies is None:
                 failures = failures + 1 if step <= self.min_step else 0
                 step = max(step * 0.8, self.min_step)
