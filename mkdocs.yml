@@ -73,6 +73,7 @@ nav:
       - Benchmarks: benchmarks.md
       - benchmarks/RESULTS.md: repo/benchmarks/RESULTS.md
       - "Study: meshes kept as drawn": repo/benchmarks/studies/meshes_kept_as_drawn.md
+      - "Study: contact slides": repo/benchmarks/studies/issue36_slides.md
   - Python API: api.md
   - Development: development.md
   - Changelog: repo/CHANGELOG.md
