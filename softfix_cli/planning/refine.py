@@ -11,10 +11,13 @@ escape path checked at the planner's resolution like any other (and `softfix ver
 it). The step size adapts: it grows after a success and shrinks after a failure, and the descent
 stops at its deadline or after `STALL` failures in a row at the smallest step.
 
-For articulated objects a further proposal (`saddle.SaddleRefinement`, every `SADDLE_EVERY`-th,
-off by default: it did not lower the fish's or the chains' bounds in the measurements of issue
-36) relaxes the stretch about the peak with the string method (`saddle.relax`, along the analytic
-energy gradient) and is accepted by the same check as every other change.
+For articulated objects every `SLIDE_EVERY`-th proposal is a contact slide (`slide.ContactSlide`):
+the states about the peak slide down along the obstacles they touch, which is where a draped
+chain's saddle lies; a refused slide halves the slides' own step and leaves the random proposals'
+step and stall count alone. A further proposal (`saddle.SaddleRefinement`, every
+`SADDLE_EVERY`-th, off: it did not lower the fish's or the chains' bounds in the measurements of
+issue 36) relaxes the stretch about the peak with the string method, kept out of contact. Both
+are accepted by the same check as every other change.
 """
 
 from __future__ import annotations
@@ -80,8 +83,9 @@ class PeakDescent:
 
     def _acceptable(self, start: np.ndarray, piece: np.ndarray, ceiling: float) -> np.ndarray | None:
         """Energies of piece[:-1] if the chain start → piece[0] → … → piece[-1] is acceptable:
-        its new states below `ceiling` (J) and `MARGIN` clear, and the `CERTIFICATE_REFINE`
-        states between each two collision-free (the states `softfix verify` will check)."""
+        its new states below `ceiling` (J) and at most `MARGIN` tolerances deep, and the
+        `CERTIFICATE_REFINE` states between each two collision-free (the states `softfix verify`
+        will check)."""
         problem = self.ctx.problem
         new = piece[:-1]
         energies = problem.world.energy.total(new)

@@ -311,7 +311,7 @@ class SaddleRefinement:
         a lift (m) that clears it,
         bisected `SADDLE_BISECTIONS` times between 0 and `most` m or the lift that would reach
         `ceiling` (J); else None. (`push_out` is no help here: it stops half the tolerance deep,
-        which the `MARGIN` check refuses.)"""
+        and the string keeps its images out of contact, `SADDLE_TOLERANCE`.)"""
         problem, energy = self.ctx.problem, self.ctx.problem.world.energy
         self.descent.checks += 1
         if not problem.collides(config, tolerance):

@@ -134,8 +134,10 @@ def point_jacobians(
 
 class ContactSlide:
     """The contact-slide proposal of one peak descent on an articulated object's escape problem
-    (module docstring). `propose(states, c)` returns the moved peak state (or None); `accepted` /
-    `refused` tell it how its last proposal fared, which sets the next step."""
+    (module docstring). `slid_window(states, i, j)` returns the states between i and j slid (or
+    None), `propose(states, c)` one state slid; `accepted` / `refused` tell it how its last
+    window fared, which sets the next step (m). `proposals` / `successes` count states slid and
+    windows accepted."""
 
     def __init__(self, problem: EscapeProblem) -> None:
         self.problem = problem
@@ -201,7 +203,7 @@ class ContactSlide:
         rows, gaps = self.constraints(config)
         floor = -SLIDE_DEPTH * self.world.tolerance
         # A contact that a step cannot take below the floor does not constrain the direction (a
-        # joint limit always does); one the step overshoots is lifted back below.
+        # joint limit always does); one that the scaled step would take below it is lifted back.
         active = (gaps - floor < self.step) | np.isinf(gaps)
         direction = slide_direction(gradient, self.weights, rows[active], along)
         size = float(np.abs(direction) @ self.weights)
