@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
 
@@ -59,3 +60,16 @@ def wall_world():
     world = make_wall_world()
     yield world
     world.close()
+
+
+def sphere_cup_sampler(seed: int):
+    """The validation sphere-in-cup scene (r = 0.05 m, m = 0.2 kg) loaded: (world, its escape
+    problem, an informed sampler seeded `seed`). The world is left open for the test's process."""
+    from softfix_cli.physics.world import World
+    from softfix_cli.planning.problem import build_problem
+    from softfix_cli.planning.sampler import InformedSampler
+    from softfix_cli.scene.config import load_scene
+
+    world = World(load_scene(ROOT / "scenes" / "validation" / "sphere_cup.yaml"))
+    problem = build_problem(world, world.start_configuration())
+    return world, problem, InformedSampler(problem, np.random.default_rng(seed))

@@ -29,10 +29,10 @@ from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.refine import CERTIFICATE_REFINE
 from softfix_cli.planning.result import RunResult
 from softfix_cli.planning.run import PathFound
-from softfix_cli.planning.sampler import InformedSampler, drape, random_quaternions
+from softfix_cli.planning.sampler import drape, random_quaternions
 from softfix_cli.scene.config import load_scene
 from softfix_cli.stages.validation import CASES
-from tests.conftest import ROOT, make_scene
+from tests.conftest import ROOT, make_scene, sphere_cup_sampler
 
 G = 9.81
 
@@ -99,10 +99,7 @@ def test_caged_sphere_finds_nothing() -> None:
 
 def test_informed_samples_stay_below_the_bound_and_the_height_cap() -> None:
     # Rigid: E = m g z, so the cap is exactly (E(ξ_s) + u) / (m g).
-    scene = load_scene(ROOT / "scenes" / "validation" / "sphere_cup.yaml")
-    world = World(scene)
-    problem = build_problem(world, world.start_configuration())
-    sampler = InformedSampler(problem, np.random.default_rng(0))
+    world, problem, sampler = sphere_cup_sampler(0)
     u = 0.05
     assert sampler.height_cap(u) == pytest.approx((problem.start_energy + u) / (0.2 * G))
     samples = sampler.sample(2000, u)

@@ -15,10 +15,8 @@ from softfix_cli.physics.kinematics import link_com_positions
 from softfix_cli.physics.world import World
 from softfix_cli.planning import bitstar
 from softfix_cli.planning.bitstar import batch_shares
-from softfix_cli.planning.problem import build_problem
-from softfix_cli.planning.sampler import InformedSampler, drape
-from softfix_cli.scene.config import load_scene
-from tests.conftest import ROOT, make_scene
+from softfix_cli.planning.sampler import drape
+from tests.conftest import make_scene, sphere_cup_sampler
 
 G = 9.81
 
@@ -105,10 +103,7 @@ def test_every_batch_keeps_a_uniform_share_over_the_informed_set() -> None:
 def test_uniform_samples_spread_over_the_whole_informed_slab() -> None:
     # A rigid sphere: the informed set is the search box cut at z < (E(ξ_s) + u) / (m g), every
     # orientation; uniform draws give each coordinate a uniform law over its range.
-    scene = load_scene(ROOT / "scenes" / "validation" / "sphere_cup.yaml")
-    world = World(scene)
-    problem = build_problem(world, world.start_configuration())
-    sampler = InformedSampler(problem, np.random.default_rng(3))
+    world, problem, sampler = sphere_cup_sampler(3)
     u = 0.05
     samples = sampler.sample(4000, u)
     cap = min(problem.upper[2], sampler.height_cap(u))
