@@ -51,6 +51,12 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     )
 
 
+def quat_conjugate(q: np.ndarray) -> np.ndarray:
+    """The conjugates (…, 4) of quaternions q: the inverse rotations of unit ones."""
+    conjugate: np.ndarray = q * np.array([-1.0, -1.0, -1.0, 1.0])
+    return conjugate
+
+
 def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate (…, 3) vectors v by (…, 4) unit quaternions q."""
     u = q[..., :3]

@@ -19,6 +19,7 @@ from .configuration import (
     JOINTS,
     POSITION,
     QUATERNION,
+    quat_conjugate,
     quat_from_axis_angle,
     quat_multiply,
     quat_rotate,
@@ -211,7 +212,7 @@ def moment_bound(chain: Chain, lower: np.ndarray, upper: np.ndarray) -> MomentBo
     for j in reversed(range(n - 1)):
         below[chain.parent[j]] += below[j + 1]
     # Gₗ in link l's centre-of-mass frame: c in the joint frame, turned back by the com frame.
-    inverse = chain.com_orientation * np.array([-1.0, -1.0, -1.0, 1.0])
+    inverse = quat_conjugate(chain.com_orientation)
     groups = np.zeros((n, 3))
     groups[1:] = below[1:, None] * quat_rotate(inverse, chain.com_position)
     for j in range(n - 1):
@@ -274,7 +275,7 @@ def hold_link(
     relative[:, QUATERNION] = (0.0, 0.0, 0.0, 1.0)
     offsets, turns = link_com_frames(chain, relative)  # (the link's frame in the base's)
     rows = np.arange(n)
-    inverse = turns[rows, link] * np.array([-1.0, -1.0, -1.0, 1.0])
+    inverse = quat_conjugate(turns[rows, link])
     base = quat_multiply(orientation, inverse)
     held = configs.copy()
     held[:, QUATERNION] = base

@@ -90,11 +90,12 @@ class World(LoadedScene):
         return (reported + self.margins[self.body].get(contact[3], 0.0)
                 + self.margins[other].get(contact[4], 0.0))  # fmt: skip
 
-    def _contacts(self, include_self: bool) -> list[tuple[str, tuple[Any, ...], float]]:
-        """(obstacle name, contact, true signed distance) of every contact the object has now."""
+    def _contacts(self, include_self: bool, within: float = 0.0) -> list[tuple[str, tuple[Any, ...], float]]:
+        """(obstacle name, contact, true signed distance) of every contact the object has now
+        (with the obstacles: those PyBullet reports within `within` m)."""
         out = []
         for name, obstacle in zip(self.obstacle_names, self.obstacles):
-            for c in pb.getClosestPoints(self.body, obstacle, 0.0, physicsClientId=self.client):
+            for c in pb.getClosestPoints(self.body, obstacle, within, physicsClientId=self.client):
                 out.append((name, c, self._distance(c, obstacle)))
         if include_self:
             for a, b in self.self_pairs:
@@ -191,17 +192,11 @@ class World(LoadedScene):
         negative inside)."""
         self.queries += 1
         self.set_configuration(config)
-        links, points, normals, distances = [], [], [], []
-        for obstacle in self.obstacles:
-            for c in pb.getClosestPoints(self.body, obstacle, distance, physicsClientId=self.client):
-                true = self._distance(c, obstacle)
-                if true <= distance:
-                    links.append(c[3] + 1)
-                    points.append(c[5])
-                    normals.append(c[7])
-                    distances.append(true)
-        return (np.array(links, dtype=int), np.array(points, dtype=float).reshape(-1, 3),
-                np.array(normals, dtype=float).reshape(-1, 3), np.array(distances, dtype=float))  # fmt: skip
+        near = [(c, d) for _, c, d in self._contacts(include_self=False, within=distance) if d <= distance]
+        return (np.array([c[3] + 1 for c, _ in near], dtype=int),
+                np.array([c[5] for c, _ in near], dtype=float).reshape(-1, 3),
+                np.array([c[7] for c, _ in near], dtype=float).reshape(-1, 3),
+                np.array([d for _, d in near], dtype=float))  # fmt: skip
 
     def deepest(self, config: np.ndarray) -> tuple[float, str]:
         """How deep (m, ≥ 0; 0 when it touches nothing) the object at ξ is inside an obstacle at

@@ -34,6 +34,7 @@ from typing import Protocol
 import numpy as np
 
 from ..physics.configuration import JOINTS, POSITION, QUATERNION, quat_from_axis_angle, quat_multiply
+from ..physics.kinematics import Reach
 from .context import PlanningContext
 from .problem import EscapeProblem
 
@@ -193,6 +194,15 @@ def relax(
     return best
 
 
+def tangent_weights(reach: Reach, vertical: float = 1.0) -> np.ndarray:
+    """`StringOps.weights` for SE(3) × Rⁿ tangent steps (6 + nj,): how far (m) a point of the object
+    can move per tangent unit — 1 per m of base shift (`vertical` for the vertical one), twice the
+    base's reach per rad of turn (`kinematics.Reach`), each joint's reach per rad (at least 10⁻⁶)."""
+    weights = np.concatenate([np.ones(2), [vertical], np.full(3, 2.0 * reach.base), reach.joints])
+    floored: np.ndarray = np.maximum(weights, 1e-6)
+    return floored
+
+
 def configuration_move(
     lower: np.ndarray, upper: np.ndarray, joint_lower: np.ndarray, joint_upper: np.ndarray
 ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
@@ -239,10 +249,7 @@ class SaddleRefinement:
     def __init__(self, descent: Descent, problem: EscapeProblem) -> None:
         self.descent, self.ctx = descent, descent.ctx
         space = descent.ctx.space
-        reach = problem.world.reach()
-        weights = np.concatenate(
-            [np.ones(2), [SADDLE_DROP_WEIGHT], np.full(3, 2.0 * reach.base), reach.joints]
-        )
+        weights = tangent_weights(problem.world.reach(), SADDLE_DROP_WEIGHT)
         move = configuration_move(problem.lower, problem.upper, problem.joint_lower, problem.joint_upper)
         self.first_step = SADDLE_STEP * problem.world.object_radius()
         self.ops = StringOps(
@@ -251,7 +258,7 @@ class SaddleRefinement:
             move=move,
             interpolate=space.interpolate,
             length=space.speed,
-            weights=np.maximum(weights, 1e-6),
+            weights=weights,
             admit=self._admit,
             connected=self._connected,
         )

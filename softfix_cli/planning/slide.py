@@ -39,11 +39,11 @@ from collections.abc import Callable
 import numpy as np
 from scipy.optimize import nnls
 
-from ..physics.configuration import JOINTS, POSITION, QUATERNION, quat_multiply, quat_rotate
+from ..physics.configuration import JOINTS, POSITION, QUATERNION, quat_conjugate, quat_multiply, quat_rotate
 from ..physics.kinematics import Chain, link_com_frames
 from ..physics.world import World
 from .problem import EscapeProblem
-from .saddle import configuration_move
+from .saddle import configuration_move, tangent_weights
 
 #: Every `SLIDE_EVERY`-th peak-descent proposal is a slide (0: never), for articulated objects.
 SLIDE_EVERY = 3
@@ -68,8 +68,7 @@ def tangent_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The tangent vector (6 + nj) that takes configuration a to b in the convention of
     `saddle.configuration_move`: base shift (m), world rotation vector of q_b ⊗ q_a⁻¹ (rad), joint
     changes (rad)."""
-    qa = a[QUATERNION] * np.array([-1.0, -1.0, -1.0, 1.0])
-    rel = quat_multiply(b[QUATERNION], qa)
+    rel = quat_multiply(b[QUATERNION], quat_conjugate(a[QUATERNION]))
     if rel[3] < 0:
         rel = -rel
     sin_half = float(np.linalg.norm(rel[:3]))
@@ -123,8 +122,7 @@ def point_jacobians(
     configs = np.concatenate([config[None], move(np.repeat(config[None], t, 0), JACOBIAN_STEP * np.eye(t))])
     positions, orientations = link_com_frames(chain, configs)
     centre, q = positions[0, links], orientations[0, links]
-    conj = q * np.array([-1.0, -1.0, -1.0, 1.0])
-    local = quat_rotate(conj, points - centre)  # (K, 3) in each link's centre-of-mass frame
+    local = quat_rotate(quat_conjugate(q), points - centre)  # (K, 3) in each link's centre-of-mass frame
     moved = positions[1:, links] + quat_rotate(
         orientations[1:, links], np.broadcast_to(local, (t, *local.shape))
     )
@@ -142,10 +140,7 @@ class ContactSlide:
     def __init__(self, problem: EscapeProblem) -> None:
         self.problem = problem
         self.world: World = problem.world
-        reach = self.world.reach()
-        self.weights = np.maximum(
-            np.concatenate([np.ones(3), np.full(3, 2.0 * reach.base), reach.joints]), 1e-6
-        )
+        self.weights = tangent_weights(self.world.reach())
         self.move = configuration_move(problem.lower, problem.upper, problem.joint_lower, problem.joint_upper)
         self.first = SLIDE_STEP * self.world.object_radius()
         self.step = self.first
