@@ -16,7 +16,7 @@ from softfix_cli.planning.probe import probe_paths
 from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.refine import CERTIFICATE_REFINE, PeakDescent, certify
 from softfix_cli.planning.result import RunResult
-from softfix_cli.planning.run import PathFound
+from softfix_cli.planning.run import DESCENT_FLOOR, STALL_POLISH, PathFound, stalled
 
 TRUTH = 0.2 * 9.81 * 0.15  # m g H
 FLOOR = TRUTH - 0.2 * 9.81 * 0.001  # the sphere may sink 1 mm (the tolerance) into the rim
@@ -26,12 +26,16 @@ def lifted_escape(scene, lift: float) -> tuple[World, PlanningContext, np.ndarra
     """The sphere's world, planning context and a free trivial escape lifted by `lift` m."""
     world = World(scene, tolerance=0.001)
     ctx = PlanningContext.build(build_problem(world, world.start_configuration()))
-    path = next(
+    return world, ctx, free_lift(ctx, lift)
+
+
+def free_lift(ctx: PlanningContext, lift: float) -> np.ndarray:
+    """A free trivial escape of `ctx`'s sphere lifted by `lift` m (its bound: m g · lift)."""
+    return next(
         p
         for p in probe_paths(ctx, lift=lift)
         if all(ctx.space.si.checkMotion(ctx.space.state(a), ctx.space.state(b)) for a, b in zip(p, p[1:]))
     )
-    return world, ctx, path
 
 
 def test_descent_lowers_the_lifted_probe_path_to_the_rim(sphere_in_cup) -> None:
@@ -108,4 +112,44 @@ def test_a_path_that_fails_its_certificate_is_never_kept(sphere_in_cup) -> None:
     assert result.planner_energy == pytest.approx(0.0, abs=1e-12)  # (counted as the planner's own)
     # A free path is kept, with its own bound m g · 0.16 m.
     assert found(lifted).bound == pytest.approx(0.2 * 9.81 * 0.16) and result.certified
+    world.close()
+
+
+def test_a_search_has_stalled_after_half_its_length_idle_and_a_floor() -> None:
+    # By hand: improved last at 1,000 states of a 10,000-state budget — idle for 0.5 x 1,000 =
+    # 500 states (and at least 0.05 x 10,000 = 500): stalled at 1,500, not at 1,499.
+    assert (STALL_POLISH, DESCENT_FLOOR) == (0.5, 0.05)
+    assert stalled(1500.0, 1000.0, 10_000.0) and not stalled(1499.0, 1000.0, 10_000.0)
+    # Early in the run the floor decides: improved at 100 states, stalled at 600, not 599.
+    assert stalled(600.0, 100.0, 10_000.0) and not stalled(599.0, 100.0, 10_000.0)
+
+
+def test_a_stalled_search_has_its_path_polished_once_and_a_new_posture_after(sphere_in_cup) -> None:
+    world, ctx, high = lifted_escape(sphere_in_cup, 0.17)
+    low = free_lift(ctx, 0.16)
+    shift = [0]  # (the budget's clock: the states checked, moved on by hand)
+    budget = Budget(600.0, states=2_000_000)
+    budget.count(lambda: ctx.work() + shift[0])
+    result = RunResult(planner="bitstar", seed=1, start_energy=ctx.problem.start_energy)
+    found = PathFound(ctx, result, budget, descent=None)
+    found.stalled = descent = PeakDescent(ctx, seed=3)
+    assert found(high).bound == pytest.approx(0.2 * 9.81 * 0.17)
+    kept_at = budget.now()
+    # Not stalled yet (idle 99,999 states, the floor 0.05 x 2,000,000): the path is left as it was.
+    shift[0] += 99_999 - int(budget.now() - kept_at)
+    assert found.between().bound == pytest.approx(0.2 * 9.81 * 0.17) and descent.checks == 0
+    # Stalled: polished down to the rim (m g H, the sphere sinking at most the tolerance).
+    shift[0] += 1
+    polished = found.between()
+    assert FLOOR <= polished.bound <= 1.01 * TRUTH and descent.checks > 0
+    # Once only: later turns leave the polished path alone.
+    checks = descent.checks
+    shift[0] += 1_000_000
+    assert found.between().bound == polished.bound and descent.checks == checks
+    # The planner's next best path (m g · 0.16 m: better than its own, worse than the polished
+    # one) is not kept, but it is the one the final polish starts from — another posture may
+    # polish lower.
+    assert found(low).bound == polished.bound and result.path is not None
+    final = found.final_path()
+    assert final is low
     world.close()

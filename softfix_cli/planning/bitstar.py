@@ -49,7 +49,7 @@ from .clock import Budget
 from .context import PlanningContext
 from .dispatch import sampler_of
 from .neighbours import Neighbourhoods
-from .planner import Incumbent, Propose
+from .planner import Incumbent, Propose, between_batches
 from .refine import CERTIFICATE_REFINE
 from .validity import check_order
 
@@ -458,6 +458,9 @@ class MaxEnergyBITstar:
             new = np.arange(before, len(graph.rise))
             search.neighbours(Neighbourhoods(graph.points[alive], alive), k, new, cut)
             u = search.run(u, budget, found)
+            kept = between_batches(propose)  # (the driver's turn: a stalled path polished)
+            if kept is not None:
+                u = keep(kept)
             cut = search.cut(u)
             mark, stalled = (cut, 0) if cut < (1.0 - PROPOSE_GAIN) * mark else (mark, stalled + 1)
         if search.best is not None and search.g[search.best] < search.proposed:

@@ -126,6 +126,11 @@ class Budget:
         """Note that the bound improved now (restarts the stall clock)."""
         self._improved_at = self.now()
 
+    @property
+    def improved_at(self) -> float | None:
+        """When (a value of `now()`) the bound last improved (`improved()`); None before."""
+        return self._improved_at
+
     def end(self) -> float:
         """The end of the search, a value of `now()`."""
         end = self.limit - (self._reserve if self._reserving() else 0.0)

@@ -39,6 +39,14 @@ class Incumbent:
 Propose = Callable[[np.ndarray], Incumbent]
 
 
+def between_batches(propose: Propose) -> Incumbent | None:
+    """Give the driver its turn between two of a planner's batches, if `propose` takes one
+    (`run.PathFound.between`: a stalled search's best path is polished); the escape kept after
+    it, or None. A planner that searches in batches calls this after each."""
+    between = getattr(propose, "between", None)
+    return between() if callable(between) else None
+
+
 class EscapePlanner(Protocol):
     """Searches escape paths for `ctx.problem` until `budget` ends, proposing each one it finds;
     `incumbent` is the escape kept when the search starts (the trivial escapes', or none)."""

@@ -2,8 +2,9 @@
 
 Every escape path found — by the probe or the planner — goes through `PathFound`: if it beats the
 best so far it is certified at the resolution `softfix verify` uses (`refine`) and kept, then
-polished by peak descent. The budget (`clock.Budget`: a time limit, and optionally a work budget
-in states checked) holds for every part of the run, certification up to a stated allowance.
+polished by peak descent (for BIT*, which refines its own paths: once its search stalls, and at
+the end). The budget (`clock.Budget`: a time limit, and optionally a work budget in states
+checked) holds for every part of the run, certification up to a stated allowance.
 """
 
 from __future__ import annotations
@@ -32,6 +33,17 @@ DESCENT_SHARE = 0.1
 #: share of the budget: a planner that proposes many paths (the baseline's sublevel rounds) is
 #: not starved by polishing them, and the first paths (the probe's) are still polished at once.
 DESCENT_FLOOR = 0.05
+#: A polish keeps its path after each of this many equal slices (each certified; only the edges
+#: that changed cost checks), so a run's trace shows when the polish got where.
+POLISH_SLICES = 4
+#: A planner that polishes only at the end (`PlannerInfo.descend_each` False) has its best path
+#: polished early too, once neither the kept bound nor the planner's own best has improved (by
+#: `STALL_GAIN`) for this share of the search so far (`DESCENT_FLOOR` of the budget at least).
+#: (Measured on the chains in the bowl, 200,000-state runs, seeds 100–104: the median states to
+#: within 1 % of the reference went from about 202,000 (the final polish) to 78,000 (2 links),
+#: 76,000 (4) and 95,000 (8); the final bounds moved by −0.1 to +0.4 %, the fish's by −1.0 to
+#: +1.0 % over 10 seeds, mean +0.1 %: see benchmarks/studies/issue36_stall_polish.md.)
+STALL_POLISH = 0.5
 #: An improvement of the bound smaller than this fraction does not restart the stall clock.
 STALL_GAIN = 0.001
 #: In a run with a stall stop, one peak descent also ends once the peak has not dropped by
@@ -62,6 +74,11 @@ class PathFound:
         self.certified: dict[bytes, list[np.ndarray] | None] = {}  # edges certified so far
         self.descent_spent = 0.0  # budget (deciding units: s or states) spent in peak descent so far
         self.carried = False  # whether the kept path is a warm start (or polished from one)
+        self.stalled: PeakDescent | None = None  # polishes a stalled search's path (`between`)
+        self.stall_polished: np.ndarray | None = None  # the kept path after the last such polish
+        self.own = np.inf  # the lowest bound of the planner's own paths (J, before certification)
+        self.proposed_at = 0.0  # `budget.now()` when the planner last lowered `own` by STALL_GAIN
+        self.fresh: np.ndarray | None = None  # its best path since the last stall polish, unkept
 
     def __call__(self, waypoints: np.ndarray, from_planner: bool = True, carried: bool = False) -> Incumbent:
         """Take an escape path (`carried`: a warm start from another frame); returns the escape
@@ -70,8 +87,15 @@ class PathFound:
         bound, _ = ctx.evaluate(waypoints)  # the planner's own bound, before certification
         if from_planner:
             result.planner_energy = min(result.planner_energy, bound)
+            if bound < self.own * (1.0 - STALL_GAIN):
+                self.proposed_at = budget.now()
+            if bound < self.own:
+                self.own = bound
+                if self.stall_polished is not None and bound >= result.escape_energy:
+                    self.fresh = waypoints
         if bound >= result.escape_energy:
             return self.incumbent()
+        self.fresh = None
         # Keep the path as found (certified) at once, so the trace shows when it was found;
         # then polish it and keep the result if it is better.
         kept, refused = self._keep(waypoints, carried)
@@ -83,18 +107,49 @@ class PathFound:
                 self.polish(self.descent, min(budget.limit, budget.now() + amount))
         return replace(self.incumbent(), refused=refused)
 
-    def polish(self, descent: PeakDescent, deadline: float) -> None:
-        """Peak descent on the kept path until `deadline` (a value of `Budget.now`, the budget's
-        deciding unit); the polished path is kept if it is better (a warm start still, if the
-        kept path was one)."""
-        path, budget = self.result.path, self.budget
+    def polish(self, descent: PeakDescent, deadline: float, path: np.ndarray | None = None) -> None:
+        """Peak descent on `path` (by default the kept path) until `deadline` (a value of
+        `Budget.now`, the budget's deciding unit), in `POLISH_SLICES` slices: the path each slice
+        ends with is kept if it is better (a warm start still, if the kept path was one), so the
+        trace shows the polish's progress; each slice goes on from the last one's path."""
+        path = self.result.path if path is None else path
+        budget = self.budget
         if path is None:  # (nothing kept yet: nothing to polish)
             return
+        carried = self.carried and path is self.result.path
         started = budget.now()
-        if self.result.escape_energy > self.ctx.problem.energy_epsilon and deadline > started:
-            stall = budget.units(DESCENT_STALL_SHARE * budget.stall)
-            self._keep(descent.descend(path, deadline, stall, STALL_GAIN, clock=budget.clock), self.carried)
+        stall = budget.units(DESCENT_STALL_SHARE * budget.stall)
+        piece = (deadline - started) / POLISH_SLICES
+        for k in range(1, POLISH_SLICES + 1):
+            if self.result.escape_energy <= self.ctx.problem.energy_epsilon or budget.now() >= deadline:
+                break
+            end = deadline if k == POLISH_SLICES else started + k * piece
+            path = descent.descend(path, end, stall, STALL_GAIN, clock=budget.clock)
+            kept, _ = self._keep(path, carried)
+            if kept and self.result.path is not None:
+                path = self.result.path  # (as certified)
         self.descent_spent += budget.now() - started
+
+    def between(self) -> Incumbent:
+        """Called by a planner between its batches: once neither the kept bound nor the planner's
+        own best has improved for `STALL_POLISH` of the search so far, polish (for at most
+        `DESCENT_SHARE` of the budget) the planner's best path found since the last such polish —
+        the kept path, or one not kept because an earlier polish had gone lower: a path of
+        another posture may polish lower than the polished one (see `final_path`)."""
+        budget = self.budget
+        target = self.final_path()
+        if self.stalled is None or target is None or target is self.stall_polished:
+            return self.incumbent()
+        now, last = budget.now(), max(budget.improved_at or 0.0, self.proposed_at)
+        if stalled(now, last, budget.limit):
+            self.polish(self.stalled, min(budget.end(), now + DESCENT_SHARE * budget.limit), target)
+            self.stall_polished, self.fresh = self.result.path, None
+        return self.incumbent()
+
+    def final_path(self) -> np.ndarray | None:
+        """The path the final polish starts from: the planner's best path found since the last
+        stall polish if it was not kept (an earlier polished path was lower), else the kept path."""
+        return self.fresh if self.fresh is not None else self.result.path
 
     def incumbent(self) -> Incumbent:
         """The escape kept so far."""
@@ -125,6 +180,13 @@ class PathFound:
         if kept and bound < before * (1.0 - STALL_GAIN):
             budget.improved()
         return kept, ()
+
+
+def stalled(now: float, last: float, limit: float) -> bool:
+    """Whether a search of a budget of `limit`, whose bound last improved at `last`, has stalled
+    at `now` (all three in the budget's deciding unit, s or states): idle for `STALL_POLISH` of
+    the search so far, and for `DESCENT_FLOOR` of the budget at least."""
+    return now - last >= max(STALL_POLISH * last, DESCENT_FLOOR * limit)
 
 
 def run_planner(
@@ -158,8 +220,9 @@ def run_planner(
     `descent`, paths are polished by peak descent (seeded with `seed` too): every new best one as
     it is found (each for at most `DESCENT_SHARE` of the budget, and in all no longer than the
     planner has searched so far, `DESCENT_FLOOR` of the budget at least), or — for planners that
-    refine their own paths (`PlannerInfo.descend_each` False) — the best one in the budget's last
-    `DESCENT_SHARE`.
+    refine their own paths (`PlannerInfo.descend_each` False) — the best one once the search has
+    stalled (`STALL_POLISH`, between its batches) and in the budget's last `DESCENT_SHARE`. A
+    polish keeps its path after each of `POLISH_SLICES` slices.
 
     `hints` are escape paths of neighbouring frames (`warm_start.Hint`s or plain waypoint
     arrays): each that is an escape path here too (`warm_start.carried_path`) is proposed after
@@ -178,6 +241,8 @@ def run_planner(
     result = RunResult(planner=planner, seed=seed, start_energy=problem.start_energy)
     descender = PeakDescent(ctx, seed) if descent else None
     found = PathFound(ctx, result, budget, descender if each else None)
+    if not each:
+        found.stalled = descender
     heights = lift_heights(ctx)
     if probe:  # the unlifted trivial escapes first: free objects end here at 0 J
         result.probe_energy, path = trivial_escape(ctx, heights[:1], stop=budget.over)
@@ -207,7 +272,8 @@ def run_planner(
         search.solve(ctx, budget, found, found.incumbent())
     if final and descender is not None and result.path is not None:
         # (to the limit, or for the reserved share after a search that stalled early)
-        found.polish(descender, min(budget.limit, budget.now() + DESCENT_SHARE * budget.limit))
+        deadline = min(budget.limit, budget.now() + DESCENT_SHARE * budget.limit)
+        found.polish(descender, deadline, found.final_path())
     result.validity_checks = ctx.checks.count + (descender.checks if descender else 0)
     return finish(result, budget)
 
