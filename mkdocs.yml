@@ -74,6 +74,7 @@ nav:
       - benchmarks/RESULTS.md: repo/benchmarks/RESULTS.md
       - "Study: meshes kept as drawn": repo/benchmarks/studies/meshes_kept_as_drawn.md
       - "Study: contact slides": repo/benchmarks/studies/issue36_slides.md
+      - "Study: polishing a stalled search": repo/benchmarks/studies/issue36_stall_polish.md
   - Python API: api.md
   - Development: development.md
   - Changelog: repo/CHANGELOG.md
