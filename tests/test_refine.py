@@ -131,8 +131,8 @@ def test_a_stalled_search_has_its_path_polished_once_and_a_new_posture_after(sph
     budget = Budget(600.0, states=2_000_000)
     budget.count(lambda: ctx.work() + shift[0])
     result = RunResult(planner="bitstar", seed=1, start_energy=ctx.problem.start_energy)
-    found = PathFound(ctx, result, budget, descent=None)
-    found.stalled = descent = PeakDescent(ctx, seed=3)
+    descent = PeakDescent(ctx, seed=3)
+    found = PathFound(ctx, result, budget, descent=None, stall_descent=descent)
     assert found(high).bound == pytest.approx(0.2 * 9.81 * 0.17)
     kept_at = budget.now()
     # Not stalled yet (idle 99,999 states, the floor 0.05 x 2,000,000): the path is left as it was.

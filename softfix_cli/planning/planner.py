@@ -6,8 +6,9 @@ is the best so far and returns the escape kept so far (`Incumbent`): the planner
 to prune and its path to sample near, and never writes results itself. Only that bound is
 certified: a planner must not prune with the cost of a path it proposed before the answer comes
 back, since the path may fail its certificate — and then `Incumbent.refused` names the path's
-edges that failed, which the planner must not use again. The registry of planners is
-`softfix_cli.planning.planners`.
+edges that failed, which the planner must not use again. A planner that searches in batches
+gives the driver a turn after each (`between_batches`: a stalled search's path polished). The
+registry of planners is `softfix_cli.planning.planners`.
 """
 
 from __future__ import annotations

@@ -41,8 +41,8 @@ POLISH_SLICES = 4
 #: `STALL_GAIN`) for this share of the search so far (`DESCENT_FLOOR` of the budget at least).
 #: (Measured on the chains in the bowl, 200,000-state runs, seeds 100–104: the median states to
 #: within 1 % of the reference went from about 202,000 (the final polish) to 78,000 (2 links),
-#: 76,000 (4) and 95,000 (8); the final bounds moved by −0.1 to +0.4 %, the fish's by −1.0 to
-#: +1.0 % over 10 seeds, mean +0.1 %: see benchmarks/studies/issue36_stall_polish.md.)
+#: 76,000 (4) and 95,000 (8); the final bounds moved by −0.4 to +0.4 % per seed, the fish's by
+#: −0.4 to +1.1 % over 10 seeds, mean +0.12 %: see benchmarks/studies/issue36_stall_polish.md.)
 STALL_POLISH = 0.5
 #: An improvement of the bound smaller than this fraction does not restart the stall clock.
 STALL_GAIN = 0.001
@@ -68,13 +68,18 @@ class PathFound:
     limit by the budget's allowance (`Budget.beyond`); one cut short there is not kept."""
 
     def __init__(
-        self, ctx: PlanningContext, result: RunResult, budget: Budget, descent: PeakDescent | None
+        self,
+        ctx: PlanningContext,
+        result: RunResult,
+        budget: Budget,
+        descent: PeakDescent | None,
+        stall_descent: PeakDescent | None = None,
     ) -> None:
         self.ctx, self.result, self.budget, self.descent = ctx, result, budget, descent
+        self.stall_descent = stall_descent  # polishes a stalled search's path (`between`), if set
         self.certified: dict[bytes, list[np.ndarray] | None] = {}  # edges certified so far
         self.descent_spent = 0.0  # budget (deciding units: s or states) spent in peak descent so far
         self.carried = False  # whether the kept path is a warm start (or polished from one)
-        self.stalled: PeakDescent | None = None  # polishes a stalled search's path (`between`)
         self.stall_polished: np.ndarray | None = None  # the kept path after the last such polish
         self.own = np.inf  # the lowest bound of the planner's own paths (J, before certification)
         self.proposed_at = 0.0  # `budget.now()` when the planner last lowered `own` by STALL_GAIN
@@ -138,11 +143,11 @@ class PathFound:
         another posture may polish lower than the polished one (see `final_path`)."""
         budget = self.budget
         target = self.final_path()
-        if self.stalled is None or target is None or target is self.stall_polished:
+        if self.stall_descent is None or target is None or target is self.stall_polished:
             return self.incumbent()
         now, last = budget.now(), max(budget.improved_at or 0.0, self.proposed_at)
         if stalled(now, last, budget.limit):
-            self.polish(self.stalled, min(budget.end(), now + DESCENT_SHARE * budget.limit), target)
+            self.polish(self.stall_descent, min(budget.end(), now + DESCENT_SHARE * budget.limit), target)
             self.stall_polished, self.fresh = self.result.path, None
         return self.incumbent()
 
@@ -240,9 +245,7 @@ def run_planner(
     budget.count(ctx.work)
     result = RunResult(planner=planner, seed=seed, start_energy=problem.start_energy)
     descender = PeakDescent(ctx, seed) if descent else None
-    found = PathFound(ctx, result, budget, descender if each else None)
-    if not each:
-        found.stalled = descender
+    found = PathFound(ctx, result, budget, descender if each else None, None if each else descender)
     heights = lift_heights(ctx)
     if probe:  # the unlifted trivial escapes first: free objects end here at 0 J
         result.probe_energy, path = trivial_escape(ctx, heights[:1], stop=budget.over)
