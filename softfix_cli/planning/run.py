@@ -81,8 +81,7 @@ class PathFound:
         self.descent_spent = 0.0  # budget (deciding units: s or states) spent in peak descent so far
         self.carried = False  # whether the kept path is a warm start (or polished from one)
         self.stall_polished: np.ndarray | None = None  # the kept path after the last such polish
-        self.own = np.inf  # the lowest bound of the planner's own paths (J, before certification)
-        self.proposed_at = 0.0  # `budget.now()` when the planner last lowered `own` by STALL_GAIN
+        self.proposed_at = 0.0  # `budget.now()` when the planner last lowered its own best by STALL_GAIN
         self.fresh: np.ndarray | None = None  # its best path since the last stall polish, unkept
 
     def __call__(self, waypoints: np.ndarray, from_planner: bool = True, carried: bool = False) -> Incumbent:
@@ -90,14 +89,12 @@ class PathFound:
         kept so far, with the edges of `waypoints` that failed certification (`refused`)."""
         ctx, result, budget = self.ctx, self.result, self.budget
         bound, _ = ctx.evaluate(waypoints)  # the planner's own bound, before certification
-        if from_planner:
-            result.planner_energy = min(result.planner_energy, bound)
-            if bound < self.own * (1.0 - STALL_GAIN):
+        if from_planner and bound < result.planner_energy:  # the planner's own best so far
+            if bound < result.planner_energy * (1.0 - STALL_GAIN):
                 self.proposed_at = budget.now()
-            if bound < self.own:
-                self.own = bound
-                if self.stall_polished is not None and bound >= result.escape_energy:
-                    self.fresh = waypoints
+            if self.stall_polished is not None and bound >= result.escape_energy:
+                self.fresh = waypoints
+            result.planner_energy = bound
         if bound >= result.escape_energy:
             return self.incumbent()
         self.fresh = None
