@@ -73,7 +73,7 @@ bench-planners: $(STAMP)
 
 ## Bands alone → benchmarks/bands.json, bands.png and their section of RESULTS.md: the validation band
 ## against its closed form and the hourglass band with 3-9 points against band_references.json (~5 min;
-## `python benchmarks/bands.py --references` refreshes those first, ~8 min more).
+## `python benchmarks/bands.py --references` refreshes those first, ~15 min more).
 bench-bands: $(STAMP)
 	$(BIN)/python benchmarks/bands.py
 
