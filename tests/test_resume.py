@@ -193,3 +193,39 @@ def test_dask_cluster_gives_the_same_rows(dropped, reference, tmp_path) -> None:
     ) as cluster:
         table = analyze_run(run, backend="dask", scheduler=cluster.scheduler_address, **SETTINGS)
     assert_same_rows(table, reference)
+
+
+def test_results_of_other_source_code_are_new_tasks(tmp_path, monkeypatch) -> None:
+    """The source digest follows every byte and name of the `.py` files and nothing else, and it
+    is in every task's key: an edited softfix under the same version resumes nothing."""
+    from softfix_cli import version
+    from softfix_cli.runs import taskstore
+
+    src = tmp_path / "pkg"
+    (src / "sub").mkdir(parents=True)
+    (src / "a.py").write_text("x = 1\n")
+    (src / "sub" / "b.py").write_text("y = 2\n")
+    first = version.sources_digest(src)
+    (src / "notes.txt").write_text("data, not code")
+    (src / "sub" / "b.cpython-311.pyc").write_bytes(b"\0compiled")
+    assert version.sources_digest(src) == first
+    (src / "sub" / "b.py").write_text("y = 3\n")
+    edited = version.sources_digest(src)
+    (src / "sub" / "b.py").rename(src / "b.py")
+    moved = version.sources_digest(src)
+    assert len({first, edited, moved}) == 3
+    assert version.source_digest() == version.sources_digest(ROOT / "softfix_cli")
+
+    class Frame:
+        start, obstacles = np.zeros(7), None
+
+    class Scene:
+        @staticmethod
+        def to_dict() -> dict[str, object]:
+            return {}
+
+    monkeypatch.setattr(taskstore, "source_digest", lambda: first)
+    before = taskstore.inputs_key([{"frame": 0}], Frame(), Scene(), "")  # type: ignore[arg-type]
+    monkeypatch.setattr(taskstore, "source_digest", lambda: edited)
+    after = taskstore.inputs_key([{"frame": 0}], Frame(), Scene(), "")  # type: ignore[arg-type]
+    assert before != after

@@ -6,12 +6,12 @@ runs/<scene>/tasks/
   f00007-bitstar-r002-<key>.failed    a task that failed (its error), retried on the next analyze
   .lock                               held by the analyze process writing here
 ```
-A task's key hashes everything its result depends on: the softfix version, frame, planner, run,
-seed, the settings that change planning, the frame's start and obstacle configurations, and the
-scene's bodies (geometry, collision settings and the bytes of the user's URDF and mesh files). An
-analysis with other settings (another time limit, say) or another softfix version has other
-keys, so it never picks up results it did not compute. Files are written atomically; the
-directory is consistent at every instant.
+A task's key hashes everything its result depends on: the softfix version and a digest of its
+source code, frame, planner, run, seed, the settings that change planning, the frame's start and
+obstacle configurations, and the scene's bodies (geometry, collision settings and the bytes of the
+user's URDF and mesh files). An analysis with other settings (another time limit, say), another
+softfix version or edited source code has other keys, so it never picks up results it did not
+compute. Files are written atomically; the directory is consistent at every instant.
 
 Each file also records its own key and a digest (SHA-256) of its contents. A file is used only
 if both match: one copied in from elsewhere under this name (another scene, other settings or
@@ -43,7 +43,7 @@ from ..errors import RunDirError
 from ..files import atomic_write_bytes
 from ..physics.band import BandModel
 from ..scene.frames import BASE_COLUMNS, state_columns
-from ..version import __version__
+from ..version import __version__, source_digest
 from .rundir import RunDir
 
 if TYPE_CHECKING:
@@ -72,15 +72,18 @@ NOT_IN_KEY = {"planners", "runs", "bound_time", "bound_cells"}  # (the bound is 
 
 
 def inputs_key(parts: list[Any], frame: FrameInput, scene: Scene, files: str) -> str:
-    """A hex digest of `parts` (a task and its settings, as JSON-able values), the softfix version,
-    `frame`'s inputs and `scene`'s bodies (geometry, collision settings, gravity) with `files`, a
-    digest of the user files they are made of: a static scene with another or an edited obstacle
-    keeps its frame inputs, and must not keep its results."""
+    """A hex digest of `parts` (a task and its settings, as JSON-able values), the softfix version
+    and its source's digest (`version.source_digest`), `frame`'s inputs and `scene`'s bodies
+    (geometry, collision settings, gravity) with `files`, a digest of the user files they are made
+    of: a static scene with another or an edited obstacle keeps its frame inputs, and must not keep
+    its results."""
     inputs = [np.asarray(frame.start, dtype=float).tolist()]
     if frame.obstacles is not None:
         inputs += [np.asarray(o, dtype=float).tolist() for o in frame.obstacles]
     geometry = {k: v for k, v in scene.to_dict().items() if k in ("gravity", "object", "obstacles")}
-    blob = json.dumps([__version__, *parts, inputs, geometry, files], sort_keys=True, default=str)
+    blob = json.dumps(
+        [__version__, source_digest(), *parts, inputs, geometry, files], sort_keys=True, default=str
+    )
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
