@@ -93,8 +93,12 @@ STALL = {"bitstar": 0.4, "incremental": 1.0}
 # closing gripper the landscape changes from frame to frame, so a warm start rarely holds and the
 # stall only cuts runs short — unequally: cold runs at the paper's frame 3 (10 seeds) ended at
 # 0.0101 J with BIT*'s 0.4 s stall and at 0.0029 J (median) without it, the baseline's at
-# 0.0083 J with its 1 s stall and 0.0059 J without.
-FULL_BUDGET = ("starfish_gripper",)
+# 0.0083 J with its 1 s stall and 0.0059 J without. The fish: with the stall, BIT*'s runs on the
+# settled fish (frames 16–23) ended after 3,900–7,600 states (a steady warm start's stall is 1,600
+# states under the work budget), about two of its batches there (~3,700 states each): the plateau
+# was what frame 15's runs had found, carried on, and its 5 runs spread 22–32 % per frame (the
+# baseline's 2.4–3.9 %; `make paper` of 2026-12-21, 12:23 UTC).
+FULL_BUDGET = ("starfish_gripper", "fish_bowl")
 CONVERGE_RUNS = max(3, round(10 * SCALE))
 CONVERGE_SECONDS = 10.0 * max(SCALE, 0.3)
 # The checked frames' references are stored (benchmarks/references.py, `make references`) for
