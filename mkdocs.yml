@@ -75,6 +75,7 @@ nav:
       - "Study: meshes kept as drawn": repo/benchmarks/studies/meshes_kept_as_drawn.md
       - "Study: contact slides": repo/benchmarks/studies/issue36_slides.md
       - "Study: polishing a stalled search": repo/benchmarks/studies/issue36_stall_polish.md
+      - "Study: the fish in make paper": repo/benchmarks/studies/issue36_paper_fish.md
   - Python API: api.md
   - Development: development.md
   - Changelog: repo/CHANGELOG.md

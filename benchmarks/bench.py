@@ -802,13 +802,15 @@ def studies() -> str:
 
 
 def kept_sections(path: Path) -> str:
-    """The sections of RESULTS.md that other runs write between their markers — `--planners`' and
-    benchmarks/bounds.py's — kept when this rewrites the rest ("" for each that is not there)."""
-    from bounds import BEGIN, END
+    """The sections of RESULTS.md that other runs write between their markers — `--planners`',
+    benchmarks/bounds.py's and benchmarks/bands.py's — kept when this rewrites the rest ("" for
+    each that is not there)."""
+    import bands
+    import bounds
 
     old = path.read_text() if path.exists() else ""
     kept = ""
-    for begin, end in ((PLANNERS_BEGIN, PLANNERS_END), (BEGIN, END)):
+    for begin, end in ((PLANNERS_BEGIN, PLANNERS_END), (bounds.BEGIN, bounds.END), (bands.BEGIN, bands.END)):
         if begin in old and end in old:
             kept += "\n" + begin + old.split(begin, 1)[1].split(end, 1)[0] + end + "\n"
     return kept
