@@ -11,14 +11,18 @@ from typer.testing import CliRunner
 from softfix_cli.cli import app
 from softfix_cli.physics.configuration import interpolate
 from softfix_cli.physics.world import World
+from softfix_cli.planning.clock import Budget
 from softfix_cli.planning.context import PlanningContext
 from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.refine import CERTIFICATE_REFINE, certify
+from softfix_cli.planning.result import RunResult
+from softfix_cli.planning.run import PathFound
+from softfix_cli.planning.sweep import SWEEP_SLACK, advance, sweep
 from softfix_cli.runs.rundir import read_table, write_table
 from softfix_cli.scene.config import load_scene
 from softfix_cli.stages.analyze import analyze_run
 from softfix_cli.stages.simulate import simulate_scene
-from softfix_cli.stages.verify import SWEEP_SLACK, advance, path_certificate, verify_run
+from softfix_cli.stages.verify import path_certificate, verify_run
 from tests.conftest import ROOT, make_scene
 
 
@@ -54,12 +58,14 @@ def test_corrupted_path_fails_verification(analysed_run, tmp_path) -> None:
     assert "failed verification" in result.output and "penetrates obstacle 'cup'" in result.output
 
 
-def test_a_path_certified_by_the_spacing_of_its_states_fails_verification() -> None:
+def test_a_path_whose_checked_states_straddle_a_plate_is_neither_certified_nor_verified() -> None:
     # A 3 mm sphere falls straight through a 1 mm plate 1 m wide (top face at z = 0) to below the
     # obstacles' reach: an escape with no lift at all, and a false one. The edge is placed so that
     # certification's states (10 per OMPL segment of 0.1 × the space's extent, 14 mm apart) land
-    # on either side of the plate, each more than the radius clear of it: certification passes the
-    # path, and verification, which sweeps the whole edge, must not.
+    # on either side of the plate, each more than the radius clear of it: a certificate of those
+    # states alone passes the path (a kept path's; softfix 0.3.12's reported one). The reported
+    # path's certificate (`swept`) sweeps an edge near the obstacles as verification does, so
+    # neither passes it.
     scene = make_scene(
         {"asset": "sphere", "params": {"radius": 0.003, "mass": 0.1}, "position": [0.0, 0.0, 0.03]},
         [{"asset": "plate", "params": {"width": 1.0, "thickness": 0.001}}],
@@ -81,7 +87,7 @@ def test_a_path_certified_by_the_spacing_of_its_states_fails_verification() -> N
     path = np.array([start, end])
     states = interpolate(start, end, np.arange(n + 1) / n)
     assert not any(world.in_collision(s) for s in states)  # the states certification checks
-    assert certify(ctx, path) is not None
+    assert certify(ctx, path) is not None and certify(ctx, path, swept=True) is None
     reason, checked, rise = path_certificate(problem, path)
     assert reason.startswith("edge 0 at t = ") and "penetrates obstacle 'plate'" in reason, reason
     # where it is found: the sphere's centre within the radius of the plate
@@ -126,12 +132,68 @@ def test_a_sweep_ending_within_the_slack_of_the_tolerance_ends() -> None:
         out: np.ndarray = a + t[:, None] * (b - a)
         return out
 
-    why, queries = advance(np.zeros(1), np.ones(1), 0.01, line, room, lambda state: [], tau)
-    assert why == "" and calls[-1] == 1.0 and queries == len(calls)
+    swept = advance(np.zeros(1), np.ones(1), 0.01, line, room, lambda state: [], tau)
+    assert swept.t is None and calls[-1] == 1.0 and swept.queries == len(calls)
     # The same end state penetrating deeper than τ is refused, naming it.
     contact = type("Contact", (), {"depth": 2 * tau, "obstacle": "wall"})()
     calls.clear()
-    why, _ = advance(
-        np.zeros(1), np.ones(1), 0.01, line, room, lambda s: [contact] if s[0] == 1.0 else [], tau
+    penetrating = lambda s: [contact] if s[0] == 1.0 else []  # noqa: E731
+    swept = advance(np.zeros(1), np.ones(1), 0.01, line, room, penetrating, tau)
+    assert swept.t == 1.0
+    assert swept.reason(tau).startswith("at t = 1.000000: penetrates obstacle 'wall' by 0.0002 m")
+
+
+def test_certification_repairs_an_edge_that_dips_deeper_than_its_checked_states() -> None:
+    """A 1 cm sphere slides straight over a fixed 5 cm sphere (τ = 1 mm), its centre at height
+    z0 = r + R − 1.2 mm above the obstacle's: at the top of the arc (x = 0) it is 1.2 mm deep, the
+    depth falling off as r + R − √(z0² + x²), within τ for |x| > x_τ = √((r + R − τ)² − z0²) ≈
+    4.85 mm. The edge is shifted so that x = 0 lies halfway between two of certification's states
+    and all its states are within τ: a certificate of those states alone passes it (the ring on
+    the hook's tip in softfix 0.3.12's `make paper`, by 0.2 µm). The reported path's certificate
+    (`swept`) sweeps the edge as `softfix verify` does, finds it too deep where |x| < x_τ, and
+    pushes that state out: the certified path passes the sweep, every edge of it. A run that kept
+    the edge reports the repaired path (`PathFound.settle`)."""
+    r, big, tau, dip = 0.01, 0.05, 0.001, 0.00105
+    z0 = r + big - dip
+    scene = make_scene(
+        {"asset": "sphere", "params": {"radius": r, "mass": 0.1}, "position": [-0.1, 0.0, z0]},
+        [{"asset": "sphere", "params": {"radius": big, "mass": 0.1}}],
     )
-    assert why.startswith("at t = 1.000000: penetrates obstacle 'wall' by 0.0002 m")
+    world = World(scene, tolerance=tau)
+    problem = build_problem(world, world.start_configuration(), resolution=0.3)
+    ctx = PlanningContext.build(problem)
+
+    def depth(x: np.ndarray) -> np.ndarray:
+        out: np.ndarray = r + big - np.sqrt(z0**2 + x**2)
+        return out
+
+    a = problem.start.copy()
+    for shift in np.arange(0.0, 0.02, 1e-4):
+        a[0] = -0.1 - shift
+        b = a.copy()
+        b[0] = 0.1
+        n = CERTIFICATE_REFINE * ctx.space.segment_count(a, b)
+        xs = a[0] + (b[0] - a[0]) * np.arange(n + 1) / n
+        if np.all(depth(xs) < tau - 2e-5):
+            break
+    else:
+        pytest.fail("no edge has its checked states either side of the arc's top")
+    states = interpolate(a, b, np.arange(n + 1) / n)
+    assert not any(world.in_collision(s) for s in states)  # the states a discrete certificate checks
+    x_tau = math.sqrt((r + big - tau) ** 2 - z0**2)
+    swept = sweep(world, ctx.space, a, b)
+    assert swept.t is not None
+    assert -x_tau - 1e-5 <= a[0] + swept.t * (b[0] - a[0]) <= 1e-9  # (found coming up to the top)
+    assert certify(ctx, np.array([a, b])) is not None  # (kept by a run)
+    certified = certify(ctx, np.array([a, b]), swept=True)
+    assert certified is not None and len(certified) > 2  # (a state pushed out, inserted)
+    for p, q in zip(certified, certified[1:]):
+        assert sweep(world, ctx.space, p, q).t is None
+    result = RunResult(planner="bitstar", seed=1, start_energy=problem.start_energy)
+    found = PathFound(ctx, result, Budget(10.0), None)
+    found(np.array([a, b]), from_planner=False)
+    assert result.path is not None and len(result.path) == 2  # kept as it was
+    found.settle()
+    assert result.path is not None and np.array_equal(result.path, certified) and result.certified
+    assert result.escape_energy == pytest.approx(ctx.evaluate(certified)[0], abs=1e-12)
+    world.close()

@@ -151,6 +151,7 @@ class World(LoadedScene):
         distances with the convex-mesh margins of both links added back): from the object to the
         obstacles, up to `cap`, and between its checked link pairs, up to 2 `cap` (`cap` / 2 `cap` if
         nothing is nearer; negative where they penetrate)."""
+        self.queries += 1
         self.set_configuration(config)
         nearest = cap
         for obstacle in self.obstacles:

@@ -32,6 +32,7 @@ from .context import PlanningContext
 from .kinds import PlanningWorld, Space
 from .saddle import SADDLE_EVERY, SaddleRefinement
 from .slide import SLIDE_EVERY, SLIDE_WINDOW, ContactSlide
+from .sweep import SWEEP_SLACK, sweep
 
 #: Largest number of path states on each side of the peak that one change replaces.
 WINDOW = 4
@@ -186,10 +187,10 @@ def certify(
     states: np.ndarray,
     memo: dict[bytes, list[np.ndarray] | None] | None = None,
     stop: Callable[[], bool] | None = None,
+    swept: bool = False,
 ) -> np.ndarray | None:
-    """The path with every state `softfix verify` will check collision-free, or None
-    (`certify_edges`: which edges failed)."""
-    return certify_edges(ctx, states, memo, stop).path
+    """The certified path, or None (`certify_edges`: which edges failed)."""
+    return certify_edges(ctx, states, memo, stop, swept).path
 
 
 def certify_edges(
@@ -197,25 +198,34 @@ def certify_edges(
     states: np.ndarray,
     memo: dict[bytes, list[np.ndarray] | None] | None = None,
     stop: Callable[[], bool] | None = None,
+    swept: bool = False,
 ) -> Certificate:
-    """Certify a path: every state `softfix verify` will check collision-free.
+    """Certify a path: every state `softfix verify` will check collision-free, and with `swept`
+    every configuration it will sweep.
 
     Planners check an edge only at its segment states; between them an object sliding along a
     surface can sink a little deeper than the tolerance. Each edge is checked at the certificate
-    resolution (`CERTIFICATE_REFINE` states per segment); a state found too deep is pushed out
-    along the contact normal (`push_out`, at most `REPAIR_MOVE` m) and becomes a waypoint, and
-    the two new edges are checked the same way. Every edge is certified, also after one has
-    failed, so that the certificate names all the edges a planner must not use again. `memo`
-    keeps each edge's outcome for the next call (successive paths of one search share most of
-    their edges). `stop()` is asked before every collision query; once it holds, `Unfinished` is
-    raised (the memo keeps only edges certified to the end).
+    resolution (`CERTIFICATE_REFINE` states per segment, those far from the obstacles vouched for
+    by clearance, `cleared`). With `swept`, an edge pressed against the obstacles is then swept as
+    a continuum as `softfix verify` sweeps it (`sweep.sweep`; see `_certified_edge` for which are):
+    between two checked states a path pressed against a curved surface at the tolerance's depth
+    can lie deeper, by a micrometre, and no margin on the checked states rules that out. A run
+    certifies every path it keeps without `swept` and sweeps the one it reports (`run.PathFound.
+    settle`): a sweep of a pressed edge of the fish cost some 50-160 queries. A state
+    found too deep is pushed out along the contact normal (`push_out`, at most `REPAIR_MOVE` m)
+    and becomes a waypoint, and the two new edges are checked the same way. Every edge is
+    certified, also after one has failed, so that the certificate names all the edges a planner
+    must not use again. `memo` keeps each edge's outcome for the next call (successive
+    paths of one search share most of their edges). `stop()` is asked before every collision
+    query and sweep; once it holds, `Unfinished` is raised (the memo keeps only edges certified
+    to the end).
     """
     memo = {} if memo is None else memo
     out, failed = [states[0]], []
     for i, (a, b) in enumerate(zip(states, states[1:])):
         key = a.tobytes() + b.tobytes()
         if key not in memo:
-            memo[key] = _certified_edge(ctx, a, b, REPAIR_DEPTH, stop)
+            memo[key] = _certified_edge(ctx, a, b, REPAIR_DEPTH, stop, swept)
         edge = memo[key]
         if edge is None:
             failed.append(i)
@@ -225,29 +235,71 @@ def certify_edges(
 
 
 def _certified_edge(
-    ctx: PlanningContext, a: np.ndarray, b: np.ndarray, depth: int, stop: Callable[[], bool] | None = None
+    ctx: PlanningContext,
+    a: np.ndarray,
+    b: np.ndarray,
+    depth: int,
+    stop: Callable[[], bool] | None = None,
+    swept: bool = False,
 ) -> list[np.ndarray] | None:
-    """States after a up to b, with repaired states inserted; None if a repair fails."""
+    """States after a up to b, with repaired states inserted; None if a repair fails. With
+    `swept`, an edge pressed against the obstacles is swept too (below)."""
     problem, space = ctx.problem, ctx.space
     m = space.segment_count(a, b)
     n = CERTIFICATE_REFINE * m
     states = space.interpolate(a, b, np.arange(1, n) / n)
     if stop is not None and stop():
         raise Unfinished
-    for config in states[~cleared(space, problem.world, a, b, m, states)]:
+    near = ~cleared(space, problem.world, a, b, m, states)
+    if not near.any():
+        return [b]
+    # With `swept`: every configuration of the edge lies within half a step of a checked state (or
+    # an end) and moves at most half the step bound s from it, so checked states (and ends) no
+    # deeper than τ − s/2 keep all of them within τ, cleared ones (free) too once s/2 < τ. An edge
+    # with a state deeper than that — pressed against an obstacle — is swept.
+    step = float(space.step_bounds(a, b, n, np.array([1]))[0]) if swept else 0.0
+    shallow = problem.world.tolerance - 0.5 * step - SWEEP_SLACK
+    pressed = swept and shallow <= 0.0
+    for config in states[near]:
         if stop is not None and stop():
             raise Unfinished
-        if not problem.collides(config):
+        if swept and not pressed and not problem.collides(config, shallow):
             continue
-        if depth == 0:
-            return None
-        fixed, contacts = problem.push_out(config, REPAIR_MOVE)
-        if contacts or problem.collides(fixed):  # (the check also sees what push-out does not)
-            return None
-        left = _certified_edge(ctx, a, fixed, depth - 1, stop)
-        right = _certified_edge(ctx, fixed, b, depth - 1, stop)
-        return None if left is None or right is None else left + right
+        if problem.collides(config):
+            return _repaired(ctx, a, b, config, depth, stop, swept)
+        pressed = swept
+    if swept and not pressed:
+        pressed = problem.collides(a, shallow) or problem.collides(b, shallow)
+    if pressed:
+        if stop is not None and stop():
+            raise Unfinished
+        found = sweep(problem.world, space, a, b)
+        if found.t is not None:
+            deep = space.interpolate(a, b, np.array([found.t]))[0]
+            return _repaired(ctx, a, b, deep, depth, stop, swept)
     return [b]
+
+
+def _repaired(
+    ctx: PlanningContext,
+    a: np.ndarray,
+    b: np.ndarray,
+    config: np.ndarray,
+    depth: int,
+    stop: Callable[[], bool] | None,
+    swept: bool,
+) -> list[np.ndarray] | None:
+    """The certified states after a up to b through `config` (a state of the edge a → b too deep)
+    pushed out of the obstacles; None if it cannot be (or `depth` is 0)."""
+    problem = ctx.problem
+    if depth == 0:
+        return None
+    fixed, contacts = problem.push_out(config, REPAIR_MOVE)
+    if contacts or problem.collides(fixed):  # (the check also sees what push-out does not)
+        return None
+    left = _certified_edge(ctx, a, fixed, depth - 1, stop, swept)
+    right = _certified_edge(ctx, fixed, b, depth - 1, stop, swept)
+    return None if left is None or right is None else left + right
 
 
 #: Safety (m) between a state's clearance and how far a state it vouches for has moved.

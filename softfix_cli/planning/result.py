@@ -20,13 +20,15 @@ class RunResult:
     bound and `planner_energy` the best bound of the planner's own paths, both before peak
     descent (J, +inf if none); `warm_start_energy` the bound of the previous frame's path carried
     over (J, +inf if none was offered or it is no escape here). `certified`: every edge of `path`
-    passed `refine.certify` (collision-free at the certificate resolution); `uncertified` counts
+    passed `refine.certify` (collision-free at the certificate resolution; the reported path
+    swept too, `run.PathFound.settle`); `uncertified` counts
     the escape paths proposed that failed it and were not kept, `unfinished` those whose
     certification the run's limit and allowance cut short (not kept either). `stall`: the stall
     (s) the run ended its search on (0: none; shortened after a steady warm start).
     `time_used`: wall-clock s the whole run took (probe, warm starts, planner, certification,
     polish); `overrun`: how many of those were past the time limit (s); `states_used`: the states
-    it checked (`PlanningContext.work`, what a work budget counts); `stopped_by`: 'time' or
+    it checked (`PlanningContext.work`, what a work budget counts) before `swept_states`, those
+    the sweep of its reported path checked after the budget (`run.PathFound.settle`); `stopped_by`: 'time' or
     'states' when that limit ended the run, '' when it ended before either.
     """
 
@@ -52,6 +54,7 @@ class RunResult:
     stall: float = 0.0
     overrun: float = 0.0
     states_used: int = 0
+    swept_states: int = 0
     stopped_by: str = ""
 
     @property
@@ -85,3 +88,18 @@ class RunResult:
         self.critical = critical
         self.certified = certified
         return True
+
+    def settle(self, elapsed: float, bound: float, path: np.ndarray | None, critical: np.ndarray | None,
+               states: int = 0) -> None:  # fmt: skip
+        """Report `path` (swept: `run.PathFound.settle`) with its bound (J) instead of the kept
+        one, after `elapsed` s and `states` states checked: a repair may move the bound a little
+        either way, and the trace ends at the reported bound. `path` None: no kept path passed
+        its sweep, and the run reports no escape (the trace keeps what was kept)."""
+        if path is None:
+            self.escape_energy, self.path, self.critical, self.certified = math.inf, None, None, False
+            return
+        bound = max(bound, 0.0)
+        if bound != self.escape_energy:
+            self.trace.append((elapsed, bound))
+            self.trace_states.append(states)
+        self.escape_energy, self.path, self.critical, self.certified = bound, path, critical, True

@@ -4,11 +4,13 @@ Every escape path found — by the probe or the planner — goes through `PathFo
 best so far it is certified at the resolution `softfix verify` uses (`refine`) and kept, then
 polished by peak descent (for BIT*, which refines its own paths: once its search stalls, and at
 the end). The budget (`clock.Budget`: a time limit, and optionally a work budget in states
-checked) holds for every part of the run, certification up to a stated allowance.
+checked) holds for every part of the run, certification up to a stated allowance. After it, the
+path the run reports is swept as `softfix verify` will sweep it (`PathFound.settle`).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -83,6 +85,7 @@ class PathFound:
         self.stall_polished: np.ndarray | None = None  # the kept path after the last such polish
         self.proposed_at = 0.0  # `budget.now()` when the planner last lowered its own best by STALL_GAIN
         self.fresh: np.ndarray | None = None  # its best path since the last stall polish, unkept
+        self.kept: list[np.ndarray] = []  # every path kept, in order (as certified)
 
     def __call__(self, waypoints: np.ndarray, from_planner: bool = True, carried: bool = False) -> Incumbent:
         """Take an escape path (`carried`: a warm start from another frame); returns the escape
@@ -179,9 +182,30 @@ class PathFound:
         kept = result.accept_path(budget.elapsed(), bound, certificate.path, critical, True, budget.work())
         if kept:
             self.carried = carried
+            self.kept.append(certificate.path)
         if kept and bound < before * (1.0 - STALL_GAIN):
             budget.improved()
         return kept, ()
+
+    def settle(self) -> None:
+        """Sweep the path the run reports, as `softfix verify` will (`refine.certify_edges` with
+        `swept`: its edges pressed against the obstacles swept as a continuum, a state found too
+        deep pushed out). The kept paths are tried newest first; the first that passes (repaired
+        or not) is reported, with its own bound (`RunResult.settle`). This runs once, after the
+        budget, and is not cut: it is what makes every reported path pass `softfix verify`
+        (certifying each kept path this way cost the fish up to 60 % of a run)."""
+        result = self.result
+        if result.path is None or not self.kept:
+            return
+        memo: dict[bytes, list[np.ndarray] | None] = {}
+        for path in reversed(self.kept):
+            certificate = certify_edges(self.ctx, path, memo, swept=True)
+            if certificate.path is not None:
+                bound, critical = self.ctx.evaluate(certificate.path)
+                result.settle(self.budget.elapsed(), bound, certificate.path, critical, self.budget.work())
+                return
+            result.uncertified += 1
+        result.settle(self.budget.elapsed(), math.inf, None, None)
 
 
 def stalled(now: float, last: float, limit: float) -> bool:
@@ -209,7 +233,8 @@ def run_planner(
     Every part of the run keeps to that budget: the probe, the warm starts' carry, the planner,
     the peak descents and the final polish stop at it; certifying a path may run past it by the
     allowance `clock.allowance_of` (5 % of the budget, 0.25 s at least), and one still running
-    then is cut and its path not kept. The result records how long the run took (`time_used`,
+    then is cut and its path not kept. Then the path to report is swept (`PathFound.settle`), not
+    cut: its time and states count too. The result records how long the run took (`time_used`,
     s), how far past the time limit (`overrun`, s), the states it checked (`states_used`) and
     what ended it (`stopped_by`). With a work budget every decision of the run counts states,
     not seconds (see `clock.Budget`), so the same seed gives the same result on any machine —
@@ -274,17 +299,20 @@ def run_planner(
         # (to the limit, or for the reserved share after a search that stalled early)
         deadline = min(budget.limit, budget.now() + DESCENT_SHARE * budget.limit)
         found.polish(descender, deadline, found.final_path())
+    ended = budget.stopped_by(), budget.work()
+    found.settle()
     result.validity_checks = ctx.checks.count + (descender.checks if descender else 0)
-    return finish(result, budget)
+    return finish(result, budget, ended)
 
 
-def finish(result: RunResult, budget: Budget) -> RunResult:
+def finish(result: RunResult, budget: Budget, ended: tuple[str, int] | None = None) -> RunResult:
     """Record in `result` what the run took: wall-clock time and overrun (s), states checked,
-    what ended it, its stall (s) and iterations."""
+    what ended it, its stall (s) and iterations. `ended`: what had ended the run and the states
+    it had checked when its reported path's sweep began (the sweep's own are `swept_states`)."""
     result.time_used = budget.elapsed()
     result.overrun = max(result.time_used - budget.seconds, 0.0)
-    result.states_used = budget.work()
-    result.stopped_by = budget.stopped_by()
+    result.stopped_by, result.states_used = (budget.stopped_by(), budget.work()) if ended is None else ended
+    result.swept_states = budget.work() - result.states_used
     result.stall = budget.stall
     result.iterations = budget.iterations
     return result

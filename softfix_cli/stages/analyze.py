@@ -87,6 +87,7 @@ def run_task(
         "time_used": result.time_used,
         "overrun": result.overrun,
         "states_used": result.states_used,
+        "swept_states": result.swept_states,
         "stopped_by": result.stopped_by,
         "iterations": result.iterations,
         "validity_checks": result.validity_checks,
