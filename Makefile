@@ -94,7 +94,7 @@ references: $(STAMP)
 crosscheck: $(STAMP)
 	$(BIN)/python benchmarks/crosscheck.py
 
-## The paper's evaluation at its scale → docs/paper/ (figures, summary.md; ~33 min on 2 cores); PAPER_SCALE=0.1
+## The paper's evaluation at its scale → docs/paper/ (figures, summary.md; ~36 min on 2 cores); PAPER_SCALE=0.1
 ## for a quick look. Every task has a work budget of PAPER_STATES states (PAPER_STATES=0: 4 s time limits instead).
 PAPER_STATES ?= 40000
 paper: $(STAMP)

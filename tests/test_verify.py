@@ -94,6 +94,26 @@ def test_a_path_whose_checked_states_straddle_a_plate_is_neither_certified_nor_v
     t = float(reason.split("t = ")[1].split(":")[0])
     z = start[2] + t * (end[2] - start[2])
     assert -0.004 - 1e-9 <= z <= 0.003 + 1e-9 and math.isnan(rise) and checked > 1
+    # A run that kept a path around the plate first (up 2 cm, out past its edge, down: bound
+    # m g 0.02 m) and then the false one (bound 0 J) reports the path around it, at its bound; a
+    # run that kept only the false one reports no escape.
+    around = np.array([start, start, start, end])
+    around[1:3, 2] = start[2] + 0.02
+    around[2:, 0] = 0.55
+    result = RunResult(planner="bitstar", seed=1, start_energy=problem.start_energy)
+    found = PathFound(ctx, result, Budget(10.0), None)
+    found(around, from_planner=False)
+    found(path, from_planner=False)
+    assert result.escape_energy == 0.0 and np.array_equal(result.path, path)  # (kept)
+    found.settle()
+    assert result.escape_energy == pytest.approx(0.1 * 9.81 * 0.02, rel=1e-3)
+    assert result.path is not None and path_certificate(problem, result.path)[0] == ""
+    assert result.trace[-1][1] == result.escape_energy and result.uncertified == 1
+    alone = RunResult(planner="bitstar", seed=1, start_energy=problem.start_energy)
+    found = PathFound(ctx, alone, Budget(10.0), None)
+    found(path, from_planner=False)
+    found.settle()
+    assert not alone.found and alone.path is None and not alone.certified
     world.close()
 
 
