@@ -253,11 +253,13 @@ def _certified_edge(
     near = ~cleared(space, problem.world, a, b, m, states)
     if not near.any():
         return [b]
-    # With `swept`: every configuration of the edge lies within half a step of a checked state (or
-    # an end) and moves at most half the step bound s from it, so checked states (and ends) no
-    # deeper than τ − s/2 keep all of them within τ, cleared ones (free) too once s/2 < τ. An edge
-    # with a state deeper than that — pressed against an obstacle — is swept.
-    step = float(space.step_bounds(a, b, n, np.array([1]))[0]) if swept else 0.0
+    # With `swept`: every configuration of the edge lies within half a step (1 / 2n of t) of a
+    # checked state (or an end), and no point of it moves further than s/2 from there, s = the
+    # speed bound / n (`Space.speed`, linear in t; a chord bound such as `step_bounds` is not
+    # halved by half the step). So checked states (and ends) no deeper than τ − s/2 keep all of
+    # them within τ, cleared ones (free) too once s/2 < τ. An edge with a state deeper than that —
+    # pressed against an obstacle — is swept.
+    step = space.speed(a, b) / n if swept else 0.0
     shallow = problem.world.tolerance - 0.5 * step - SWEEP_SLACK
     pressed = swept and shallow <= 0.0
     for config in states[near]:
