@@ -109,11 +109,13 @@ def test_a_path_whose_checked_states_straddle_a_plate_is_neither_certified_nor_v
     assert result.escape_energy == pytest.approx(0.1 * 9.81 * 0.02, rel=1e-3)
     assert result.path is not None and path_certificate(problem, result.path)[0] == ""
     assert result.trace[-1][1] == result.escape_energy and result.uncertified == 1
+    bounds = [b for _, b in result.trace]  # (the false path's 0 J dropped: the trace only falls)
+    assert bounds == sorted(bounds, reverse=True) and min(bounds) == result.escape_energy
     alone = RunResult(planner="bitstar", seed=1, start_energy=problem.start_energy)
     found = PathFound(ctx, alone, Budget(10.0), None)
     found(path, from_planner=False)
     found.settle()
-    assert not alone.found and alone.path is None and not alone.certified
+    assert not alone.found and alone.path is None and not alone.certified and alone.trace == []
     world.close()
 
 

@@ -92,14 +92,19 @@ class RunResult:
     def settle(self, elapsed: float, bound: float, path: np.ndarray | None, critical: np.ndarray | None,
                states: int = 0) -> None:  # fmt: skip
         """Report `path` (swept: `run.PathFound.settle`) with its bound (J) instead of the kept
-        one, after `elapsed` s and `states` states checked: a repair may move the bound a little
-        either way, and the trace ends at the reported bound. `path` None: no kept path passed
-        its sweep, and the run reports no escape (the trace keeps what was kept)."""
+        one, after `elapsed` s and `states` states checked. A repair may move the bound a little
+        either way: the trace drops its points below the reported bound (no reported path holds
+        them) and ends at it, so it still only falls. `path` None: no kept path passed its sweep,
+        and the run reports no escape, with an empty trace."""
         if path is None:
             self.escape_energy, self.path, self.critical, self.certified = math.inf, None, None, False
+            self.trace, self.trace_states = [], []
             return
         bound = max(bound, 0.0)
         if bound != self.escape_energy:
+            while self.trace and self.trace[-1][1] < bound:
+                self.trace.pop()
+                self.trace_states.pop()
             self.trace.append((elapsed, bound))
             self.trace_states.append(states)
         self.escape_energy, self.path, self.critical, self.certified = bound, path, critical, True
