@@ -335,6 +335,7 @@ def analyze_run(
         def first(t: Task) -> tuple[int, float]:
             return t.frame, -_took(by_key, t, previous)
 
+        storing: list[tuple[Task, dict[str, Any]]] = []  # the task being stored, until counted
         try:
             for task, out in run_chained(tasks, call, after, settings.time_limit, min(n_jobs, len(tasks)),
                                          backend, scheduler, first):  # fmt: skip
@@ -344,11 +345,16 @@ def analyze_run(
                 else:
                     out["escape"]["task_key"] = keys[task]  # (`report` finds the task file by it)
                     if task not in loaded:  # (stored first: a task counted as done is on disk)
+                        storing[:] = [(task, out)]
                         store.save(task, keys[task], out)
                     outputs[task] = by_key[(task.frame, task.planner, task.run)] = out
+                    storing.clear()
                 if progress:
                     progress(len(outputs) + len(failures), len(tasks))
         except KeyboardInterrupt as stop:  # (Ctrl-C, or SIGTERM: `errors.Stopped`)
+            for task, out in storing:  # (stopped between storing a task and counting it)
+                if store.load(task, keys[task]) is not None:
+                    outputs[task] = out
             what, code = interruption(stop)
             if outputs:
                 _consolidate(run, tasks, outputs, settings)
