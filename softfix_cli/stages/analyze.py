@@ -335,7 +335,7 @@ def analyze_run(
         def first(t: Task) -> tuple[int, float]:
             return t.frame, -_took(by_key, t, previous)
 
-        storing: list[tuple[Task, dict[str, Any]]] = []  # the task being stored, until counted
+        storing: tuple[Task, dict[str, Any]] | None = None  # the task being stored, until counted
         try:
             for task, out in run_chained(tasks, call, after, settings.time_limit, min(n_jobs, len(tasks)),
                                          backend, scheduler, first):  # fmt: skip
@@ -345,16 +345,15 @@ def analyze_run(
                 else:
                     out["escape"]["task_key"] = keys[task]  # (`report` finds the task file by it)
                     if task not in loaded:  # (stored first: a task counted as done is on disk)
-                        storing[:] = [(task, out)]
+                        storing = task, out
                         store.save(task, keys[task], out)
                     outputs[task] = by_key[(task.frame, task.planner, task.run)] = out
-                    storing.clear()
+                    storing = None
                 if progress:
                     progress(len(outputs) + len(failures), len(tasks))
         except KeyboardInterrupt as stop:  # (Ctrl-C, or SIGTERM: `errors.Stopped`)
-            for task, out in storing:  # (stopped between storing a task and counting it)
-                if store.load(task, keys[task]) is not None:
-                    outputs[task] = out
+            if storing is not None and store.load(storing[0], keys[storing[0]]) is not None:
+                outputs[storing[0]] = storing[1]  # (stopped between storing a task and counting it)
             what, code = interruption(stop)
             if outputs:
                 _consolidate(run, tasks, outputs, settings)
