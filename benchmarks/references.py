@@ -1,7 +1,9 @@
 """Reference escape energies (J) for the benchmark's and the paper's frames that have no closed form.
 
 A reference is the lowest bound of separate long runs — `SEEDS` seeds of each planner of the paper's
-comparison, peak descent on, `seconds` s each — none of which is a run that a table then judges.
+comparison, peak descent on, `seconds` s each, then `POLISH_ROUNDS` rounds of `SEEDS` BIT* runs of
+`POLISH_SHARE` × `seconds` s each offered the best path so far as a warm start — none of which is a
+run that a table then judges.
 They are written to benchmarks/references.json, with how each was made (seeds, seconds, every run's
 bound, the frame's start configuration, softfix's version, the date), by `make references`
 (~40 min on two cores), and read by `benchmarks/bench.py` and `benchmarks/paper.py`: refreshed only
@@ -51,6 +53,15 @@ MATCH = 1e-6
 #: Seconds per reference run: the fish's last frame, the ring-hooks' last frames, each chain in the
 #: bowl, each of the paper's checked frames.
 FISH_SECONDS, RING_HOOK_SECONDS, CHAIN_SECONDS, PAPER_SECONDS = 180.0, 90.0, 120.0, 30.0
+#: Polishing rounds after the cold runs, and each polishing run's seconds as a share of the cold
+#: runs'. Each round's runs (BIT*, new seeds) start from the best path so far, carried as a warm start
+#: (`warm_start.carried_path`: the same frame, so it is an escape path and their bound starts at
+#: its), so a round can only lower the reference. Why: the fish's four cold runs of 180 s ended at
+#: 0.1008 J at best, while `make paper`'s warm-started chains along the drop reached 0.0975 J at the
+#: same frame, a path `softfix verify` passes — fresh seeds from a good path go further than one
+#: long run from nothing.
+POLISH_ROUNDS = 2
+POLISH_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -129,23 +140,52 @@ def paper_targets(tmp: Path) -> list[Target]:
     return out
 
 
+def reference_run(start: Any, planner: str, seed: int, seconds: float,
+                  hint: np.ndarray | None = None) -> dict[str, Any]:
+    """One reference run of `seconds` s (a time limit, no work budget), peak descent on, offered
+    `hint` (waypoints of an escape path of this frame) as a warm start: its planner, seed, bound
+    (J, inf: none) and path (None: none)."""
+    from softfix_cli.planning.run import run_planner
+
+    _, problem = start.problem()
+    hints = [] if hint is None else [hint]
+    result = run_planner(problem, planner, seed, seconds, descent=True, probe=True, hints=hints)
+    return {"planner": planner, "seed": seed, "bound": float(result.escape_energy), "path": result.path}
+
+
 def make(target: Target) -> dict[str, Any]:
-    """Long runs of both planners at one frame, and the lowest bound among them."""
+    """Long runs of both planners at one frame, the polishing rounds from the best path so far, and
+    the lowest bound among them all."""
     import bench
 
     seconds = target.seconds * SCALE
-    calls = [delayed(bench.converge_run)(target.start, planner, FIRST_SEED + k, seconds, True)
-             for planner in bench.PLANNERS for k in range(SEEDS)]  # fmt: skip
     t0 = time.perf_counter()
-    runs = Parallel(n_jobs=2)(calls)
-    bounds = {f"{r['planner']}/{r['seed']}": float(r["escape_energy"]) for r in runs}
+    cold = [delayed(reference_run)(target.start, planner, FIRST_SEED + k, seconds)
+            for planner in bench.PLANNERS for k in range(SEEDS)]  # fmt: skip
+    runs = Parallel(n_jobs=2)(cold)
+    bounds = {f"{r['planner']}/{r['seed']}": r["bound"] for r in runs}
+    seed = FIRST_SEED + SEEDS
+    for round_ in range(1, POLISH_ROUNDS + 1):
+        best = min(runs, key=lambda r: r["bound"])
+        if best["path"] is None:
+            break
+        polish = [delayed(reference_run)(target.start, "bitstar", seed + k, seconds * POLISH_SHARE, best["path"])
+                  for k in range(SEEDS)]  # fmt: skip
+        seed += SEEDS
+        done = Parallel(n_jobs=2)(polish)
+        bounds.update({f"polish{round_}/{r['planner']}/{r['seed']}": r["bound"] for r in done})
+        runs += done
+        print(f"references: {target.key}: round {round_}: {min(r['bound'] for r in done):.6f} J",
+              file=sys.stderr, flush=True)  # fmt: skip
     return {
         "reference_J": min(bounds.values()),
         "runs_J": bounds,
         "planners": list(bench.PLANNERS),
-        "seeds": [FIRST_SEED + k for k in range(SEEDS)],
+        "seeds": list(range(FIRST_SEED, seed)),
         "seconds_per_run": seconds,
-        "budget_states_per_run": bench.states_for(seconds),
+        "polish_rounds": POLISH_ROUNDS,
+        "polish_seconds_per_run": seconds * POLISH_SHARE,
+        "budget_states_per_run": 0,
         "descent": True,
         "wall_s": round(time.perf_counter() - t0, 1),
         "softfix": __version__,
