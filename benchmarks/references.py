@@ -140,8 +140,9 @@ def paper_targets(tmp: Path) -> list[Target]:
     return out
 
 
-def reference_run(start: Any, planner: str, seed: int, seconds: float,
-                  hint: np.ndarray | None = None) -> dict[str, Any]:
+def reference_run(
+    start: Any, planner: str, seed: int, seconds: float, hint: np.ndarray | None = None
+) -> dict[str, Any]:
     """One reference run of `seconds` s (a time limit, no work budget), peak descent on, offered
     `hint` (waypoints of an escape path of this frame) as a warm start: its planner, seed, bound
     (J, inf: none) and path (None: none)."""
@@ -169,7 +170,8 @@ def make(target: Target) -> dict[str, Any]:
         best = min(runs, key=lambda r: r["bound"])
         if best["path"] is None:
             break
-        polish = [delayed(reference_run)(target.start, "bitstar", seed + k, seconds * POLISH_SHARE, best["path"])
+        share = seconds * POLISH_SHARE
+        polish = [delayed(reference_run)(target.start, "bitstar", seed + k, share, best["path"])
                   for k in range(SEEDS)]  # fmt: skip
         seed += SEEDS
         done = Parallel(n_jobs=2)(polish)
