@@ -148,12 +148,18 @@ class Start:
         return world, build_problem(world, self.start, a.resolution, a.max_start_correction, self.obstacles)
 
 
+def starts(scene: Scene, tmp: Path) -> list[Start]:
+    """Every frame of a scene (simulated if dynamic), in order."""
+    frames, scene, _ = read_frames(simulate_scene(scene, tmp / scene.name))
+    obstacles = frame_obstacles(frames, len(scene.obstacles))
+    return [Start(scene, config, obstacles[row] if obstacles else None)
+            for row, config in enumerate(frame_configurations(frames))]  # fmt: skip
+
+
 def prepare(scene: Scene, frame: str | int, tmp: Path) -> Start:
     """The chosen frame of a scene (simulated if dynamic)."""
-    frames, scene, _ = read_frames(simulate_scene(scene, tmp / scene.name))
-    row = len(frames) - 1 if frame == "last" else int(frame)
-    obstacles = frame_obstacles(frames, len(scene.obstacles))
-    return Start(scene, frame_configurations(frames)[row], obstacles[row] if obstacles else None)
+    frames = starts(scene, tmp)
+    return frames[-1 if frame == "last" else int(frame)]
 
 
 def random_configs(problem, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -641,7 +647,8 @@ def markdown(data: dict) -> str:
         "Descent on: the full pipeline. Off (after the probe): `--no-descent`, the planner after the "
         "trivial-escape probe, whose path (where it finds one) joins BIT*'s graph and steers its "
         "samples. Off, no probe: the planner really alone. A reference is a closed-form truth or "
-        "stored (benchmarks/references.json, long runs of both planners with seeds no table uses); "
+        "stored (benchmarks/references.json, long runs of both planners with seeds no table uses, then "
+        "BIT* runs warm-started from the best path so far); "
         '"n below" counts this table\'s runs that ended below a stored reference.\n',
         *convergence_table(convergence, work),
     ]
@@ -881,7 +888,9 @@ def main() -> None:
         f"incremental baseline. Convergence: {budget_text(data)}, two at a time on the two cores; a "
         "reference that is not a closed-form truth is stored in benchmarks/references.json (`make "
         "references`: the lowest bound of long runs of both planners, descent on, with seeds that no "
-        'table uses; each entry says how it was made), or where none applies ("own runs") the lowest '
+        "table uses, and of BIT* runs warm-started from the best of them where the entry lists "
+        'polishing rounds; each entry says how it was made), or where none applies ("own runs") the '
+        "lowest "
         f"of two runs of {REFERENCE_SECONDS:g} s and all runs shown. Numbers measured in seconds vary "
         "by some 10 % between runs on this machine"
         + ("; bounds and states under a work budget do not.\n\n" if CONVERGE_STATES else ".\n\n")

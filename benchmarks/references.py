@@ -1,9 +1,10 @@
 """Reference escape energies (J) for the benchmark's and the paper's frames that have no closed form.
 
 A reference is the lowest bound of separate long runs — `SEEDS` seeds of each planner of the paper's
-comparison, peak descent on, `seconds` s each, then `POLISH_ROUNDS` rounds of `SEEDS` BIT* runs of
-`POLISH_SHARE` × `seconds` s each offered the best path so far as a warm start — none of which is a
-run that a table then judges.
+comparison, peak descent on, `seconds` s each; for the fish, `DROP_CHAINS` BIT* runs that follow its
+drop into the bowl frame by frame, warm-started from the frame before (`drop_chain`); then
+`POLISH_ROUNDS` rounds of `SEEDS` BIT* runs of `POLISH_SHARE` × `seconds` s each offered the best
+path so far as a warm start — none of which is a run that a table then judges.
 They are written to benchmarks/references.json, with how each was made (seeds, seconds, every run's
 bound, the frame's start configuration, softfix's version, the date), by `make references`
 (~40 min on two cores), and read by `benchmarks/bench.py` and `benchmarks/paper.py`: refreshed only
@@ -62,16 +63,25 @@ FISH_SECONDS, RING_HOOK_SECONDS, CHAIN_SECONDS, PAPER_SECONDS = 180.0, 90.0, 120
 #: long run from nothing.
 POLISH_ROUNDS = 2
 POLISH_SHARE = 0.5
+#: The fish's drop chains: `DROP_CHAINS` chains of BIT* runs, one per `DROP_STRIDE`-th frame of the
+#: bench's simulation from `DROP_SINCE` of the way through it to its last frame (the target), of
+#: `DROP_SECONDS` s each. Why: on the fish's last frame four cold runs of 180 s and two polishing
+#: rounds ended at 0.1000 J at best, while `make paper`'s chains along the drop (24 frames, 5 s
+#: each) reached 0.0975 J — a route the fish settles into while it falls is found from the frames
+#: before it, where it is cheap to escape, and not from the settled frame.
+DROP_CHAINS, DROP_STRIDE, DROP_SINCE, DROP_SECONDS = 4, 3, 0.4, 15.0
 
 
 @dataclass(frozen=True)
 class Target:
     """One frame to make a reference for: `key` in references.json, the frame's start (`bench.Start`),
-    and the seconds per run."""
+    the seconds per run and, for `drop_chain`, the frames it follows (frame number and start; the
+    last is the target's)."""
 
     key: str
     start: Any
     seconds: float
+    drop: tuple[tuple[int, Any], ...] = ()
 
 
 def signature(start: Any) -> list[list[float]]:
@@ -110,8 +120,15 @@ def bench_targets(tmp: Path) -> list[Target]:
     out = []
     for label, config, frame in bench.SCENES:
         if label in bench.CONVERGENCE_SCENES and label not in bench.TRUTHS and label not in bench.MESH_TRUTHS:
-            seconds = FISH_SECONDS if label == "fish_bowl" else RING_HOOK_SECONDS
-            out.append(Target(f"bench/{label}", bench.prepare(load_scene(config), frame, tmp), seconds))
+            if label == "fish_bowl":
+                frames = bench.starts(load_scene(config), tmp)
+                last = len(frames) - 1
+                rows = range(last, round(DROP_SINCE * last) - 1, -DROP_STRIDE)
+                drop = tuple((row, frames[row]) for row in reversed(rows))
+                out.append(Target(f"bench/{label}", frames[-1], FISH_SECONDS, drop))
+            else:
+                start = bench.prepare(load_scene(config), frame, tmp)
+                out.append(Target(f"bench/{label}", start, RING_HOOK_SECONDS))
     for links in bench.CHAIN_LINKS:
         start = bench.prepare(bench.chain_scene(links), "last", tmp)
         # 120 s (was 45 s, which the benchmark's own runs beat): issue 36 judges the chains to 1 %.
@@ -154,6 +171,35 @@ def reference_run(
     return {"planner": planner, "seed": seed, "bound": float(result.escape_energy), "path": result.path}
 
 
+def drop_chain(drop: tuple[tuple[int, Any], ...], seed: int, seconds: float) -> dict[str, Any]:
+    """BIT* at each of `drop`'s frames in order, `seconds` s each (a time limit), peak descent on,
+    each run offered the previous frame's path as a warm start, as `softfix analyze --warm-start`
+    does: the chain's planner, seed, bound (J) and path at the last frame. The run at the frame in
+    place i has seed 100 × `seed` + i."""
+    from softfix_cli.planning.run import run_planner
+    from softfix_cli.planning.warm_start import Hint
+
+    hint, before, result = None, None, None
+    for place, (_, start) in enumerate(drop):
+        _, problem = start.problem()
+        result = run_planner(problem, "bitstar", 100 * seed + place, seconds, descent=True, probe=True,
+                             hints=[hint] if hint is not None else [])  # fmt: skip
+        unmoved = before is not None and _same(before.obstacles, start.obstacles)
+        hint = None
+        if result.found and result.path is not None:
+            hint = Hint(result.path, float(result.escape_energy), bool(result.certified), unmoved)
+        before = start
+    assert result is not None
+    return {"planner": "bitstar", "seed": seed, "bound": float(result.escape_energy), "path": result.path}
+
+
+def _same(a: list[np.ndarray] | None, b: list[np.ndarray] | None) -> bool:
+    """Whether two frames' obstacle configurations are identical (None: the obstacles never move)."""
+    if a is None or b is None:
+        return a is None and b is None
+    return len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b))
+
+
 def make(target: Target) -> dict[str, Any]:
     """Long runs of both planners at one frame, the polishing rounds from the best path so far, and
     the lowest bound among them all."""
@@ -166,6 +212,14 @@ def make(target: Target) -> dict[str, Any]:
     runs = Parallel(n_jobs=2)(cold)
     bounds = {f"{r['planner']}/{r['seed']}": r["bound"] for r in runs}
     seed = FIRST_SEED + SEEDS
+    if target.drop:
+        chains = Parallel(n_jobs=2)(delayed(drop_chain)(target.drop, seed + k, DROP_SECONDS * SCALE)
+                                    for k in range(DROP_CHAINS))  # fmt: skip
+        seed += DROP_CHAINS
+        bounds.update({f"drop/{r['planner']}/{r['seed']}": r["bound"] for r in chains})
+        runs += chains
+        print(f"references: {target.key}: drop chains: {min(r['bound'] for r in chains):.6f} J",
+              file=sys.stderr, flush=True)  # fmt: skip
     for round_ in range(1, POLISH_ROUNDS + 1):
         best = min(runs, key=lambda r: r["bound"])
         if best["path"] is None:
@@ -187,6 +241,11 @@ def make(target: Target) -> dict[str, Any]:
         "seconds_per_run": seconds,
         "polish_rounds": POLISH_ROUNDS,
         "polish_seconds_per_run": seconds * POLISH_SHARE,
+        **(
+            {"drop_frames": [row for row, _ in target.drop], "drop_seconds_per_frame": DROP_SECONDS * SCALE}
+            if target.drop
+            else {}
+        ),  # fmt: skip
         "budget_states_per_run": 0,
         "descent": True,
         "wall_s": round(time.perf_counter() - t0, 1),
