@@ -69,7 +69,7 @@ POLISH_SHARE = 0.5
 #: rounds ended at 0.1000 J at best, while `make paper`'s chains along the drop (24 frames, 5 s
 #: each) reached 0.0975 J — a route the fish settles into while it falls is found from the frames
 #: before it, where it is cheap to escape, and not from the settled frame.
-DROP_CHAINS, DROP_STRIDE, DROP_SINCE, DROP_SECONDS = 4, 3, 0.4, 15.0
+DROP_CHAINS, DROP_STRIDE, DROP_SINCE, DROP_SECONDS = 4, 3, 0.4, 10.0
 
 
 @dataclass(frozen=True)
@@ -91,13 +91,17 @@ def signature(start: Any) -> list[list[float]]:
     return rows
 
 
-def matches(entry: dict[str, Any], start: Any) -> bool:
-    """Does a stored reference apply to this frame: the same start and obstacles to `MATCH`?"""
-    stored, now = entry["start"], signature(start)
+def same_start(stored: list[list[float]], now: list[list[float]]) -> bool:
+    """Are two `signature`s the same frame: the same start and obstacles to `MATCH`?"""
     if len(stored) != len(now):
         return False
     return all(len(a) == len(b) and np.max(np.abs(np.subtract(a, b)), initial=0.0) <= MATCH
                for a, b in zip(stored, now))  # fmt: skip
+
+
+def matches(entry: dict[str, Any], start: Any) -> bool:
+    """Does a stored reference apply to this frame (`same_start`)?"""
+    return same_start(entry["start"], signature(start))
 
 
 def load() -> dict[str, Any]:
@@ -255,6 +259,18 @@ def make(target: Target) -> dict[str, Any]:
     }
 
 
+def merge(entry: dict[str, Any], earlier: dict[str, Any] | None) -> dict[str, Any]:
+    """`entry` (a new reference) keeping the bounds of the `earlier` entry of its key where that was
+    made at the same frame (`matches`; its runs under `earlier_runs_J`, named by the date they were
+    made), and the reference the lowest of them all: a refresh can only lower a reference — a time
+    limit makes a long run's end vary, so a refreshed run may end above the stored one."""
+    if earlier is None or not same_start(earlier["start"], entry["start"]):
+        return entry
+    runs = dict(earlier.get("earlier_runs_J", {}))
+    runs.update({f"{earlier['made']}/{name}": bound for name, bound in earlier["runs_J"].items()})
+    return {**entry, "earlier_runs_J": runs, "reference_J": min(entry["reference_J"], *runs.values())}
+
+
 def main(keys: list[str]) -> None:
     stored = load()
     with tempfile.TemporaryDirectory() as tmp:
@@ -271,7 +287,7 @@ def main(keys: list[str]) -> None:
                 continue
             print(f"references: {target.key}: {SEEDS} runs per planner of {target.seconds * SCALE:g} s",
                   file=sys.stderr, flush=True)  # fmt: skip
-            stored[target.key] = make(target)
+            stored[target.key] = merge(make(target), stored.get(target.key))
             print(f"references: {target.key} = {stored[target.key]['reference_J']:.6f} J", file=sys.stderr)
             PATH.write_text(json.dumps({"about": __doc__.split("\n\n")[1], "references": stored}, indent=1))
 
