@@ -178,15 +178,15 @@ def reference_run(
 def drop_chain(drop: tuple[tuple[int, Any], ...], seed: int, seconds: float) -> dict[str, Any]:
     """BIT* at each of `drop`'s frames in order, `seconds` s each (a time limit), peak descent on,
     each run offered the previous frame's path as a warm start, as `softfix analyze --warm-start`
-    does: the chain's planner, seed, bound (J) and path at the last frame. The run at the frame in
-    place i has seed 100 × `seed` + i."""
+    does: the chain's planner, seed, bound (J) and path at the last frame. The runs' seeds are
+    `drop_seeds`."""
     from softfix_cli.planning.run import run_planner
     from softfix_cli.planning.warm_start import Hint
 
     hint, before, result = None, None, None
-    for place, (_, start) in enumerate(drop):
+    for run_seed, (_, start) in zip(drop_seeds(seed, len(drop)), drop):
         _, problem = start.problem()
-        result = run_planner(problem, "bitstar", 100 * seed + place, seconds, descent=True, probe=True,
+        result = run_planner(problem, "bitstar", run_seed, seconds, descent=True, probe=True,
                              hints=[hint] if hint is not None else [])  # fmt: skip
         unmoved = before is not None and _same(before.obstacles, start.obstacles)
         hint = None
@@ -195,6 +195,11 @@ def drop_chain(drop: tuple[tuple[int, Any], ...], seed: int, seconds: float) -> 
         before = start
     assert result is not None
     return {"planner": "bitstar", "seed": seed, "bound": float(result.escape_energy), "path": result.path}
+
+
+def drop_seeds(seed: int, frames: int) -> list[int]:
+    """The seeds of a drop chain's runs, frame by frame: 100 × `seed` + the frame's place."""
+    return [100 * seed + place for place in range(frames)]
 
 
 def _same(a: list[np.ndarray] | None, b: list[np.ndarray] | None) -> bool:
@@ -237,7 +242,7 @@ def make(target: Target) -> dict[str, Any]:
         runs += done
         print(f"references: {target.key}: round {round_}: {min(r['bound'] for r in done):.6f} J",
               file=sys.stderr, flush=True)  # fmt: skip
-    return {
+    entry = {
         "reference_J": min(bounds.values()),
         "runs_J": bounds,
         "planners": list(bench.PLANNERS),
@@ -245,11 +250,6 @@ def make(target: Target) -> dict[str, Any]:
         "seconds_per_run": seconds,
         "polish_rounds": POLISH_ROUNDS,
         "polish_seconds_per_run": seconds * POLISH_SHARE,
-        **(
-            {"drop_frames": [row for row, _ in target.drop], "drop_seconds_per_frame": DROP_SECONDS * SCALE}
-            if target.drop
-            else {}
-        ),  # fmt: skip
         "budget_states_per_run": 0,
         "descent": True,
         "wall_s": round(time.perf_counter() - t0, 1),
@@ -257,6 +257,12 @@ def make(target: Target) -> dict[str, Any]:
         "made": time.strftime("%Y-%m-%d"),
         "start": signature(target.start),
     }
+    if target.drop:
+        chain_seeds = range(FIRST_SEED + SEEDS, FIRST_SEED + SEEDS + DROP_CHAINS)
+        entry["drop_frames"] = [row for row, _ in target.drop]
+        entry["drop_seconds_per_frame"] = DROP_SECONDS * SCALE
+        entry["drop_seeds"] = [s for k in chain_seeds for s in drop_seeds(k, len(target.drop))]
+    return entry
 
 
 def merge(entry: dict[str, Any], earlier: dict[str, Any] | None) -> dict[str, Any]:
