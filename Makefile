@@ -84,9 +84,11 @@ bench-bounds: $(STAMP)
 	$(BIN)/python benchmarks/bounds.py
 
 ## The references that bench and paper judge against → benchmarks/references.json: long runs of both
-## planners with seeds no table uses, two at a time (~40 min: 4 runs per key, the fish's of 180 s, the
-## chains' of 120 s, the ring-hooks' 90 s, the paper's frames' 30 s). Refresh only on purpose; `KEYS=...`
-## for some, e.g. KEYS="bench/fish_bowl bench/chain2 bench/chain4 bench/chain8 bench/chain12" (~23 min).
+## planners with seeds no table uses, then BIT* warm-started from the best path, two at a time (~65 min:
+## 4 cold runs per key, the fish's of 180 s, the chains' of 120 s, the ring-hooks' 90 s, the paper's
+## frames' 30 s, then 2 rounds of 2 runs half as long; the fish's also follow its drop). Refresh only on
+## purpose; `KEYS=...` for some, e.g.
+## KEYS="bench/fish_bowl bench/chain2 bench/chain4 bench/chain8 bench/chain12" (~41 min).
 references: $(STAMP)
 	$(BIN)/python benchmarks/references.py $(KEYS)
 

@@ -7,19 +7,21 @@ drop into the bowl frame by frame, warm-started from the frame before (`drop_cha
 path so far as a warm start — none of which is a run that a table then judges.
 They are written to benchmarks/references.json, with how each was made (seeds, seconds, every run's
 bound, the frame's start configuration, softfix's version, the date), by `make references`
-(~40 min on two cores), and read by `benchmarks/bench.py` and `benchmarks/paper.py`: refreshed only
+(~65 min on two cores), and read by `benchmarks/bench.py` and `benchmarks/paper.py`: refreshed only
 on purpose. A stored reference is used only for a frame whose start configuration (and obstacles'
 configurations) match the stored ones to `MATCH` (simulation is deterministic, so they do unless a
 scene or the simulator changed); a run that a table judges and that ends below its reference is
 counted there, as a sign that the reference should be refreshed.
 
 `python benchmarks/references.py [KEY ...]` remakes only the named references (keys as in
-references.json: `bench/fish_bowl`, `paper/ring_hook/50`, ...); with none, all of them. Each key's
-`SEEDS` runs per planner run two at a time on the two cores, so a key takes about 2 × its seconds
-of wall-clock plus the simulation: `bench/fish_bowl` ~6 min (4 runs of 180 s), each `bench/chainN`
-~4 min (4 runs of 120 s), the two ring-hooks ~3 min each, the 8 paper frames ~1 min each. Issue 36's
-refresh, `python benchmarks/references.py bench/fish_bowl bench/chain2 bench/chain4 bench/chain8
-bench/chain12`, takes ~23 min; all of them ~40 min.
+references.json: `bench/fish_bowl`, `paper/ring_hook/50`, ...); with none, all of them; a remade
+entry keeps the earlier one's bounds at the same frame (`merge`). Each key's runs go two at a time
+on the two cores, so a key takes about 3 × its seconds of wall-clock (the cold runs, then the two
+polishing rounds) plus the simulation of every bench scene (~2.5 min once): `bench/fish_bowl`
+~14 min (with its drop chains, 4 × 12 frames of 10 s), each `bench/chainN` ~6 min, the two
+ring-hooks ~4.5 min each, the 8 paper frames ~1.5 min each. Issue 36's refresh, `python
+benchmarks/references.py bench/fish_bowl bench/chain2 bench/chain4 bench/chain8 bench/chain12`,
+takes ~41 min; all of them ~65 min.
 """
 
 from __future__ import annotations
