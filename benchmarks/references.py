@@ -58,19 +58,19 @@ MATCH = 1e-6
 FISH_SECONDS, RING_HOOK_SECONDS, CHAIN_SECONDS, PAPER_SECONDS = 180.0, 90.0, 120.0, 30.0
 #: Polishing rounds after the cold runs, and each polishing run's seconds as a share of the cold
 #: runs'. Each round's runs (BIT*, new seeds) start from the best path so far, carried as a warm start
-#: (`warm_start.carried_path`: the same frame, so it is an escape path and their bound starts at
-#: its), so a round can only lower the reference. Why: the fish's four cold runs of 180 s ended at
-#: 0.1008 J at best, while `make paper`'s warm-started chains along the drop reached 0.0975 J at the
-#: same frame, a path `softfix verify` passes — fresh seeds from a good path go further than one
-#: long run from nothing.
+#: (`warm_start.carried_path`: the same frame, so it is an escape path here and a run's bound starts
+#: at its), so a round can only lower the reference. Measured (2026-12-21): the two rounds lowered
+#: the best cold run by 0.51 % (chain2), 0.21 % (chain4), 0 (chain8), 0.47 % (chain12) and 0.06 %
+#: (the fish): the runs stay on the route of the path they are given.
 POLISH_ROUNDS = 2
 POLISH_SHARE = 0.5
 #: The fish's drop chains: `DROP_CHAINS` chains of BIT* runs, one per `DROP_STRIDE`-th frame of the
 #: bench's simulation from `DROP_SINCE` of the way through it to its last frame (the target), of
 #: `DROP_SECONDS` s each. Why: on the fish's last frame four cold runs of 180 s and two polishing
-#: rounds ended at 0.1000 J at best, while `make paper`'s chains along the drop (24 frames, 5 s
-#: each) reached 0.0975 J — a route the fish settles into while it falls is found from the frames
-#: before it, where it is cheap to escape, and not from the settled frame.
+#: rounds ended at 0.1000 J at best, while one of `make paper`'s chains along the drop (24 frames
+#: over 1.1 s, 40,000 states each) reached 0.0975 J at its last frame, where the fish lies within
+#: 1.4 mrad of this frame's posture: a route the fish settles into while it falls is found from
+#: the frames before, where escaping is cheap, and not from the settled frame.
 DROP_CHAINS, DROP_STRIDE, DROP_SINCE, DROP_SECONDS = 4, 3, 0.4, 10.0
 
 
@@ -269,7 +269,7 @@ def make(target: Target) -> dict[str, Any]:
 
 def merge(entry: dict[str, Any], earlier: dict[str, Any] | None) -> dict[str, Any]:
     """`entry` (a new reference) keeping the bounds of the `earlier` entry of its key where that was
-    made at the same frame (`matches`; its runs under `earlier_runs_J`, named by the date they were
+    made at the same frame (`same_start`; its runs under `earlier_runs_J`, named by the date they were
     made), and the reference the lowest of them all: a refresh can only lower a reference — a time
     limit makes a long run's end vary, so a refreshed run may end above the stored one."""
     if earlier is None or not same_start(earlier["start"], entry["start"]):
