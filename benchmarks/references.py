@@ -61,7 +61,8 @@ FISH_SECONDS, RING_HOOK_SECONDS, CHAIN_SECONDS, PAPER_SECONDS = 180.0, 90.0, 120
 #: (`warm_start.carried_path`: the same frame, so it is an escape path here and a run's bound starts
 #: at its), so a round can only lower the reference. Measured (2026-12-21): the two rounds lowered
 #: the best cold run by 0.51 % (chain2), 0.21 % (chain4), 0 (chain8), 0.47 % (chain12) and 0.06 %
-#: (the fish): the runs stay on the route of the path they are given.
+#: (the fish), and the fish's best drop chain by 1.0 % (0.0981 → 0.0971 J): the runs stay on the
+#: route of the path they are given.
 POLISH_ROUNDS = 2
 POLISH_SHARE = 0.5
 #: The fish's drop chains: `DROP_CHAINS` chains of BIT* runs, one per `DROP_STRIDE`-th frame of the
