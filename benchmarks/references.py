@@ -186,16 +186,16 @@ def drop_chain(drop: tuple[tuple[int, Any], ...], seed: int, seconds: float) -> 
     from softfix_cli.planning.run import run_planner
     from softfix_cli.planning.warm_start import Hint
 
-    hint, before, result = None, None, None
+    previous, result = None, None  # the frame before's start and its run
     for run_seed, (_, start) in zip(drop_seeds(seed, len(drop)), drop):
+        hints = []
+        if previous is not None and previous[1].found and previous[1].path is not None:
+            before, done = previous
+            unmoved = _same(before.obstacles, start.obstacles)  # from that frame to this one
+            hints = [Hint(done.path, float(done.escape_energy), bool(done.certified), unmoved)]
         _, problem = start.problem()
-        result = run_planner(problem, "bitstar", run_seed, seconds, descent=True, probe=True,
-                             hints=[hint] if hint is not None else [])  # fmt: skip
-        unmoved = before is not None and _same(before.obstacles, start.obstacles)
-        hint = None
-        if result.found and result.path is not None:
-            hint = Hint(result.path, float(result.escape_energy), bool(result.certified), unmoved)
-        before = start
+        result = run_planner(problem, "bitstar", run_seed, seconds, descent=True, probe=True, hints=hints)
+        previous = (start, result)
     assert result is not None
     return {"planner": "bitstar", "seed": seed, "bound": float(result.escape_energy), "path": result.path}
 
