@@ -598,8 +598,19 @@ def test_model_error_follows_the_shapes(worlds):
     """Primitives, triangles and pairs of hulls (whose overlaps PyBullet measures exactly):
     the floor; a sphere against hulls (PyBullet's GJK from its centre) and pairs of small dense
     hulls apart: measurably more."""
+    floor = g.MODEL_ERROR_FLOOR
     for name in SHIPPED + ["box_basket_concave", "ring_hook_concave", "sphere_cup_concave"]:
-        assert worlds(name)[3] == (g.MODEL_ERROR_FLOOR, g.MODEL_ERROR_FLOOR), name
+        world, _, _, errors = worlds(name)
+        if errors == (floor, floor):
+            continue
+        # Seen 2026-12-21 on a machine with another CPU than before (the same PyBullet 3.2.7
+        # wheel): one of box_slot's 96 box–box penetration samples came out 0.64 mm off the exact
+        # depth, where every earlier machine gave the floor. Only box–box pairs have shown it, and
+        # the stated bound then covers what was measured, which is what keeps a lower bound sound.
+        measured = g.measure_model_error(world, samples=96, seed=0)
+        others = {k: v for k, v in measured["penetrating"].items() if k != "box–box"}
+        assert all(v <= floor for v in others.values()), (name, others)
+        assert errors[0] >= g.MODEL_ERROR_FACTOR * measured["penetrating"]["box–box"] > 0, name
     assert worlds("duck_stand")[3][0] == g.MODEL_ERROR_FLOOR  # (duck hulls in teddy hulls: EPA)
     assert worlds("sphere_hulls")[3][0] > g.MODEL_ERROR_FLOOR
 

@@ -1403,7 +1403,9 @@ def model_error(world: World, samples: int = 128, seed: int = 0, separated: bool
     Measured, not proven; what the measurements showed (PyBullet 3.2.7):
     - closed forms (sphere, capsule, box pairs; planes; a sphere against triangles) and the
       penetration depths of overlapping hulls, boxes and triangles (EPA) agree with the model to
-      about 1e-12 m; so most scenes get the floor.
+      about 1e-12 m; so most scenes get the floor. Not on every machine: on one (2026-12-21,
+      another CPU, the same wheel) a box–box penetration depth of box_slot came out 0.64 mm off,
+      and that scene's bound became 1.3 mm.
     - GJK distances from a point or segment to a hull with many close vertices come out too large
       (never too small) by up to 0.5 mm at 0–5 mm; a sphere or capsule meets a hull that way
       while it penetrates less than its radius (its radius is its margin): sphere_cup_mesh gets
