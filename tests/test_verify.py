@@ -17,7 +17,7 @@ from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.refine import CERTIFICATE_REFINE, certify
 from softfix_cli.planning.result import RunResult
 from softfix_cli.planning.run import PathFound
-from softfix_cli.planning.sweep import SWEEP_SLACK, advance, sweep
+from softfix_cli.planning.sweep import FINE_STEP, SWEEP_SLACK, advance, sweep
 from softfix_cli.runs.rundir import read_table, write_table
 from softfix_cli.scene.config import load_scene
 from softfix_cli.stages.analyze import analyze_run
@@ -163,6 +163,40 @@ def test_a_sweep_ending_within_the_slack_of_the_tolerance_ends() -> None:
     swept = advance(np.zeros(1), np.ones(1), 0.01, line, room, penetrating, tau)
     assert swept.t == 1.0
     assert swept.reason(tau).startswith("at t = 1.000000: penetrates obstacle 'wall' by 0.0002 m")
+
+
+def test_a_sweep_asking_for_little_room_stops_where_the_edge_first_goes_too_deep() -> None:
+    """A point moves 1 m per unit of t along x towards a wall at x = 0.8 m (τ = 1 mm): its signed
+    distance is 0.8 − x, deeper than τ from t* = 0.801 on. The world answers as PyBullet does, the
+    distance up to the cap asked (the cap itself if nothing is nearer): a lower bound, so the sweep
+    may ask for less room than the edge's length and still measures no state past t* but the one
+    it reports, found within FINE_STEP τ of motion after t* (where the room has run out, states
+    are sampled that far apart). Far from the wall it asks for more each step (REACH_GROWTH), so it
+    reaches the wall in a handful of queries, not the 800 of steps of 1 mm."""
+    tau, wall = 1e-3, 0.8
+    caps: list[tuple[float, float]] = []
+
+    def room(state: np.ndarray, cap: float) -> float:
+        caps.append((float(state[0]), cap))
+        return min(wall - float(state[0]), cap) + tau
+
+    def line(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+        out: np.ndarray = a + t[:, None] * (b - a)
+        return out
+
+    contact = type("Contact", (), {"depth": 2 * tau, "obstacle": "wall"})()
+    penetrating = lambda s: [contact] if wall - s[0] < -tau else []  # noqa: E731
+    swept = advance(np.zeros(1), np.ones(1), 1.0, line, room, penetrating, tau)
+    t_star = wall + tau
+    assert swept.t is not None and t_star < swept.t <= t_star + FINE_STEP * tau + 1e-12
+    near = [cap for x, cap in caps if wall - x < 10 * tau]  # (the rest of the edge: 0.2 m or more)
+    assert near and min(near) < 50 * tau  # (after the step that lands there, it asks for little)
+    assert all(x <= t_star for x, _ in caps[:-1]) and caps[-1][0] == swept.t
+    assert swept.queries == len(caps) < 20
+    # The wall out of reach: the same sweep proves the edge clear, its last query up to the end.
+    far = advance(np.zeros(1), np.ones(1), 1.0, line, lambda s, cap: min(5.0 - s[0], cap) + tau,
+                  lambda s: [], tau)  # fmt: skip
+    assert far.t is None and far.queries < 10
 
 
 def test_certification_repairs_an_edge_that_dips_deeper_than_its_checked_states() -> None:

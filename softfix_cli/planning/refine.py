@@ -211,7 +211,8 @@ def certify_edges(
     between two checked states a path pressed against a curved surface at the tolerance's depth
     can lie deeper, by a micrometre, and no margin on the checked states rules that out. A run
     certifies every path it keeps without `swept` and sweeps the one it reports (`run.PathFound.
-    settle`): a sweep of a pressed edge of the fish cost some 50-160 queries. A state
+    settle`): a sweep of a pressed edge of the fish costs some 50-300 queries (about 0.13 ms
+    each, as it asks for room only near what it has measured: `sweep.REACH_GROWTH`). A state
     found too deep is pushed out along the contact normal (`push_out`, at most `REPAIR_MOVE` m)
     and becomes a waypoint, and the two new edges are checked the same way. Every edge is
     certified, also after one has failed, so that the certificate names all the edges a planner

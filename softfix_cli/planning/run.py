@@ -192,8 +192,9 @@ class PathFound:
         `swept`: its edges pressed against the obstacles swept as a continuum, a state found too
         deep pushed out). The kept paths are tried newest first; the first that passes (repaired
         or not) is reported, with its own bound (`RunResult.settle`). This runs once, after the
-        budget, and is not cut: it is what makes every reported path pass `softfix verify`
-        (certifying each kept path this way cost the fish up to 60 % of a run)."""
+        budget, and is not cut: it is what makes every reported path pass `softfix verify`. (It
+        cost a 5 s fish run up to 2.5 s while each query asked for the room up to the edge's end,
+        13 ms each near the bowl; asked for a few times the room last found, 0.2 s.)"""
         result = self.result
         if result.path is None or not self.kept:
             return

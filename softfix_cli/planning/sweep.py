@@ -9,7 +9,9 @@ d_l, `World.separations`, min(d_o + τ, (d_l + τ) / 2); for a band its clearanc
 (`Space.speed`); an obstacle's signed distance to a convex piece of the object changes by at most
 that much (for penetrating pieces too: the depth of a convex overlap grows at most as fast as the
 pieces move) and a pair of links' by twice that. So every state up to t + β / v, β the room less
-`SWEEP_SLACK`, is within the tolerance, and the next state measured is that one. Where the path
+`SWEEP_SLACK`, is within the tolerance, and the next state measured is that one. The room is
+asked for up to a cap (`REACH_GROWTH` times the room last found): distances capped there are a
+lower bound still, and a query near contact costs a hundredth of one reaching the edge's end. Where the path
 grazes an obstacle at nearly the tolerance's depth (β below `STALL_FRACTION` τ) the sweep cannot
 advance; there states are checked `FINE_STEP` τ of motion apart until β recovers: sampled, not
 swept. PyBullet's distances are taken as exact to `SWEEP_SLACK`: this is a check, not a proof.
@@ -36,6 +38,11 @@ SWEEP_SLACK = 1e-6
 #: obstacle at nearly the tolerance's depth, and states are checked `FINE_STEP` τ of motion apart.
 STALL_FRACTION = 1e-3
 FINE_STEP = 0.1
+#: How far (m, in units of τ at least) a sweep asks the world for room: a query up to a smaller cap
+#: costs less (PyBullet reports fewer pairs near contact), and its room, the distances capped there,
+#: is still a lower bound. Each step asks `REACH_GROWTH` times the room it last found, so a sweep
+#: leaving contact takes few more steps than with the whole edge's length asked every time.
+REACH_FLOOR, REACH_GROWTH = 4.0, 4.0
 
 
 @dataclass(frozen=True)
@@ -105,14 +112,16 @@ def advance(
         if room(a, 2 * SWEEP_SLACK) > 0.0:
             return Sweep(None, 1)
         return Sweep(0.0, 1, penetrating(a))
-    t, queries = 0.0, 0
+    t, queries, reach = 0.0, 0, REACH_FLOOR * tolerance
     while True:
         state = a if t == 0.0 else along(a, b, np.array([t]))[0]
         remaining = (1.0 - t) * speed
-        budget = room(state, remaining + 2 * SWEEP_SLACK) - SWEEP_SLACK
+        asked = min(remaining, reach)
+        budget = room(state, asked + 2 * SWEEP_SLACK) - SWEEP_SLACK
         queries += 1
         if budget >= remaining:
             return Sweep(None, queries)
+        reach = max(REACH_GROWTH * budget, REACH_FLOOR * tolerance)
         if budget < STALL_FRACTION * tolerance:
             contacts = penetrating(state)
             if contacts:
