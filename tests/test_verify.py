@@ -17,7 +17,7 @@ from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.refine import CERTIFICATE_REFINE, certify
 from softfix_cli.planning.result import RunResult
 from softfix_cli.planning.run import PathFound
-from softfix_cli.planning.sweep import FINE_STEP, SWEEP_SLACK, advance, sweep
+from softfix_cli.planning.sweep import FINE_FLOOR, FINE_STEP, SWEEP_SLACK, advance, sweep
 from softfix_cli.runs.rundir import read_table, write_table
 from softfix_cli.scene.config import load_scene
 from softfix_cli.stages.analyze import analyze_run
@@ -163,6 +163,27 @@ def test_a_sweep_ending_within_the_slack_of_the_tolerance_ends() -> None:
     swept = advance(np.zeros(1), np.ones(1), 0.01, line, room, penetrating, tau)
     assert swept.t == 1.0
     assert swept.reason(tau).startswith("at t = 1.000000: penetrates obstacle 'wall' by 0.0002 m")
+
+
+def test_a_sweep_with_no_tolerance_along_a_touching_edge_ends() -> None:
+    """With τ = 0 an edge that touches an obstacle all along — within SWEEP_SLACK, no contact
+    deeper than τ — has no room to advance by, and FINE_STEP τ of motion is none: the sweep once
+    measured the start state for ever. It steps FINE_FLOOR instead (the object moves 1 cm per
+    unit of t: 1,000 states) and proves the edge."""
+    calls = []
+
+    def room(state: np.ndarray, cap: float) -> float:
+        calls.append(float(state[0]))
+        assert len(calls) < 5_000, "the sweep does not end"
+        return min(0.5 * SWEEP_SLACK, cap)
+
+    def line(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+        out: np.ndarray = a + t[:, None] * (b - a)
+        return out
+
+    swept = advance(np.zeros(1), np.ones(1), 0.01, line, room, lambda state: [], 0.0)
+    assert swept.t is None and calls[-1] == 1.0
+    assert swept.queries == len(calls) == round(0.01 / FINE_FLOOR) + 1
 
 
 def test_a_sweep_asking_for_little_room_stops_where_the_edge_first_goes_too_deep() -> None:
