@@ -17,7 +17,7 @@ from softfix_cli.planning.problem import build_problem
 from softfix_cli.planning.refine import CERTIFICATE_REFINE, certify
 from softfix_cli.planning.result import RunResult
 from softfix_cli.planning.run import PathFound
-from softfix_cli.planning.sweep import FINE_FLOOR, FINE_STEP, SWEEP_SLACK, advance, sweep
+from softfix_cli.planning.sweep import FINE_STEP, SWEEP_SLACK, TOLERANCE_FLOOR, advance, sweep
 from softfix_cli.runs.rundir import read_table, write_table
 from softfix_cli.scene.config import load_scene
 from softfix_cli.stages.analyze import analyze_run
@@ -168,8 +168,9 @@ def test_a_sweep_ending_within_the_slack_of_the_tolerance_ends() -> None:
 def test_a_sweep_with_no_tolerance_along_a_touching_edge_ends() -> None:
     """With τ = 0 an edge that touches an obstacle all along — within SWEEP_SLACK, no contact
     deeper than τ — has no room to advance by, and FINE_STEP τ of motion is none: the sweep once
-    measured the start state for ever. It steps FINE_FLOOR instead (the object moves 1 cm per
-    unit of t: 1,000 states) and proves the edge."""
+    measured the start state for ever. It steps FINE_STEP × TOLERANCE_FLOOR instead (the object
+    moves 1 cm per unit of t: 1,000 states) and proves the edge. A grazing edge (room 0.01 µm
+    all along) once advanced by 0.01 µm steps; it now steps the same way."""
     calls = []
 
     def room(state: np.ndarray, cap: float) -> float:
@@ -183,7 +184,11 @@ def test_a_sweep_with_no_tolerance_along_a_touching_edge_ends() -> None:
 
     swept = advance(np.zeros(1), np.ones(1), 0.01, line, room, lambda state: [], 0.0)
     assert swept.t is None and calls[-1] == 1.0
-    assert swept.queries == len(calls) == round(0.01 / FINE_FLOOR) + 1
+    assert swept.queries == len(calls) == round(0.01 / (FINE_STEP * TOLERANCE_FLOOR)) + 1
+    calls.clear()
+    grazing = lambda state, cap: min(SWEEP_SLACK + 1e-8, cap)  # noqa: E731
+    swept = advance(np.zeros(1), np.ones(1), 0.01, line, grazing, lambda state: [], 0.0)
+    assert swept.t is None and swept.queries == round(0.01 / (FINE_STEP * TOLERANCE_FLOOR)) + 1
 
 
 def test_a_sweep_asking_for_little_room_stops_where_the_edge_first_goes_too_deep() -> None:

@@ -9,13 +9,13 @@ d_l, `World.separations`, min(d_o + τ, (d_l + τ) / 2); for a band its clearanc
 (`Space.speed`); an obstacle's signed distance to a convex piece of the object changes by at most
 that much (for penetrating pieces too: the depth of a convex overlap grows at most as fast as the
 pieces move) and a pair of links' by twice that. So every state up to t + β / v, β the room less
-`SWEEP_SLACK`, is within the tolerance, and the next state measured is that one. The room is asked
-for up to a cap (`REACH_GROWTH` times the room last found): distances capped there are a lower bound
-still, and a query near contact costs a hundredth of one reaching the edge's end. Where the path
-grazes an obstacle at nearly the tolerance's depth (β below `STALL_FRACTION` τ) the sweep cannot
-advance; there states are checked `FINE_STEP` τ of motion apart (`FINE_FLOOR` at least) until β
-recovers: sampled, not swept. PyBullet's distances are taken as exact to `SWEEP_SLACK`: this is a
-check, not a proof.
+`SWEEP_SLACK`, is within the tolerance, and the next state measured is that one. The room is
+asked for up to a cap (`REACH_GROWTH` times the room last found): distances capped there are a
+lower bound still, and a query near contact costs a hundredth of one reaching the edge's end.
+Where the path grazes an obstacle at nearly the tolerance's depth (β below `STALL_FRACTION` τ)
+the sweep cannot advance; there states are checked `FINE_STEP` τ of motion apart until β
+recovers (τ reckoned as `TOLERANCE_FLOOR` at least): sampled, not swept. PyBullet's distances are taken as exact to
+`SWEEP_SLACK`: this is a check, not a proof.
 
 `softfix verify` sweeps every edge of a stored path; a run sweeps the edges of the path it reports
 that are pressed against the obstacles (`refine.certify_edges` with `swept`, `run.PathFound.
@@ -39,13 +39,14 @@ SWEEP_SLACK = 1e-6
 #: obstacle at nearly the tolerance's depth, and states are checked `FINE_STEP` τ of motion apart.
 STALL_FRACTION = 1e-3
 FINE_STEP = 0.1
-#: The least motion (m) between two of those states: with a tolerance of 0 a state touching within
-#: `SWEEP_SLACK` (no contact deeper than τ) would otherwise be measured again and again.
-FINE_FLOOR = 1e-5
-#: How far (m, in units of τ at least) a sweep asks the world for room: a query up to a smaller cap
-#: costs less (PyBullet reports fewer pairs near contact), and its room, the distances capped there,
-#: is still a lower bound. Each step asks `REACH_GROWTH` times the room it last found, so a sweep
-#: leaving contact takes few more steps than with the whole edge's length asked every time.
+#: The least tolerance (m) those two are reckoned from: with τ = 0 a state touching within
+#: `SWEEP_SLACK` (no contact deeper than τ) would otherwise be measured again and again, and a
+#: grazing one advanced by ever shorter steps. (The benchmark's scenes have τ of 0.2 mm or more.)
+TOLERANCE_FLOOR = 1e-4
+#: A sweep asks the world for room up to `REACH_GROWTH` times the room it last found, and
+#: `REACH_FLOOR` τ at least: a query up to a smaller cap costs less (PyBullet reports fewer pairs
+#: near contact), and its room, the distances capped there, is still a lower bound. A sweep leaving
+#: contact takes a few more steps than with the whole rest of the edge asked every time.
 REACH_FLOOR, REACH_GROWTH = 4.0, 4.0
 
 
@@ -117,6 +118,7 @@ def advance(
             return Sweep(None, 1)
         return Sweep(0.0, 1, penetrating(a))
     t, queries, reach = 0.0, 0, REACH_FLOOR * tolerance
+    grain = max(tolerance, TOLERANCE_FLOOR)
     while True:
         state = a if t == 0.0 else along(a, b, np.array([t]))[0]
         remaining = (1.0 - t) * speed
@@ -126,11 +128,11 @@ def advance(
         if budget >= remaining:
             return Sweep(None, queries)
         reach = max(REACH_GROWTH * budget, REACH_FLOOR * tolerance)
-        if budget < STALL_FRACTION * tolerance:
+        if budget < STALL_FRACTION * grain:
             contacts = penetrating(state)
             if contacts:
                 return Sweep(t, queries, contacts)
             if t >= 1.0:  # (the end state, within SWEEP_SLACK of τ deep, is checked as a state)
                 return Sweep(None, queries)
-            budget = max(FINE_STEP * tolerance, FINE_FLOOR)
+            budget = FINE_STEP * grain
         t = min(t + budget / speed, 1.0)
