@@ -14,8 +14,8 @@ asked for up to a cap (`REACH_GROWTH` times the room last found): distances capp
 lower bound still, and a query near contact costs a hundredth of one reaching the edge's end.
 Where the path grazes an obstacle at nearly the tolerance's depth (β below `STALL_FRACTION` τ)
 the sweep cannot advance; there states are checked `FINE_STEP` τ of motion apart until β
-recovers (τ reckoned as `TOLERANCE_FLOOR` at least): sampled, not swept. PyBullet's distances are taken as exact to
-`SWEEP_SLACK`: this is a check, not a proof.
+recovers (τ reckoned as `TOLERANCE_FLOOR` at least): sampled, not swept. PyBullet's distances
+are taken as exact to `SWEEP_SLACK`: this is a check, not a proof.
 
 `softfix verify` sweeps every edge of a stored path; a run sweeps the edges of the path it reports
 that are pressed against the obstacles (`refine.certify_edges` with `swept`, `run.PathFound.
