@@ -136,6 +136,12 @@ def test_verification_proves_a_clear_edge_with_few_states() -> None:
     world.close()
 
 
+def _line(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The straight edge a → b at the fractions t (the interpolation `advance` is given)."""
+    out: np.ndarray = a + t[:, None] * (b - a)
+    return out
+
+
 def test_a_sweep_ending_within_the_slack_of_the_tolerance_ends() -> None:
     """An edge whose end state lies within SWEEP_SLACK of the tolerance's depth (no contact deeper
     than τ there: a state as free as the check has it) ends the sweep there, as states checked
@@ -150,17 +156,13 @@ def test_a_sweep_ending_within_the_slack_of_the_tolerance_ends() -> None:
         assert len(calls) < 20_000, "the sweep does not end"
         return 0.5 * tau + (0.5 * SWEEP_SLACK - 0.5 * tau) * float(state[0])
 
-    def line(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
-        out: np.ndarray = a + t[:, None] * (b - a)
-        return out
-
-    swept = advance(np.zeros(1), np.ones(1), 0.01, line, room, lambda state: [], tau)
+    swept = advance(np.zeros(1), np.ones(1), 0.01, _line, room, lambda state: [], tau)
     assert swept.t is None and calls[-1] == 1.0 and swept.queries == len(calls)
     # The same end state penetrating deeper than τ is refused, naming it.
     contact = type("Contact", (), {"depth": 2 * tau, "obstacle": "wall"})()
     calls.clear()
     penetrating = lambda s: [contact] if s[0] == 1.0 else []  # noqa: E731
-    swept = advance(np.zeros(1), np.ones(1), 0.01, line, room, penetrating, tau)
+    swept = advance(np.zeros(1), np.ones(1), 0.01, _line, room, penetrating, tau)
     assert swept.t == 1.0
     assert swept.reason(tau).startswith("at t = 1.000000: penetrates obstacle 'wall' by 0.0002 m")
 
@@ -178,16 +180,12 @@ def test_a_sweep_with_no_tolerance_along_a_touching_edge_ends() -> None:
         assert len(calls) < 5_000, "the sweep does not end"
         return min(0.5 * SWEEP_SLACK, cap)
 
-    def line(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
-        out: np.ndarray = a + t[:, None] * (b - a)
-        return out
-
-    swept = advance(np.zeros(1), np.ones(1), 0.01, line, room, lambda state: [], 0.0)
+    swept = advance(np.zeros(1), np.ones(1), 0.01, _line, room, lambda state: [], 0.0)
     assert swept.t is None and calls[-1] == 1.0
     assert swept.queries == len(calls) == round(0.01 / (FINE_STEP * TOLERANCE_FLOOR)) + 1
     calls.clear()
     grazing = lambda state, cap: min(SWEEP_SLACK + 1e-8, cap)  # noqa: E731
-    swept = advance(np.zeros(1), np.ones(1), 0.01, line, grazing, lambda state: [], 0.0)
+    swept = advance(np.zeros(1), np.ones(1), 0.01, _line, grazing, lambda state: [], 0.0)
     assert swept.t is None and swept.queries == round(0.01 / (FINE_STEP * TOLERANCE_FLOOR)) + 1
 
 
@@ -206,13 +204,9 @@ def test_a_sweep_asking_for_little_room_stops_where_the_edge_first_goes_too_deep
         caps.append((float(state[0]), cap))
         return min(wall - float(state[0]), cap) + tau
 
-    def line(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
-        out: np.ndarray = a + t[:, None] * (b - a)
-        return out
-
     contact = type("Contact", (), {"depth": 2 * tau, "obstacle": "wall"})()
     penetrating = lambda s: [contact] if wall - s[0] < -tau else []  # noqa: E731
-    swept = advance(np.zeros(1), np.ones(1), 1.0, line, room, penetrating, tau)
+    swept = advance(np.zeros(1), np.ones(1), 1.0, _line, room, penetrating, tau)
     t_star = wall + tau
     assert swept.t is not None and t_star < swept.t <= t_star + FINE_STEP * tau + 1e-12
     near = [cap for x, cap in caps if wall - x < 10 * tau]  # (the rest of the edge: 0.2 m or more)
@@ -220,7 +214,7 @@ def test_a_sweep_asking_for_little_room_stops_where_the_edge_first_goes_too_deep
     assert all(x <= t_star for x, _ in caps[:-1]) and caps[-1][0] == swept.t
     assert swept.queries == len(caps) < 20
     # The wall out of reach: the same sweep proves the edge clear, its last query up to the end.
-    far = advance(np.zeros(1), np.ones(1), 1.0, line, lambda s, cap: min(5.0 - s[0], cap) + tau,
+    far = advance(np.zeros(1), np.ones(1), 1.0, _line, lambda s, cap: min(5.0 - s[0], cap) + tau,
                   lambda s: [], tau)  # fmt: skip
     assert far.t is None and far.queries < 10
 

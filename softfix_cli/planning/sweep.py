@@ -117,8 +117,8 @@ def advance(
         if room(a, 2 * SWEEP_SLACK) > 0.0:
             return Sweep(None, 1)
         return Sweep(0.0, 1, penetrating(a))
-    t, queries, reach = 0.0, 0, REACH_FLOOR * tolerance
-    grain = max(tolerance, TOLERANCE_FLOOR)
+    grain, least = max(tolerance, TOLERANCE_FLOOR), REACH_FLOOR * tolerance
+    t, queries, reach = 0.0, 0, least
     while True:
         state = a if t == 0.0 else along(a, b, np.array([t]))[0]
         remaining = (1.0 - t) * speed
@@ -127,7 +127,7 @@ def advance(
         queries += 1
         if budget >= remaining:
             return Sweep(None, queries)
-        reach = max(REACH_GROWTH * budget, REACH_FLOOR * tolerance)
+        reach = max(REACH_GROWTH * budget, least)
         if budget < STALL_FRACTION * grain:
             contacts = penetrating(state)
             if contacts:
