@@ -16,6 +16,7 @@ from softfix_cli.physics.kinematics import (
     link_com_frames,
     link_com_positions,
     tree_link_frames,
+    turn_about_vertical,
 )
 from softfix_cli.physics.world import World
 from tests.conftest import make_scene
@@ -163,6 +164,36 @@ def test_holding_a_link_moves_only_the_base(chain_world) -> None:
     assert np.allclose(new_positions[np.arange(n), link], at, atol=1e-12)
     same = np.abs(np.sum(new_orientations[np.arange(n), link] * turned, axis=1))  # |q·q'| = 1
     assert np.allclose(same, 1.0, atol=1e-12)
+
+
+def test_turning_about_a_links_vertical_moves_every_link_round_it_at_its_height(chain_world) -> None:
+    # Expected by hand from the original link centres: link k stays, every link's (x, y) turns by θ
+    # about link k's, every z stays, so E (gravity and springs) is unchanged. The bodies are tilted,
+    # so a turn about the body's own z axis (q ⊗ turn instead of turn ⊗ q) would change heights, and a
+    # turn about the base's vertical would move link k: both fail here.
+    rng = np.random.default_rng(5)
+    chain = chain_world.chain
+    n = 20
+    configs = np.array(
+        [
+            make_configuration(rng.uniform(-1, 1, 3), rng.normal(size=4), rng.uniform(-0.5, 0.5, 3))
+            for _ in range(n)
+        ]
+    )
+    link = rng.integers(1, chain.link_count, n)
+    angle = rng.uniform(-np.pi, np.pi, n)
+    before = link_com_positions(chain, configs)
+    after = link_com_positions(chain, turn_about_vertical(chain, configs, link, angle))
+    pivot = before[np.arange(n), link]
+    cos, sin = np.cos(angle)[:, None], np.sin(angle)[:, None]
+    dx, dy = before[..., 0] - pivot[:, None, 0], before[..., 1] - pivot[:, None, 1]
+    assert np.allclose(after[..., 0], pivot[:, None, 0] + cos * dx - sin * dy, atol=1e-12)
+    assert np.allclose(after[..., 1], pivot[:, None, 1] + sin * dx + cos * dy, atol=1e-12)
+    assert np.allclose(after[..., 2], before[..., 2], atol=1e-12)
+    energy = chain_world.energy
+    turned = turn_about_vertical(chain, configs, link, angle)
+    assert np.allclose(energy.total(turned), energy.total(configs), rtol=0, atol=1e-12)
+    assert np.array_equal(turned[:, 7:], configs[:, 7:])
 
 
 def _tangent_move(config: np.ndarray, delta: np.ndarray) -> np.ndarray:

@@ -283,6 +283,28 @@ def hold_link(
     return held
 
 
+def turn_about_vertical(chain: Chain, configs: np.ndarray, link: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """`configs` (N, 7 + nj) with the whole object turned by `angle[i]` (rad, right-handed about
+    +z) about the vertical line through link `link[i]`'s centre of mass, the joints unchanged.
+
+    A rigid motion about a vertical axis keeps every point's height, so gravitational energy is
+    unchanged, and it keeps the joint angles, so elastic energy is too: E of the turned
+    configuration equals E of the original exactly (up to rounding). The held link's centre stays
+    where it was; every other point's (x, y) turns by the angle about it."""
+    configs = np.atleast_2d(configs)
+    n = len(configs)
+    pivot = link_com_positions(chain, configs)[np.arange(n), link]
+    cos, sin = np.cos(angle), np.sin(angle)
+    dx, dy = configs[:, 0] - pivot[:, 0], configs[:, 1] - pivot[:, 1]
+    turned = configs.copy()
+    turned[:, 0] = pivot[:, 0] + cos * dx - sin * dy
+    turned[:, 1] = pivot[:, 1] + sin * dx + cos * dy
+    up = np.broadcast_to(np.array([0.0, 0.0, 1.0]), (n, 3))
+    quaternion = quat_multiply(quat_from_axis_angle(up, angle), configs[:, QUATERNION])
+    turned[:, QUATERNION] = quaternion / np.linalg.norm(quaternion, axis=1, keepdims=True)
+    return turned
+
+
 #: The matrices (nj, 3) that multiply cos θ and sin θ (N, nj) in a sum over joints.
 CosSin = tuple[np.ndarray, np.ndarray]
 

@@ -18,7 +18,11 @@ bend together — random joint noise almost never makes one, so the search kept 
 joints at scattered angles and the centre of mass at or above the rim. `drape` descends the
 energy with one link held in place by projected steps (the energy falls at every step; enough steps
 settle the chain at the posture hanging from that link, its joints at their limits or where the
-springs balance gravity); a near-path sample takes one step, about a uniformly random link.
+springs balance gravity); a near-path sample takes one step, about a uniformly random link. Some
+are first turned about the vertical through that link (`kinematics.turn_about_vertical`): a
+rigid turn about a vertical axis keeps every height and joint angle, so E exactly, and about the
+link over an edge it puts each side of the chain on the other side of the edge — a crossing the
+other way round (the fish's head inside the bowl rather than outside) that no small step reaches.
 No collision query is made here: the planner checks every sample.
 
 **Completeness.** Focused (`near`) and grown (`toward`) samples only go where the search already
@@ -45,7 +49,7 @@ from ..physics.configuration import (
     quat_multiply,
 )
 from ..physics.energy import EnergyModel
-from ..physics.kinematics import hold_link, link_com_frames, moment_bound
+from ..physics.kinematics import hold_link, link_com_frames, moment_bound, turn_about_vertical
 from .neighbours import embed
 from .problem import EscapeProblem
 
@@ -80,6 +84,18 @@ WIDE_TURNS = 0.5
 #: 4 links 0.1233 → 0.1111 J, 8 links 0.1249 → 0.1039 J. Shares of 0.35 and 0.75 and a largest
 #: step of 0.25 or 1 rad were no better.)
 DRAPE_SHARE = 0.5
+#: Share of an articulated object's near-path samples turned about the vertical through a uniformly
+#: random link by an angle uniform in (−π, π] (`kinematics.turn_about_vertical`, which keeps E
+#: exactly), then draped about that link. About the link over an edge, a half turn puts the parts
+#: of the chain on either side of it on the other side: the fish's cold runs crossed the bowl's
+#: rim head first, with the heavy head outside, and never reached the lower tail-first crossing,
+#: the head inside and the body bent over the rim, which such a turn reaches in one sample
+#: (benchmarks/studies/issue36_routes.md). (Measured, 200,000 states, the bench's 5 seeds, median
+#: [min–max] J, share 0 → 0.2 → 0.4 → 0.6: the fish, full pipeline, 0.1030 → 0.1008 → 0.0976
+#: [0.0974–0.1032] → 0.0989; 5 other seeds 0.1035 → 0.0986 at 0.4; without descent 0.1036 → 0.0989;
+#: the planner alone, no probe, 0.1015 [0.1004–0.1236] → 0.1089 [0.1018–0.1228]; the 12-link chain,
+#: full pipeline, 0.1003 → 0.1030 → 0.1009; the 8-link chain 0.1037 (bench) → 0.1037 at 0.4.)
+LINK_TURNS = 0.4
 DRAPE_MIN = 1e-3
 DRAPE_MAX = 0.5
 #: A near-path sample is draped by one step (`drape` can take more). Multi-step drapes were no
@@ -183,9 +199,10 @@ class InformedSampler:
         states along the best path: where a slightly lower crossing is likeliest. Each is one of
         `states` drawn with weight exp(−(u − rise) / (0.1 u)) and moved by a random step whose
         size is log-uniform from 0.5 mm to half the object's `reach` (m) — rotations by that step
-        over the reach (rad), or for a `WIDE_TURNS` share by up to π; a `DRAPE_SHARE` of an
-        articulated object's samples are then draped (`drape`, one step about a uniformly
-        random link)."""
+        over the reach (rad), or for a `WIDE_TURNS` share by up to π. An articulated object's
+        samples are then, for a `LINK_TURNS` share, turned about the vertical through a uniformly
+        random link (`kinematics.turn_about_vertical`), and those and a `DRAPE_SHARE` of the rest
+        draped (`drape`, one step about that link)."""
         p = self.problem
         rise = p.world.energy.total(states) - p.start_energy
         weights = np.exp(-(bound - rise) / max(PEAK_TEMPERATURE * bound, 1e-12))
@@ -205,11 +222,18 @@ class InformedSampler:
             base[:, JOINTS] += self.rng.normal(size=base[:, JOINTS].shape) * step[:, None] / max(reach, 1e-3)
             base[:, JOINTS] = np.clip(base[:, JOINTS], p.joint_lower, p.joint_upper)
             draped = self.rng.random(2 * n) < DRAPE_SHARE
+            held = self.rng.integers(0, p.world.chain.link_count, 2 * n)
+            turned = self.rng.random(2 * n) < LINK_TURNS
+            if turned.any():
+                heading = self.rng.uniform(-math.pi, math.pi, int(turned.sum()))
+                base[turned] = turn_about_vertical(p.world.chain, base[turned], held[turned], heading)
+                draped |= turned
             if draped.any():
                 count = int(draped.sum())
                 bend = np.exp(self.rng.uniform(math.log(DRAPE_MIN), math.log(DRAPE_MAX), count))
-                held = self.rng.integers(0, p.world.chain.link_count, count)
-                base[draped] = drape(p.world.energy, base[draped], bend, p.joint_lower, p.joint_upper, held)
+                base[draped] = drape(
+                    p.world.energy, base[draped], bend, p.joint_lower, p.joint_upper, held[draped]
+                )
         inside = np.all((base[:, POSITION] >= p.lower) & (base[:, POSITION] <= p.upper), axis=1)
         base = base[inside]
         self.draws += 2 * n
