@@ -91,7 +91,7 @@ DRAPE_SHARE = 0.5
 #: rim head first, with the heavy head outside, and never reached the lower tail-first crossing,
 #: the head inside and the body bent over the rim, which such a turn reaches in one sample
 #: (benchmarks/studies/issue36_routes.md). (Measured, 200,000 states, the bench's 5 seeds, median
-#: [min–max] J, share 0 → 0.2 → 0.4 → 0.6: the fish, full pipeline, 0.1030 → 0.1008 → 0.0976
+#: [min–max] J, share 0 → 0.2 → 0.4 → 0.6: the fish, full pipeline, 0.1030 → 0.1007 → 0.0976
 #: [0.0974–0.1032] → 0.0989; 5 other seeds 0.1035 → 0.0986 at 0.4; without descent 0.1036 → 0.0989;
 #: the planner alone, no probe, 0.1015 [0.1004–0.1236] → 0.1089 [0.1018–0.1228]; the 12-link chain,
 #: full pipeline, 0.1003 → 0.1030 → 0.1009; the 8-link chain 0.1037 (bench) → 0.1037 at 0.4.)
