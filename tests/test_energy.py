@@ -140,18 +140,23 @@ def test_batched_energy_equals_one_by_one(chain_world) -> None:
     assert np.allclose(batch, single, atol=1e-12)
 
 
+def _tilted_configs(rng: np.random.Generator, n: int) -> np.ndarray:
+    """n configurations of the 4-link chain: random positions (m), orientations and joints (rad)."""
+    return np.array(
+        [
+            make_configuration(rng.uniform(-1, 1, 3), rng.normal(size=4), rng.uniform(-0.5, 0.5, 3))
+            for _ in range(n)
+        ]
+    )
+
+
 def test_holding_a_link_moves_only_the_base(chain_world) -> None:
     # New joint angles with link k held: link k's centre-of-mass frame is where it was, the joints
     # are the new ones, and with unchanged joints nothing moves.
     rng = np.random.default_rng(3)
     chain = chain_world.chain
     n = 20
-    configs = np.array(
-        [
-            make_configuration(rng.uniform(-1, 1, 3), rng.normal(size=4), rng.uniform(-0.5, 0.5, 3))
-            for _ in range(n)
-        ]
-    )
+    configs = _tilted_configs(rng, n)
     link = rng.integers(0, chain.link_count, n)
     positions, orientations = link_com_frames(chain, configs)
     at, turned = positions[np.arange(n), link], orientations[np.arange(n), link]
@@ -174,16 +179,11 @@ def test_turning_about_a_links_vertical_moves_every_link_round_it_at_its_height(
     rng = np.random.default_rng(5)
     chain = chain_world.chain
     n = 20
-    configs = np.array(
-        [
-            make_configuration(rng.uniform(-1, 1, 3), rng.normal(size=4), rng.uniform(-0.5, 0.5, 3))
-            for _ in range(n)
-        ]
-    )
+    configs = _tilted_configs(rng, n)
     link = rng.integers(1, chain.link_count, n)
     angle = rng.uniform(-np.pi, np.pi, n)
-    before = link_com_positions(chain, configs)
-    after = link_com_positions(chain, turn_about_vertical(chain, configs, link, angle))
+    turned = turn_about_vertical(chain, configs, link, angle)
+    before, after = link_com_positions(chain, configs), link_com_positions(chain, turned)
     pivot = before[np.arange(n), link]
     cos, sin = np.cos(angle)[:, None], np.sin(angle)[:, None]
     dx, dy = before[..., 0] - pivot[:, None, 0], before[..., 1] - pivot[:, None, 1]
@@ -191,7 +191,6 @@ def test_turning_about_a_links_vertical_moves_every_link_round_it_at_its_height(
     assert np.allclose(after[..., 1], pivot[:, None, 1] + sin * dx + cos * dy, atol=1e-12)
     assert np.allclose(after[..., 2], before[..., 2], atol=1e-12)
     energy = chain_world.energy
-    turned = turn_about_vertical(chain, configs, link, angle)
     assert np.allclose(energy.total(turned), energy.total(configs), rtol=0, atol=1e-12)
     assert np.array_equal(turned[:, 7:], configs[:, 7:])
 
