@@ -12,6 +12,7 @@ from softfix_cli.physics.configuration import make_configuration, quat_from_axis
 from softfix_cli.physics.energy import EnergyModel
 from softfix_cli.physics.kinematics import (
     Chain,
+    highest_link,
     hold_link,
     link_com_frames,
     link_com_positions,
@@ -193,6 +194,27 @@ def test_turning_about_a_links_vertical_moves_every_link_round_it_at_its_height(
     energy = chain_world.energy
     assert np.allclose(energy.total(turned), energy.total(configs), rtol=0, atol=1e-12)
     assert np.array_equal(turned[:, 7:], configs[:, 7:])
+
+
+def test_the_highest_link_of_an_arch_is_its_second_and_a_turn_about_it_keeps_it_in_place(chain_world) -> None:
+    # The 4-link chain (links of 0.1 m along +x, joints about +y, +θ bending the next link down)
+    # with its base pitched up by 0.4 rad and every joint at +0.4 rad: the links point at +0.4, 0,
+    # −0.4 and −0.8 rad above the horizontal, so by hand the centres' heights are 0,
+    # 0.05 sin 0.4 = 0.01947, 0.05 (sin 0.4 + sin(−0.4)) = 0 and 0.05 (sin(−0.4) + sin(−0.8)) < 0 m:
+    # link 1 is highest — not the base, the middle (1.5) rounded either way, nor an end. Straight
+    # and pitched up or down, the last or the first link is. A turn about it leaves it where it was.
+    chain = chain_world.chain
+    up = quat_from_axis_angle(np.array([[0.0, 1.0, 0.0]]), np.array([-0.4]))[0]  # +x rises
+    arch = make_configuration(np.zeros(3), up, np.full(3, 0.4))
+    heights = link_com_positions(chain, arch[None])[0, :, 2]
+    assert np.allclose(heights[:3], [0.0, 0.05 * math.sin(0.4), 0.0], atol=1e-12)
+    straight_up = make_configuration(np.zeros(3), up, np.zeros(3))
+    down = quat_from_axis_angle(np.array([[0.0, 1.0, 0.0]]), np.array([0.4]))[0]
+    straight_down = make_configuration(np.zeros(3), down, np.zeros(3))
+    assert highest_link(chain, np.array([arch, straight_up, straight_down])).tolist() == [1, 3, 0]
+    turned = turn_about_vertical(chain, arch[None], highest_link(chain, arch[None]), np.array([math.pi]))
+    assert np.allclose(link_com_positions(chain, turned)[0, 1], link_com_positions(chain, arch[None])[0, 1],
+                       atol=1e-12)  # fmt: skip
 
 
 def _tangent_move(config: np.ndarray, delta: np.ndarray) -> np.ndarray:

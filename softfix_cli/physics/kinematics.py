@@ -283,6 +283,15 @@ def hold_link(
     return held
 
 
+def highest_link(chain: Chain, configs: np.ndarray) -> np.ndarray:
+    """Index (N,) of the link whose centre of mass is highest (largest world z, m) in each of
+    `configs` (N, 7 + nj); the lowest index among equals. A chain lying across an edge (a bowl's
+    rim) is highest where it crosses it, so this is the link to turn about to put each side of the
+    chain on the other side of the edge (`turn_about_vertical`)."""
+    heights = link_com_positions(chain, np.atleast_2d(configs))[:, :, 2]
+    return np.asarray(np.argmax(heights, axis=1))
+
+
 def turn_about_vertical(chain: Chain, configs: np.ndarray, link: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """`configs` (N, 7 + nj) with the whole object turned by `angle[i]` (rad, right-handed about
     +z) about the vertical line through link `link[i]`'s centre of mass, the joints unchanged.

@@ -19,10 +19,12 @@ joints at scattered angles and the centre of mass at or above the rim. `drape` d
 energy with one link held in place by projected steps (the energy falls at every step; enough steps
 settle the chain at the posture hanging from that link, its joints at their limits or where the
 springs balance gravity); a near-path sample takes one step, about a uniformly random link. Some
-are first turned about the vertical through that link (`kinematics.turn_about_vertical`): a
-rigid turn about a vertical axis keeps every height and joint angle, so E exactly, and about the
-link over an edge it puts each side of the chain on the other side of the edge — a crossing the
-other way round (the fish's head inside the bowl rather than outside) that no small step reaches.
+are first turned about the vertical through their highest link (`kinematics.highest_link`,
+`kinematics.turn_about_vertical`), and draped about it: a rigid turn about a vertical axis keeps
+every height and joint angle, so E exactly, and a chain lying across an edge is highest where it
+crosses it, so the turn puts each side of the chain on the other side of the edge — a crossing
+the other way round (the fish's head inside the bowl rather than outside) that no small step
+reaches.
 No collision query is made here: the planner checks every sample.
 
 **Completeness.** Focused (`near`) and grown (`toward`) samples only go where the search already
@@ -49,7 +51,7 @@ from ..physics.configuration import (
     quat_multiply,
 )
 from ..physics.energy import EnergyModel
-from ..physics.kinematics import hold_link, link_com_frames, moment_bound, turn_about_vertical
+from ..physics.kinematics import highest_link, hold_link, link_com_frames, moment_bound, turn_about_vertical
 from .neighbours import embed
 from .problem import EscapeProblem
 
@@ -84,17 +86,22 @@ WIDE_TURNS = 0.5
 #: 4 links 0.1233 → 0.1111 J, 8 links 0.1249 → 0.1039 J. Shares of 0.35 and 0.75 and a largest
 #: step of 0.25 or 1 rad were no better.)
 DRAPE_SHARE = 0.5
-#: Share of an articulated object's near-path samples turned about the vertical through a uniformly
-#: random link by an angle uniform in (−π, π] (`kinematics.turn_about_vertical`, which keeps E
-#: exactly), then draped about that link. About the link over an edge, a half turn puts the parts
-#: of the chain on either side of it on the other side: the fish's cold runs crossed the bowl's
-#: rim head first, with the heavy head outside, and never reached the lower tail-first crossing,
-#: the head inside and the body bent over the rim, which such a turn reaches in one sample
+#: Share of an articulated object's near-path samples turned about the vertical through their
+#: highest link (`kinematics.highest_link`) by an angle uniform in (−π, π]
+#: (`kinematics.turn_about_vertical`, which keeps E exactly), then draped about that link. A chain
+#: lying across an edge is highest where it crosses it, and a half turn about that link puts the
+#: parts of the chain on either side on the other side: the fish's cold runs crossed the bowl's rim
+#: head first, with the heavy head outside, and never reached the lower tail-first crossing, the
+#: head inside and the body bent over the rim, which such a turn reaches in one sample
 #: (benchmarks/studies/issue36_routes.md). (Measured, 200,000 states, the bench's 5 seeds, median
-#: [min–max] J, share 0 → 0.2 → 0.4 → 0.6: the fish, full pipeline, 0.1030 → 0.1007 → 0.0976
-#: [0.0974–0.1032] → 0.0989; 5 other seeds 0.1035 → 0.0986 at 0.4; without descent 0.1036 → 0.0989;
-#: the planner alone, no probe, 0.1015 [0.1004–0.1236] → 0.1089 [0.1018–0.1228]; the 12-link chain,
-#: full pipeline, 0.1003 → 0.1030 → 0.1009; the 8-link chain 0.1037 (bench) → 0.1037 at 0.4.)
+#: [min–max] J. Turns about a uniformly random link, share 0 → 0.2 → 0.4 → 0.6: the fish, full
+#: pipeline, 0.1030 → 0.1007 → 0.0976 [0.0974–0.1032] → 0.0989; the 12-link chain 0.1003 → 0.1030
+#: → 0.1009, reaching 5 % after 140,454 states instead of 62,211. About the highest link, share
+#: 0.4, against a random one: the fish 0.0976 → 0.0978 [0.0974–0.1111], 5 other seeds 0.0986 →
+#: 0.0975 [0.0971–0.0977], within 5 % after 59,438 states instead of 114,545; without descent
+#: 0.0989 → 0.0982 [0.0974–0.0993]; the planner alone, no probe, 0.1089 → 0.1048; the 12-link chain
+#: 0.1009 → 0.0994 [0.0989–0.1001], 4-link 0.1113 → 0.1105, 8-link 0.1037 → 0.1040, 2-link 0.1064
+#: → 0.1069 J.)
 LINK_TURNS = 0.4
 DRAPE_MIN = 1e-3
 DRAPE_MAX = 0.5
@@ -200,9 +207,10 @@ class InformedSampler:
         `states` drawn with weight exp(−(u − rise) / (0.1 u)) and moved by a random step whose
         size is log-uniform from 0.5 mm to half the object's `reach` (m) — rotations by that step
         over the reach (rad), or for a `WIDE_TURNS` share by up to π. An articulated object's
-        samples are then, for a `LINK_TURNS` share, turned about the vertical through a uniformly
-        random link (`kinematics.turn_about_vertical`), and those and a `DRAPE_SHARE` of the rest
-        draped (`drape`, one step about that link)."""
+        samples are then, for a `LINK_TURNS` share, turned about the vertical through their
+        highest link (`kinematics.highest_link`, `kinematics.turn_about_vertical`), and those and a
+        `DRAPE_SHARE` of the rest draped (`drape`, one step about that link, for the rest a
+        uniformly random one)."""
         p = self.problem
         rise = p.world.energy.total(states) - p.start_energy
         weights = np.exp(-(bound - rise) / max(PEAK_TEMPERATURE * bound, 1e-12))
@@ -226,6 +234,7 @@ class InformedSampler:
             turned = self.rng.random(2 * n) < LINK_TURNS
             if turned.any():
                 heading = self.rng.uniform(-math.pi, math.pi, int(turned.sum()))
+                held[turned] = highest_link(p.world.chain, base[turned])
                 base[turned] = turn_about_vertical(p.world.chain, base[turned], held[turned], heading)
                 draped |= turned
             if draped.any():
