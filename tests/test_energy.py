@@ -201,8 +201,8 @@ def test_the_highest_link_of_an_arch_is_its_second_and_a_turn_about_it_keeps_it_
     # with its base pitched up by 0.4 rad and every joint at +0.4 rad: the links point at +0.4, 0,
     # −0.4 and −0.8 rad above the horizontal, so by hand the centres' heights are 0,
     # 0.05 sin 0.4 = 0.01947, 0.05 (sin 0.4 + sin(−0.4)) = 0 and 0.05 (sin(−0.4) + sin(−0.8)) < 0 m:
-    # link 1 is highest — not the base, the middle (1.5) rounded either way, nor an end. Straight
-    # and pitched up or down, the last or the first link is. A turn about it leaves it where it was.
+    # link 1 is highest — neither the base nor an end. Straight and pitched up or down, the last or
+    # the first link is, so no fixed index passes all three. A turn about it leaves it in place.
     chain = chain_world.chain
     up = quat_from_axis_angle(np.array([[0.0, 1.0, 0.0]]), np.array([-0.4]))[0]  # +x rises
     arch = make_configuration(np.zeros(3), up, np.full(3, 0.4))
